@@ -1,0 +1,27 @@
+"""rhubm-qp: human-like arm motion from hand trajectories.
+
+A subject-specific 10-joint upper-body model (the dissertation's RHUBM), its performance
+criteria, least-norm and weighted-least-norm inverse kinematics, and the same weights as terms
+of a quadratic program solved with mink.
+"""
+
+from __future__ import annotations
+
+from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.joint_ranges import JointRanges, default_ranges
+from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
+from rhubm_qp.subject import Subject
+from rhubm_qp.weights import link_weights
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "JOINT_NAMES",
+    "JointRanges",
+    "RhubmError",
+    "Subject",
+    "UpperBodyModel",
+    "__version__",
+    "default_ranges",
+    "link_weights",
+]

@@ -1,0 +1,81 @@
+"""Project exceptions.
+
+Every error the package raises on purpose is a :class:`RhubmError`, so a caller can catch
+the whole family with one ``except``. Messages say what was expected, what came, and the
+valid options.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class RhubmError(Exception):
+    """Base class of every rhubm-qp error."""
+
+
+class InvalidSubjectError(RhubmError, ValueError):
+    """A body measurement is missing, not finite, non-positive or inconsistent."""
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        super().__init__(f"{field}: {message}")
+
+
+class InvalidConfigurationError(RhubmError, ValueError):
+    """A joint configuration has the wrong shape, is not finite or looks like degrees."""
+
+
+class JointLimitError(RhubmError, ValueError):
+    """Joint limits are inconsistent (lower >= upper) or a posture lies outside them."""
+
+
+class ConventionError(RhubmError, ValueError):
+    """An angle set cannot be converted (unknown coordinate name, wrong shape)."""
+
+
+class DataFormatError(RhubmError, ValueError):
+    """A file cannot be read as the format it claims to be.
+
+    Attributes:
+        path: The file.
+        line: 1-based line number where the problem was found, or None.
+    """
+
+    def __init__(self, path: Any, message: str, line: int | None = None) -> None:
+        self.path = str(path)
+        self.line = line
+        where = f"{self.path}" + (f", line {line}" if line is not None else "")
+        super().__init__(f"{where}: {message}")
+
+
+class MissingMarkerError(DataFormatError):
+    """Markers the caller needs are absent from a trial."""
+
+
+class UnitError(DataFormatError):
+    """Values are inconsistent with their declared units (e.g. millimetres declared as metres)."""
+
+
+class CriterionError(RhubmError, ValueError):
+    """A performance criterion is unknown or gets an invalid context."""
+
+
+class ScheduleError(RhubmError, ValueError):
+    """A phase schedule file is malformed."""
+
+
+class TrackingError(RhubmError, RuntimeError):
+    """Tracking cannot start (bad trajectory, bad start pose)."""
+
+
+class QPError(RhubmError, RuntimeError):
+    """A quadratic program could not be solved.
+
+    Attributes:
+        problem: The problem that failed, for inspection.
+    """
+
+    def __init__(self, message: str, problem: Any = None) -> None:
+        self.problem = problem
+        super().__init__(message)

@@ -1,0 +1,313 @@
+"""The subject-specific 10-joint upper-body model (RHUBM, dissertation section 3.3).
+
+A serial chain of revolute joints in modified (Craig) Denavit-Hartenberg form,
+``T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i) TransZ(d_i)``, with the joint
+order and the link geometry (alpha, a, d) of Table 3.5 kept as published. What is settled here
+(method.md section 1), and why:
+
+* **Offsets and signs.** ``theta_i = offset_i + sign_i * q_i``. The offsets are chosen so that
+  ``q = 0`` is the anatomical posture (upright torso, arm hanging at the side, elbow straight,
+  palm forward, wrist straight), and the signs so that each positive angle is the anatomical
+  motion named below. (Table 3.5's offsets read literally put the arm out sideways with the hand
+  at right angles to the forearm.)
+* **Base frame.** The model's base frame is at the lumbar base (pelvis/torso) with ISB axes:
+  x forward, y up, z to the right. A constant rotation maps it to DH frame 0.
+* **Hand offset.** Table 3.5 has no row for D4; putting it along frame 10's z axis places the
+  palm *on* the wrist-deviation axis, so that joint could not move the hand. The palm centre is
+  placed D4 along the forearm's long axis instead (distal, continuing the forearm at the
+  neutral wrist), and the hand frame is oriented like the base frame in the anatomical
+  posture (ISB hand frame: x palmar, y proximal, z lateral/thumb side).
+
+Joints (chain order), their zero and positive direction, and the axis in the anatomical
+posture (base frame):
+
+====  ==============================  ===========================================  =======
+ #    name                            positive direction (zero: anatomical pose)   axis
+====  ==============================  ===========================================  =======
+ 1    torso_lateral_flexion           bending to the right                         +x
+ 2    torso_flexion                   bending forward                              -z
+ 3    torso_rotation                  turning the chest to the left                +y
+ 4    shoulder_horizontal_flexion     plane of elevation toward the front          +y
+                                      (0: frontal/abduction plane, 90: sagittal)
+ 5    shoulder_abduction              elevation of the humerus from hanging        -x (*)
+ 6    shoulder_rotation               internal (medial) rotation of the humerus    +y
+ 7    elbow_flexion                   flexion (0: straight)                        +z
+ 8    forearm_pronation               pronation (0: palm forward, supinated)       +y
+ 9    wrist_flexion                   palmar flexion                               +z
+ 10   wrist_deviation                 ulnar deviation                              +x
+====  ==============================  ===========================================  =======
+
+(*) at plane of elevation 0. Shoulder joints 4-6 are the ISB humerus-to-thorax Y-X-Y sequence
+(Wu et al. 2005): ``R = Ry(q4) Rx(-q5) Ry(q6)``; the torso is ``Rx(q1) Rz(-q2) Ry(q3)``; elbow
+``Rz(q7)``, pronation ``Ry(q8)``, wrist ``Rz(q9) Rx(q10)``, each relative to the proximal
+segment's anatomical frame (frames that all coincide with the base frame at ``q = 0``).
+
+Singular postures (inherent to the chain, not mended): at zero elevation (arm hanging) joints 4
+and 6 share the vertical axis (the Y-X-Y gimbal lock); with the elbow straight, joints 6 and 8
+share the arm's long axis. The anatomical posture ``q = 0`` has both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp.joint_ranges import JointRanges, default_ranges
+from rhubm_qp.subject import COM_FRACTIONS, GYRATION_FRACTIONS, Subject
+
+Array = NDArray[np.float64]
+
+JOINT_NAMES: tuple[str, ...] = (
+    "torso_lateral_flexion",
+    "torso_flexion",
+    "torso_rotation",
+    "shoulder_horizontal_flexion",
+    "shoulder_abduction",
+    "shoulder_rotation",
+    "elbow_flexion",
+    "forearm_pronation",
+    "wrist_flexion",
+    "wrist_deviation",
+)
+
+#: Table 3.5 twist angles alpha_{i-1} [deg].
+DH_ALPHA_DEG = np.array([0.0, 90.0, -90.0, 0.0, -90.0, -90.0, -90.0, -90.0, -90.0, -90.0])
+#: theta offsets [deg] making q = 0 the anatomical posture (Table 3.5 prints 90, 90, -90, 0,
+#: -90, 0, 180, 90, 90, 180; see the module docstring).
+DH_OFFSET_DEG = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 90.0, 180.0, 0.0, 90.0, 0.0])
+#: Joint signs: theta_i = offset_i + sign_i q_i.
+DH_SIGN = np.array([1.0, 1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -1.0, 1.0, -1.0])
+#: DH frame 0 in the ISB base frame (columns x0, y0, z0): z0 forward.
+ROTATION_BASE_TO_DH0 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+LANDMARKS = ("shoulder", "elbow", "wrist", "hand")
+#: DH frame index (0..10) whose origin is each joint centre.
+_LANDMARK_FRAME = {"shoulder": 4, "elbow": 6, "wrist": 8}
+
+
+def _rot_x(a: Array) -> Array:
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros((*np.shape(a), 3, 3))
+    out[..., 0, 0] = 1.0
+    out[..., 1, 1], out[..., 1, 2] = c, -s
+    out[..., 2, 1], out[..., 2, 2] = s, c
+    return out
+
+
+class UpperBodyModel:
+    """RHUBM: the 10-joint right-arm chain of a subject.
+
+    Args:
+        subject: The person (lengths and masses).
+        limits: Joint limits: a :class:`~rhubm_qp.joint_ranges.JointRanges`, a pair
+            ``(lower, upper)`` [rad], or None for the dissertation's Table 3.8 averages.
+
+    All kinematic methods take ``q`` of shape (10,) or (N, 10) [rad] and return arrays with a
+    leading N for batches, computed without a Python loop over frames.
+    """
+
+    joint_names: tuple[str, ...] = JOINT_NAMES
+
+    def __init__(
+        self, subject: Subject, limits: JointRanges | tuple[Any, Any] | None = None
+    ) -> None:
+        self.subject = subject
+        if limits is None:
+            limits = default_ranges()
+        elif not isinstance(limits, JointRanges):
+            limits = JointRanges(np.asarray(limits[0], float), np.asarray(limits[1], float))
+        self.ranges: JointRanges = limits
+        lengths = subject.lengths
+        self.a = np.zeros(NUM_JOINTS)
+        self.d = np.zeros(NUM_JOINTS)
+        self.a[3] = lengths["shoulder_offset"]  # A1
+        self.d[3] = lengths["torso_height"]  # D1
+        self.d[5] = lengths["upper_arm"]  # D2
+        self.d[7] = lengths["forearm"]  # D3
+        self.hand_length = lengths["hand"]  # D4
+        self.alpha = np.deg2rad(DH_ALPHA_DEG)
+        self.offset = np.deg2rad(DH_OFFSET_DEG)
+        self.sign = DH_SIGN.copy()
+        self.transform_base_to_dh0 = np.eye(4)
+        self.transform_base_to_dh0[:3, :3] = ROTATION_BASE_TO_DH0
+        # The hand (palm-centre) frame in DH frame 10: base-aligned at q = 0, D4 distally.
+        frames0 = self._dh_frames(np.zeros((1, NUM_JOINTS)))[0]
+        rotation_10 = frames0[10, :3, :3]
+        self.transform_10_to_hand = np.eye(4)
+        self.transform_10_to_hand[:3, :3] = rotation_10.T
+        self.transform_10_to_hand[:3, 3] = rotation_10.T @ np.array([0.0, -self.hand_length, 0.0])
+
+    # ------------------------------------------------------------------ limits
+    @property
+    def lower(self) -> Array:
+        """Lower joint limits [rad], (10,)."""
+        return self.ranges.lower.copy()
+
+    @property
+    def upper(self) -> Array:
+        """Upper joint limits [rad], (10,)."""
+        return self.ranges.upper.copy()
+
+    @property
+    def link_weights(self) -> Array:
+        """Static link weights [kg] per joint (section 6.1.2.1)."""
+        from rhubm_qp.weights import link_weights
+
+        return link_weights(self.subject)
+
+    # -------------------------------------------------------------- kinematics
+    def _dh_frames(self, q: Array) -> Array:
+        """Base-frame poses of DH frames 0..10, shape (N, 11, 4, 4)."""
+        n = q.shape[0]
+        theta = self.offset + self.sign * q  # (N, 10)
+        ct, st = np.cos(theta), np.sin(theta)
+        ca, sa = np.cos(self.alpha), np.sin(self.alpha)
+        # Modified DH: RotX(alpha) TransX(a) RotZ(theta) TransZ(d), written out.
+        link = np.zeros((n, NUM_JOINTS, 4, 4))
+        link[..., 0, 0], link[..., 0, 1], link[..., 0, 3] = ct, -st, self.a
+        link[..., 1, 0] = st * ca
+        link[..., 1, 1] = ct * ca
+        link[..., 1, 2] = -sa
+        link[..., 1, 3] = -sa * self.d
+        link[..., 2, 0] = st * sa
+        link[..., 2, 1] = ct * sa
+        link[..., 2, 2] = ca
+        link[..., 2, 3] = ca * self.d
+        link[..., 3, 3] = 1.0
+        frames = np.empty((n, NUM_JOINTS + 1, 4, 4))
+        frames[:, 0] = self.transform_base_to_dh0
+        for i in range(NUM_JOINTS):  # a loop over joints, not frames
+            frames[:, i + 1] = frames[:, i] @ link[:, i]
+        return frames
+
+    def frames(self, q: Any) -> Array:
+        """Poses of DH frames 0..10 and the hand in the base frame, (N, 12, 4, 4) or (12, 4, 4)."""
+        arr, single = as_configuration(q)
+        frames = self._dh_frames(arr)
+        hand = frames[:, 10] @ self.transform_10_to_hand
+        out = np.concatenate([frames, hand[:, None]], axis=1)
+        return out[0] if single else out
+
+    def hand_pose(self, q: Any) -> Array:
+        """Pose of the hand (palm-centre) frame in the base frame, (4, 4) or (N, 4, 4)."""
+        arr, single = as_configuration(q)
+        hand = self._dh_frames(arr)[:, 10] @ self.transform_10_to_hand
+        return hand[0] if single else hand
+
+    def landmarks(self, q: Any) -> dict[str, Array]:
+        """Joint centres in the base frame [m]: ``shoulder``, ``elbow``, ``wrist``, ``hand``.
+
+        Each value is (3,) or (N, 3). ``hand`` is the palm centre.
+        """
+        arr, single = as_configuration(q)
+        frames = self._dh_frames(arr)
+        points = {name: frames[:, k, :3, 3] for name, k in _LANDMARK_FRAME.items()}
+        points["hand"] = (frames[:, 10] @ self.transform_10_to_hand)[:, :3, 3]
+        return {k: (v[0] if single else v) for k, v in points.items()}
+
+    def segment_rotations(self, q: Any) -> dict[str, Array]:
+        """Anatomical segment orientations in the base frame, (3, 3) or (N, 3, 3).
+
+        Keys ``torso``, ``humerus``, ``ulna``, ``forearm`` (radius), ``hand``; each frame
+        coincides with the base frame at ``q = 0`` (ISB axes: x forward, y up/proximal, z right).
+        """
+        arr, single = as_configuration(q)
+        frames = self._dh_frames(arr)
+        neutral = self._dh_frames(np.zeros((1, NUM_JOINTS)))[0]
+        out = {}
+        for name, k in (("torso", 3), ("humerus", 6), ("ulna", 7), ("forearm", 8), ("hand", 10)):
+            rot = frames[:, k, :3, :3] @ neutral[k, :3, :3].T
+            out[name] = rot[0] if single else rot
+        return out
+
+    def jacobian(self, q: Any) -> Array:
+        """Geometric Jacobian of the hand frame in the base frame, (6, 10) or (N, 6, 10).
+
+        Rows 0-2 map joint rates to the palm centre's linear velocity [m/s per rad/s], rows 3-5 to
+        the hand's angular velocity, both in base-frame coordinates.
+        """
+        arr, single = as_configuration(q)
+        jac = self._jacobian(arr)
+        return jac[0] if single else jac
+
+    def _jacobian(self, arr: Array) -> Array:
+        frames = self._dh_frames(arr)
+        hand = (frames[:, 10] @ self.transform_10_to_hand)[:, :3, 3]
+        axes = frames[:, 1:, :3, 2] * self.sign[None, :, None]  # (N, 10, 3)
+        origins = frames[:, 1:, :3, 3]
+        linear = np.cross(axes, hand[:, None, :] - origins)
+        return np.concatenate([linear, axes], axis=2).transpose(0, 2, 1)
+
+    def joint_axes(self, q: Any) -> tuple[Array, Array]:
+        """Joint axes (unit, positive direction) and points on them, each (N, 10, 3) or (10, 3)."""
+        arr, single = as_configuration(q)
+        frames = self._dh_frames(arr)
+        axes = frames[:, 1:, :3, 2] * self.sign[None, :, None]
+        origins = frames[:, 1:, :3, 3]
+        return (axes[0], origins[0]) if single else (axes, origins)
+
+    # ------------------------------------------------------------------ limits
+    def within_limits(self, q: Any, tol: float = 0.0) -> NDArray[np.bool_]:
+        """True where every joint lies in ``[lower - tol, upper + tol]``; (N,) or scalar."""
+        arr, single = as_configuration(q)
+        ok = np.all((arr >= self.lower - tol) & (arr <= self.upper + tol), axis=1)
+        return ok[0] if single else ok
+
+    def check_start(self, q0: Any) -> list[str]:
+        """Names of joints of ``q0`` outside the limits, with their values, as messages."""
+        arr, _ = as_configuration(q0, "q0")
+        return self.ranges.violations(arr[0], self.joint_names)
+
+    # -------------------------------------------------------------------- MJCF
+    def mjcf(self, name: str = "rhubm", payload_mass: float = 0.0) -> str:
+        """An MJCF model of the same chain, loadable by ``mujoco.MjModel.from_xml_string``.
+
+        One hinge per joint in :attr:`joint_names` order (``qpos = q``), ranges = limits, a
+        ``hand`` site at the palm centre, segment masses (Table 3.4) at Winter's centres of
+        mass with inertias from his radii of gyration, gravity along -y (the base frame's up is
+        +y). ``payload_mass`` [kg] adds a point mass at the palm centre.
+        """
+        from rhubm_qp._mjcf import build_mjcf
+
+        return build_mjcf(self, name=name, payload_mass=payload_mass)
+
+    def segment_inertials(self) -> Sequence[tuple[int, float, Array, Array]]:
+        """(DH body index, mass [kg], COM in that body frame [m], diag inertia [kg m^2])."""
+        masses = self.subject.segment_masses
+        neutral = self._dh_frames(np.zeros((1, NUM_JOINTS)))[0]
+        out = []
+        lengths = self.subject.lengths
+        specs = (
+            ("torso", 3, np.array([0.0, COM_FRACTIONS["torso"] * lengths["torso_height"], 0.0]),
+             lengths["torso_height"]),
+            ("upper_arm", 6,
+             np.array([0.0, (1.0 - COM_FRACTIONS["upper_arm"]) * lengths["upper_arm"], 0.0]),
+             lengths["upper_arm"]),
+            ("forearm", 8,
+             np.array([0.0, (1.0 - COM_FRACTIONS["forearm"]) * lengths["forearm"], 0.0]),
+             lengths["forearm"]),
+            ("hand", 10, np.array([0.0, -lengths["hand"], 0.0]), lengths["hand"]),
+        )
+        for seg, body, com_anat, length in specs:
+            # Centre of mass: given in the segment's anatomical frame relative to the body origin
+            # (torso: lumbar base; upper arm: elbow; forearm: wrist; hand: wrist).
+            rot = neutral[body, :3, :3]  # anatomical (= base at q=0) -> DH body frame
+            com = rot.T @ com_anat
+            radius = GYRATION_FRACTIONS[seg] * length
+            transverse = masses[seg] * radius**2
+            axial_anat = np.array([transverse, 0.25 * transverse, transverse])
+            # inertia diagonal in the anatomical frame; rotate to the body frame (axis-aligned)
+            inertia_body = np.abs(rot.T) @ axial_anat
+            out.append((body, masses[seg], com, inertia_body))
+        return out
+
+    def __repr__(self) -> str:
+        s = self.subject
+        return (
+            f"UpperBodyModel(subject={s.name or 'unnamed'}, height={s.height:.3f} m, "
+            f"mass={s.mass:.1f} kg)"
+        )
