@@ -195,7 +195,13 @@ def from_opensim(angles: Any, reference: Any = None) -> Array:
 
 
 def to_opensim_array(q: Any) -> Array:
-    """The model's q [rad] to Rajagopal coordinates [rad] in :data:`OPENSIM_NAMES` order."""
+    """The model's q [rad] to Rajagopal coordinates [rad] in :data:`OPENSIM_NAMES` order.
+
+    Z-X-Y angles are returned on their principal branch: the middle angles (``lumbar_bending``,
+    ``arm_add_r``) in [-pi/2, pi/2], the others in (-pi, pi]. An arm abducted past 90 deg thus
+    comes back as the equivalent flexion/adduction/rotation triple of the same humerus
+    orientation (Z-X-Y's own singularity is at ``arm_add_r = +-90 deg``).
+    """
     arr, single = as_configuration(q)
     e, b, r = _zxy_angles(torso_rotation_matrix(arr))
     f, a, rot = _zxy_angles(humerus_rotation_matrix(arr))
