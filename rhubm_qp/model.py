@@ -132,6 +132,20 @@ class UpperBodyModel:
         self.alpha = np.deg2rad(DH_ALPHA_DEG)
         self.offset = np.deg2rad(DH_OFFSET_DEG)
         self.sign = DH_SIGN.copy()
+        self._link_fixed = np.zeros((NUM_JOINTS, 4, 4))  # RotX(alpha_{i-1}) TransX(a_{i-1})
+        for i in range(NUM_JOINTS):
+            self._link_fixed[i, :3, :3] = _rot_x(self.alpha[i])
+            self._link_fixed[i, 0, 3] = self.a[i]
+            self._link_fixed[i, 3, 3] = 1.0
+        self._cos_alpha, self._sin_alpha = np.cos(self.alpha), np.sin(self.alpha)
+        # constant entries of RotX(alpha) TransX(a) RotZ(theta) TransZ(d)
+        self._link_template = np.zeros((NUM_JOINTS, 4, 4))
+        self._link_template[:, 0, 3] = self.a
+        self._link_template[:, 1, 2] = -self._sin_alpha
+        self._link_template[:, 1, 3] = -self._sin_alpha * self.d
+        self._link_template[:, 2, 2] = self._cos_alpha
+        self._link_template[:, 2, 3] = self._cos_alpha * self.d
+        self._link_template[:, 3, 3] = 1.0
         self.transform_base_to_dh0 = np.eye(4)
         self.transform_base_to_dh0[:3, :3] = ROTATION_BASE_TO_DH0
         # The hand (palm-centre) frame in DH frame 10: base-aligned at q = 0, D4 distally.
@@ -161,27 +175,49 @@ class UpperBodyModel:
 
     # -------------------------------------------------------------- kinematics
     def _dh_frames(self, q: Array) -> Array:
-        """Base-frame poses of DH frames 0..10, shape (N, 11, 4, 4)."""
+        """Base-frame poses of DH frames 0..10, shape (N, 11, 4, 4).
+
+        Each link is ``RotX(alpha) TransX(a)`` (constant, a batched product with a 4x4) followed
+        by ``RotZ(theta) TransZ(d)``, applied as a rotation of columns 0-1 and a shift along
+        column 2: cheaper than building and multiplying N x 10 full 4x4 matrices.
+        """
         n = q.shape[0]
+        if n < 16:
+            return self._dh_frames_small(q)
         theta = self.offset + self.sign * q  # (N, 10)
-        ct, st = np.cos(theta), np.sin(theta)
-        ca, sa = np.cos(self.alpha), np.sin(self.alpha)
-        # Modified DH: RotX(alpha) TransX(a) RotZ(theta) TransZ(d), written out.
-        link = np.zeros((n, NUM_JOINTS, 4, 4))
-        link[..., 0, 0], link[..., 0, 1], link[..., 0, 3] = ct, -st, self.a
-        link[..., 1, 0] = st * ca
-        link[..., 1, 1] = ct * ca
-        link[..., 1, 2] = -sa
-        link[..., 1, 3] = -sa * self.d
-        link[..., 2, 0] = st * sa
-        link[..., 2, 1] = ct * sa
-        link[..., 2, 2] = ca
-        link[..., 2, 3] = ca * self.d
-        link[..., 3, 3] = 1.0
+        cos_t, sin_t = np.cos(theta), np.sin(theta)
         frames = np.empty((n, NUM_JOINTS + 1, 4, 4))
         frames[:, 0] = self.transform_base_to_dh0
+        current = frames[:, 0]
         for i in range(NUM_JOINTS):  # a loop over joints, not frames
-            frames[:, i + 1] = frames[:, i] @ link[:, i]
+            fixed = current @ self._link_fixed[i]
+            c, s = cos_t[:, i, None], sin_t[:, i, None]
+            out = frames[:, i + 1]
+            out[:, :, 0] = fixed[:, :, 0] * c + fixed[:, :, 1] * s
+            out[:, :, 1] = fixed[:, :, 1] * c - fixed[:, :, 0] * s
+            out[:, :, 2] = fixed[:, :, 2]
+            out[:, :, 3] = fixed[:, :, 3] + self.d[i] * fixed[:, :, 2]
+            current = out
+        return frames
+
+    def _dh_frames_small(self, q: Array) -> Array:
+        """The same as :meth:`_dh_frames` for a few configurations (the tracking hot path):
+        all ten link matrices built at once, then ten small products."""
+        n = q.shape[0]
+        theta = self.offset + self.sign * q
+        link = np.empty((n, NUM_JOINTS, 4, 4))
+        link[:] = self._link_template
+        ct, st = np.cos(theta), np.sin(theta)
+        link[..., 0, 0] = ct
+        link[..., 0, 1] = -st
+        link[..., 1, 0] = st * self._cos_alpha
+        link[..., 1, 1] = ct * self._cos_alpha
+        link[..., 2, 0] = st * self._sin_alpha
+        link[..., 2, 1] = ct * self._sin_alpha
+        frames = np.empty((n, NUM_JOINTS + 1, 4, 4))
+        frames[:, 0] = self.transform_base_to_dh0
+        for i in range(NUM_JOINTS):
+            np.matmul(frames[:, i], link[:, i], out=frames[:, i + 1])
         return frames
 
     def frames(self, q: Any) -> Array:
@@ -234,13 +270,23 @@ class UpperBodyModel:
         jac = self._jacobian(arr)
         return jac[0] if single else jac
 
-    def _jacobian(self, arr: Array) -> Array:
-        frames = self._dh_frames(arr)
-        hand = (frames[:, 10] @ self.transform_10_to_hand)[:, :3, 3]
+    def _jacobian(self, arr: Array, frames: Array | None = None) -> Array:
+        if frames is None:
+            frames = self._dh_frames(arr)
+        f10 = frames[:, 10]
+        hand = f10[:, :3, :3] @ self.transform_10_to_hand[:3, 3] + f10[:, :3, 3]  # (N, 3)
         axes = frames[:, 1:, :3, 2] * self.sign[None, :, None]  # (N, 10, 3)
-        origins = frames[:, 1:, :3, 3]
-        linear = np.cross(axes, hand[:, None, :] - origins)
-        return np.concatenate([linear, axes], axis=2).transpose(0, 2, 1)
+        r = hand[:, None, :] - frames[:, 1:, :3, 3]
+        jac = np.empty((arr.shape[0], 6, NUM_JOINTS))
+        ax, ay, az = axes[..., 0], axes[..., 1], axes[..., 2]
+        rx, ry, rz = r[..., 0], r[..., 1], r[..., 2]
+        jac[:, 0] = ay * rz - az * ry
+        jac[:, 1] = az * rx - ax * rz
+        jac[:, 2] = ax * ry - ay * rx
+        jac[:, 3] = ax
+        jac[:, 4] = ay
+        jac[:, 5] = az
+        return jac
 
     def joint_axes(self, q: Any) -> tuple[Array, Array]:
         """Joint axes (unit, positive direction) and points on them, each (N, 10, 3) or (10, 3)."""
