@@ -1,0 +1,429 @@
+"""Drive an IK step method along a hand trajectory (dissertation sections 3.5 and 6.1.1).
+
+For each trajectory point k the tracker iterates (eq. 6.4 / 6.10)::
+
+    q <- q + step(e),    e = [p_k - p(q); log(R_k R(q)^T)]   (base frame, [m; rad])
+
+from the previous point's result until the pose is within ``tol_mm`` and ``tol_deg`` (the
+dissertation's 1 mm / 1 deg) or ``max_iter`` steps were taken. A large error is subdivided as in
+section 3.5 (eq. 3.8, ``omega = phi / n K``): each iteration commands ``e / n`` with
+``n = ceil(max(|e_p| / MAX_STEP_POSITION_M, |e_r| / MAX_STEP_ANGLE_RAD))``, so no single step
+is asked for more than 10 mm or 5 deg and a big jump takes several steps. A point that does not
+converge is flagged and the next point starts from where it stopped.
+
+The loop is the hot path of every evaluation (about 600 000 steps): one forward-kinematics and
+Jacobian evaluation per iteration (a single-posture version of the model's, no validation), the
+rotation log in plain floats, and a 6 x 6 symmetric eigen-solve in the closed-form methods.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp.exceptions import RhubmError, TrackingError
+from rhubm_qp.methods import get_method
+from rhubm_qp.phases import Schedule, load_schedule
+from rhubm_qp.rotations import _pose_error_single, pose_error
+from rhubm_qp.steps import StepState
+
+Array = NDArray[np.float64]
+
+__all__ = ["MAX_STEP_ANGLE_RAD", "MAX_STEP_POSITION_M", "TrackResult", "track"]
+
+#: Largest position error one iteration is asked to remove [m] (section 3.5 subdivision).
+MAX_STEP_POSITION_M = 0.010
+#: Largest rotation one iteration is asked to remove [rad] (5 deg).
+MAX_STEP_ANGLE_RAD = math.radians(5.0)
+#: Tolerance on |R^T R - I| and on the bottom row of the hand poses.
+ORTHONORMAL_TOL = 1e-6
+#: Step statuses that are not a fallback.
+_PLAIN = frozenset({"ok", "damped"})
+
+
+@dataclass(frozen=True, eq=False)
+class TrackResult:
+    """The joint trajectory that tracks a hand trajectory of N points.
+
+    Attributes:
+        q: Joint angles at each point [rad], (N, 10).
+        converged: Within both tolerances at exit, (N,).
+        position_error: Remaining palm-centre error at exit [m], (N,).
+        angle_error: Remaining hand rotation error at exit [rad], (N,).
+        iterations: Steps taken at each point, (N,) int (0: the point was already met).
+        weights: Weight components (link, joint_limit, gradient) of the last step taken at or
+            before each point, (N, 3, 10); NaN for methods without weights and before the
+            first step.
+        flags: Points to look at: not converged, a failed step, or a fallback step, (N,).
+        damped: Some step at the point used damping (near-singular Jacobian), (N,).
+        outside_limits: The posture at exit is outside the model's joint limits, (N,).
+        status: Per point: ``"ok"``, ``"damped"``, ``"not_converged"``, a method's fallback
+            status (``"qp_failed_fallback"``, ...) or ``"step_failed: <reason>"``.
+        phase: Phase name per point (None without a schedule).
+        criterion: Dominant criterion per point (None without a schedule or in a "none" phase).
+        method: The method's name.
+        schedule: The schedule's name, or None.
+        start_violations: Joints of ``q0`` outside the limits (messages), empty if none.
+        messages: A human-readable summary (start violations, counts of flagged points).
+    """
+
+    q: Array
+    converged: NDArray[np.bool_]
+    position_error: Array
+    angle_error: Array
+    iterations: NDArray[np.int64]
+    weights: Array
+    flags: NDArray[np.bool_]
+    damped: NDArray[np.bool_]
+    outside_limits: NDArray[np.bool_]
+    status: tuple[str, ...]
+    phase: tuple[str | None, ...]
+    criterion: tuple[str | None, ...]
+    method: str
+    schedule: str | None
+    start_violations: tuple[str, ...]
+    messages: tuple[str, ...]
+
+    @property
+    def n_frames(self) -> int:
+        """Number of trajectory points."""
+        return int(self.q.shape[0])
+
+    @property
+    def all_converged(self) -> bool:
+        """True if every point met both tolerances."""
+        return bool(np.all(self.converged))
+
+
+class _Kinematics:
+    """Hand pose and Jacobian of one posture: the model's chain without batching or checks.
+
+    Same modified-DH product and Jacobian as ``UpperBodyModel._dh_frames`` / ``_jacobian``
+    (tests compare them), with every buffer preallocated: about 20 us instead of 85 us.
+    """
+
+    def __init__(self, model: Any) -> None:
+        self.offset = np.asarray(model.offset, dtype=float).copy()
+        self.sign = np.asarray(model.sign, dtype=float).copy()
+        alpha = np.asarray(model.alpha, dtype=float)
+        self.ca, self.sa = np.cos(alpha), np.sin(alpha)
+        link = np.zeros((NUM_JOINTS, 4, 4))
+        link[:, 0, 3] = model.a
+        link[:, 1, 2] = -self.sa
+        link[:, 1, 3] = -self.sa * model.d
+        link[:, 2, 2] = self.ca
+        link[:, 2, 3] = self.ca * model.d
+        link[:, 3, 3] = 1.0
+        self.link = link
+        self.links = [link[i] for i in range(NUM_JOINTS)]
+        self.frames = np.empty((NUM_JOINTS + 1, 4, 4))
+        self.frames[0] = model.transform_base_to_dh0
+        self.frame_views = [self.frames[i] for i in range(NUM_JOINTS + 1)]
+        self.tool = np.asarray(model.transform_10_to_hand, dtype=float).copy()
+        self.theta = np.empty(NUM_JOINTS)
+        self.cos = np.empty(NUM_JOINTS)
+        self.sin = np.empty(NUM_JOINTS)
+        self.lever = np.empty((NUM_JOINTS, 3))
+        self.tmp = np.empty(NUM_JOINTS)
+        axes = self.frames[1:, :3, 2]  # views: z axes and origins of DH frames 1..10
+        self.zx, self.zy, self.zz = axes[:, 0], axes[:, 1], axes[:, 2]
+        self.axes = axes
+        self.origins = self.frames[1:, :3, 3]
+
+    def __call__(self, q: Array) -> tuple[Array, Array]:
+        """(hand pose (4, 4), Jacobian (6, 10)), both new arrays."""
+        th = np.multiply(self.sign, q, out=self.theta)
+        th += self.offset
+        ct = np.cos(th, out=self.cos)
+        st = np.sin(th, out=self.sin)
+        link = self.link
+        link[:, 0, 0] = ct
+        np.negative(st, out=link[:, 0, 1])
+        np.multiply(st, self.ca, out=link[:, 1, 0])
+        np.multiply(ct, self.ca, out=link[:, 1, 1])
+        np.multiply(st, self.sa, out=link[:, 2, 0])
+        np.multiply(ct, self.sa, out=link[:, 2, 1])
+        f, lk = self.frame_views, self.links
+        for i in range(NUM_JOINTS):  # a loop over joints: the chain product
+            np.dot(f[i], lk[i], out=f[i + 1])
+        hand = f[NUM_JOINTS] @ self.tool
+        r = np.subtract(hand[:3, 3], self.origins, out=self.lever)
+        rx, ry, rz = r[:, 0], r[:, 1], r[:, 2]
+        zx, zy, zz, t = self.zx, self.zy, self.zz, self.tmp
+        jac = np.empty((6, NUM_JOINTS))
+        np.multiply(zy, rz, out=jac[0])
+        jac[0] -= np.multiply(zz, ry, out=t)
+        np.multiply(zz, rx, out=jac[1])
+        jac[1] -= np.multiply(zx, rz, out=t)
+        np.multiply(zx, ry, out=jac[2])
+        jac[2] -= np.multiply(zy, rx, out=t)
+        jac[3:] = self.axes.T
+        jac *= self.sign
+        return hand, jac
+
+
+def _check_hand(hand: Any) -> Array:
+    try:
+        arr = np.asarray(hand, dtype=float)
+    except (TypeError, ValueError):
+        raise TrackingError(f"hand: expected numbers, got {type(hand).__name__}") from None
+    if arr.ndim != 3 or arr.shape[1:] != (4, 4) or arr.shape[0] < 1:
+        raise TrackingError(f"hand: expected poses of shape (N, 4, 4), N >= 1; got {arr.shape}")
+    finite = np.all(np.isfinite(arr), axis=(1, 2))
+    if not np.all(finite):
+        bad = np.nonzero(~finite)[0]
+        raise TrackingError(
+            f"hand: non-finite values in {bad.size} pose(s), first at frame {int(bad[0])}"
+        )
+    rot = arr[:, :3, :3]
+    gram = np.swapaxes(rot, 1, 2) @ rot - np.eye(3)
+    deviation = np.max(np.abs(gram), axis=(1, 2))
+    bottom = np.max(np.abs(arr[:, 3] - np.array([0.0, 0.0, 0.0, 1.0])), axis=1)
+    det = np.linalg.det(rot)
+    bad = np.nonzero((deviation > ORTHONORMAL_TOL) | (bottom > ORTHONORMAL_TOL) | (det <= 0))[0]
+    if bad.size:
+        k = int(bad[0])
+        raise TrackingError(
+            f"hand: pose {k} is not a rigid transform (|R^T R - I| = {deviation[k]:.2e}, "
+            f"det R = {det[k]:.4f}, bottom row {arr[k, 3].tolist()}; expected an orthonormal "
+            f"rotation with det +1 and bottom row [0, 0, 0, 1]); {bad.size} bad pose(s)"
+        )
+    return arr
+
+
+def _check_positive(value: Any, name: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise TrackingError(f"{name}: expected a number, got {value!r}") from None
+    if not (math.isfinite(number) and number > 0.0):
+        raise TrackingError(f"{name}: expected a finite value > 0, got {value!r}")
+    return number
+
+
+def _context_factory(schedule: Schedule | None, hand: Array) -> Any:
+    """Per-frame criterion contexts: the reference trajectory's twist and the payload."""
+    from rhubm_qp.criteria import CriterionContext
+
+    n = hand.shape[0]
+    if n > 1:
+        twist = pose_error(hand[:-1], hand[1:]).error6  # motion from point k-1 to k
+        directions = np.concatenate([twist[:1], twist], axis=0)  # point 0: toward point 1
+    else:
+        directions = np.zeros((1, 6))
+    payload = schedule.payload_kg if schedule is not None else 0.0
+
+    def context(k: int) -> Any:
+        return CriterionContext(direction=directions[k], payload=payload)
+
+    return context
+
+
+def track(
+    model: Any,
+    hand: Any,
+    q0: Any,
+    method: Any = "ln",
+    schedule: str | Schedule | None = None,
+    tol_mm: float = 1.0,
+    tol_deg: float = 1.0,
+    max_iter: int = 50,
+    solver: str | None = None,
+    **method_options: Any,
+) -> TrackResult:
+    """Track hand poses with an IK step method, point by point (module docstring).
+
+    Args:
+        model: The :class:`~rhubm_qp.model.UpperBodyModel`.
+        hand: Target hand (palm-centre) poses in the base frame, (N, 4, 4) [m].
+        q0: Start posture [rad], (10,). Outside the limits is allowed and reported
+            (``start_violations``).
+        method: A name of :data:`rhubm_qp.methods.METHOD_NAMES` or a method object.
+        schedule: A phase schedule (name, path or :class:`~rhubm_qp.phases.Schedule`): the
+            dominant criterion per point for the gradient weights, and the payload.
+        tol_mm: Position tolerance [mm] (1 mm in the dissertation).
+        tol_deg: Orientation tolerance [deg] (1 deg in the dissertation).
+        max_iter: Most steps per trajectory point (>= 0).
+        solver: QP solver name (QP methods only).
+        **method_options: Passed to the method's constructor (e.g. ``A``, ``B``, ``k``).
+
+    Returns:
+        A :class:`TrackResult`. Points that do not converge are flagged, never raised.
+
+    Raises:
+        TrackingError: Bad ``hand`` (shape, non-finite, not rigid; the message names the
+            frame), bad ``q0``, bad tolerances or an unknown method.
+        ScheduleError: A schedule that cannot be read.
+    """
+    poses = _check_hand(hand)
+    try:
+        start, single = as_configuration(q0, "q0")
+    except RhubmError as exc:
+        raise TrackingError(str(exc)) from None
+    if not single:
+        raise TrackingError(f"q0: expected one posture of shape (10,), got {np.shape(q0)}")
+    tol_p = _check_positive(tol_mm, "tol_mm") / 1000.0
+    tol_r = math.radians(_check_positive(tol_deg, "tol_deg"))
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 0:
+        raise TrackingError(f"max_iter: expected an integer >= 0, got {max_iter!r}")
+    stepper = get_method(method, solver=solver, **method_options)
+    sched = None if schedule is None else load_schedule(schedule)
+
+    n = poses.shape[0]
+    if sched is not None:
+        from rhubm_qp.criteria import get_criterion
+
+        table = sched.phase_at(n)
+        phase_names: tuple[str | None, ...] = table.names
+        criterion_names: tuple[str | None, ...] = table.criteria
+        criteria = {c: get_criterion(c) for c in set(criterion_names) if c is not None}
+    else:
+        phase_names = criterion_names = (None,) * n
+        criteria = {}
+    needs_context = bool(criteria) and getattr(stepper, "uses_criterion", True)
+    context_at = _context_factory(sched, poses) if needs_context else None
+
+    kinematics = _Kinematics(model)
+    q_out = np.empty((n, NUM_JOINTS))
+    pos_out = np.empty(n)
+    ang_out = np.empty(n)
+    iters_out = np.zeros(n, dtype=np.int64)
+    converged = np.zeros(n, dtype=bool)
+    damped = np.zeros(n, dtype=bool)
+    fallback = np.zeros(n, dtype=bool)
+    weights_out = np.full((n, 3, NUM_JOINTS), np.nan)
+    status: list[str] = []
+    error = np.empty(6)
+    state = StepState(q_prev=None)
+    q = start[0].copy()
+    last_weights: Any = None
+    recorded: Any = None
+    weight_row = np.full((3, NUM_JOINTS), np.nan)
+
+    for k in range(n):
+        target = poses[k]
+        name = criterion_names[k]
+        state.phase = phase_names[k]
+        state.criterion = criteria.get(name) if name is not None else None
+        state.context = context_at(k) if (context_at is not None and name is not None) else None
+        frame_status = ""
+        it = 0
+        while True:
+            pose, jac = kinematics(q)
+            pos, ang = _pose_error_single(pose, target, error)
+            if pos <= tol_p and ang <= tol_r:
+                converged[k] = True
+                break
+            if it == max_iter:
+                break
+            sub = max(pos / MAX_STEP_POSITION_M, ang / MAX_STEP_ANGLE_RAD)
+            command = error / math.ceil(sub) if sub > 1.0 else error
+            state.jacobian = jac
+            try:
+                result = stepper.step(model, q, command, state)
+            except RhubmError as exc:
+                frame_status = f"step_failed: {exc}"
+                break
+            dq = result.dq
+            if not math.isfinite(float(dq.sum())):
+                frame_status = "step_failed: the method returned a non-finite step"
+                break
+            state.q_prev = q
+            q = q + dq
+            it += 1
+            if result.damped:
+                damped[k] = True
+            if result.status not in _PLAIN:
+                fallback[k] = True
+                frame_status = result.status
+            last_weights = result.weights
+        q_out[k] = q
+        pos_out[k] = pos
+        ang_out[k] = ang
+        iters_out[k] = it
+        if last_weights is not recorded:  # the weights in force changed: convert once
+            recorded = last_weights
+            weight_row = _weight_rows(last_weights)
+        weights_out[k] = weight_row
+        if frame_status:
+            status.append(frame_status)
+        elif not converged[k]:
+            status.append("not_converged")
+        else:
+            status.append("damped" if damped[k] else "ok")
+
+    failed = np.array([s.startswith("step_failed") for s in status], dtype=bool)
+    flags = ~converged | fallback | failed
+    # Not model.within_limits: an unconstrained method may wind a joint past 4 pi, which the
+    # model's input check would take for degrees.
+    outside = np.any((q_out < model.lower) | (q_out > model.upper), axis=1)
+    violations = tuple(model.check_start(start[0]))
+    messages = _summary(violations, flags, converged, damped, outside, fallback, failed, n)
+    return TrackResult(
+        q=q_out,
+        converged=converged,
+        position_error=pos_out,
+        angle_error=ang_out,
+        iterations=iters_out,
+        weights=weights_out,
+        flags=flags,
+        damped=damped,
+        outside_limits=outside,
+        status=tuple(status),
+        phase=phase_names,
+        criterion=criterion_names,
+        method=str(getattr(stepper, "name", type(stepper).__name__)),
+        schedule=None if sched is None else sched.name,
+        start_violations=violations,
+        messages=messages,
+    )
+
+
+def _weight_rows(components: Any) -> Array:
+    """(3, 10) rows link, joint_limit, gradient of a WeightComponents.
+
+    NaN for a part that does not enter ``W``: all three for None (LN), the joint-limit part if
+    ``A = 0``, the gradient part if ``B = 0`` (plain WLN has both zero).
+    """
+    rows = np.full((3, NUM_JOINTS), np.nan)
+    if components is not None:
+        rows[0] = components.link
+        if components.A != 0.0:
+            rows[1] = components.joint_limit
+        if components.B != 0.0:
+            rows[2] = components.gradient
+    return rows
+
+
+def _summary(
+    violations: tuple[str, ...],
+    flags: NDArray[np.bool_],
+    converged: NDArray[np.bool_],
+    damped: NDArray[np.bool_],
+    outside: NDArray[np.bool_],
+    fallback: NDArray[np.bool_],
+    failed: NDArray[np.bool_],
+    n: int,
+) -> tuple[str, ...]:
+    out = []
+    if violations:
+        out.append("q0 outside the joint limits: " + "; ".join(violations))
+    for mask, what in (
+        (~converged, "did not converge"),
+        (failed, "had a failed step"),
+        (fallback, "used a fallback step"),
+        (damped, "used damping"),
+        (outside, "end outside the joint limits"),
+    ):
+        count = int(np.count_nonzero(mask))
+        if count:
+            first = int(np.argmax(mask))
+            out.append(f"{count} of {n} points {what} (first: point {first})")
+    if not np.any(flags):
+        out.append(f"all {n} points converged")
+    return tuple(out)
