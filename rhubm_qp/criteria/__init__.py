@@ -1,0 +1,71 @@
+"""Performance criteria of human arm motion (dissertation sections 2.3 and 6.1.2.3).
+
+=====  ==================================================  ==========  =====================
+name   criterion                                           goal        module
+=====  ==================================================  ==========  =====================
+LM     linear manipulability, sqrt(det(Jv Jv^T))           maximise    ``manipulability``
+AM     angular manipulability, sqrt(det(Jw Jw^T))          maximise    ``manipulability``
+LVR    linear velocity ratio along the motion              maximise    ``velocity_ratio``
+AVR    angular velocity ratio along the motion             maximise    ``velocity_ratio``
+LMA    linear mechanical advantage along the motion        maximise    ``mechanical_advantage``
+AMA    angular mechanical advantage along the motion       maximise    ``mechanical_advantage``
+GL     norm of the gravity and payload torques             minimise    ``gravity_load``
+=====  ==================================================  ==========  =====================
+
+Every criterion has an analytic gradient (from the kinematic Hessian) and the central-difference
+one of eq. 6.19 (:meth:`Criterion.numeric_gradient`). To add a criterion: subclass
+:class:`Criterion` in a new module and add its instance to :data:`CRITERIA` below.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import MappingProxyType
+
+from rhubm_qp.criteria.context import PAYLOADS, CriterionContext
+from rhubm_qp.criteria.criterion import Criterion
+from rhubm_qp.criteria.gravity_load import GL, GravityLoad, gravity_torques
+from rhubm_qp.criteria.manipulability import AM, LM, Manipulability
+from rhubm_qp.criteria.mechanical_advantage import AMA, LMA, MechanicalAdvantage
+from rhubm_qp.criteria.velocity_ratio import AVR, LVR, VelocityRatio
+from rhubm_qp.exceptions import CriterionError
+
+#: The criteria by name.
+CRITERIA: Mapping[str, Criterion] = MappingProxyType(
+    {c.name: c for c in (LM, AM, LVR, AVR, LMA, AMA, GL)}
+)
+
+
+def get_criterion(name: str | Criterion) -> Criterion:
+    """The criterion called ``name`` (case-insensitive); a :class:`Criterion` passes through.
+
+    Raises:
+        CriterionError: Unknown name; the message lists the valid ones.
+    """
+    if isinstance(name, Criterion):
+        return name
+    key = str(name).strip().upper()
+    if key not in CRITERIA:
+        raise CriterionError(f"unknown criterion {name!r}; expected one of: {', '.join(CRITERIA)}")
+    return CRITERIA[key]
+
+
+__all__ = [
+    "AM",
+    "AMA",
+    "AVR",
+    "CRITERIA",
+    "GL",
+    "LM",
+    "LMA",
+    "LVR",
+    "PAYLOADS",
+    "Criterion",
+    "CriterionContext",
+    "GravityLoad",
+    "Manipulability",
+    "MechanicalAdvantage",
+    "VelocityRatio",
+    "get_criterion",
+    "gravity_torques",
+]

@@ -1,0 +1,139 @@
+"""The base class of the performance criteria (dissertation section 2.3).
+
+A criterion is a scalar function ``f(q)`` of the posture, to be maximised or minimised, with its
+gradient ``df/dq`` [unit of f per rad]. To add one, subclass :class:`Criterion` in its own
+module and write :meth:`Criterion.evaluate` for a batch of postures; the gradient then comes
+from central differences (eq. 6.19) until you also write :meth:`Criterion.evaluate_gradient`::
+
+    class HandHeight(Criterion):
+        name = "HH"
+        maximize = True
+
+        def evaluate(self, model, q, context):
+            frames = model._dh_frames(q)  # q is already a float (N, 10) array
+            return (frames[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp.criteria.context import CriterionContext
+from rhubm_qp.exceptions import CriterionError
+
+if TYPE_CHECKING:
+    from rhubm_qp.model import UpperBodyModel
+
+Array = NDArray[np.float64]
+
+#: Default step of the central differences [rad].
+DEFAULT_STEP = 1e-6
+#: Postures per evaluation of the stacked central differences (bounds the memory).
+_CHUNK = 1024
+#: The 2 x 10 perturbations +h e_i, then -h e_i.
+_SIGNS = np.concatenate([np.eye(NUM_JOINTS), -np.eye(NUM_JOINTS)])
+
+
+class Criterion(ABC):
+    """A performance criterion ``f(q)``.
+
+    Attributes:
+        name: Short name (``"LM"``, ``"AVR"``, ...), the key in :data:`rhubm_qp.criteria.CRITERIA`.
+        maximize: True if humans are taken to maximise it (manipulability, velocity ratio,
+            mechanical advantage), False if to minimise it (gravity load).
+
+    The public methods take ``q`` [rad] of shape (10,) or (N, 10), validate it once and return
+    a float / (10,) for one posture, (N,) / (N, 10) for a batch.
+    """
+
+    name: str = ""
+    maximize: bool = True
+
+    # ------------------------------------------------------------ to implement
+    @abstractmethod
+    def evaluate(self, model: UpperBodyModel, q: Array, context: CriterionContext | None) -> Array:
+        """Values (N,) for postures ``q`` (N, 10) (a float array, already validated)."""
+
+    def evaluate_gradient(
+        self, model: UpperBodyModel, q: Array, context: CriterionContext | None
+    ) -> Array:
+        """Gradients (N, 10) for postures ``q`` (N, 10); central differences unless overridden."""
+        return self.evaluate_numeric_gradient(model, q, context, DEFAULT_STEP)
+
+    # ----------------------------------------------------------------- public
+    def value(self, model: UpperBodyModel, q: Any, context: CriterionContext | None = None) -> Any:
+        """The criterion at ``q``: a float for (10,), an (N,) array for (N, 10)."""
+        arr, single = as_configuration(q)
+        out = self.evaluate(model, arr, context)
+        return float(out[0]) if single else out
+
+    def gradient(
+        self, model: UpperBodyModel, q: Any, context: CriterionContext | None = None
+    ) -> Array:
+        """``df/dq`` [unit of f per rad], (10,) or (N, 10); analytic where the class has it."""
+        arr, single = as_configuration(q)
+        out = self.evaluate_gradient(model, arr, context)
+        return out[0] if single else out
+
+    def numeric_gradient(
+        self,
+        model: UpperBodyModel,
+        q: Any,
+        context: CriterionContext | None = None,
+        h: float = DEFAULT_STEP,
+    ) -> Array:
+        """Central differences ``(f(q + h e_i) - f(q - h e_i)) / 2h`` per joint (eq. 6.19).
+
+        Args:
+            h: Step [rad] > 0.
+        """
+        arr, single = as_configuration(q)
+        if not h > 0.0:
+            raise CriterionError(f"h: expected a step > 0 rad, got {h!r}")
+        out = self.evaluate_numeric_gradient(model, arr, context, float(h))
+        return out[0] if single else out
+
+    def evaluate_numeric_gradient(
+        self,
+        model: UpperBodyModel,
+        q: Array,
+        context: CriterionContext | None,
+        h: float,
+    ) -> Array:
+        """Central differences for a validated (N, 10) batch: all 20 N postures in one call."""
+        n = q.shape[0]
+        out = np.empty((n, NUM_JOINTS))
+        for start in range(0, n, _CHUNK):  # a loop over chunks of frames, to bound memory
+            block = q[start : start + _CHUNK]
+            m = block.shape[0]
+            stacked = (block[:, None, :] + h * _SIGNS[None]).reshape(m * 2 * NUM_JOINTS, NUM_JOINTS)
+            f = self.evaluate(model, stacked, _repeat_rows(context, n, m, start)).reshape(
+                m, 2, NUM_JOINTS
+            )
+            out[start : start + m] = (f[:, 0] - f[:, 1]) / (2.0 * h)
+        return out
+
+    def __repr__(self) -> str:
+        goal = "maximise" if self.maximize else "minimise"
+        return f"<{type(self).__name__} {self.name} ({goal})>"
+
+
+def _repeat_rows(
+    context: CriterionContext | None, n: int, m: int, start: int
+) -> CriterionContext | None:
+    """The context for the stacked perturbations of postures ``start .. start + m``."""
+    if context is None or context.direction is None or context.direction.ndim == 1:
+        return context
+    rows = context.direction
+    if rows.shape[0] == n:
+        rows = rows[start : start + m]
+    elif rows.shape[0] != 1:
+        raise CriterionError(
+            f"direction has {rows.shape[0]} rows for {n} posture(s); expected 1 or one per posture"
+        )
+    return context.replace(direction=np.repeat(rows, 2 * NUM_JOINTS, axis=0))

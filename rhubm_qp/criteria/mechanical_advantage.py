@@ -1,0 +1,89 @@
+"""Mechanical advantage along the direction of motion: linear (LMA) and angular (AMA) (2.3.4).
+
+Dubey and Luh's mechanical advantage (eqs. 2.15-2.19):
+
+    MA = |f|_Wf / |tau|_Wtau,   |f|_Wf = sqrt(f^T Wf f),   |tau|_Wtau = sqrt(tau^T Wtau tau),
+    tau = J^T f
+
+Weights, as section 2.3.4 states them: ``Wf = I`` (the force side is unweighted, as ``W_x = I``
+for the velocity ratio, eq. 2.13) and ``Wtau = W``, "a diagonal weight matrix that incorporates
+consecutive segment weights": the link weights [kg] (or ``context.weights``; pass
+``numpy.ones(10)`` for the unweighted ratio). Only the direction of ``f`` is known (the text:
+"we are solely considering the direction of the force"): ``f = u``, the unit direction of the
+hand's motion, a force for LMA (``J = Jv``) or a moment for AMA (``J = Jw``). So
+
+    MA = 1 / sqrt(u^T J W J^T u)
+
+Units: LMA [1 / (m sqrt(kg))], AMA [1 / sqrt(kg)]. Gradient (analytic): with ``tau = J^T u``,
+``dMA/dq_j = -MA^3 sum_i W_i tau_i u^T (d J_i / d q_j)``.
+
+Defined cases: a zero direction of motion gives MA = 0 with a zero gradient (no gradient
+weight). A direction that needs no joint torque at all (``J^T u = 0``: the load is carried by
+the structure, MA infinite in theory; it happens only at a singular posture) also gives 0 and a
+zero gradient, so the value stays finite.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp.criteria._kinematics import contract_hessian, hand_axes_columns
+from rhubm_qp.criteria.context import CriterionContext, Part, joint_weights, unit_directions
+from rhubm_qp.criteria.criterion import Criterion
+
+if TYPE_CHECKING:
+    from rhubm_qp.model import UpperBodyModel
+
+Array = NDArray[np.float64]
+
+#: ``tau^T W tau`` below this fraction of ``sum_i W_i |J_i|^2`` counts as "no torque needed".
+NO_TORQUE_RTOL = 1e-24
+
+
+class MechanicalAdvantage(Criterion):
+    """Weighted mechanical advantage along the direction of motion (maximised).
+
+    Args:
+        name: Criterion name.
+        part: ``"linear"`` (LMA, a force) or ``"angular"`` (AMA, a moment).
+
+    Needs ``context.direction``; ``context.weights`` (default: the model's link weights) is Wtau.
+    """
+
+    maximize = True
+
+    def __init__(self, name: str, part: Part) -> None:
+        self.name = name
+        self.part: Part = part
+
+    def _terms(
+        self, model: UpperBodyModel, q: Array, context: CriterionContext | None, columns: Array
+    ) -> tuple[Array, Array, Array, Array]:
+        """MA (N,), ``W tau`` (N, 10), ``u`` (N, 3), the defined-mask (N,)."""
+        unit, moving = unit_directions(context, self.part, q.shape[0], self.name)
+        weights = joint_weights(model, context)
+        tau = np.einsum("nia,na->ni", columns, unit)
+        weighted_tau = weights * tau
+        squared = np.einsum("ni,ni->n", weighted_tau, tau)
+        scale = np.einsum("nia,nia,i->n", columns, columns, weights)
+        ok = moving & (squared > NO_TORQUE_RTOL * scale)
+        value = np.where(ok, 1.0 / np.sqrt(np.where(ok, squared, 1.0)), 0.0)
+        return value, weighted_tau, unit, ok
+
+    def evaluate(self, model: UpperBodyModel, q: Array, context: CriterionContext | None) -> Array:
+        return self._terms(model, q, context, hand_axes_columns(model, q, self.part)[1])[0]
+
+    def evaluate_gradient(
+        self, model: UpperBodyModel, q: Array, context: CriterionContext | None
+    ) -> Array:
+        axes, columns = hand_axes_columns(model, q, self.part)
+        value, weighted_tau, unit, ok = self._terms(model, q, context, columns)
+        k = weighted_tau[:, :, None] * (unit * (-(value**3))[:, None])[:, None, :]
+        return np.where(ok[:, None], contract_hessian(axes, columns, k, self.part), 0.0)
+
+
+LMA = MechanicalAdvantage("LMA", "linear")
+AMA = MechanicalAdvantage("AMA", "angular")
