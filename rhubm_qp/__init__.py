@@ -3,6 +3,9 @@
 A subject-specific 10-joint upper-body model (the dissertation's RHUBM), its performance
 criteria, least-norm and weighted-least-norm inverse kinematics, and the same weights as terms
 of a quadratic program solved with mink.
+
+``rhubm_qp.track(model, hand, q0, method=...)`` tracks a hand trajectory with any method
+(``ln``, ``wln``, ``wln_cwm``, ``qp``, ``qp_wln``, ``qp_cwm`` or a method object).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from rhubm_qp.exceptions import RhubmError
 from rhubm_qp.joint_ranges import JointRanges, default_ranges
 from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
 from rhubm_qp.subject import Subject
+from rhubm_qp.track import TrackResult, track
 from rhubm_qp.weights import link_weights
 
 __version__ = "0.1.0"
@@ -20,8 +24,10 @@ __all__ = [
     "JointRanges",
     "RhubmError",
     "Subject",
+    "TrackResult",
     "UpperBodyModel",
     "__version__",
     "default_ranges",
     "link_weights",
+    "track",
 ]

@@ -41,6 +41,7 @@ def read_adlinfo_row(path: str | Path, participant: str) -> dict[str, Any]:
     table = read_adlinfo(path)
     if participant not in table:
         raise InvalidSubjectError(
-            "Participant", f"{participant!r} not in {Path(path).name}; known: {sorted(table)[:8]}..."
+            "Participant",
+            f"{participant!r} not in {Path(path).name}; known: {sorted(table)[:8]}...",
         )
     return table[participant]

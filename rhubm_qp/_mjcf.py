@@ -61,7 +61,9 @@ def build_mjcf(model: UpperBodyModel, name: str = "rhubm", payload_mass: float =
                 f'diaginertia="{_fmt(inertia)}"/>'
             )
         else:  # massless intermediate body of a multi-axis joint
-            lines.append(f'{pad}  <inertial pos="0 0 0" mass="1e-9" diaginertia="1e-12 1e-12 1e-12"/>')
+            lines.append(
+                f'{pad}  <inertial pos="0 0 0" mass="1e-9" diaginertia="1e-12 1e-12 1e-12"/>'
+            )
         if body == NUM_JOINTS:
             hand = model.transform_10_to_hand
             lines.append(

@@ -44,7 +44,9 @@ def as_configuration(q: Any, name: str = "q") -> tuple[NDArray[np.float64], bool
     try:
         arr = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidConfigurationError(f"{name}: expected numbers, got {type(q).__name__}") from None
+        raise InvalidConfigurationError(
+            f"{name}: expected numbers, got {type(q).__name__}"
+        ) from None
     single = arr.ndim == 1
     if single:
         arr = arr[None, :]

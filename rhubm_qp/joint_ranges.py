@@ -62,7 +62,16 @@ TABLE_3_8_MATLAB_DEG: tuple[tuple[float, float], ...] = (
 )
 #: Table 3.8 mean range of motion [deg] (the column used for the two outliers).
 TABLE_3_8_ROM_DEG: tuple[float, ...] = (
-    84.35, 102.44, 146.69, 194.46, 145.0, 109.8, 125.0, 179.0, 124.79, 35.0,
+    84.35,
+    102.44,
+    146.69,
+    194.46,
+    145.0,
+    109.8,
+    125.0,
+    179.0,
+    124.79,
+    35.0,
 )
 
 

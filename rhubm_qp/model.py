@@ -328,14 +328,24 @@ class UpperBodyModel:
         out = []
         lengths = self.subject.lengths
         specs = (
-            ("torso", 3, np.array([0.0, COM_FRACTIONS["torso"] * lengths["torso_height"], 0.0]),
-             lengths["torso_height"]),
-            ("upper_arm", 6,
-             np.array([0.0, (1.0 - COM_FRACTIONS["upper_arm"]) * lengths["upper_arm"], 0.0]),
-             lengths["upper_arm"]),
-            ("forearm", 8,
-             np.array([0.0, (1.0 - COM_FRACTIONS["forearm"]) * lengths["forearm"], 0.0]),
-             lengths["forearm"]),
+            (
+                "torso",
+                3,
+                np.array([0.0, COM_FRACTIONS["torso"] * lengths["torso_height"], 0.0]),
+                lengths["torso_height"],
+            ),
+            (
+                "upper_arm",
+                6,
+                np.array([0.0, (1.0 - COM_FRACTIONS["upper_arm"]) * lengths["upper_arm"], 0.0]),
+                lengths["upper_arm"],
+            ),
+            (
+                "forearm",
+                8,
+                np.array([0.0, (1.0 - COM_FRACTIONS["forearm"]) * lengths["forearm"], 0.0]),
+                lengths["forearm"],
+            ),
             ("hand", 10, np.array([0.0, -lengths["hand"], 0.0]), lengths["hand"]),
         )
         for seg, body, com_anat, length in specs:

@@ -40,9 +40,7 @@ def test_negative_adduction_puts_the_elbow_to_the_right(model):
 
 def test_elbow_flexion_puts_the_wrist_in_front_of_the_elbow(model):
     lm = landmarks_at(model, elbow_flex_r=90)
-    np.testing.assert_allclose(
-        lm["wrist"], lm["elbow"] + [model.subject.forearm, 0, 0], atol=1e-12
-    )
+    np.testing.assert_allclose(lm["wrist"], lm["elbow"] + [model.subject.forearm, 0, 0], atol=1e-12)
 
 
 def test_trunk_flexion_moves_the_shoulder_forward_and_down(model):
@@ -73,20 +71,23 @@ def test_pronation_turns_the_palm_medially(model):
 
 
 def test_round_trip_opensim_model_opensim(rng):
-    angles = np.column_stack(
-        [
-            rng.uniform(-40, 20, 200),
-            rng.uniform(-30, 30, 200),
-            rng.uniform(-40, 40, 200),
-            rng.uniform(-60, 150, 200),
-            rng.uniform(-85, 30, 200),  # Z-X-Y's principal branch: |arm_add| < 90
-            rng.uniform(-80, 80, 200),
-            rng.uniform(10, 140, 200),
-            rng.uniform(-80, 80, 200),
-            rng.uniform(-60, 60, 200),
-            rng.uniform(-10, 25, 200),
-        ]
-    ) * DEG
+    angles = (
+        np.column_stack(
+            [
+                rng.uniform(-40, 20, 200),
+                rng.uniform(-30, 30, 200),
+                rng.uniform(-40, 40, 200),
+                rng.uniform(-60, 150, 200),
+                rng.uniform(-85, 30, 200),  # Z-X-Y's principal branch: |arm_add| < 90
+                rng.uniform(-80, 80, 200),
+                rng.uniform(10, 140, 200),
+                rng.uniform(-80, 80, 200),
+                rng.uniform(-60, 60, 200),
+                rng.uniform(-10, 25, 200),
+            ]
+        )
+        * DEG
+    )
     q = conventions.from_opensim(angles)
     back = conventions.to_opensim_array(q)
     np.testing.assert_allclose(back, angles, atol=1e-10)
@@ -146,9 +147,16 @@ def test_unknown_opensim_name_is_a_project_error():
 def test_matlab_space_round_trip_and_drinking_mid_range(model):
     # Table 3.10 (drinking), MATLAB space: (max, min) per joint
     table_3_10 = [
-        (93.7981, 80.9618), (90.5921, 85.9159), (277.6499, 268.4833), (67.9502, 1.7810),
-        (-29.1256, -66.5396), (201.0171, 160.7752), (141.0105, 50.3020), (82.7843, 54.5901),
-        (146.8197, 112.2965), (201.0802, 171.9556),
+        (93.7981, 80.9618),
+        (90.5921, 85.9159),
+        (277.6499, 268.4833),
+        (67.9502, 1.7810),
+        (-29.1256, -66.5396),
+        (201.0171, 160.7752),
+        (141.0105, 50.3020),
+        (82.7843, 54.5901),
+        (146.8197, 112.2965),
+        (201.0802, 171.9556),
     ]
     mid = np.deg2rad([(a + b) / 2 for a, b in table_3_10])
     q = conventions.from_matlab(mid)

@@ -1,0 +1,11 @@
+"""Reports of an evaluation: CSV tables, a Markdown summary, .mot files and figures.
+
+matplotlib is imported lazily inside :mod:`rhubm_qp.report.figures`, so importing this package
+pulls in no plotting.
+"""
+
+from __future__ import annotations
+
+from rhubm_qp.report.writers import write_report
+
+__all__ = ["write_report"]

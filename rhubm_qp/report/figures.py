@@ -1,0 +1,116 @@
+"""Figures of an evaluation (matplotlib, imported here only, with the Agg backend).
+
+- ``rms_<task>.png``: RMS error per joint, one bar per method (mean ± st.d. over trials),
+- ``trajectories_<participant>_<task>_<n>.png``: measured vs predicted joint angles over time,
+  like the dissertation's Figures 6.2-6.9.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from rhubm_qp.evaluate import Evaluation, TrialOutcome
+
+SHORT_NAMES = {
+    "torso_lateral_flexion": "torso lat. flex.",
+    "torso_flexion": "torso flex.",
+    "torso_rotation": "torso rot.",
+    "shoulder_horizontal_flexion": "sh. plane (horiz. flex.)",
+    "shoulder_abduction": "sh. elevation (abd.)",
+    "shoulder_rotation": "sh. axial rot.",
+    "elbow_flexion": "elbow flex.",
+    "forearm_pronation": "pronation",
+    "wrist_flexion": "wrist flex.",
+    "wrist_deviation": "wrist dev.",
+}
+COLORS = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02"]
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def rms_figure(evaluation: Evaluation, task: str, path: Path) -> Path:
+    plt = _pyplot()
+    table = evaluation.table(task)
+    labels = list(table)
+    joints = [SHORT_NAMES.get(j, j) for j in evaluation.joint_names]
+    y = np.arange(len(joints))
+    height = 0.8 / max(len(labels), 1)
+    fig, ax = plt.subplots(figsize=(8, 6), constrained_layout=True)
+    for k, label in enumerate(labels):
+        mean, std, n = table[label]
+        ax.barh(
+            y + (k - (len(labels) - 1) / 2) * height,
+            mean,
+            height,
+            xerr=std if n > 1 else None,
+            color=COLORS[k % len(COLORS)],
+            label=f"{label} (mean {np.nanmean(mean):.1f}°)",
+            capsize=2,
+            error_kw={"elinewidth": 0.8},
+        )
+    ax.set_yticks(y, joints)
+    ax.invert_yaxis()
+    ax.set_xlabel("RMS error vs measured angles [deg]")
+    n_trials = max((v[2] for v in table.values()), default=0)
+    ax.set_title(f"{task}: RMS error per joint ({n_trials} trials)")
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def trajectory_figure(outcome: TrialOutcome, joint_names: tuple[str, ...], path: Path) -> Path:
+    plt = _pyplot()
+    fig, axes = plt.subplots(5, 2, figsize=(11, 12), sharex=True, constrained_layout=True)
+    t = outcome.time - outcome.time[0]
+    measured = np.rad2deg(outcome.q_measured)
+    for j, ax in enumerate(axes.T.ravel()):
+        ax.plot(t, measured[:, j], color="black", lw=2.2, label="measured (markers)")
+        for k, m in enumerate(outcome.methods):
+            ax.plot(
+                t,
+                np.rad2deg(m.q[:, j]),
+                color=COLORS[k % len(COLORS)],
+                lw=1.3,
+                label=f"{m.label} (RMS {m.rms_deg[j]:.1f}°)",
+            )
+        ax.set_title(SHORT_NAMES.get(joint_names[j], joint_names[j]), fontsize=10)
+        ax.set_ylabel("deg")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    key = outcome.key
+    fig.suptitle(
+        f"{key.participant} {key.task} trial {key.number}: measured vs predicted joint angles"
+    )
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def write_figures(evaluation: Evaluation, folder: Path, trajectories: str = "first") -> list[Path]:
+    """All figures of the report; returns their paths."""
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [rms_figure(evaluation, task, folder / f"rms_{task}.png") for task in evaluation.tasks]
+    if trajectories != "none":
+        seen: set[str] = set()
+        for o in evaluation.outcomes:
+            if not o.ok or (trajectories == "first" and o.key.task in seen):
+                continue
+            seen.add(o.key.task)
+            name = f"trajectories_{o.key.participant}_{o.key.task}_{o.key.number}.png"
+            paths.append(trajectory_figure(o, evaluation.joint_names, folder / name))
+    return paths

@@ -1,0 +1,156 @@
+"""The Markdown summary: RMS tables per task (like Tables 6.2/6.6/6.10/6.14), the published
+numbers beside ours where the task matches, and plain answers to the comparison questions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from rhubm_qp.report.published import PUBLISHED_RMS_DEG, TASK_MATCH
+
+if TYPE_CHECKING:
+    from rhubm_qp.evaluate import Evaluation
+
+#: Comparisons answered in the summary: (challenger, baseline).
+QUESTIONS: tuple[tuple[str, str], ...] = (
+    ("wln_cwm", "ln"),
+    ("qp_cwm", "wln_cwm"),
+    ("qp", "ln"),
+    ("qp_wln", "wln"),
+    ("wln", "ln"),
+)
+
+
+def _trial_means(evaluation: Evaluation, task: str, label: str) -> dict[tuple[str, int], float]:
+    out = {}
+    for o in evaluation.outcomes:
+        if o.ok and o.key.task == task:
+            out[(o.key.participant, o.key.number)] = float(np.nanmean(o.method(label).rms_deg))
+    return out
+
+
+def answers(evaluation: Evaluation, task: str) -> list[str]:
+    """Sentences answering "does A beat B on this task?" for the methods present."""
+    table = evaluation.table(task)
+    lines = []
+    for challenger, baseline in QUESTIONS:
+        if challenger not in table or baseline not in table:
+            continue
+        mean_c, _, n = table[challenger]
+        mean_b, _, _ = table[baseline]
+        a, b = float(np.nanmean(mean_c)), float(np.nanmean(mean_b))
+        joints = int(np.sum(mean_c < mean_b))
+        per_trial_c = _trial_means(evaluation, task, challenger)
+        per_trial_b = _trial_means(evaluation, task, baseline)
+        wins = sum(per_trial_c[k] < per_trial_b[k] for k in per_trial_c if k in per_trial_b)
+        verdict = "**yes**" if a < b else "**no**"
+        lines.append(
+            f"- Does {challenger} beat {baseline}? {verdict}: mean RMS per joint {a:.2f} vs "
+            f"{b:.2f} deg; lower on {joints}/10 joints and on {wins}/{n} trials."
+        )
+    return lines
+
+
+def _cell(mean: float, std: float, n: int) -> str:
+    if not np.isfinite(mean):
+        return "n/a"
+    return f"{mean:.2f} ± {std:.2f}" if n > 1 else f"{mean:.2f}"
+
+
+def task_table(evaluation: Evaluation, task: str) -> list[str]:
+    table = evaluation.table(task)
+    labels = list(table)
+    match = TASK_MATCH.get(task)
+    published = PUBLISHED_RMS_DEG[match[0]] if match else {}
+    header = ["joint", *[f"{lab} (n={table[lab][2]})" for lab in labels]]
+    header += [f"dissertation {m.upper()} ({match[1]})" for m in published] if match else []
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for j, joint in enumerate(evaluation.joint_names):
+        cells = [joint] + [
+            _cell(table[lab][0][j], table[lab][1][j], table[lab][2]) for lab in labels
+        ]
+        cells += [f"{published[m][j][0]:.2f} ± {published[m][j][1]:.2f}" for m in published]
+        lines.append("| " + " | ".join(cells) + " |")
+    sums = ["**sum of 10 joints**"] + [f"{np.nansum(table[lab][0]):.1f}" for lab in labels]
+    sums += [f"{sum(v[0] for v in published[m]):.1f}" for m in published]
+    arm = ["**mean of 7 arm joints**"] + [f"{np.nanmean(table[lab][0][3:]):.2f}" for lab in labels]
+    arm += [f"{np.mean([v[0] for v in published[m][3:]]):.2f}" for m in published]
+    lines += ["| " + " | ".join(sums) + " |", "| " + " | ".join(arm) + " |"]
+    return lines
+
+
+def write_summary(
+    evaluation: Evaluation, path: Path, figures: list[Path], title: str = "rhubm-qp evaluation"
+) -> Path:
+    """Write ``summary.md``; returns its path."""
+    lines = [f"# {title}", ""]
+    ok = [o for o in evaluation.outcomes if o.ok]
+    participants = sorted({o.key.participant for o in ok})
+    lines += [
+        f"{len(ok)} trials of {len(participants)} participants evaluated "
+        f"({len(evaluation.failed)} failed), methods: "
+        + ", ".join(s.label for s in evaluation.methods)
+        + (f"; {evaluation.seconds:.1f} s wall." if np.isfinite(evaluation.seconds) else "."),
+        "",
+        "RMS error per joint (eq. 6.21) between each method's angles and the measured angles, "
+        "in degrees: mean ± st.d. over trials. Every method starts at the measured first frame "
+        "and tracks the hand trajectory given by the forward kinematics of the measured angles "
+        "(1 mm / 1 deg). Measured frames flagged by the marker pipeline are left out of the RMS.",
+        "",
+    ]
+    for task in evaluation.tasks:
+        lines += [f"## {task}", ""]
+        lines += [*answers(evaluation, task), ""]
+        lines += [*task_table(evaluation, task), ""]
+        match = TASK_MATCH.get(task)
+        if match:
+            lines += [
+                f"The dissertation's numbers ({match[1]}, its task '{match[0]}') come from other "
+                "people, other data and OpenSim-derived angles; they are shown for scale, not as "
+                "a target.",
+                "",
+            ]
+        tracking = []
+        for spec in evaluation.methods:
+            conv = [o.method(spec.label).converged for o in ok if o.key.task == task]
+            flags = [o.method(spec.label).flags for o in ok if o.key.task == task]
+            if conv:
+                conv_all = np.concatenate(conv)
+                flag_all = np.concatenate(flags)
+                tracking.append(
+                    f"{spec.label}: {np.count_nonzero(~conv_all)} of {conv_all.size} frames not "
+                    f"converged, {np.count_nonzero(flag_all)} flagged"
+                )
+        if tracking:
+            lines += ["Tracking: " + "; ".join(tracking) + ".", ""]
+    lines += ["## Marker fit of the measured angles", ""]
+    lines += [
+        "| participant | task | trial | elbow median [mm] | wrist median [mm] | "
+        "hand angle median [deg] | flagged frames |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for o in ok:
+        if o.fit is not None:
+            f = o.fit
+            lines.append(
+                f"| {o.key.participant} | {o.key.task} | {o.key.number} | "
+                f"{f.elbow_median_mm:.1f} | {f.wrist_median_mm:.1f} | "
+                f"{f.hand_angle_median_deg:.1f} | {f.flagged_frames}/{f.frames} |"
+            )
+    lines.append("")
+    if evaluation.failed:
+        lines += ["## Failed trials", ""]
+        for o in evaluation.failed:
+            first = (o.error or "").splitlines()[0] if o.error else ""
+            lines.append(f"- {o.key}: {first}")
+        lines.append("")
+    if figures:
+        lines += ["## Figures", ""]
+        for fig in figures:
+            rel = fig.relative_to(path.parent) if fig.is_relative_to(path.parent) else fig
+            lines.append(f"![{fig.stem}]({rel.as_posix()})")
+        lines.append("")
+    path.write_text("\n".join(lines))
+    return path

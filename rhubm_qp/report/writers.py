@@ -1,0 +1,172 @@
+"""Writing an :class:`~rhubm_qp.evaluate.Evaluation` to a report folder.
+
+Files: ``rms.csv`` (one row per participant, task, trial, method, joint), ``frames.csv``
+(per-frame flags and tracking errors), ``fit.csv`` (the marker fit of the measured angles, one
+row per trial), ``summary.md``, ``mot/<participant>_<task>_<n>_<method>.mot`` (predicted
+angles as OpenSim Rajagopal coordinates, plus ``..._measured.mot``) and ``figures/*.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from rhubm_qp.evaluate import Evaluation, TrialOutcome
+
+
+def _write_csv(path: Path, header: list[str], rows: Iterable[Iterable[Any]]) -> None:
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _fmt(value: float, digits: int = 6) -> str:
+    return "nan" if not np.isfinite(value) else f"{value:.{digits}f}"
+
+
+def write_rms_csv(evaluation: Evaluation, path: Path) -> None:
+    rows = (
+        [r["participant"], r["task"], r["trial"], r["method"], r["joint"], _fmt(r["rms_deg"])]
+        for r in evaluation.rms_rows()
+    )
+    _write_csv(path, ["participant", "task", "trial", "method", "joint", "rms_deg"], rows)
+
+
+def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
+    header = [
+        "participant",
+        "task",
+        "trial",
+        "method",
+        "frame",
+        "time_s",
+        "measured_flag",
+        "converged",
+        "flagged",
+        "position_error_mm",
+        "angle_error_deg",
+        "iterations",
+    ]
+
+    def rows() -> Iterable[list[Any]]:
+        for o in evaluation.outcomes:
+            for m in o.methods:
+                pos = m.position_error * 1e3
+                ang = np.rad2deg(m.angle_error)
+                for k in range(o.time.shape[0]):
+                    yield [
+                        o.key.participant,
+                        o.key.task,
+                        o.key.number,
+                        m.label,
+                        k,
+                        f"{o.time[k]:.3f}",
+                        int(o.measured_flags[k]),
+                        int(m.converged[k]),
+                        int(m.flags[k]),
+                        _fmt(pos[k], 4),
+                        _fmt(ang[k], 4),
+                        int(m.iterations[k]),
+                    ]
+
+    _write_csv(path, header, rows())
+
+
+def write_fit_csv(evaluation: Evaluation, path: Path) -> None:
+    header = [
+        "participant",
+        "task",
+        "trial",
+        "elbow_median_mm",
+        "wrist_median_mm",
+        "hand_angle_median_deg",
+        "flagged_frames",
+        "frames",
+    ]
+    rows = []
+    for o in evaluation.outcomes:
+        if o.fit is None:
+            continue
+        f = o.fit
+        rows.append(
+            [
+                o.key.participant,
+                o.key.task,
+                o.key.number,
+                _fmt(f.elbow_median_mm, 2),
+                _fmt(f.wrist_median_mm, 2),
+                _fmt(f.hand_angle_median_deg, 2),
+                f.flagged_frames,
+                f.frames,
+            ]
+        )
+    _write_csv(path, header, rows)
+
+
+def write_mot_files(evaluation: Evaluation, folder: Path) -> list[Path]:
+    """Predicted (and measured) angles as OpenSim .mot files of Rajagopal coordinates."""
+    from rhubm_qp.conventions import OPENSIM_NAMES, to_opensim_array
+    from rhubm_qp.io import write_mot
+
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for o in evaluation.outcomes:
+        if not o.ok:
+            continue
+        stem = f"{o.key.participant}_{o.key.task}_{o.key.number}"
+        series = [("measured", o.q_measured)] + [(m.label, m.q) for m in o.methods]
+        for label, q in series:
+            ok = np.all(np.isfinite(q), axis=1)
+            if not ok.any():
+                continue
+            angles = to_opensim_array(q[ok])
+            path = folder / f"{stem}_{_safe(label)}.mot"
+            write_mot(path, o.time[ok], angles, list(OPENSIM_NAMES), name=f"{stem}_{label}")
+            paths.append(path)
+    return paths
+
+
+def _safe(label: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in label).strip("_")
+
+
+def write_report(
+    evaluation: Evaluation,
+    out: str | Path,
+    *,
+    figures: bool = True,
+    mot: bool = True,
+    trajectory_figures: str = "first",
+    title: str = "rhubm-qp evaluation",
+) -> Path:
+    """Write the whole report folder; returns the path of ``summary.md``.
+
+    Args:
+        trajectory_figures: ``"first"`` (one measured-vs-predicted figure per task), ``"all"``
+            (one per trial) or ``"none"``.
+    """
+    from rhubm_qp.report.summary import write_summary
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_rms_csv(evaluation, out / "rms.csv")
+    write_frames_csv(evaluation, out / "frames.csv")
+    write_fit_csv(evaluation, out / "fit.csv")
+    if mot:
+        write_mot_files(evaluation, out / "mot")
+    figure_paths: list[Path] = []
+    if figures:
+        from rhubm_qp.report.figures import write_figures
+
+        figure_paths = write_figures(evaluation, out / "figures", trajectories=trajectory_figures)
+    return write_summary(evaluation, out / "summary.md", figure_paths, title=title)
+
+
+def outcome_stem(outcome: TrialOutcome) -> str:
+    return f"{outcome.key.participant}_{outcome.key.task}_{outcome.key.number}"
