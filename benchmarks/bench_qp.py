@@ -1,0 +1,153 @@
+"""The QP step against mink's own solve_ik, same process, same MJCF (goal: <= 1.0x).
+
+Ours: ``QPMethod("cwm")`` (link + joint-limit + gradient weights of eq. 6.20, LM the dominant
+criterion, hand task hard, hard joint limits), DAQP, one step per call at postures that change
+every call (no cache hits). mink: a ``FrameTask`` on the ``hand`` site plus a ``DampingTask``,
+``mink.solve_ik(..., "daqp")`` after ``configuration.update(q)``, in three variants: default
+limits (mink builds a ``ConfigurationLimit`` per call), a prebuilt ``ConfigurationLimit`` (hard
+limits, as ours) and no limits (the barest step).
+
+Then the per-solver table: the full ``QPMethod("cwm")`` step and the solve alone (a prebuilt
+problem) for each installed backend, and where the time of our step goes.
+
+Run: python benchmarks/bench_qp.py
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from itertools import cycle
+
+import mink
+import mujoco
+import numpy as np
+
+import rhubm_qp
+from rhubm_qp.criteria import LM
+from rhubm_qp.qp import QPMethod, available_solvers, solve_ik
+from rhubm_qp.steps import StepState
+from rhubm_qp.weights import combined_weights
+
+POSTURES = 256
+CALLS = 2000
+REPEAT = 7
+
+
+def per_call_us(fn: Callable[[], object], calls: int = CALLS, repeat: int = REPEAT) -> float:
+    """Best-of-``repeat`` mean time of one call [us]."""
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        best = min(best, time.perf_counter() - start)
+    return best / calls * 1e6
+
+
+def main() -> None:
+    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.75, mass=70.0))
+    rng = np.random.default_rng(0)
+    span = model.upper - model.lower
+    qs = rng.uniform(model.lower + 0.1 * span, model.upper - 0.1 * span, size=(POSTURES, 10))
+    errors = rng.normal(size=(POSTURES, 6)) * np.r_[[2e-3] * 3, [1e-2] * 3]
+    frames = list(zip(qs, qs - 1e-3, errors, strict=True))
+
+    # ------------------------------------------------------------------ ours
+    def ours_step(method: QPMethod) -> Callable[[], object]:
+        items = cycle(frames)
+        state = StepState(criterion=LM)
+
+        def run() -> object:
+            q, q_prev, error6 = next(items)
+            state.q_prev = q_prev
+            return method.step(model, q, error6, state)
+
+        return run
+
+    # ------------------------------------------------------------------ mink
+    mj_model = mujoco.MjModel.from_xml_string(model.mjcf())
+    configuration = mink.Configuration(mj_model, qs[0])
+    frame_task = mink.FrameTask("hand", "site", position_cost=1.0, orientation_cost=1.0)
+    damping_task = mink.DampingTask(mj_model, cost=1e-3)
+    targets = [mink.SE3.from_matrix(model.hand_pose(q + rng.normal(size=10) * 0.01)) for q in qs]
+    prebuilt = [mink.ConfigurationLimit(mj_model)]
+
+    def mink_step(limits: list[mink.Limit] | None) -> Callable[[], object]:
+        items = cycle(zip(qs, targets, strict=True))
+
+        def run() -> object:
+            q, target = next(items)
+            configuration.update(q)
+            frame_task.set_target(target)
+            return mink.solve_ik(
+                configuration, [frame_task, damping_task], 1.0, "daqp", limits=limits
+            )
+
+        return run
+
+    cwm = QPMethod("cwm", solver="daqp")
+    rows = {
+        "ours: QPMethod('cwm'), DAQP": ours_step(cwm),
+        "ours: QPMethod('link'), DAQP": ours_step(QPMethod("link", solver="daqp")),
+        "mink: prebuilt ConfigurationLimit": mink_step(prebuilt),
+        "mink: default limits (built per call)": mink_step(None),
+        "mink: no limits": mink_step([]),
+    }
+    for fn in rows.values():  # warm up (MuJoCo model of the QP method, imports, caches)
+        for _ in range(50):
+            fn()
+    times = {name: per_call_us(fn) for name, fn in rows.items()}
+    ours = times["ours: QPMethod('cwm'), DAQP"]
+    print(f"{'step (one call)':42s} {'us':>8s} {'ours / this':>12s}")
+    for name, us in times.items():
+        print(f"{name:42s} {us:8.1f} {ours / us:11.2f}x")
+
+    # ----------------------------------------------------- where our time goes
+    items = cycle(frames)
+
+    def weights_only() -> object:
+        q, q_prev, _ = next(items)
+        return combined_weights(model, q, q_prev=q_prev, criterion=LM)
+
+    # The same QP with the combined weights given (fixed weights: no weights computed).
+    given = [
+        (QPMethod(combined_weights(model, q, q_prev=q_prev, criterion=LM).total), q, error6)
+        for q, q_prev, error6 in frames[:16]
+    ]
+    given_items = cycle(given)
+    empty_state = StepState()
+
+    def qp_only() -> object:
+        method, q, error6 = next(given_items)
+        return method.step(model, q, error6, empty_state)
+
+    for _ in range(50):
+        qp_only()
+    weights_us = per_call_us(weights_only)
+    qp_us = per_call_us(qp_only)
+    mink_us = times["mink: prebuilt ConfigurationLimit"]
+    print()
+    print("our cwm step, by part [us]:")
+    print(f"  combined weights alone (rhubm_qp.weights, LM gradient) {weights_us:8.1f}")
+    print(f"  the QP step with those weights given (kinematics,      {qp_us:8.1f}")
+    print(f"    assembly, DAQP solve, result) / mink prebuilt limits {qp_us / mink_us:8.2f}x")
+
+    # ------------------------------------------------------------- per solver
+    print()
+    print(
+        f"{'solver':10s} {'cwm step [us]':>14s} {'solve only [us]':>16s} {'vs mink prebuilt':>17s}"
+    )
+    q, q_prev, error6 = frames[0]
+    solve_state = StepState(q_prev=q_prev, criterion=LM)
+    for solver in available_solvers():
+        method = QPMethod("cwm", solver=solver)
+        step_us = per_call_us(ours_step(method), calls=300)
+        problem = method.build(model, q, error6, solve_state)
+        solve_us = per_call_us(lambda p=problem, s=solver: solve_ik(p, s), calls=300)
+        ratio = step_us / times["mink: prebuilt ConfigurationLimit"]
+        print(f"{solver:10s} {step_us:14.1f} {solve_us:16.1f} {ratio:16.2f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,176 @@
+"""Any performance criterion as a QP term: its gradient as a linear cost."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rhubm_qp.exceptions import QPError
+from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
+
+if TYPE_CHECKING:
+    from rhubm_qp.criteria import CriterionContext
+    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.tasks.joint_weight_task import JointWeightTask
+
+#: Step [rad] of the central differences for criteria without a gradient.
+NUMERIC_STEP = 1e-6
+
+
+class CriterionTask(Task):
+    r"""The linear cost ``c^T dq`` that moves a criterion ``f`` the way it should go.
+
+    ``c = -s weight grad f(q)`` with ``s = +1`` for a criterion to maximise (manipulability,
+    velocity ratio, mechanical advantage) and ``s = -1`` for one to minimise (gravity load), so
+    minimising ``c^T dq`` is a first-order step up (or down) ``f``. Any object with ``name``,
+    ``maximize`` and ``value(model, q, context)`` works; its ``gradient(model, q, context)`` is
+    used when it has one, central differences of ``value`` [unit of f per rad] otherwise.
+
+    **Null-space projection.** With ``null_space_of`` (the hand task), ``c`` is replaced by
+    ``N_W^T c`` with the weighted null-space projector ``N_W = I - W^-1 J^T (J W^-1 J^T)^-1 J``
+    (``W`` from ``metric``, identity if None). Under a hard hand task this changes nothing (the
+    equality already projects); under a soft one with ``P = W + J^T C J`` it makes the
+    criterion's share of the step ``-N_W W^-1 c`` exactly a null-space motion (``J dq_c = 0``):
+    the criterion never pulls the hand off its target.
+
+    As a mink task it contributes only that linear cost (``compute_qp_residual`` is None);
+    ``compute_error`` and ``compute_jacobian`` return ``[f(q)]`` and ``grad f`` for inspection.
+
+    Args:
+        model: The model.
+        criterion: The criterion; None: the step state's dominant criterion (no cost without).
+        weight: Weight of the term [cost per unit of f] >= 0.
+        context: The criterion's context; None: the step state's.
+        null_space_of: The hand task whose null space the gradient is projected into, or None.
+        metric: The joint-weight task giving ``W`` of the projection, or None (``W = I``).
+    """
+
+    k: int = 1
+
+    def __init__(
+        self,
+        model: UpperBodyModel,
+        criterion: Any = None,
+        weight: float = 1.0,
+        context: CriterionContext | None = None,
+        null_space_of: Task | None = None,
+        metric: JointWeightTask | None = None,
+    ) -> None:
+        super().__init__(model, np.ones(1))
+        if not (np.isfinite(weight) and weight >= 0.0):
+            raise QPError(f"CriterionTask weight: expected a finite value >= 0, got {weight!r}")
+        if criterion is not None and not callable(getattr(criterion, "value", None)):
+            raise QPError(
+                f"CriterionTask: expected a criterion with value(model, q, context), got "
+                f"{type(criterion).__name__}"
+            )
+        self.criterion = criterion
+        self.weight = float(weight)
+        self.context = context
+        self.null_space_of = null_space_of
+        self.metric = metric
+
+    # -------------------------------------------------------------- helpers
+    def _resolve(self) -> tuple[Any, CriterionContext | None]:
+        criterion, context = self.criterion, self.context
+        state = self.step_state
+        if state is not None:
+            criterion = criterion if criterion is not None else state.criterion
+            context = context if context is not None else state.context
+        return criterion, context
+
+    def gradient(self, q: Array) -> Array:
+        """``grad f`` (10,) at ``q`` [unit of f per rad]; zeros without a criterion."""
+        criterion, context = self._resolve()
+        if criterion is None:
+            return np.zeros(10)
+        return criterion_gradient(criterion, self.model, q, context)
+
+    def linear_cost(self, kinematics: Kinematics) -> Array:
+        """``c`` (10,) of the cost ``c^T dq`` (projected if ``null_space_of`` is set)."""
+        criterion, _ = self._resolve()
+        if criterion is None or self.weight == 0.0:
+            return np.zeros(10)
+        sign = 1.0 if getattr(criterion, "maximize", True) else -1.0
+        c = -sign * self.weight * self.gradient(kinematics.q)
+        if self.null_space_of is not None:
+            _, jacobian = self.null_space_of.error_and_jacobian(kinematics)
+            inv_w = np.ones(10) if self.metric is None else 1.0 / self.metric.weights(kinematics.q)
+            c = project_cost(c, jacobian, inv_w)
+        return c
+
+    # ------------------------------------------------------------ task API
+    def error_and_jacobian(self, kinematics: Kinematics) -> tuple[Array, Array]:
+        criterion, context = self._resolve()
+        if criterion is None:
+            return np.zeros(1), np.zeros((1, 10))
+        value = float(np.asarray(criterion.value(self.model, kinematics.q, context)).reshape(-1)[0])
+        return np.array([value]), self.gradient(kinematics.q)[None, :]
+
+    def objective(self, kinematics: Kinematics) -> Objective:
+        return Objective(np.zeros((10, 10)), self.linear_cost(kinematics))
+
+    def __repr__(self) -> str:
+        name = getattr(self.criterion, "name", None) or type(self.criterion).__name__
+        return f"CriterionTask({name}, weight={self.weight})"
+
+
+def project_cost(c: Array, jacobian: Array, inv_w: Array) -> Array:
+    """``N_W^T c = c - J^T (J W^-1 J^T)^-1 J W^-1 c`` (``W^-1 = diag(inv_w)``)."""
+    jw = jacobian * inv_w
+    try:
+        y = np.linalg.solve(jw @ jacobian.T, jw @ c)
+    except np.linalg.LinAlgError:
+        # Singular hand Jacobian: least squares gives the minimum-norm projection.
+        y = np.linalg.lstsq(jw @ jacobian.T, jw @ c, rcond=None)[0]
+    return c - jacobian.T @ y
+
+
+def criterion_gradient(
+    criterion: Any, model: UpperBodyModel, q: Array, context: CriterionContext | None
+) -> Array:
+    """``grad f`` (10,): the criterion's own gradient, else central differences of its value."""
+    gradient = getattr(criterion, "gradient", None)
+    if callable(gradient):
+        try:
+            out = np.asarray(gradient(model, q, context), dtype=float).reshape(-1)
+        except NotImplementedError:
+            out = None
+        if out is not None:
+            if out.shape != (10,) or not np.all(np.isfinite(out)):
+                raise QPError(
+                    f"criterion {getattr(criterion, 'name', criterion)!r}: gradient must be 10 "
+                    f"finite values, got shape {out.shape}"
+                )
+            return out
+    return numeric_gradient(criterion, model, q, context)
+
+
+def numeric_gradient(
+    criterion: Any,
+    model: UpperBodyModel,
+    q: Array,
+    context: CriterionContext | None,
+    h: float = NUMERIC_STEP,
+) -> Array:
+    """Central differences ``(f(q + h e_i) - f(q - h e_i)) / 2h`` of ``criterion.value``.
+
+    The 20 perturbed postures go to ``value`` as one (20, 10) batch when the criterion accepts
+    batches (returns 20 values), else one at a time.
+    """
+    base = np.asarray(q, dtype=float).reshape(10)
+    stacked = np.concatenate([base + h * np.eye(10), base - h * np.eye(10)])
+    values: Array | None = None
+    try:
+        batch = np.asarray(criterion.value(model, stacked, context), dtype=float).reshape(-1)
+        if batch.shape == (20,):
+            values = batch
+    except Exception:  # a criterion written for one posture only: evaluate one at a time
+        values = None
+    if values is None:
+        values = np.array([float(criterion.value(model, row, context)) for row in stacked])
+    grad = (values[:10] - values[10:]) / (2.0 * h)
+    if not np.all(np.isfinite(grad)):
+        raise QPError(f"criterion {getattr(criterion, 'name', criterion)!r}: value is not finite")
+    return grad
