@@ -1,4 +1,8 @@
-"""The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``."""
+"""The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``.
+
+Exit status: 0 on success, 2 on bad input (a clear message on stderr), 1 when some trials of
+an evaluation failed (they are listed in the summary; the others still ran).
+"""
 
 from __future__ import annotations
 
@@ -10,10 +14,79 @@ from pathlib import Path
 from rhubm_qp.exceptions import RhubmError
 
 
+def _csv_list(text: str | None) -> list[str] | None:
+    return None if text is None else [t.strip() for t in text.split(",") if t.strip()]
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from rhubm_qp.demo import run_demo
 
-    run_demo(Path(args.out))
+    run_demo(Path(args.out), methods=args.methods)
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from rhubm_qp.evaluate import evaluate
+    from rhubm_qp.report import write_report
+
+    folder = Path(args.data_dir)
+    if not folder.is_dir():
+        raise RhubmError(f"DATA_DIR {folder} is not a folder")
+    evaluation = evaluate(
+        folder,
+        args.methods,
+        participants=_csv_list(args.participants),
+        tasks=_csv_list(args.tasks),
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+        tol_mm=args.tol_mm,
+        tol_deg=args.tol_deg,
+    )
+    summary = write_report(
+        evaluation,
+        Path(args.out),
+        figures=not args.no_figures,
+        trajectory_figures=args.trajectory_figures,
+        title=f"rhubm-qp evaluation of {folder.name}",
+    )
+    print(
+        f"{len(evaluation.outcomes) - len(evaluation.failed)} trials evaluated in "
+        f"{evaluation.seconds:.1f} s; summary: {summary}"
+    )
+    for outcome in evaluation.failed:
+        first = (outcome.error or "").splitlines()[0]
+        print(f"rhubm-qp: trial {outcome.key} failed: {first}", file=sys.stderr)
+    return 1 if evaluation.failed else 0
+
+
+def _cmd_track(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from rhubm_qp.conventions import OPENSIM_NAMES, to_opensim_array
+    from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.evaluate import MethodSpec, evaluate_trial
+    from rhubm_qp.io import write_mot
+
+    dataset = open_dataset(Path(args.data_dir))
+    trial = dataset.load(args.participant, args.task, args.trial)
+    spec = MethodSpec.parse(args.method)
+    outcome = evaluate_trial(trial, [spec], tol_mm=args.tol_mm, tol_deg=args.tol_deg)
+    result = outcome.methods[0]
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    ok = np.all(np.isfinite(result.q), axis=1)
+    if out.suffix == ".mot":
+        write_mot(out, outcome.time[ok], to_opensim_array(result.q[ok]), list(OPENSIM_NAMES))
+    else:
+        header = "time," + ",".join(trial.model.joint_names)
+        data = np.column_stack([outcome.time[ok], result.q[ok]])
+        np.savetxt(out, data, delimiter=",", header=header, comments="", fmt="%.9g")
+    print(
+        f"{trial.participant} {trial.task} #{trial.number} with {spec.label}: "
+        f"{int(np.count_nonzero(~result.converged))} frames not converged; "
+        f"mean RMS {np.nanmean(result.rms_deg):.2f} deg; angles [rad] written to {out}"
+    )
     return 0
 
 
@@ -24,13 +97,66 @@ def build_parser() -> argparse.ArgumentParser:
         "capture.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
+
     demo = sub.add_parser(
         "demo",
         help="run the bundled real sample end to end and write a report folder",
-        description="Run the bundled UE ADL sample (participant ADL003) end to end.",
+        description="Run the bundled UE ADL sample (participant ADL003: static, forward reach, "
+        "drink) end to end: markers -> measured angles -> LN, WLN_CWM and QP tracking -> report.",
     )
     demo.add_argument("--out", default="rhubm_report", help="report folder (default: %(default)s)")
+    demo.add_argument("--methods", default="ln,wln_cwm,qp_cwm", help="default: %(default)s")
     demo.set_defaults(func=_cmd_demo)
+
+    ev = sub.add_parser(
+        "evaluate",
+        help="evaluate methods against the measured motion of a data set",
+        description="Track every trial of DATA_DIR (a UE-ADL-style folder, or a folder of .mot "
+        "files with subjects.csv) with each method and write rms.csv, frames.csv, fit.csv, "
+        "summary.md, .mot files and figures to OUT.",
+    )
+    ev.add_argument("data_dir", metavar="DATA_DIR")
+    ev.add_argument("--out", required=True, help="report folder")
+    ev.add_argument(
+        "--methods",
+        default="ln,wln_cwm,qp_cwm",
+        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm; options after "
+        "a colon, e.g. qp_cwm:solver=osqp;A=2 (default: %(default)s)",
+    )
+    ev.add_argument("--participants", help="comma-separated participant ids (default: all)")
+    ev.add_argument(
+        "--tasks",
+        help="comma-separated tasks: reach_across, comb_hair, drink, forward_reach (default: all)",
+    )
+    ev.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
+    ev.add_argument("--scheduler", help="dask.distributed scheduler address (overrides --jobs)")
+    ev.add_argument("--tol-mm", type=float, default=1.0, help="position tolerance [mm]")
+    ev.add_argument("--tol-deg", type=float, default=1.0, help="orientation tolerance [deg]")
+    ev.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ev.add_argument(
+        "--trajectory-figures",
+        choices=("first", "all", "none"),
+        default="first",
+        help="measured-vs-predicted figures: first trial per task, all, none",
+    )
+    ev.add_argument("--quiet", action="store_true", help="no progress bar")
+    ev.set_defaults(func=_cmd_evaluate)
+
+    tr = sub.add_parser(
+        "track",
+        help="track one trial with one method; angles out as .mot or CSV",
+        description="Track one trial of DATA_DIR with one method and write the predicted angles "
+        "(.mot: OpenSim Rajagopal coordinates in degrees; otherwise CSV of model angles [rad]).",
+    )
+    tr.add_argument("data_dir", metavar="DATA_DIR")
+    tr.add_argument("--participant", required=True)
+    tr.add_argument("--task", required=True)
+    tr.add_argument("--trial", type=int, default=1)
+    tr.add_argument("--method", default="wln_cwm")
+    tr.add_argument("--out", required=True, help="output file (.mot or .csv)")
+    tr.add_argument("--tol-mm", type=float, default=1.0)
+    tr.add_argument("--tol-deg", type=float, default=1.0)
+    tr.set_defaults(func=_cmd_track)
     return parser
 
 
@@ -43,6 +169,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RhubmError as exc:
         print(f"rhubm-qp: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("rhubm-qp: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

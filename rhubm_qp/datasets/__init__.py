@@ -2,12 +2,16 @@
 
 * :class:`UEADL` -- the UE ADL database (seated activities of daily living, Vicon CSV).
 * :func:`load_box_lifting` -- the pyomeca/IRSST box-lifting c3d (pelvis and thorax markers).
+* :class:`MotFolder` -- ``.mot`` joint-angle files with a ``subjects.csv``.
+* :func:`open_dataset` -- the right view of a folder, cached per process.
 """
 
 from __future__ import annotations
 
 from .box_lifting import load_box_lifting
+from .mot_folder import MotFolder, MotTrial
 from .processed import Alignment, align_processed, elbow_correlation, finger_speed
+from .registry import open_dataset
 from .ue_adl import (
     TASKS,
     UEADL,
@@ -24,6 +28,8 @@ __all__ = [
     "Alignment",
     "DatasetError",
     "MissingStaticTrialError",
+    "MotFolder",
+    "MotTrial",
     "ParticipantSetup",
     "TrialFile",
     "UEADLTrial",
@@ -31,4 +37,5 @@ __all__ = [
     "elbow_correlation",
     "finger_speed",
     "load_box_lifting",
+    "open_dataset",
 ]

@@ -331,7 +331,13 @@ class UEADL:
         notes: list[str] = []
         fits = []
         for tf in self.trial_files([participant], side=side):
-            trial = self._read(tf.path, side)
+            try:
+                trial = self._read(tf.path, side)
+            except DataFormatError as exc:
+                # One unreadable trial must not stop the participant's other trials: SCoRE
+                # pools the ones that read (that trial itself still fails when loaded).
+                notes.append(f"{tf.path.name} left out of SCoRE: {exc}")
+                continue
             fits.append(cluster_fits(trial.positions, trial.names, cal))
         try:
             cal = cal.with_score(functional_shoulder(cal, fits))

@@ -1,0 +1,169 @@
+"""A data set of joint-angle files: ``.mot`` (or ``.sto``) files with a ``subjects.csv``.
+
+Layout (``folder``)::
+
+    subjects.csv                       participant,height,mass[,torso_height,shoulder_offset,
+                                       upper_arm,forearm,hand]   (m, kg)
+    <participant>_<task>_<n>.mot       one trial each, e.g. P01_drink_1.mot
+
+Each ``.mot`` holds either the model's joint names (``torso_lateral_flexion`` ...) or OpenSim
+Rajagopal coordinates (``lumbar_extension``, ``arm_flex_r`` ...; converted through segment
+orientations, :mod:`rhubm_qp.conventions`). Angles are read as the file declares
+(``inDegrees``). A row with a non-finite angle is flagged. There is no marker fit, so the
+trial's ``fit`` residuals are NaN.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp.conventions import OPENSIM_NAMES, from_opensim
+from rhubm_qp.exceptions import DataFormatError
+from rhubm_qp.io import read_mot
+from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
+from rhubm_qp.subject import LENGTH_FIELDS, Subject
+
+from .ue_adl import DatasetError, TrialFile
+
+Array = NDArray[np.float64]
+_NAME = re.compile(r"^(?P<pid>[^_]+)_(?P<task>.+)_(?P<n>\d+)\.(mot|sto)$")
+
+
+@dataclass(frozen=True)
+class NoFit:
+    """Marker-fit residuals of a trial that has none: NaN per frame."""
+
+    elbow_error: Array
+    wrist_error: Array
+    hand_angle_error: Array
+
+
+@dataclass(frozen=True, eq=False)
+class MotTrial:
+    """One trial of joint angles (same attributes as the UE ADL trials)."""
+
+    participant: str
+    task: str
+    number: int
+    side: str
+    subject: Subject
+    model: UpperBodyModel
+    time: Array
+    q: Array
+    flags: NDArray[np.bool_]
+    path: Path
+
+    @cached_property
+    def hand(self) -> Array:
+        """(N, 4, 4) hand pose from the forward kinematics of ``q``."""
+        q = np.where(self.flags[:, None], 0.0, self.q)
+        return self.model.hand_pose(q)
+
+    @property
+    def fit(self) -> NoFit:
+        nan = np.full(self.q.shape[0], np.nan)
+        return NoFit(nan, nan, nan)
+
+
+class MotFolder:
+    """A folder of ``.mot`` joint-angle trials with ``subjects.csv`` (module docstring)."""
+
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        path = self.folder / "subjects.csv"
+        if not path.is_file():
+            raise DatasetError(f"{self.folder}: no subjects.csv beside the .mot files")
+        self.subjects = self._read_subjects(path)
+
+    @staticmethod
+    def _read_subjects(path: Path) -> dict[str, Subject]:
+        with path.open(newline="") as handle:
+            rows = list(csv.DictReader(handle))
+        if not rows or not {"participant", "height", "mass"} <= set(rows[0]):
+            raise DataFormatError(path, "expected columns participant,height,mass[,lengths]", 1)
+        out = {}
+        for line, row in enumerate(rows, start=2):
+            lengths = {k: float(row[k]) for k in LENGTH_FIELDS if row.get(k) not in (None, "")}
+            try:
+                out[row["participant"]] = Subject(
+                    height=float(row["height"]),
+                    mass=float(row["mass"]),
+                    name=row["participant"],
+                    **lengths,
+                )
+            except ValueError as exc:
+                raise DataFormatError(path, str(exc), line) from None
+        return out
+
+    @property
+    def participants(self) -> tuple[str, ...]:
+        return tuple(sorted({f.participant for f in self.trial_files()}))
+
+    def trial_files(
+        self,
+        participants: Iterable[str] | None = None,
+        tasks: Iterable[str] | None = None,
+        side: str | None = None,
+    ) -> list[TrialFile]:
+        wanted_p = None if participants is None else set(participants)
+        wanted_t = None if tasks is None else set(tasks)
+        out = []
+        for path in sorted(self.folder.iterdir()):
+            m = _NAME.match(path.name)
+            if m is None:
+                continue
+            if wanted_p is not None and m["pid"] not in wanted_p:
+                continue
+            if wanted_t is not None and m["task"] not in wanted_t:
+                continue
+            out.append(TrialFile(m["pid"], m["task"], "R", int(m["n"]), path, None))
+        return out
+
+    def load(self, participant: str, task: str, number: int, side: str | None = None) -> MotTrial:
+        files = [f for f in self.trial_files([participant], [task]) if f.number == number]
+        if not files:
+            raise DatasetError(f"no trial {participant}_{task}_{number}.mot in {self.folder}")
+        if participant not in self.subjects:
+            raise DatasetError(f"{participant} is not in {self.folder / 'subjects.csv'}")
+        path = files[0].path
+        table = read_mot(path)
+        names = list(table.names)
+        if set(JOINT_NAMES) <= set(names):
+            q = table.values[:, [names.index(n) for n in JOINT_NAMES]]
+        elif set(OPENSIM_NAMES) & set(names):
+            angles = {n: table.values[:, names.index(n)] for n in OPENSIM_NAMES if n in names}
+            finite = np.all(np.isfinite(np.column_stack(list(angles.values()))), axis=1)
+            q = np.full((table.values.shape[0], 10), np.nan)
+            q[finite] = from_opensim({k: v[finite] for k, v in angles.items()})
+        else:
+            raise DataFormatError(
+                path, f"no model joint names nor OpenSim coordinates among columns {names}"
+            )
+        flags = ~np.all(np.isfinite(q), axis=1)
+        subject = self.subjects[participant]
+        return MotTrial(
+            participant,
+            task,
+            number,
+            "R",
+            subject,
+            UpperBodyModel(subject),
+            table.time,
+            q,
+            flags,
+            path,
+        )
+
+    def trials(
+        self, participants: Iterable[str] | None = None, tasks: Iterable[str] | None = None
+    ) -> Iterator[MotTrial]:
+        for f in self.trial_files(participants, tasks):
+            yield self.load(f.participant, f.task, f.number)

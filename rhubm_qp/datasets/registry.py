@@ -1,0 +1,40 @@
+"""Opening a data-set folder by its layout, with one cached view per folder and process."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from .mot_folder import MotFolder
+from .ue_adl import UEADL, DatasetError
+
+
+def open_dataset(folder: str | Path) -> Any:
+    """The data-set view of ``folder``: :class:`UEADL` or :class:`MotFolder`.
+
+    A folder with ``subjects.csv`` and ``.mot`` files is a :class:`MotFolder`; otherwise a
+    folder of participant folders (``ADLinfo.xlsx`` optional) is a :class:`UEADL`. The view is
+    cached per resolved path in this process, so its per-participant calibrations are computed
+    once per process (worker processes each keep their own).
+
+    Raises:
+        DatasetError: Not a folder, or no known layout.
+    """
+    return _open(str(Path(folder).resolve()))
+
+
+@lru_cache(maxsize=8)
+def _open(folder: str) -> Any:
+    path = Path(folder)
+    if not path.is_dir():
+        raise DatasetError(f"{path}: not a folder")
+    if (path / "subjects.csv").is_file() and any(path.glob("*.mot")):
+        return MotFolder(path)
+    dataset = UEADL(path)
+    if not dataset.participants:
+        raise DatasetError(
+            f"{path}: neither a UE ADL layout (participant folders with <PID><A|C|D|F><R|L><n>"
+            ".csv[.gz] trials) nor a folder of .mot files with subjects.csv"
+        )
+    return dataset
