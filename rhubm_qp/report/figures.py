@@ -28,6 +28,9 @@ SHORT_NAMES = {
     "wrist_deviation": "wrist dev.",
 }
 COLORS = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02"]
+#: Later methods dashed, so that methods that coincide (WLN_CWM and its QP twin where no limit
+#: binds) stay visible on top of each other.
+STYLES = ["-", "--", ":", "-.", (0, (5, 1)), (0, (1, 1))]
 
 
 def _pyplot() -> Any:
@@ -77,19 +80,24 @@ def trajectory_figure(outcome: TrialOutcome, joint_names: tuple[str, ...], path:
     t = outcome.time - outcome.time[0]
     measured = np.rad2deg(outcome.q_measured)
     for j, ax in enumerate(axes.T.ravel()):
-        ax.plot(t, measured[:, j], color="black", lw=2.2, label="measured (markers)")
+        ax.plot(t, measured[:, j], color="black", lw=2.4, label="measured (markers)")
+        rms = []
         for k, m in enumerate(outcome.methods):
             ax.plot(
                 t,
                 np.rad2deg(m.q[:, j]),
                 color=COLORS[k % len(COLORS)],
-                lw=1.3,
-                label=f"{m.label} (RMS {m.rms_deg[j]:.1f}°)",
+                lw=1.5,
+                ls=STYLES[k % len(STYLES)],
+                label=m.label,
             )
-        ax.set_title(SHORT_NAMES.get(joint_names[j], joint_names[j]), fontsize=10)
+            rms.append(f"{m.label} {m.rms_deg[j]:.1f}°")
+        name = SHORT_NAMES.get(joint_names[j], joint_names[j])
+        ax.set_title(f"{name}   (RMS: {', '.join(rms)})", fontsize=9)
         ax.set_ylabel("deg")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     key = outcome.key

@@ -13,6 +13,10 @@ from rhubm_qp.report.published import PUBLISHED_RMS_DEG, TASK_MATCH
 if TYPE_CHECKING:
     from rhubm_qp.evaluate import Evaluation
 
+#: Mean-RMS differences below this [deg] are reported as a tie (the QP equals its closed-form
+#: twin to ~1e-9 where no inequality binds).
+TIE_DEG = 0.005
+
 #: Comparisons answered in the summary: (challenger, baseline).
 QUESTIONS: tuple[tuple[str, str], ...] = (
     ("wln_cwm", "ln"),
@@ -45,6 +49,13 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         per_trial_c = _trial_means(evaluation, task, challenger)
         per_trial_b = _trial_means(evaluation, task, baseline)
         wins = sum(per_trial_c[k] < per_trial_b[k] for k in per_trial_c if k in per_trial_b)
+        if abs(a - b) < TIE_DEG:
+            lines.append(
+                f"- Does {challenger} beat {baseline}? **tie**: mean RMS per joint {a:.3f} vs "
+                f"{b:.3f} deg (equal within {TIE_DEG} deg: no limit or constraint made them "
+                "differ)."
+            )
+            continue
         verdict = "**yes**" if a < b else "**no**"
         lines.append(
             f"- Does {challenger} beat {baseline}? {verdict}: mean RMS per joint {a:.2f} vs "
