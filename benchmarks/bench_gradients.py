@@ -1,20 +1,29 @@
-"""Analytic vs numeric criterion gradients in the WLN_CWM weights (run on demand, not a test).
+"""Analytic vs numeric criterion gradients in the WLN_CWM step (run on demand, not a test).
 
-    python benchmarks/bench_gradients.py [--repeat 300] [--batch 1000]
+    python benchmarks/bench_gradients.py [--postures 1000] [--batch 1000]
 
-Times :func:`rhubm_qp.weights.combined_weights` with the LM and AVR criteria (section 6.1.2.4,
-A = B = k = 1) three ways, in one process:
+**The goal: one WLN_CWM step as the tracker runs it**, ``WLNCWM().step(model, q, dx, state)``
+at a new posture every call (``--postures`` distinct random postures inside the limits, best of
+5 passes), A = B = k = 1, with the state the tracker passes: ``q_prev``, the dominant criterion
+(LM; AVR with a direction of motion) and ``state.kinematics`` / ``state.jacobian`` already at
+``q`` (the tracker computes them for the pose error, before the step; they are recomputed
+before every pass, outside the timer, so no pass reuses a cached Hessian). A step is the link,
+joint-limit and criterion-gradient weights (eq. 6.20) and the damped WLN solve (eq. 6.10):
 
-* ``analytic``: the gradient from the kinematic Hessian (the default);
-* ``numeric``: central differences (eq. 6.19), all 20 perturbed postures in one batched call
-  (``numeric=True``);
-* ``numeric, loop``: central differences the way the dissertation describes them, one joint
-  and one sign at a time (20 separate criterion evaluations).
+* ``analytic``: ``WLNCWM()``, the gradient from the kinematic Hessian;
+* ``numeric``: ``WLNCWM(numeric=True)``, the gradient by central differences per joint exactly as
+  eq. 6.19 writes them, ``(f(q + h e_i) - f(q - h e_i)) / 2h`` for i = 1..10 with h = 1e-6 rad:
+  20 evaluations of the criterion, each one the forward kinematics and the criterion's value at
+  a perturbed posture, on the same unchecked single-posture fast path the analytic gradient uses
+  (``model.single_kinematics()`` and the criterion's ``_value_single``). The rest of the step is
+  the same code.
 
-for one posture per call (the tracking loop: each step depends on the previous one) and for a
-batch of postures. It then compares the WLN steps ``dq = W^-1 J^T (J W^-1 J^T)^-1 dx`` that
-the analytic and numeric weights give. Goals: analytic >= 8x faster than numeric; steps equal
-to 1e-6.
+Goals: analytic >= 8x faster than numeric; the two steps ``dq`` equal to 1e-6 rad.
+
+For reference (no goal): the public, checked :func:`rhubm_qp.weights.combined_weights` alone,
+analytic vs ``numeric=True``, whose central differences stack the 20 perturbed postures into one
+(20, 10) batch through the batched model (vectorised differences: much cheaper than 20 single
+evaluations, so that ratio is smaller), for one posture and for a batch of ``--batch``.
 """
 
 from __future__ import annotations
@@ -28,33 +37,15 @@ from typing import Any
 import numpy as np
 
 import rhubm_qp
+from rhubm_qp.closed_form import WLNCWM
 from rhubm_qp.criteria import AVR, LM, Criterion, CriterionContext
-from rhubm_qp.weights import WeightComponents, combined_weights
-
-H = 1e-6
-
-
-def loop_combined(
-    model: rhubm_qp.UpperBodyModel,
-    q: np.ndarray,
-    q_prev: np.ndarray,
-    criterion: Criterion,
-    context: CriterionContext | None,
-) -> WeightComponents:
-    """combined_weights with the dissertation's one-joint-at-a-time central differences."""
-    base = combined_weights(model, q, q_prev)  # link and joint-limit parts, no criterion
-    grad = np.empty(10)
-    for i in range(10):
-        step = np.zeros(10)
-        step[i] = H
-        plus = criterion.value(model, q + step, context)
-        minus = criterion.value(model, q - step, context)
-        grad[i] = (plus - minus) / (2 * H)
-    weights = np.maximum(-grad if criterion.maximize else grad, 0.0)
-    return WeightComponents(base.link, base.joint_limit, weights, base.A, base.B)
+from rhubm_qp.kinematics import PostureKinematics
+from rhubm_qp.steps import StepState
+from rhubm_qp.weights import combined_weights
 
 
 def seconds_per_call(function: Callable[[], Any], repeat: int) -> float:
+    """Median over 5 runs of ``repeat`` calls."""
     function()  # warm up
     runs = []
     for _ in range(5):
@@ -65,79 +56,108 @@ def seconds_per_call(function: Callable[[], Any], repeat: int) -> float:
     return statistics.median(runs)
 
 
-def wln_step(jac: np.ndarray, weights: np.ndarray, dx: np.ndarray) -> np.ndarray:
-    """``dq = W^-1 J^T (J W^-1 J^T)^-1 dx`` (eq. 6.10) for one posture."""
-    w_inv = 1.0 / weights
-    return w_inv * (jac.T @ np.linalg.solve((jac * w_inv) @ jac.T, dx))
+class Steps:
+    """The WLN_CWM steps of one method at many postures, timed as the tracker runs them."""
+
+    def __init__(
+        self,
+        model: rhubm_qp.UpperBodyModel,
+        qs: np.ndarray,
+        prev: np.ndarray,
+        dx: np.ndarray,
+        criterion: Criterion,
+    ) -> None:
+        self.model, self.qs, self.dx = model, qs, dx
+        self.kinematics: list[PostureKinematics] = [model.single_kinematics() for _ in qs]
+        self.states = []
+        for q_prev, d in zip(prev, dx, strict=True):
+            context = CriterionContext(direction=d) if criterion is AVR else None
+            self.states.append(StepState(q_prev=q_prev, criterion=criterion, context=context))
+
+    def prepare(self) -> None:
+        """The tracker's kinematics at every posture (fresh: no cached Hessian)."""
+        for kinematics, state, q in zip(self.kinematics, self.states, self.qs, strict=True):
+            state.jacobian = kinematics(q)[1]
+            state.kinematics = kinematics
+
+    def run(self, method: WLNCWM) -> list[np.ndarray]:
+        return [
+            method.step(self.model, q, d, state).dq
+            for q, d, state in zip(self.qs, self.dx, self.states, strict=True)
+        ]
+
+    def seconds_per_step(self, method: WLNCWM, passes: int = 5) -> float:
+        """Best of ``passes`` over all postures, per step."""
+        self.prepare()
+        self.run(method)  # warm up (the method binds to the model)
+        best = float("inf")
+        for _ in range(passes):
+            self.prepare()
+            start = time.perf_counter()
+            self.run(method)
+            best = min(best, time.perf_counter() - start)
+        return best / len(self.qs)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=300, help="calls per timing run")
+    parser.add_argument("--postures", type=int, default=1000, help="postures of the step timing")
     parser.add_argument("--batch", type=int, default=1000, help="postures in the batch timing")
     args = parser.parse_args()
 
     model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.75, mass=86.0))
     rng = np.random.default_rng(7)
     span = model.upper - model.lower
-    qs = rng.uniform(model.lower + 0.05 * span, model.upper - 0.05 * span, size=(args.batch, 10))
+    n = max(args.postures, args.batch)
+    qs = rng.uniform(model.lower + 0.05 * span, model.upper - 0.05 * span, size=(n, 10))
     prev = qs + rng.normal(scale=1e-3, size=qs.shape)
-    dx = rng.normal(scale=1e-3, size=(args.batch, 6))
-    q, q_prev = qs[0], prev[0]
+    dx = rng.normal(scale=1e-3, size=(n, 6))
 
-    print(f"numpy {np.__version__}; one posture per call, {args.repeat} calls x 5 runs (median)")
-    print(
-        f"{'criterion':<10}{'analytic':>12}{'numeric':>12}{'numeric, loop':>15}"
-        f"{'ratio':>8}{'ratio loop':>12}"
-    )
+    print(f"numpy {np.__version__}")
+    print(f"\nWLN_CWM step (weights + WLN solve), {args.postures} postures, best of 5 passes")
+    print(f"{'criterion':<10}{'analytic':>12}{'numeric':>12}{'ratio':>8}{'max |dq_a - dq_n|':>20}")
+    m = args.postures
+    for criterion in (LM, AVR):
+        steps = Steps(model, qs[:m], prev[:m], dx[:m], criterion)
+        analytic, numeric = WLNCWM(), WLNCWM(numeric=True)
+        t_a = steps.seconds_per_step(analytic)
+        t_n = steps.seconds_per_step(numeric)
+        steps.prepare()
+        dq_a, dq_n = np.array(steps.run(analytic)), np.array(steps.run(numeric))
+        print(
+            f"{criterion.name:<10}{t_a * 1e6:>10.1f}us{t_n * 1e6:>10.1f}us{t_n / t_a:>7.1f}x"
+            f"{np.abs(dq_a - dq_n).max():>14.2e} rad  (max |dq| {np.abs(dq_a).max():.2e})"
+        )
+
+    print("\nreference: combined_weights alone (checked input; numeric = one stacked batch)")
+    q, q_prev = qs[0], prev[0]
     for criterion in (LM, AVR):
         context = CriterionContext(direction=dx[0, 3:]) if criterion is AVR else None
 
-        def analytic(c: Criterion = criterion, ctx: Any = context) -> Any:
-            return combined_weights(model, q, q_prev, criterion=c, context=ctx)
+        def one(c: Criterion = criterion, ctx: Any = context, numeric: bool = False) -> Any:
+            return combined_weights(model, q, q_prev, c, ctx, numeric=numeric)
 
-        def numeric(c: Criterion = criterion, ctx: Any = context) -> Any:
-            return combined_weights(model, q, q_prev, criterion=c, context=ctx, numeric=True)
-
-        def loop(c: Criterion = criterion, ctx: Any = context) -> Any:
-            return loop_combined(model, q, q_prev, c, ctx)
-
-        t_a, t_n = seconds_per_call(analytic, args.repeat), seconds_per_call(numeric, args.repeat)
-        t_l = seconds_per_call(loop, max(1, args.repeat // 10))
+        t_a = seconds_per_call(one, 300)
+        t_n = seconds_per_call(lambda f=one: f(numeric=True), 300)
         print(
-            f"{criterion.name:<10}{t_a * 1e6:>10.1f}us{t_n * 1e6:>10.1f}us{t_l * 1e6:>13.1f}us"
-            f"{t_n / t_a:>7.1f}x{t_l / t_a:>11.1f}x"
+            f"{criterion.name:<10}one posture: analytic {t_a * 1e6:7.1f} us  numeric "
+            f"{t_n * 1e6:7.1f} us  ratio {t_n / t_a:5.1f}x"
         )
-
-    print(f"\nbatch of {args.batch} postures per call (median of 5)")
+    b = args.batch
     for criterion in (LM, AVR):
-        context = CriterionContext(direction=dx[:, 3:]) if criterion is AVR else None
+        context = CriterionContext(direction=dx[:b, 3:]) if criterion is AVR else None
         t_a = seconds_per_call(
-            lambda c=criterion, ctx=context: combined_weights(model, qs, prev, c, ctx), 3
+            lambda c=criterion, ctx=context: combined_weights(model, qs[:b], prev[:b], c, ctx), 3
         )
         t_n = seconds_per_call(
             lambda c=criterion, ctx=context: combined_weights(
-                model, qs, prev, c, ctx, numeric=True
+                model, qs[:b], prev[:b], c, ctx, numeric=True
             ),
             3,
         )
         print(
-            f"{criterion.name:<10}analytic {t_a * 1e3:8.2f} ms  numeric {t_n * 1e3:8.2f} ms"
-            f"  ratio {t_n / t_a:5.1f}x"
-        )
-
-    print(f"\nWLN step dq = W^-1 J^T (J W^-1 J^T)^-1 dx over {args.batch} postures")
-    jac = model.jacobian(qs)
-    for criterion in (LM, AVR):
-        context = CriterionContext(direction=dx[:, 3:]) if criterion is AVR else None
-        w_a = combined_weights(model, qs, prev, criterion, context).total
-        w_n = combined_weights(model, qs, prev, criterion, context, numeric=True).total
-        steps_a = np.array([wln_step(j, w, e) for j, w, e in zip(jac, w_a, dx, strict=True)])
-        steps_n = np.array([wln_step(j, w, e) for j, w, e in zip(jac, w_n, dx, strict=True)])
-        print(
-            f"{criterion.name:<10}max |W_a - W_n| {np.abs(w_a - w_n).max():.2e}"
-            f"   max |dq_a - dq_n| {np.abs(steps_a - steps_n).max():.2e} rad"
-            f" (max |dq| {np.abs(steps_a).max():.2e})"
+            f"{criterion.name:<10}batch of {b}: analytic {t_a * 1e3:6.2f} ms  numeric "
+            f"{t_n * 1e3:6.2f} ms  ratio {t_n / t_a:5.1f}x"
         )
 
 

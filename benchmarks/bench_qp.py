@@ -7,8 +7,12 @@ every call (no cache hits). mink: a ``FrameTask`` on the ``hand`` site plus a ``
 limits (mink builds a ``ConfigurationLimit`` per call), a prebuilt ``ConfigurationLimit`` (hard
 limits, as ours) and no limits (the barest step).
 
-Then the per-solver table: the full ``QPMethod("cwm")`` step and the solve alone (a prebuilt
-problem) for each installed backend, and where the time of our step goes.
+Ours gets no kinematics from a tracker here (``StepState`` without ``jacobian`` or
+``kinematics``): it computes the hand Jacobian with MuJoCo and the LM gradient weights from it
+through the single-posture fast path (``rhubm_qp.weights.CombinedWeights``).
+
+Then where the time of our step goes, and the per-solver table: the full ``QPMethod("cwm")``
+step and the solve alone (a prebuilt problem) for each installed backend.
 
 Run: python benchmarks/bench_qp.py
 """
@@ -27,7 +31,7 @@ import rhubm_qp
 from rhubm_qp.criteria import LM
 from rhubm_qp.qp import QPMethod, available_solvers, solve_ik
 from rhubm_qp.steps import StepState
-from rhubm_qp.weights import combined_weights
+from rhubm_qp.weights import CombinedWeights, combined_weights
 
 POSTURES = 256
 CALLS = 2000
@@ -104,10 +108,19 @@ def main() -> None:
         print(f"{name:42s} {us:8.1f} {ours / us:11.2f}x")
 
     # ----------------------------------------------------- where our time goes
-    items = cycle(frames)
+    jacobians = list(model.jacobian(qs))
+    posture = model.single_kinematics()
+    fast = CombinedWeights(model)
+    items = cycle(zip(frames, jacobians, strict=True))
 
-    def weights_only() -> object:
-        q, q_prev, _ = next(items)
+    def weights_only() -> object:  # as the step computes them: the Jacobian given (MuJoCo's)
+        (q, q_prev, _), jacobian = next(items)
+        return fast(q, q_prev, LM, None, posture.adopt(q, jacobian))
+
+    checked_items = cycle(frames)
+
+    def checked_weights() -> object:
+        q, q_prev, _ = next(checked_items)
         return combined_weights(model, q, q_prev=q_prev, criterion=LM)
 
     # The same QP with the combined weights given (fixed weights: no weights computed).
@@ -125,11 +138,13 @@ def main() -> None:
     for _ in range(50):
         qp_only()
     weights_us = per_call_us(weights_only)
+    checked_us = per_call_us(checked_weights, calls=500)
     qp_us = per_call_us(qp_only)
     mink_us = times["mink: prebuilt ConfigurationLimit"]
     print()
     print("our cwm step, by part [us]:")
-    print(f"  combined weights alone (rhubm_qp.weights, LM gradient) {weights_us:8.1f}")
+    print(f"  combined weights, LM (CombinedWeights, Jacobian given) {weights_us:8.1f}")
+    print(f"    (the checked combined_weights, for reference:        {checked_us:8.1f})")
     print(f"  the QP step with those weights given (kinematics,      {qp_us:8.1f}")
     print(f"    assembly, DAQP solve, result) / mink prebuilt limits {qp_us / mink_us:8.2f}x")
 

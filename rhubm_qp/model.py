@@ -57,7 +57,8 @@ from numpy.typing import NDArray
 
 from rhubm_qp._validation import NUM_JOINTS, as_configuration
 from rhubm_qp.joint_ranges import JointRanges, default_ranges
-from rhubm_qp.subject import COM_FRACTIONS, GYRATION_FRACTIONS, Subject
+from rhubm_qp.kinematics import PostureKinematics, dh_frames, hand_jacobian
+from rhubm_qp.subject import Subject
 
 Array = NDArray[np.float64]
 
@@ -121,6 +122,7 @@ class UpperBodyModel:
         elif not isinstance(limits, JointRanges):
             limits = JointRanges(np.asarray(limits[0], float), np.asarray(limits[1], float))
         self.ranges: JointRanges = limits
+        self._link_weights: tuple[Subject, Array] | None = None
         lengths = subject.lengths
         self.a = np.zeros(NUM_JOINTS)
         self.d = np.zeros(NUM_JOINTS)
@@ -168,57 +170,29 @@ class UpperBodyModel:
 
     @property
     def link_weights(self) -> Array:
-        """Static link weights [kg] per joint (section 6.1.2.1)."""
-        from rhubm_qp.weights import link_weights
+        """Static link weights [kg] per joint (section 6.1.2.1), (10,) (a new array)."""
+        cached = self._link_weights
+        if cached is None or cached[0] is not self.subject:  # computed once per subject
+            from rhubm_qp.weights import link_weights
 
-        return link_weights(self.subject)
+            cached = self._link_weights = (self.subject, link_weights(self.subject))
+        return cached[1].copy()
 
     # -------------------------------------------------------------- kinematics
     def _dh_frames(self, q: Array) -> Array:
-        """Base-frame poses of DH frames 0..10, shape (N, 11, 4, 4).
+        """Base-frame poses of DH frames 0..10, (N, 11, 4, 4), for a float (N, 10) array ``q``
+        (no validation: :func:`rhubm_qp.kinematics.dh_frames`)."""
+        return dh_frames(self, q)
 
-        Each link is ``RotX(alpha) TransX(a)`` (constant, a batched product with a 4x4) followed
-        by ``RotZ(theta) TransZ(d)``, applied as a rotation of columns 0-1 and a shift along
-        column 2: cheaper than building and multiplying N x 10 full 4x4 matrices.
+    def single_kinematics(self) -> PostureKinematics:
+        """A reusable single-posture kinematics object: ``hand, jacobian = kinematics(q)``.
+
+        Preallocated and unchecked (``q`` a finite float (10,) array [rad]); it also keeps the
+        DH frames, joint axes and origins of the last call for the criteria and weights. See
+        :class:`rhubm_qp.kinematics.PostureKinematics`. Use it in loops over single postures;
+        the methods below are for checked input and batches.
         """
-        n = q.shape[0]
-        if n < 16:
-            return self._dh_frames_small(q)
-        theta = self.offset + self.sign * q  # (N, 10)
-        cos_t, sin_t = np.cos(theta), np.sin(theta)
-        frames = np.empty((n, NUM_JOINTS + 1, 4, 4))
-        frames[:, 0] = self.transform_base_to_dh0
-        current = frames[:, 0]
-        for i in range(NUM_JOINTS):  # a loop over joints, not frames
-            fixed = current @ self._link_fixed[i]
-            c, s = cos_t[:, i, None], sin_t[:, i, None]
-            out = frames[:, i + 1]
-            out[:, :, 0] = fixed[:, :, 0] * c + fixed[:, :, 1] * s
-            out[:, :, 1] = fixed[:, :, 1] * c - fixed[:, :, 0] * s
-            out[:, :, 2] = fixed[:, :, 2]
-            out[:, :, 3] = fixed[:, :, 3] + self.d[i] * fixed[:, :, 2]
-            current = out
-        return frames
-
-    def _dh_frames_small(self, q: Array) -> Array:
-        """The same as :meth:`_dh_frames` for a few configurations (the tracking hot path):
-        all ten link matrices built at once, then ten small products."""
-        n = q.shape[0]
-        theta = self.offset + self.sign * q
-        link = np.empty((n, NUM_JOINTS, 4, 4))
-        link[:] = self._link_template
-        ct, st = np.cos(theta), np.sin(theta)
-        link[..., 0, 0] = ct
-        link[..., 0, 1] = -st
-        link[..., 1, 0] = st * self._cos_alpha
-        link[..., 1, 1] = ct * self._cos_alpha
-        link[..., 2, 0] = st * self._sin_alpha
-        link[..., 2, 1] = ct * self._sin_alpha
-        frames = np.empty((n, NUM_JOINTS + 1, 4, 4))
-        frames[:, 0] = self.transform_base_to_dh0
-        for i in range(NUM_JOINTS):
-            np.matmul(frames[:, i], link[:, i], out=frames[:, i + 1])
-        return frames
+        return PostureKinematics(self)
 
     def frames(self, q: Any) -> Array:
         """Poses of DH frames 0..10 and the hand in the base frame, (N, 12, 4, 4) or (12, 4, 4)."""
@@ -271,22 +245,8 @@ class UpperBodyModel:
         return jac[0] if single else jac
 
     def _jacobian(self, arr: Array, frames: Array | None = None) -> Array:
-        if frames is None:
-            frames = self._dh_frames(arr)
-        f10 = frames[:, 10]
-        hand = f10[:, :3, :3] @ self.transform_10_to_hand[:3, 3] + f10[:, :3, 3]  # (N, 3)
-        axes = frames[:, 1:, :3, 2] * self.sign[None, :, None]  # (N, 10, 3)
-        r = hand[:, None, :] - frames[:, 1:, :3, 3]
-        jac = np.empty((arr.shape[0], 6, NUM_JOINTS))
-        ax, ay, az = axes[..., 0], axes[..., 1], axes[..., 2]
-        rx, ry, rz = r[..., 0], r[..., 1], r[..., 2]
-        jac[:, 0] = ay * rz - az * ry
-        jac[:, 1] = az * rx - ax * rz
-        jac[:, 2] = ax * ry - ay * rx
-        jac[:, 3] = ax
-        jac[:, 4] = ay
-        jac[:, 5] = az
-        return jac
+        """Hand Jacobians (N, 6, 10) for a float (N, 10) array (no validation)."""
+        return hand_jacobian(self, arr, frames)
 
     def joint_axes(self, q: Any) -> tuple[Array, Array]:
         """Joint axes (unit, positive direction) and points on them, each (N, 10, 3) or (10, 3)."""
@@ -322,44 +282,11 @@ class UpperBodyModel:
         return build_mjcf(self, name=name, payload_mass=payload_mass)
 
     def segment_inertials(self) -> Sequence[tuple[int, float, Array, Array]]:
-        """(DH body index, mass [kg], COM in that body frame [m], diag inertia [kg m^2])."""
-        masses = self.subject.segment_masses
-        neutral = self._dh_frames(np.zeros((1, NUM_JOINTS)))[0]
-        out = []
-        lengths = self.subject.lengths
-        specs = (
-            (
-                "torso",
-                3,
-                np.array([0.0, COM_FRACTIONS["torso"] * lengths["torso_height"], 0.0]),
-                lengths["torso_height"],
-            ),
-            (
-                "upper_arm",
-                6,
-                np.array([0.0, (1.0 - COM_FRACTIONS["upper_arm"]) * lengths["upper_arm"], 0.0]),
-                lengths["upper_arm"],
-            ),
-            (
-                "forearm",
-                8,
-                np.array([0.0, (1.0 - COM_FRACTIONS["forearm"]) * lengths["forearm"], 0.0]),
-                lengths["forearm"],
-            ),
-            ("hand", 10, np.array([0.0, -lengths["hand"], 0.0]), lengths["hand"]),
-        )
-        for seg, body, com_anat, length in specs:
-            # Centre of mass: given in the segment's anatomical frame relative to the body origin
-            # (torso: lumbar base; upper arm: elbow; forearm: wrist; hand: wrist).
-            rot = neutral[body, :3, :3]  # anatomical (= base at q=0) -> DH body frame
-            com = rot.T @ com_anat
-            radius = GYRATION_FRACTIONS[seg] * length
-            transverse = masses[seg] * radius**2
-            axial_anat = np.array([transverse, 0.25 * transverse, transverse])
-            # inertia diagonal in the anatomical frame; rotate to the body frame (axis-aligned)
-            inertia_body = np.abs(rot.T) @ axial_anat
-            out.append((body, masses[seg], com, inertia_body))
-        return out
+        """(DH body index, mass [kg], COM in that body frame [m], diag inertia [kg m^2]) per
+        segment (torso, upper arm, forearm, hand): see :mod:`rhubm_qp._inertials`."""
+        from rhubm_qp._inertials import segment_inertials
+
+        return segment_inertials(self)
 
     def __repr__(self) -> str:
         s = self.subject

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     from rhubm_qp.criteria import Criterion, CriterionContext
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
     from rhubm_qp.weights import WeightComponents
 
@@ -39,6 +40,10 @@ class StepState:
         phase: The phase's name, or None.
         jacobian: The hand Jacobian (6, 10) at ``q`` if the caller already has it (the tracker
             computes it with the pose); None makes the method compute it.
+        kinematics: The caller's single-posture kinematics object
+            (:meth:`~rhubm_qp.model.UpperBodyModel.single_kinematics`), or None. A method that
+            needs the DH frames (the gradient weights) calls ``kinematics.at(q)``, which
+            reuses what the caller computed at ``q`` and recomputes only for another posture.
     """
 
     q_prev: Array | None = None
@@ -46,6 +51,7 @@ class StepState:
     context: CriterionContext | None = None
     phase: str | None = None
     jacobian: Array | None = None
+    kinematics: PostureKinematics | None = None
 
 
 @dataclass(frozen=True)

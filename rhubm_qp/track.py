@@ -12,14 +12,14 @@ is asked for more than 10 mm or 5 deg and a big jump takes several steps. A poin
 converge is flagged and the next point starts from where it stopped.
 
 The loop is the hot path of every evaluation (about 600 000 steps): one forward-kinematics and
-Jacobian evaluation per iteration (a single-posture version of the model's, no validation), the
-rotation log in plain floats, and a 6 x 6 symmetric eigen-solve in the closed-form methods.
+Jacobian evaluation per iteration (``model.single_kinematics()``, no validation; the step
+methods reuse it through ``StepState.kinematics`` and ``StepState.jacobian``), the rotation log
+in plain floats, and a 6 x 6 symmetric eigen-solve in the closed-form methods.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -31,6 +31,7 @@ from rhubm_qp.methods import get_method
 from rhubm_qp.phases import Schedule, load_schedule
 from rhubm_qp.rotations import _pose_error_single, pose_error
 from rhubm_qp.steps import StepState
+from rhubm_qp.track_result import TrackResult, summary, weight_rows
 
 Array = NDArray[np.float64]
 
@@ -44,127 +45,6 @@ MAX_STEP_ANGLE_RAD = math.radians(5.0)
 ORTHONORMAL_TOL = 1e-6
 #: Step statuses that are not a fallback.
 _PLAIN = frozenset({"ok", "damped"})
-
-
-@dataclass(frozen=True, eq=False)
-class TrackResult:
-    """The joint trajectory that tracks a hand trajectory of N points.
-
-    Attributes:
-        q: Joint angles at each point [rad], (N, 10).
-        converged: Within both tolerances at exit, (N,).
-        position_error: Remaining palm-centre error at exit [m], (N,).
-        angle_error: Remaining hand rotation error at exit [rad], (N,).
-        iterations: Steps taken at each point, (N,) int (0: the point was already met).
-        weights: Weight components (link, joint_limit, gradient) of the last step taken at or
-            before each point, (N, 3, 10); NaN for methods without weights and before the
-            first step.
-        flags: Points to look at: not converged, a failed step, or a fallback step, (N,).
-        damped: Some step at the point used damping (near-singular Jacobian), (N,).
-        outside_limits: The posture at exit is outside the model's joint limits, (N,).
-        status: Per point: ``"ok"``, ``"damped"``, ``"not_converged"``, a method's fallback
-            status (``"qp_failed_fallback"``, ...) or ``"step_failed: <reason>"``.
-        phase: Phase name per point (None without a schedule).
-        criterion: Dominant criterion per point (None without a schedule or in a "none" phase).
-        method: The method's name.
-        schedule: The schedule's name, or None.
-        start_violations: Joints of ``q0`` outside the limits (messages), empty if none.
-        messages: A human-readable summary (start violations, counts of flagged points).
-    """
-
-    q: Array
-    converged: NDArray[np.bool_]
-    position_error: Array
-    angle_error: Array
-    iterations: NDArray[np.int64]
-    weights: Array
-    flags: NDArray[np.bool_]
-    damped: NDArray[np.bool_]
-    outside_limits: NDArray[np.bool_]
-    status: tuple[str, ...]
-    phase: tuple[str | None, ...]
-    criterion: tuple[str | None, ...]
-    method: str
-    schedule: str | None
-    start_violations: tuple[str, ...]
-    messages: tuple[str, ...]
-
-    @property
-    def n_frames(self) -> int:
-        """Number of trajectory points."""
-        return int(self.q.shape[0])
-
-    @property
-    def all_converged(self) -> bool:
-        """True if every point met both tolerances."""
-        return bool(np.all(self.converged))
-
-
-class _Kinematics:
-    """Hand pose and Jacobian of one posture: the model's chain without batching or checks.
-
-    Same modified-DH product and Jacobian as ``UpperBodyModel._dh_frames`` / ``_jacobian``
-    (tests compare them), with every buffer preallocated: about 20 us instead of 85 us.
-    """
-
-    def __init__(self, model: Any) -> None:
-        self.offset = np.asarray(model.offset, dtype=float).copy()
-        self.sign = np.asarray(model.sign, dtype=float).copy()
-        alpha = np.asarray(model.alpha, dtype=float)
-        self.ca, self.sa = np.cos(alpha), np.sin(alpha)
-        link = np.zeros((NUM_JOINTS, 4, 4))
-        link[:, 0, 3] = model.a
-        link[:, 1, 2] = -self.sa
-        link[:, 1, 3] = -self.sa * model.d
-        link[:, 2, 2] = self.ca
-        link[:, 2, 3] = self.ca * model.d
-        link[:, 3, 3] = 1.0
-        self.link = link
-        self.links = [link[i] for i in range(NUM_JOINTS)]
-        self.frames = np.empty((NUM_JOINTS + 1, 4, 4))
-        self.frames[0] = model.transform_base_to_dh0
-        self.frame_views = [self.frames[i] for i in range(NUM_JOINTS + 1)]
-        self.tool = np.asarray(model.transform_10_to_hand, dtype=float).copy()
-        self.theta = np.empty(NUM_JOINTS)
-        self.cos = np.empty(NUM_JOINTS)
-        self.sin = np.empty(NUM_JOINTS)
-        self.lever = np.empty((NUM_JOINTS, 3))
-        self.tmp = np.empty(NUM_JOINTS)
-        axes = self.frames[1:, :3, 2]  # views: z axes and origins of DH frames 1..10
-        self.zx, self.zy, self.zz = axes[:, 0], axes[:, 1], axes[:, 2]
-        self.axes = axes
-        self.origins = self.frames[1:, :3, 3]
-
-    def __call__(self, q: Array) -> tuple[Array, Array]:
-        """(hand pose (4, 4), Jacobian (6, 10)), both new arrays."""
-        th = np.multiply(self.sign, q, out=self.theta)
-        th += self.offset
-        ct = np.cos(th, out=self.cos)
-        st = np.sin(th, out=self.sin)
-        link = self.link
-        link[:, 0, 0] = ct
-        np.negative(st, out=link[:, 0, 1])
-        np.multiply(st, self.ca, out=link[:, 1, 0])
-        np.multiply(ct, self.ca, out=link[:, 1, 1])
-        np.multiply(st, self.sa, out=link[:, 2, 0])
-        np.multiply(ct, self.sa, out=link[:, 2, 1])
-        f, lk = self.frame_views, self.links
-        for i in range(NUM_JOINTS):  # a loop over joints: the chain product
-            np.dot(f[i], lk[i], out=f[i + 1])
-        hand = f[NUM_JOINTS] @ self.tool
-        r = np.subtract(hand[:3, 3], self.origins, out=self.lever)
-        rx, ry, rz = r[:, 0], r[:, 1], r[:, 2]
-        zx, zy, zz, t = self.zx, self.zy, self.zz, self.tmp
-        jac = np.empty((6, NUM_JOINTS))
-        np.multiply(zy, rz, out=jac[0])
-        jac[0] -= np.multiply(zz, ry, out=t)
-        np.multiply(zz, rx, out=jac[1])
-        jac[1] -= np.multiply(zx, rz, out=t)
-        np.multiply(zx, ry, out=jac[2])
-        jac[2] -= np.multiply(zy, rx, out=t)
-        jac[3:] = self.axes.T
-        jac *= self.sign
-        return hand, jac
 
 
 def _check_hand(hand: Any) -> Array:
@@ -242,7 +122,10 @@ def track(
         model: The :class:`~rhubm_qp.model.UpperBodyModel`.
         hand: Target hand (palm-centre) poses in the base frame, (N, 4, 4) [m].
         q0: Start posture [rad], (10,). Outside the limits is allowed and reported
-            (``start_violations``).
+            (``start_violations``). A method with hard joint limits (``hard_limits`` True, the
+            QP methods by default) starts from ``q0`` projected into the limits (clipped per
+            joint), so that no frame it returns lies outside them; the first point then
+            converges from there.
         method: A name of :data:`rhubm_qp.methods.METHOD_NAMES` or a method object.
         schedule: A phase schedule (name, path or :class:`~rhubm_qp.phases.Schedule`): the
             dominant criterion per point for the gradient weights, and the payload.
@@ -288,7 +171,7 @@ def track(
     needs_context = bool(criteria) and getattr(stepper, "uses_criterion", True)
     context_at = _context_factory(sched, poses) if needs_context else None
 
-    kinematics = _Kinematics(model)
+    kinematics = model.single_kinematics()
     q_out = np.empty((n, NUM_JOINTS))
     pos_out = np.empty(n)
     ang_out = np.empty(n)
@@ -299,8 +182,10 @@ def track(
     weights_out = np.full((n, 3, NUM_JOINTS), np.nan)
     status: list[str] = []
     error = np.empty(6)
-    state = StepState(q_prev=None)
+    state = StepState(q_prev=None, kinematics=kinematics)
     q = start[0].copy()
+    if getattr(stepper, "hard_limits", False):
+        np.clip(q, model.lower, model.upper, out=q)
     last_weights: Any = None
     recorded: Any = None
     weight_row = np.full((3, NUM_JOINTS), np.nan)
@@ -348,7 +233,7 @@ def track(
         iters_out[k] = it
         if last_weights is not recorded:  # the weights in force changed: convert once
             recorded = last_weights
-            weight_row = _weight_rows(last_weights)
+            weight_row = weight_rows(last_weights)
         weights_out[k] = weight_row
         if frame_status:
             status.append(frame_status)
@@ -363,7 +248,9 @@ def track(
     # model's input check would take for degrees.
     outside = np.any((q_out < model.lower) | (q_out > model.upper), axis=1)
     violations = tuple(model.check_start(start[0]))
-    messages = _summary(violations, flags, converged, damped, outside, fallback, failed, n)
+    if violations and getattr(stepper, "hard_limits", False):
+        violations += ("start projected into the limits (hard-limit method)",)
+    messages = summary(violations, flags, converged, damped, outside, fallback, failed, n)
     return TrackResult(
         q=q_out,
         converged=converged,
@@ -382,48 +269,3 @@ def track(
         start_violations=violations,
         messages=messages,
     )
-
-
-def _weight_rows(components: Any) -> Array:
-    """(3, 10) rows link, joint_limit, gradient of a WeightComponents.
-
-    NaN for a part that does not enter ``W``: all three for None (LN), the joint-limit part if
-    ``A = 0``, the gradient part if ``B = 0`` (plain WLN has both zero).
-    """
-    rows = np.full((3, NUM_JOINTS), np.nan)
-    if components is not None:
-        rows[0] = components.link
-        if components.A != 0.0:
-            rows[1] = components.joint_limit
-        if components.B != 0.0:
-            rows[2] = components.gradient
-    return rows
-
-
-def _summary(
-    violations: tuple[str, ...],
-    flags: NDArray[np.bool_],
-    converged: NDArray[np.bool_],
-    damped: NDArray[np.bool_],
-    outside: NDArray[np.bool_],
-    fallback: NDArray[np.bool_],
-    failed: NDArray[np.bool_],
-    n: int,
-) -> tuple[str, ...]:
-    out = []
-    if violations:
-        out.append("q0 outside the joint limits: " + "; ".join(violations))
-    for mask, what in (
-        (~converged, "did not converge"),
-        (failed, "had a failed step"),
-        (fallback, "used a fallback step"),
-        (damped, "used damping"),
-        (outside, "end outside the joint limits"),
-    ):
-        count = int(np.count_nonzero(mask))
-        if count:
-            first = int(np.argmax(mask))
-            out.append(f"{count} of {n} points {what} (first: point {first})")
-    if not np.any(flags):
-        out.append(f"all {n} points converged")
-    return tuple(out)

@@ -22,7 +22,7 @@ from rhubm_qp.rotations import (
     rotation_error,
 )
 from rhubm_qp.steps import StepResult, StepState
-from rhubm_qp.track import MAX_STEP_POSITION_M, TrackResult, _Kinematics, track
+from rhubm_qp.track import MAX_STEP_POSITION_M, TrackResult, track
 
 RNG = np.random.default_rng(11)
 TOL_M, TOL_RAD = 1e-3, math.radians(1.0)
@@ -100,15 +100,6 @@ def test_pose_error_is_base_frame_and_current_to_target() -> None:
     pos, ang = _pose_error_single(tc[0], tt[0], out)
     np.testing.assert_allclose(out, err.error6[0], atol=1e-14)
     assert pos == pytest.approx(err.position_error[0]) and ang == pytest.approx(err.angle_error[0])
-
-
-# ------------------------------------------------------------------ kinematics
-def test_fast_kinematics_matches_the_model(model: UpperBodyModel) -> None:
-    kinematics = _Kinematics(model)
-    for q in RNG.uniform(model.lower, model.upper, size=(10, 10)):
-        pose, jac = kinematics(q)
-        np.testing.assert_allclose(pose, model.hand_pose(q), atol=1e-14)
-        np.testing.assert_allclose(jac, model.jacobian(q), atol=1e-14)
 
 
 # ------------------------------------------------------------------ tracking

@@ -20,21 +20,30 @@ n x n Hessian, by the triple-product identity ``a . (b x c) = b . (c x a)``::
 
 :func:`hessian` forms the full tensor (for reference and tests).
 
+**One posture** (the criteria's ``_value_single`` / ``_gradient_single`` on a
+:class:`~rhubm_qp.kinematics.PostureKinematics`): there numpy's per-call cost, not the
+arithmetic, sets the time, and the full Hessian in the layout of
+:func:`rhubm_qp.kinematics.chain_hessian` (four numpy calls, cached per posture) makes every
+contraction two matrix-vector products (:meth:`rhubm_qp.kinematics.ChainHessian.contract`).
+The Gram matrices of one posture are inverted by cofactors (:func:`gram_adjugate_single`).
+
 Layout: ``columns[n, i, :]`` is column i of the 3 x 10 block, ``hessian[n, j, i, :]`` is
 ``d columns[n, i, :] / d q_j``.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp._validation import NUM_JOINTS
 from rhubm_qp.criteria.context import Part
+from rhubm_qp.kinematics import LEVI_CIVITA_9
 
 if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 Array = NDArray[np.float64]
@@ -48,9 +57,7 @@ _BEFORE = (_JOINT[:, None] < _JOINT[None, :])[..., None]  # [j, i]: j < i
 SINGULAR_RTOL = 1e-12
 
 
-_LEVI_CIVITA = np.zeros((3, 3, 3))
-_LEVI_CIVITA[0, 1, 2] = _LEVI_CIVITA[1, 2, 0] = _LEVI_CIVITA[2, 0, 1] = 1.0
-_LEVI_CIVITA[0, 2, 1] = _LEVI_CIVITA[2, 1, 0] = _LEVI_CIVITA[1, 0, 2] = -1.0
+_LEVI_CIVITA = LEVI_CIVITA_9.reshape(3, 3, 3)
 #: Below this many elements one einsum beats the component formula (per-call overhead).
 _SMALL = 600
 
@@ -100,6 +107,45 @@ def hessian(axes: Array, columns: Array, part: Part) -> Array:
     return cross(axes[:, LO], columns[:, HI])
 
 
+# ------------------------------------------------------------------------- one posture
+def jacobian_block(kinematics: PostureKinematics, part: Part) -> Array:
+    """``Jv`` (``"linear"``) or ``Jw`` (``"angular"``, the signed axes) (3, 10) of the posture
+    ``kinematics`` holds."""
+    jacobian = kinematics.jacobian
+    return jacobian[:3] if part == "linear" else jacobian[3:]
+
+
+class GramAdjugate(NamedTuple):
+    """Adjugate (3, 3), determinant and regularity of a 3 x 3 matrix: the inverse is
+    ``adjugate / det`` where ``regular`` (the adjugate is zeros where not)."""
+
+    adjugate: Array
+    det: float
+    regular: bool
+
+
+def gram_adjugate_single(matrix: Array) -> GramAdjugate:
+    """:func:`gram_inverse` of one symmetric 3 x 3 matrix by cofactors, the division by the
+    determinant left to the caller (who folds it into a scale it applies anyway)."""
+    a, b, c, d, e, f, g, h, i = matrix.ravel().tolist()
+    c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c00 + b * c01 + c * c02
+    scale = (a + e + i) / 3.0
+    if not det > SINGULAR_RTOL * scale**3:
+        return GramAdjugate(np.zeros((3, 3)), det, False)
+    col1 = (c * h - b * i, a * i - c * g, b * g - a * h)  # columns 1 and 2 of the adjugate
+    col2 = (b * f - c * e, c * d - a * f, a * e - b * d)
+    adjugate = (c00, col1[0], col2[0], c01, col1[1], col2[1], c02, col1[2], col2[2])
+    return GramAdjugate(np.array(adjugate).reshape(3, 3), det, True)
+
+
+def det3(matrix: Array) -> float:
+    """Determinant of one 3 x 3 matrix (the cofactor expansion of :func:`gram_adjugate_single`)."""
+    a, b, c, d, e, f, g, h, i = matrix.ravel().tolist()
+    return float(a * (e * i - f * h) + b * (f * g - d * i) + c * (d * h - e * g))
+
+
+# ----------------------------------------------------------------------------- batches
 def gram(columns: Array, weights: Array | None = None) -> Array:
     """``J W^-1 J^T`` (or ``J J^T``), (N, 3, 3), from columns (N, 10, 3) and ``1/W`` (10,)."""
     if weights is None:

@@ -130,10 +130,7 @@ def unit_directions(
         CriterionError: No direction in the context, or its row count is neither 1 nor ``n``.
     """
     if context is None or context.direction is None:
-        raise CriterionError(
-            f"{criterion} needs the direction of the hand's {part} motion: pass "
-            "context=CriterionContext(direction=...)"
-        )
+        raise _no_direction(criterion, part)
     direction = context.direction
     if direction.ndim == 1:
         direction = direction[None, :]
@@ -142,12 +139,46 @@ def unit_directions(
     rows = direction.shape[0]
     if rows != n:
         if rows != 1:
-            raise CriterionError(
-                f"{criterion}: direction has {rows} rows for {n} posture(s); "
-                "expected 1 or one per posture"
-            )
+            raise _row_count(criterion, rows, n)
         direction = np.repeat(direction, n, axis=0)
     norm = np.sqrt(np.einsum("na,na->n", direction, direction))
     moving = norm > ZERO_DIRECTION
     unit = direction * (moving / np.where(moving, norm, 1.0))[:, None]
     return unit, moving
+
+
+def unit_direction(
+    context: CriterionContext | None, part: Part, criterion: str
+) -> tuple[Array, bool]:
+    """:func:`unit_directions` for one posture: the unit direction (3,) and whether it has one.
+
+    Raises:
+        CriterionError: As :func:`unit_directions` with ``n = 1``.
+    """
+    if context is None or context.direction is None:
+        raise _no_direction(criterion, part)
+    direction = context.direction
+    if direction.ndim == 2:
+        if direction.shape[0] != 1:
+            raise _row_count(criterion, direction.shape[0], 1)
+        direction = direction[0]
+    if direction.shape[0] == 6:
+        direction = direction[:3] if part == "linear" else direction[3:]
+    x, y, z = direction.tolist()
+    norm = math.sqrt(x * x + y * y + z * z)
+    if not norm > ZERO_DIRECTION:
+        return np.zeros(3), False
+    return direction * (1.0 / norm), True
+
+
+def _no_direction(criterion: str, part: Part) -> CriterionError:
+    return CriterionError(
+        f"{criterion} needs the direction of the hand's {part} motion: pass "
+        "context=CriterionContext(direction=...)"
+    )
+
+
+def _row_count(criterion: str, rows: int, n: int) -> CriterionError:
+    return CriterionError(
+        f"{criterion}: direction has {rows} rows for {n} posture(s); expected 1 or one per posture"
+    )

@@ -12,6 +12,12 @@ from central differences (eq. 6.19) until you also write :meth:`Criterion.evalua
         def evaluate(self, model, q, context):
             frames = model._dh_frames(q)  # q is already a float (N, 10) array
             return (frames[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
+
+The hot paths (tracking, the WLN_CWM weights, the QP tasks) evaluate one posture at a time on
+the kinematics they already computed (:class:`~rhubm_qp.kinematics.PostureKinematics`) through
+:meth:`Criterion._value_single` and :meth:`Criterion._gradient_single`. These fall back to the
+batched methods; the built-in criteria override them with one-posture versions of the same
+formulas (equal to the batched ones to rounding; the tests hold them to 1e-12).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from rhubm_qp.criteria.context import CriterionContext
 from rhubm_qp.exceptions import CriterionError
 
 if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 Array = NDArray[np.float64]
@@ -64,6 +71,27 @@ class Criterion(ABC):
     ) -> Array:
         """Gradients (N, 10) for postures ``q`` (N, 10); central differences unless overridden."""
         return self.evaluate_numeric_gradient(model, q, context, DEFAULT_STEP)
+
+    # ------------------------------------------------- one posture, unchecked
+    def _value_single(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None,
+    ) -> float:
+        """``f`` at the posture ``kinematics`` holds (its frames and Jacobian reused, no input
+        validation). Default: :meth:`evaluate` of that posture."""
+        return float(self.evaluate(model, kinematics.q[None, :], context)[0])
+
+    def _gradient_single(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None,
+    ) -> Array:
+        """``df/dq`` (10,) at the posture ``kinematics`` holds (a new array, no input
+        validation). Default: :meth:`evaluate_gradient` of that posture."""
+        return self.evaluate_gradient(model, kinematics.q[None, :], context)[0]
 
     # ----------------------------------------------------------------- public
     def value(self, model: UpperBodyModel, q: Any, context: CriterionContext | None = None) -> Any:

@@ -16,6 +16,7 @@ rule ``dG_i/dq_j = z_min(i,j) x G_max(i,j)`` (see :mod:`rhubm_qp.criteria._kinem
 
 from __future__ import annotations
 
+import math
 import weakref
 from typing import TYPE_CHECKING, Any
 
@@ -26,8 +27,10 @@ from rhubm_qp._validation import NUM_JOINTS, as_configuration
 from rhubm_qp.criteria._kinematics import axes_origins, contract_hessian, cross
 from rhubm_qp.criteria.context import CriterionContext
 from rhubm_qp.criteria.criterion import Criterion
+from rhubm_qp.kinematics import chain_hessian, cross_rows
 
 if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 Array = NDArray[np.float64]
@@ -73,6 +76,20 @@ def _weighted_columns(model: UpperBodyModel, q: Array, payload: float) -> tuple[
     return axes, cross(axes, moments)
 
 
+def _weighted_columns_single(
+    model: UpperBodyModel, kinematics: PostureKinematics, payload: float
+) -> Array:
+    """:func:`_weighted_columns` for one posture: the columns ``G_i`` as rows (10, 3) [kg m]."""
+    bodies, masses, points = _mass_points(model)
+    masses = masses.copy()
+    masses[-1] = payload
+    body_frames = kinematics.frames[bodies]
+    positions = np.einsum("pab,pb->pa", body_frames[:, :3, :3], points) + body_frames[:, :3, 3]
+    carried = masses[:, None] * (np.arange(NUM_JOINTS)[None, :] < bodies[:, None])
+    moments = carried.T @ positions - carried.sum(axis=0)[:, None] * kinematics.origins
+    return cross_rows(kinematics.axes, moments)
+
+
 def gravity_torques(model: UpperBodyModel, q: Any, payload: float = 0.0) -> Array:
     """Joint torques [N m] that hold the segments and a payload [kg] at the palm against gravity.
 
@@ -110,6 +127,24 @@ class GravityLoad(Criterion):
         # dGL/dq_j = sum_i (tau_i / GL) d tau_i / d q_j,  d tau_i / d q_j = -g . dG_i / dq_j
         k = (tau * -scale[:, None])[:, :, None] * _G
         return contract_hessian(axes, columns, k, "linear")
+
+    def _value_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> float:
+        payload = 0.0 if context is None else context.payload
+        tau = -(_weighted_columns_single(model, kinematics, payload) @ _G)
+        return math.sqrt(float(tau @ tau))
+
+    def _gradient_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> Array:
+        payload = 0.0 if context is None else context.payload
+        columns = _weighted_columns_single(model, kinematics, payload)
+        tau = -(columns @ _G)
+        value = math.sqrt(float(tau @ tau))
+        scale = 1.0 / value if value > 0.0 else 0.0
+        k = np.outer(_G, tau * -scale)  # (tau_i / GL) d tau_i / d G_i, (3, 10)
+        return chain_hessian(kinematics.axes, columns).contract(k)
 
 
 GL = GravityLoad()

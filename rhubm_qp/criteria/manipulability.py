@@ -15,16 +15,26 @@ differentiable there.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.criteria._kinematics import contract_hessian, gram, gram_inverse, hand_axes_columns
+from rhubm_qp.criteria._kinematics import (
+    contract_hessian,
+    det3,
+    gram,
+    gram_adjugate_single,
+    gram_inverse,
+    hand_axes_columns,
+    jacobian_block,
+)
 from rhubm_qp.criteria.context import CriterionContext, Part
 from rhubm_qp.criteria.criterion import Criterion
 
 if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 Array = NDArray[np.float64]
@@ -57,6 +67,22 @@ class Manipulability(Criterion):
         value = np.sqrt(np.maximum(det, 0.0))
         weighted = np.einsum("nab,nib->nia", inverse, columns) * value[:, None, None]  # m A^-1 J
         return contract_hessian(axes, columns, weighted, self.part)
+
+    def _value_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> float:
+        block = jacobian_block(kinematics, self.part)
+        return math.sqrt(max(det3(block @ block.T), 0.0))
+
+    def _gradient_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> Array:
+        block = jacobian_block(kinematics, self.part)
+        adjugate, det, regular = gram_adjugate_single(block @ block.T)
+        if not regular:
+            return np.zeros(block.shape[1])
+        weighted = (adjugate @ block) * (1.0 / math.sqrt(det))  # m A^-1 J, m = sqrt(det A)
+        return kinematics.hessian(self.part).contract(weighted)
 
 
 LM = Manipulability("LM", "linear")

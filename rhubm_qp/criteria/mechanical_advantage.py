@@ -25,16 +25,28 @@ zero gradient, so the value stays finite.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.criteria._kinematics import contract_hessian, hand_axes_columns
-from rhubm_qp.criteria.context import CriterionContext, Part, joint_weights, unit_directions
+from rhubm_qp.criteria._kinematics import (
+    contract_hessian,
+    hand_axes_columns,
+    jacobian_block,
+)
+from rhubm_qp.criteria.context import (
+    CriterionContext,
+    Part,
+    joint_weights,
+    unit_direction,
+    unit_directions,
+)
 from rhubm_qp.criteria.criterion import Criterion
 
 if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 Array = NDArray[np.float64]
@@ -83,6 +95,34 @@ class MechanicalAdvantage(Criterion):
         value, weighted_tau, unit, ok = self._terms(model, q, context, columns)
         k = weighted_tau[:, :, None] * (unit * (-(value**3))[:, None])[:, None, :]
         return np.where(ok[:, None], contract_hessian(axes, columns, k, self.part), 0.0)
+
+    def _terms_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> tuple[float, Array, Array, Array]:
+        """:meth:`_terms` for one posture: MA, ``W tau`` (10,), ``u`` (3,), ``Jv|Jw`` (3, 10)."""
+        unit, moving = unit_direction(context, self.part, self.name)
+        weights = joint_weights(model, context)
+        block = jacobian_block(kinematics, self.part)
+        tau = unit @ block
+        weighted_tau = weights * tau
+        squared = float(weighted_tau @ tau)
+        scale = float((block * block).sum(axis=0) @ weights)
+        ok = moving and squared > NO_TORQUE_RTOL * scale
+        return (1.0 / math.sqrt(squared) if ok else 0.0), weighted_tau, unit, block
+
+    def _value_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> float:
+        return self._terms_single(model, kinematics, context)[0]
+
+    def _gradient_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> Array:
+        value, weighted_tau, unit, block = self._terms_single(model, kinematics, context)
+        if value == 0.0:
+            return np.zeros(block.shape[1])
+        k = np.outer(unit * -(value**3), weighted_tau)  # -MA^3 W_i tau_i u, (3, 10)
+        return kinematics.hessian(self.part).contract(k)
 
 
 LMA = MechanicalAdvantage("LMA", "linear")

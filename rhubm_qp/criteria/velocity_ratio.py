@@ -25,11 +25,25 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.criteria._kinematics import contract_hessian, gram, gram_inverse, hand_axes_columns
-from rhubm_qp.criteria.context import CriterionContext, Part, joint_weights, unit_directions
+from rhubm_qp.criteria._kinematics import (
+    contract_hessian,
+    gram,
+    gram_adjugate_single,
+    gram_inverse,
+    hand_axes_columns,
+    jacobian_block,
+)
+from rhubm_qp.criteria.context import (
+    CriterionContext,
+    Part,
+    joint_weights,
+    unit_direction,
+    unit_directions,
+)
 from rhubm_qp.criteria.criterion import Criterion
 
 if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 Array = NDArray[np.float64]
@@ -76,6 +90,34 @@ class VelocityRatio(Criterion):
         v = np.einsum("nia,na->ni", columns, y) * inverse_weights  # W^-1 J^T y
         k = v[:, :, None] * (y * (2.0 * value**2)[:, None])[:, None, :]  # 2 VR^2 v_i y
         return np.where(ok[:, None], contract_hessian(axes, columns, k, self.part), 0.0)
+
+    def _terms_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> tuple[float, Array, Array, Array]:
+        """:meth:`_terms` for one posture: VR, ``y`` (3,), ``W^-1`` (10,), ``Jv|Jw`` (3, 10)."""
+        unit, moving = unit_direction(context, self.part, self.name)
+        inverse_weights = 1.0 / joint_weights(model, context)
+        block = jacobian_block(kinematics, self.part)
+        adjugate, det, regular = gram_adjugate_single((block * inverse_weights) @ block.T)
+        y = adjugate @ (unit * (1.0 / det)) if regular else np.zeros(3)  # B^-1 u
+        denominator = float(unit @ y)
+        ok = moving and regular and denominator > 0.0
+        return (1.0 / denominator if ok else 0.0), y, inverse_weights, block
+
+    def _value_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> float:
+        return self._terms_single(model, kinematics, context)[0]
+
+    def _gradient_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> Array:
+        value, y, inverse_weights, block = self._terms_single(model, kinematics, context)
+        if value == 0.0:
+            return np.zeros(block.shape[1])
+        v = (y @ block) * inverse_weights  # W^-1 J^T y
+        k = np.outer(y * (2.0 * value**2), v)  # 2 VR^2 y v_i, (3, 10)
+        return kinematics.hessian(self.part).contract(k)
 
 
 LVR = VelocityRatio("LVR", "linear")

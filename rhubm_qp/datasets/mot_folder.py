@@ -21,6 +21,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -91,7 +92,9 @@ class MotFolder:
             raise DataFormatError(path, "expected columns participant,height,mass[,lengths]", 1)
         out = {}
         for line, row in enumerate(rows, start=2):
-            lengths = {k: float(row[k]) for k in LENGTH_FIELDS if row.get(k) not in (None, "")}
+            lengths: dict[str, Any] = {
+                k: float(row[k]) for k in LENGTH_FIELDS if row.get(k) not in (None, "")
+            }
             try:
                 out[row["participant"]] = Subject(
                     height=float(row["height"]),

@@ -8,11 +8,12 @@ import numpy as np
 
 from rhubm_qp.exceptions import QPError
 from rhubm_qp.limits.limit import Constraint, Limit
-from rhubm_qp.tasks.criterion_task import criterion_gradient
+from rhubm_qp.tasks.criterion_task import criterion_gradient, criterion_value
 from rhubm_qp.tasks.task import Kinematics
 
 if TYPE_CHECKING:
     from rhubm_qp.criteria import CriterionContext
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 
@@ -66,19 +67,22 @@ class CriterionFloorLimit(Limit):
         self.context = context
         self.side = side
 
-    def barrier(self, q: Any) -> tuple[float, Any]:
-        """``b(q)`` (>= 0 where the limit holds) and its gradient (10,)."""
+    def barrier(self, q: Any, posture: PostureKinematics | None = None) -> tuple[float, Any]:
+        """``b(q)`` (>= 0 where the limit holds) and its gradient (10,).
+
+        ``posture``: the model's single-posture kinematics at ``q``, if the caller has them.
+        """
         context = self.context
         if context is None and self.step_state is not None:
             context = self.step_state.context
-        value = float(np.asarray(self.criterion.value(self.model, q, context)).reshape(-1)[0])
-        grad = criterion_gradient(self.criterion, self.model, q, context)
+        value = criterion_value(self.criterion, self.model, q, context, posture)
+        grad = criterion_gradient(self.criterion, self.model, q, context, posture)
         if self.side == "above":
             return value - self.bound, grad
         return self.bound - value, -grad
 
     def inequalities(self, kinematics: Kinematics, dt: float) -> Constraint:
-        b, grad = self.barrier(kinematics.q)
+        b, grad = self.barrier(kinematics.q, kinematics.posture)
         return Constraint(G=-grad[None, :], h=np.array([self.gain * b]))
 
     def __repr__(self) -> str:

@@ -6,11 +6,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rhubm_qp.criteria.criterion import Criterion
 from rhubm_qp.exceptions import QPError
 from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
 
 if TYPE_CHECKING:
     from rhubm_qp.criteria import CriterionContext
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
     from rhubm_qp.tasks.joint_weight_task import JointWeightTask
 
@@ -80,12 +82,15 @@ class CriterionTask(Task):
             context = context if context is not None else state.context
         return criterion, context
 
-    def gradient(self, q: Array) -> Array:
-        """``grad f`` (10,) at ``q`` [unit of f per rad]; zeros without a criterion."""
+    def gradient(self, q: Array, posture: PostureKinematics | None = None) -> Array:
+        """``grad f`` (10,) at ``q`` [unit of f per rad]; zeros without a criterion.
+
+        ``posture``: the model's single-posture kinematics at ``q``, if the caller has them.
+        """
         criterion, context = self._resolve()
         if criterion is None:
             return np.zeros(10)
-        return criterion_gradient(criterion, self.model, q, context)
+        return criterion_gradient(criterion, self.model, q, context, posture)
 
     def linear_cost(self, kinematics: Kinematics) -> Array:
         """``c`` (10,) of the cost ``c^T dq`` (projected if ``null_space_of`` is set)."""
@@ -93,7 +98,7 @@ class CriterionTask(Task):
         if criterion is None or self.weight == 0.0:
             return np.zeros(10)
         sign = 1.0 if getattr(criterion, "maximize", True) else -1.0
-        c = -sign * self.weight * self.gradient(kinematics.q)
+        c = -sign * self.weight * self.gradient(kinematics.q, kinematics.posture)
         if self.null_space_of is not None:
             _, jacobian = self.null_space_of.error_and_jacobian(kinematics)
             inv_w = np.ones(10) if self.metric is None else 1.0 / self.metric.weights(kinematics.q)
@@ -105,8 +110,9 @@ class CriterionTask(Task):
         criterion, context = self._resolve()
         if criterion is None:
             return np.zeros(1), np.zeros((1, 10))
-        value = float(np.asarray(criterion.value(self.model, kinematics.q, context)).reshape(-1)[0])
-        return np.array([value]), self.gradient(kinematics.q)[None, :]
+        value = criterion_value(criterion, self.model, kinematics.q, context, kinematics.posture)
+        gradient = self.gradient(kinematics.q, kinematics.posture)
+        return np.array([value]), gradient[None, :]
 
     def objective(self, kinematics: Kinematics) -> Objective:
         return Objective(np.zeros((10, 10)), self.linear_cost(kinematics))
@@ -127,14 +133,39 @@ def project_cost(c: Array, jacobian: Array, inv_w: Array) -> Array:
     return c - jacobian.T @ y
 
 
+def criterion_value(
+    criterion: Any,
+    model: UpperBodyModel,
+    q: Array,
+    context: CriterionContext | None,
+    posture: PostureKinematics | None = None,
+) -> float:
+    """``f(q)``: from ``posture`` (the single-posture kinematics at ``q``) for a
+    :class:`~rhubm_qp.criteria.Criterion`, else through its ``value``."""
+    if posture is not None and isinstance(criterion, Criterion):
+        return criterion._value_single(model, posture.at(q), context)
+    return float(np.asarray(criterion.value(model, q, context)).reshape(-1)[0])
+
+
 def criterion_gradient(
-    criterion: Any, model: UpperBodyModel, q: Array, context: CriterionContext | None
+    criterion: Any,
+    model: UpperBodyModel,
+    q: Array,
+    context: CriterionContext | None,
+    posture: PostureKinematics | None = None,
 ) -> Array:
-    """``grad f`` (10,): the criterion's own gradient, else central differences of its value."""
+    """``grad f`` (10,): the criterion's own gradient, else central differences of its value.
+
+    With ``posture`` (the model's single-posture kinematics at ``q``) a
+    :class:`~rhubm_qp.criteria.Criterion` reuses its frames (``_gradient_single``).
+    """
     gradient = getattr(criterion, "gradient", None)
     if callable(gradient):
         try:
-            out = np.asarray(gradient(model, q, context), dtype=float).reshape(-1)
+            if posture is not None and isinstance(criterion, Criterion):
+                out = criterion._gradient_single(model, posture.at(q), context)
+            else:
+                out = np.asarray(gradient(model, q, context), dtype=float).reshape(-1)
         except NotImplementedError:
             out = None
         if out is not None:

@@ -12,8 +12,9 @@ from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
 
 if TYPE_CHECKING:
     from rhubm_qp.criteria import Criterion, CriterionContext
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
-    from rhubm_qp.weights import WeightComponents
+    from rhubm_qp.weights import CombinedWeights, WeightComponents
 
 WeightMode = Literal["identity", "link", "cwm"]
 WEIGHT_MODES: tuple[str, ...] = ("identity", "link", "cwm")
@@ -86,9 +87,14 @@ class JointWeightTask(Task):
         self._static: Array | None = None
         self._cache_key: tuple[Any, ...] | None = None
         self._cache: Array = np.ones(10)
+        self._combined: CombinedWeights | None = None
 
-    def weights(self, q: Array) -> Array:
-        """The weights ``w`` (10,) at ``q`` [rad]; sets :attr:`components`."""
+    def weights(self, q: Array, posture: PostureKinematics | None = None) -> Array:
+        """The weights ``w`` (10,) at ``q`` [rad]; sets :attr:`components`.
+
+        ``posture``: the model's single-posture kinematics at ``q`` if the caller has them
+        (the gradient weights reuse its frames), else None.
+        """
         if self.mode != "cwm":
             if self._static is None:
                 self._static = self._static_weights()
@@ -110,20 +116,13 @@ class JointWeightTask(Task):
         )
         if key == self._cache_key:
             return self._cache
-        from rhubm_qp.weights import combined_weights
+        if self._combined is None:
+            from rhubm_qp.weights import CombinedWeights
 
-        components = combined_weights(
-            self.model,
-            q,
-            q_prev=q_prev,
-            criterion=criterion,
-            context=context,
-            A=self.A,
-            B=self.B,
-            k=self.weight_factor,
-        )
+            self._combined = CombinedWeights(self.model, self.A, self.B, self.weight_factor)
+        components = self._combined(q, q_prev, criterion, context, posture)
         w = np.asarray(components.total, dtype=float)
-        if not (w.min() > 0.0 and math.isfinite(float(w.sum()))):
+        if not (np.minimum.reduce(w) > 0.0 and math.isfinite(np.add.reduce(w))):
             raise QPError(f"JointWeightTask: combined weights must be finite and > 0, got {w}")
         self.components = components
         self._cache_key, self._cache = key, w
@@ -141,10 +140,10 @@ class JointWeightTask(Task):
         return w
 
     def error_and_jacobian(self, kinematics: Kinematics) -> tuple[Array, Array]:
-        return np.zeros(10), np.diag(np.sqrt(self.weights(kinematics.q)))
+        return np.zeros(10), np.diag(np.sqrt(self.weights(kinematics.q, kinematics.posture)))
 
     def objective(self, kinematics: Kinematics) -> Objective:
-        return Objective(np.diag(self.weights(kinematics.q)), np.zeros(10))
+        return Objective(np.diag(self.weights(kinematics.q, kinematics.posture)), np.zeros(10))
 
     def is_least_squares(self) -> bool:
         return True  # objective() is the least-squares form, written out for speed

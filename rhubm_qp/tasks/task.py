@@ -11,9 +11,13 @@ per step as a :class:`Kinematics` and assembles ``P, q, G, h, A, b`` in numpy. B
 the one method a task implements, :meth:`Task.error_and_jacobian` (or :meth:`Task.objective`),
 so they cannot drift apart.
 
-Kinematics come from MuJoCo (``mj_jacSite`` at the ``hand`` site, about 3 us) rather than the
-numpy model (``model._jacobian``, about 50 us); the two agree to 1e-15
-(:meth:`Kinematics.from_model` is the independent numpy route, used by the tests).
+The Jacobian comes from the tracker (``StepState.jacobian``, with its single-posture
+kinematics) or from MuJoCo (``mj_jacSite`` at the ``hand`` site, about 3 us) rather than the
+checked numpy model (``model._jacobian``, about 50 us); the two agree to 1e-15
+(:meth:`Kinematics.from_model` is the independent numpy route, used by the tests). Tasks that
+evaluate a criterion gradient read ``Kinematics.posture`` (a
+:class:`~rhubm_qp.kinematics.PostureKinematics` at ``q``, holding that Jacobian) when the fast
+path sets it.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from rhubm_qp._validation import NUM_JOINTS
 from rhubm_qp.exceptions import QPError
 
 if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
     from rhubm_qp.steps import StepState
 
@@ -51,16 +56,25 @@ class Kinematics:
             linear rows [m/rad] then angular rows [1].
         transform_hand_to_base: Hand pose (4, 4) in the base frame [m], or None where the
             caller does not need it (a task given its error directly).
+        posture: The model's single-posture kinematics
+            (:class:`~rhubm_qp.kinematics.PostureKinematics`) at ``q`` when the caller has
+            them (the QP fast path), for the tasks that need the DH frames (criterion
+            gradients); None otherwise.
     """
 
-    __slots__ = ("jacobian", "q", "transform_hand_to_base")
+    __slots__ = ("jacobian", "posture", "q", "transform_hand_to_base")
 
     def __init__(
-        self, q: Array, jacobian: Array, transform_hand_to_base: Array | None = None
+        self,
+        q: Array,
+        jacobian: Array,
+        transform_hand_to_base: Array | None = None,
+        posture: PostureKinematics | None = None,
     ) -> None:
         self.q = q
         self.jacobian = jacobian
         self.transform_hand_to_base = transform_hand_to_base
+        self.posture = posture
 
     @classmethod
     def from_configuration(

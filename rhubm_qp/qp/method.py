@@ -1,38 +1,12 @@
-"""The IK step as a quadratic program (method.md section 8), with the closed forms' interface.
-
-Each step solves, for the joint step ``dq`` [rad]::
-
-    minimise    1/2 dq^T P dq + q^T dq          P = W + sum of the cost terms
-    subject to  G dq <= h,  lb <= dq <= ub      joint limits, velocity limits, criterion floors
-                A dq = b                        the hard hand task: J dq = error6
-
-built by :func:`build_ik` from :mod:`rhubm_qp.tasks` and :mod:`rhubm_qp.limits` (an inspectable
-:class:`qpsolvers.Problem`) and solved by :func:`solve_ik` with the backend named ``solver``
-and its tolerances from :data:`SOLVER_TOLERANCES`. With ``W = diag(w)``, the hand task hard and
-no inequality active the solution is the closed-form WLN step ``W^-1 J^T (J W^-1 J^T)^-1
-error6`` (LN for ``w = 1``); where they differ is where a limit binds.
-
-:class:`QPMethod` is the step method (``.step(model, q, error6, state) -> StepResult``) that
-:func:`rhubm_qp.track` runs for ``method="qp" | "qp_wln" | "qp_cwm"``.
-
-**When the QP has no solution** (the hand target cannot be met within the hard limits, or a
-singular Jacobian makes ``J dq = error6`` inconsistent), :func:`solve_ik` raises
-:class:`~rhubm_qp.exceptions.QPError` carrying the problem. :meth:`QPMethod.step` then solves
-again with the hand task *soft* (a cost ``soft_hand_weight * mean(w)`` times the squared error
-in units of 1 mm and 1 degree) under the same hard limits, and returns that step with status
-``"soft_fallback"`` (the tracker flags the frame). It never returns a silent zero step: if the
-fallback fails as well, it raises :class:`~rhubm_qp.exceptions.QPError`.
-"""
+"""The QP step method :class:`QPMethod` (see :mod:`rhubm_qp.qp`)."""
 
 from __future__ import annotations
 
 import math
-import warnings
 import weakref
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
-import daqp
 import mujoco
 import numpy as np
 import qpsolvers
@@ -40,6 +14,7 @@ from numpy.typing import NDArray
 
 from rhubm_qp.exceptions import QPError
 from rhubm_qp.limits import CriterionFloorLimit, JointPositionLimit, JointVelocityLimit, Limit
+from rhubm_qp.qp.solve import build_ik, check_solver, solve_ik
 from rhubm_qp.steps import StepResult, StepState
 from rhubm_qp.tasks import (
     HAND_SITE,
@@ -54,216 +29,24 @@ from rhubm_qp.tasks import (
 from rhubm_qp.tasks.joint_weight_task import WEIGHT_MODES
 
 if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 Array = NDArray[np.float64]
-SolverName = Literal["daqp", "osqp", "proxqp", "quadprog"]
 
-#: Tolerances of every solve, per backend (keyword arguments of the solver).
-SOLVER_TOLERANCES: dict[str, dict[str, Any]] = {
-    # Active set: equalities and active bounds hold to rounding; primal_tol is the slack
-    # allowed on inactive inequalities.
-    "daqp": {"primal_tol": 1e-10, "dual_tol": 1e-12},
-    # ADMM: tight stopping tolerances, then polishing recovers the exact active set.
-    "osqp": {
-        "eps_abs": 1e-9,
-        "eps_rel": 1e-9,
-        "polishing": True,
-        "polish_refine_iter": 10,
-        "max_iter": 100_000,
-    },
-    # Proximal augmented Lagrangian, dense backend (10 variables).
-    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0, "max_iter": 10_000, "backend": "dense"},
-    # Goldfarb-Idnani dual active set: exact, no tolerance to set.
-    "quadprog": {},
-}
-#: Largest residual [m, rad] of the constraints a solution may have (checked after every solve).
-FEASIBILITY_TOL = 1e-6
 #: Position and orientation tolerances [m, rad] that scale the soft hand task of the fallback.
 SOFT_HAND_SCALE = (1e-3, math.radians(1.0))
 
 _NAMES = {"identity": "qp", "link": "qp_wln", "cwm": "qp_cwm"}
-_INSTALLED = frozenset(SOLVER_TOLERANCES) & frozenset(qpsolvers.available_solvers)
 
 
-def available_solvers() -> tuple[str, ...]:
-    """The backends of :data:`SOLVER_TOLERANCES` that are installed."""
-    installed = set(qpsolvers.available_solvers)
-    return tuple(name for name in SOLVER_TOLERANCES if name in installed)
-
-
-def check_solver(solver: str) -> str:
-    """``solver`` if it is known and installed, else :class:`QPError` listing the options."""
-    if solver not in SOLVER_TOLERANCES or solver not in qpsolvers.available_solvers:
-        raise QPError(f"solver {solver!r} is not available; installed: {list(available_solvers())}")
-    return solver
-
-
-# ------------------------------------------------------------------- build and solve
-def build_ik(
-    kinematics: Kinematics,
-    tasks: Sequence[Task],
-    constraints: Sequence[Task] = (),
-    limits: Sequence[Limit] = (),
-    dt: float = 1.0,
-    damping: float = 0.0,
-) -> qpsolvers.Problem:
-    """The step's QP ``(P, q, G, h, A, b, lb, ub)`` at ``kinematics``.
-
-    Args:
-        kinematics: Posture, hand Jacobian (and pose) of the step.
-        tasks: Cost terms (their :meth:`~rhubm_qp.tasks.Task.objective`).
-        constraints: Tasks held exactly, ``J dq = -gain e`` (the hard hand task).
-        limits: Box limits become ``lb, ub`` (intersected); the others ``G dq <= h``.
-        dt: Step duration [s] (velocity limits).
-        damping: Tikhonov term added to the diagonal of ``P``.
-    """
-    n = kinematics.q.shape[0]
-    P = np.zeros((n, n))
-    c = np.zeros(n)
-    for task in tasks:
-        term = task.objective(kinematics)
-        P += term.H
-        c += term.c
-    if damping:
-        P.flat[:: n + 1] += damping
-    A: Array | None = None
-    b: Array | None = None
-    G: Array | None = None
-    h: Array | None = None
-    lb: Array | None = None
-    ub: Array | None = None
-    if constraints:
-        rows = [_equality(task, kinematics) for task in constraints]
-        A = rows[0][0] if len(rows) == 1 else np.vstack([r[0] for r in rows])
-        b = rows[0][1] if len(rows) == 1 else np.concatenate([r[1] for r in rows])
-    g_rows: list[Array] = []
-    h_rows: list[Array] = []
-    for limit in limits:
-        box = limit.bounds(kinematics, dt)
-        if box is not None:
-            lb = box.lower if lb is None else np.maximum(lb, box.lower)
-            ub = box.upper if ub is None else np.minimum(ub, box.upper)
-            continue
-        G_limit, h_limit = limit.inequalities(kinematics, dt)
-        if G_limit is not None and h_limit is not None and G_limit.shape[0] > 0:
-            g_rows.append(G_limit)
-            h_rows.append(h_limit)
-    if g_rows:
-        G, h = np.vstack(g_rows), np.concatenate(h_rows)
-    return qpsolvers.Problem(P, c, G, h, A, b, lb, ub)
-
-
-def _equality(task: Task, kinematics: Kinematics) -> tuple[Array, Array]:
-    if isinstance(task, HandPoseTask):
-        return task.equality(kinematics)
-    error, jacobian = task.error_and_jacobian(kinematics)
-    return jacobian, -task.gain * error
-
-
-def solve_ik(problem: qpsolvers.Problem, solver: str = "daqp") -> Array:
-    """Solve a problem of :func:`build_ik`: the step ``dq`` [rad].
-
-    The solution is checked (finite; for the iterative and dual solvers also the constraints,
-    to :data:`FEASIBILITY_TOL`) and clipped to ``[lb, ub]`` (a correction no larger than the
-    solver's tolerance) so box limits hold exactly.
-
-    Raises:
-        QPError: Unknown solver, or no solution; ``error.problem`` is the problem.
-    """
-    if solver not in _INSTALLED:
-        check_solver(solver)
-    try:
-        x = _solve_daqp(problem) if solver == "daqp" else _solve_qpsolvers(problem, solver)
-    except (qpsolvers.QPError, ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
-        raise QPError(f"{solver} failed: {error}", problem=problem) from None
-    if x is None or not math.isfinite(float(x.sum())):
-        raise QPError(f"{solver} found no solution (infeasible or failed)", problem=problem)
-    # DAQP's exit flag is trusted (active set: equalities and active bounds hold to rounding);
-    # the iterative solvers' answers are checked.
-    violation = 0.0 if solver == "daqp" else _violation(problem, x)
-    if violation > FEASIBILITY_TOL:
-        raise QPError(
-            f"{solver} returned a step violating its constraints by {violation:.3g} "
-            f"(> {FEASIBILITY_TOL:g}): infeasible",
-            problem=problem,
-        )
-    if problem.lb is not None:
-        np.maximum(x, problem.lb, out=x)
-    if problem.ub is not None:
-        np.minimum(x, problem.ub, out=x)
-    return x
-
-
-def _solve_daqp(problem: qpsolvers.Problem) -> Array | None:
-    """DAQP called directly (qpsolvers' wrapper costs about 8 us per call)."""
-    n = problem.q.shape[0]
-    blocks: list[Array] = []
-    upper: list[Array] = []
-    lower: list[Array] = []
-    if problem.lb is not None or problem.ub is not None:
-        upper.append(problem.ub if problem.ub is not None else np.full(n, 1e30))
-        lower.append(problem.lb if problem.lb is not None else np.full(n, -1e30))
-    G, h, A_eq, b_eq = problem.G, problem.h, problem.A, problem.b
-    m_eq = 0
-    if G is not None and h is not None:
-        blocks.append(G)
-        upper.append(h)
-        lower.append(np.full(h.shape[0], -1e30))
-    if A_eq is not None and b_eq is not None:
-        m_eq = b_eq.shape[0]
-        blocks.append(A_eq)
-        upper.append(b_eq)
-        lower.append(b_eq)
-    A = np.vstack(blocks) if len(blocks) > 1 else (blocks[0] if blocks else np.zeros((0, n)))
-    bupper = np.concatenate(upper) if upper else np.zeros(0)
-    blower = np.concatenate(lower) if lower else np.zeros(0)
-    sense = np.zeros(bupper.shape[0], dtype=np.intc)
-    if m_eq:
-        sense[-m_eq:] = 5
-    x, _, exitflag, _ = daqp.solve(
-        np.ascontiguousarray(problem.P, dtype=float),
-        np.ascontiguousarray(problem.q, dtype=float),
-        np.ascontiguousarray(A, dtype=float),
-        bupper,
-        blower,
-        sense,
-        **SOLVER_TOLERANCES["daqp"],
-    )
-    return np.array(x, dtype=float) if exitflag > 0 else None
-
-
-def _solve_qpsolvers(problem: qpsolvers.Problem, solver: str) -> Array | None:
-    with warnings.catch_warnings():  # OSQP warns on failure; we raise instead
-        warnings.simplefilter("ignore")
-        solution = qpsolvers.solve_problem(problem, solver=solver, **SOLVER_TOLERANCES[solver])
-    return (
-        np.asarray(solution.x, dtype=float) if solution.found and solution.x is not None else None
-    )
-
-
-def _violation(problem: qpsolvers.Problem, x: Array) -> float:
-    """Largest constraint violation of ``x`` (ndarray methods: cheaper than np.max here)."""
-    worst = 0.0
-    G, h, A, b = problem.G, problem.h, problem.A, problem.b
-    if A is not None and b is not None:
-        worst = max(worst, float(np.abs(A @ x - b).max()))
-    if G is not None and h is not None and h.shape[0]:
-        worst = max(worst, float((G @ x - h).max()))
-    if problem.lb is not None:
-        worst = max(worst, float((problem.lb - x).max()))
-    if problem.ub is not None:
-        worst = max(worst, float((x - problem.ub).max()))
-    return worst
-
-
-# ----------------------------------------------------------------------- the method
 class _Setup:
     """The tasks and limits of one :class:`QPMethod` for one model."""
 
     def __init__(self, method: QPMethod, model: UpperBodyModel) -> None:
         self.configuration: Any = None
         self.site_id = -1
+        self.posture: PostureKinematics | None = None
         self.model = model
         self.weight = JointWeightTask(model, method.weights, A=method.A, B=method.B, k=method.k)
         self.hand = HandPoseTask(model)
@@ -284,15 +67,33 @@ class _Setup:
             limits.append(JointPositionLimit(model))
         if method.max_joint_velocity is not None:
             limits.append(JointVelocityLimit(model, method.max_joint_velocity))
-        for criterion, bound in method.floors:
-            limits.append(CriterionFloorLimit(model, criterion, bound))
+        self.floors = [CriterionFloorLimit(model, c, bound) for c, bound in method.floors]
+        limits.extend(self.floors)
         self.limits = limits
         self.stateful: list[Task | Limit] = [*costs, *limits]
 
     def kinematics(self, q: Array, state: StepState) -> Kinematics:
-        """``q`` and the hand Jacobian: the tracker's (``state.jacobian``) or MuJoCo's."""
-        if state.jacobian is not None:
-            return Kinematics(q, state.jacobian)
+        """``q``, the hand Jacobian and the single-posture kinematics the criteria read.
+
+        The tracker's, if the state carries them (``state.jacobian``, ``state.kinematics``);
+        else MuJoCo's Jacobian (about 3 us), adopted by our own single-posture kinematics when
+        a criterion gradient is evaluated (which computes the DH frames only if it reads them).
+        """
+        posture = state.kinematics
+        if posture is not None:
+            posture = posture.at(q)
+        jacobian = state.jacobian
+        if jacobian is None and posture is not None:
+            jacobian = posture.jacobian
+        if jacobian is None:
+            jacobian = self._mujoco_jacobian(q)
+            if self._needs_frames(state):
+                if self.posture is None:
+                    self.posture = self.model.single_kinematics()
+                posture = self.posture.adopt(q, jacobian)
+        return Kinematics(q, jacobian, posture=posture)
+
+    def _mujoco_jacobian(self, q: Array) -> Array:
         if self.configuration is None:
             self.configuration = configuration_for(self.model, q)
             self.site_id = mujoco.mj_name2id(
@@ -304,7 +105,15 @@ class _Setup:
         mujoco.mj_jacSite(
             configuration.model, configuration.data, jacobian[:3], jacobian[3:], self.site_id
         )
-        return Kinematics(q, jacobian)
+        return jacobian
+
+    def _needs_frames(self, state: StepState) -> bool:
+        """Whether some term of this step evaluates a criterion gradient."""
+        if self.criterion_tasks or self.floors:
+            return True
+        weight = self.weight
+        criterion = weight.criterion if weight.criterion is not None else state.criterion
+        return weight.mode == "cwm" and criterion is not None
 
     def soft_costs(self, mean_weight: float, soft_hand_weight: float) -> list[Task]:
         self.soft_hand.cost[:] = self._soft_cost * math.sqrt(soft_hand_weight * mean_weight)

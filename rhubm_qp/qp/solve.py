@@ -1,0 +1,213 @@
+"""Build and solve the step's QP: :func:`build_ik`, :func:`solve_ik` and the solver table."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import daqp
+import numpy as np
+import qpsolvers
+from numpy.typing import NDArray
+
+from rhubm_qp.exceptions import QPError
+from rhubm_qp.limits import Limit
+from rhubm_qp.tasks import HandPoseTask, Kinematics, Task
+
+Array = NDArray[np.float64]
+SolverName = Literal["daqp", "osqp", "proxqp", "quadprog"]
+
+#: Tolerances of every solve, per backend (keyword arguments of the solver).
+SOLVER_TOLERANCES: dict[str, dict[str, Any]] = {
+    # Active set: equalities and active bounds hold to rounding; primal_tol is the slack
+    # allowed on inactive inequalities.
+    "daqp": {"primal_tol": 1e-10, "dual_tol": 1e-12},
+    # ADMM: tight stopping tolerances, then polishing recovers the exact active set.
+    "osqp": {
+        "eps_abs": 1e-9,
+        "eps_rel": 1e-9,
+        "polishing": True,
+        "polish_refine_iter": 10,
+        "max_iter": 100_000,
+    },
+    # Proximal augmented Lagrangian, dense backend (10 variables).
+    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0, "max_iter": 10_000, "backend": "dense"},
+    # Goldfarb-Idnani dual active set: exact, no tolerance to set.
+    "quadprog": {},
+}
+#: Largest residual [m, rad] of the constraints a solution may have (checked after every solve).
+FEASIBILITY_TOL = 1e-6
+_INSTALLED = frozenset(SOLVER_TOLERANCES) & frozenset(qpsolvers.available_solvers)
+
+
+def available_solvers() -> tuple[str, ...]:
+    """The backends of :data:`SOLVER_TOLERANCES` that are installed."""
+    installed = set(qpsolvers.available_solvers)
+    return tuple(name for name in SOLVER_TOLERANCES if name in installed)
+
+
+def check_solver(solver: str) -> str:
+    """``solver`` if it is known and installed, else :class:`QPError` listing the options."""
+    if solver not in SOLVER_TOLERANCES or solver not in qpsolvers.available_solvers:
+        raise QPError(f"solver {solver!r} is not available; installed: {list(available_solvers())}")
+    return solver
+
+
+# ------------------------------------------------------------------- build and solve
+def build_ik(
+    kinematics: Kinematics,
+    tasks: Sequence[Task],
+    constraints: Sequence[Task] = (),
+    limits: Sequence[Limit] = (),
+    dt: float = 1.0,
+    damping: float = 0.0,
+) -> qpsolvers.Problem:
+    """The step's QP ``(P, q, G, h, A, b, lb, ub)`` at ``kinematics``.
+
+    Args:
+        kinematics: Posture, hand Jacobian (and pose) of the step.
+        tasks: Cost terms (their :meth:`~rhubm_qp.tasks.Task.objective`).
+        constraints: Tasks held exactly, ``J dq = -gain e`` (the hard hand task).
+        limits: Box limits become ``lb, ub`` (intersected); the others ``G dq <= h``.
+        dt: Step duration [s] (velocity limits).
+        damping: Tikhonov term added to the diagonal of ``P``.
+    """
+    n = kinematics.q.shape[0]
+    P = np.zeros((n, n))
+    c = np.zeros(n)
+    for task in tasks:
+        term = task.objective(kinematics)
+        P += term.H
+        c += term.c
+    if damping:
+        P.flat[:: n + 1] += damping
+    A: Array | None = None
+    b: Array | None = None
+    G: Array | None = None
+    h: Array | None = None
+    lb: Array | None = None
+    ub: Array | None = None
+    if constraints:
+        rows = [_equality(task, kinematics) for task in constraints]
+        A = rows[0][0] if len(rows) == 1 else np.vstack([r[0] for r in rows])
+        b = rows[0][1] if len(rows) == 1 else np.concatenate([r[1] for r in rows])
+    g_rows: list[Array] = []
+    h_rows: list[Array] = []
+    for limit in limits:
+        box = limit.bounds(kinematics, dt)
+        if box is not None:
+            lb = box.lower if lb is None else np.maximum(lb, box.lower)
+            ub = box.upper if ub is None else np.minimum(ub, box.upper)
+            continue
+        G_limit, h_limit = limit.inequalities(kinematics, dt)
+        if G_limit is not None and h_limit is not None and G_limit.shape[0] > 0:
+            g_rows.append(G_limit)
+            h_rows.append(h_limit)
+    if g_rows:
+        G, h = np.vstack(g_rows), np.concatenate(h_rows)
+    return qpsolvers.Problem(P, c, G, h, A, b, lb, ub)
+
+
+def _equality(task: Task, kinematics: Kinematics) -> tuple[Array, Array]:
+    if isinstance(task, HandPoseTask):
+        return task.equality(kinematics)
+    error, jacobian = task.error_and_jacobian(kinematics)
+    return jacobian, -task.gain * error
+
+
+def solve_ik(problem: qpsolvers.Problem, solver: str = "daqp") -> Array:
+    """Solve a problem of :func:`build_ik`: the step ``dq`` [rad].
+
+    The solution is checked (finite; for the iterative and dual solvers also the constraints,
+    to :data:`FEASIBILITY_TOL`) and clipped to ``[lb, ub]`` (a correction no larger than the
+    solver's tolerance) so box limits hold exactly.
+
+    Raises:
+        QPError: Unknown solver, or no solution; ``error.problem`` is the problem.
+    """
+    if solver not in _INSTALLED:
+        check_solver(solver)
+    try:
+        x = _solve_daqp(problem) if solver == "daqp" else _solve_qpsolvers(problem, solver)
+    except (qpsolvers.QPError, ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
+        raise QPError(f"{solver} failed: {error}", problem=problem) from None
+    if x is None or not math.isfinite(float(x.sum())):
+        raise QPError(f"{solver} found no solution (infeasible or failed)", problem=problem)
+    # DAQP's exit flag is trusted (active set: equalities and active bounds hold to rounding);
+    # the iterative solvers' answers are checked.
+    violation = 0.0 if solver == "daqp" else _violation(problem, x)
+    if violation > FEASIBILITY_TOL:
+        raise QPError(
+            f"{solver} returned a step violating its constraints by {violation:.3g} "
+            f"(> {FEASIBILITY_TOL:g}): infeasible",
+            problem=problem,
+        )
+    if problem.lb is not None:
+        np.maximum(x, problem.lb, out=x)
+    if problem.ub is not None:
+        np.minimum(x, problem.ub, out=x)
+    return x
+
+
+def _solve_daqp(problem: qpsolvers.Problem) -> Array | None:
+    """DAQP called directly (qpsolvers' wrapper costs about 8 us per call)."""
+    n = problem.q.shape[0]
+    blocks: list[Array] = []
+    upper: list[Array] = []
+    lower: list[Array] = []
+    if problem.lb is not None or problem.ub is not None:
+        upper.append(problem.ub if problem.ub is not None else np.full(n, 1e30))
+        lower.append(problem.lb if problem.lb is not None else np.full(n, -1e30))
+    G, h, A_eq, b_eq = problem.G, problem.h, problem.A, problem.b
+    m_eq = 0
+    if G is not None and h is not None:
+        blocks.append(G)
+        upper.append(h)
+        lower.append(np.full(h.shape[0], -1e30))
+    if A_eq is not None and b_eq is not None:
+        m_eq = b_eq.shape[0]
+        blocks.append(A_eq)
+        upper.append(b_eq)
+        lower.append(b_eq)
+    A = np.vstack(blocks) if len(blocks) > 1 else (blocks[0] if blocks else np.zeros((0, n)))
+    bupper = np.concatenate(upper) if upper else np.zeros(0)
+    blower = np.concatenate(lower) if lower else np.zeros(0)
+    sense = np.zeros(bupper.shape[0], dtype=np.intc)
+    if m_eq:
+        sense[-m_eq:] = 5
+    x, _, exitflag, _ = daqp.solve(
+        np.ascontiguousarray(problem.P, dtype=float),
+        np.ascontiguousarray(problem.q, dtype=float),
+        np.ascontiguousarray(A, dtype=float),
+        bupper,
+        blower,
+        sense,
+        **SOLVER_TOLERANCES["daqp"],
+    )
+    return np.array(x, dtype=float) if exitflag > 0 else None
+
+
+def _solve_qpsolvers(problem: qpsolvers.Problem, solver: str) -> Array | None:
+    with warnings.catch_warnings():  # OSQP warns on failure; we raise instead
+        warnings.simplefilter("ignore")
+        solution = qpsolvers.solve_problem(problem, solver=solver, **SOLVER_TOLERANCES[solver])
+    return (
+        np.asarray(solution.x, dtype=float) if solution.found and solution.x is not None else None
+    )
+
+
+def _violation(problem: qpsolvers.Problem, x: Array) -> float:
+    """Largest constraint violation of ``x`` (ndarray methods: cheaper than np.max here)."""
+    worst = 0.0
+    G, h, A, b = problem.G, problem.h, problem.A, problem.b
+    if A is not None and b is not None:
+        worst = max(worst, float(np.abs(A @ x - b).max()))
+    if G is not None and h is not None and h.shape[0]:
+        worst = max(worst, float((G @ x - h).max()))
+    if problem.lb is not None:
+        worst = max(worst, float((problem.lb - x).max()))
+    if problem.ub is not None:
+        worst = max(worst, float((x - problem.ub).max()))
+    return worst
