@@ -42,13 +42,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         tol_mm=args.tol_mm,
         tol_deg=args.tol_deg,
+        limits=args.limits,
     )
     summary = write_report(
         evaluation,
         Path(args.out),
         figures=not args.no_figures,
         trajectory_figures=args.trajectory_figures,
-        title=f"rhubm-qp evaluation of {folder.name}",
+        title=f"rhubm-qp evaluation of {folder.name} (limits: {args.limits})",
     )
     print(
         f"{len(evaluation.outcomes) - len(evaluation.failed)} trials evaluated in "
@@ -132,6 +133,13 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--scheduler", help="dask.distributed scheduler address (overrides --jobs)")
     ev.add_argument("--tol-mm", type=float, default=1.0, help="position tolerance [mm]")
     ev.add_argument("--tol-deg", type=float, default=1.0, help="orientation tolerance [deg]")
+    ev.add_argument(
+        "--limits",
+        choices=("table", "subject"),
+        default="table",
+        help="joint limits: the dissertation's Table 3.8 (default), or those widened to each "
+        "person's extremes in their other trials (+5 deg)",
+    )
     ev.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ev.add_argument(
         "--trajectory-figures",

@@ -194,6 +194,7 @@ def evaluate_trial(
     tol_mm: float = 1.0,
     tol_deg: float = 1.0,
     schedule: Any = "auto",
+    model: Any = None,
 ) -> TrialOutcome:
     """Track one loaded trial with each method and score it against the measured angles.
 
@@ -204,6 +205,7 @@ def evaluate_trial(
         tol_mm, tol_deg: Tracking tolerances.
         schedule: A phase schedule, None, or ``"auto"`` (the shipped schedule of the trial's
             task when there is one).
+        model: The model to track with (default ``trial.model``), e.g. with other limits.
     """
     from rhubm_qp.track import track
 
@@ -218,7 +220,7 @@ def evaluate_trial(
     for spec in methods:
         t0 = time.perf_counter()
         result = track(
-            trial.model,
+            trial.model if model is None else model,
             trial.hand[start:],
             q_meas[start],
             method=spec.method,
@@ -295,20 +297,83 @@ class TrialJob:
     methods: tuple[MethodSpec, ...]
     tol_mm: float = 1.0
     tol_deg: float = 1.0
+    limits: str = "table"
 
 
 def run_job(job: TrialJob) -> list[TrialOutcome]:
     """Load and evaluate each trial of a job; any failure becomes that outcome's ``error``."""
-    return [_run_one(job, key) for key in job.keys]
+    loaded: dict[tuple[str, int], Any] = {}
+    observed = _observed_ranges(job, loaded) if job.limits == "subject" else {}
+    return [_run_one(job, key, observed, loaded) for key in job.keys]
 
 
-def _run_one(job: TrialJob, key: TrialKey) -> TrialOutcome:
+def _observed_ranges(job: TrialJob, loaded: dict[tuple[str, int], Any]) -> dict[Any, Array]:
+    """Measured q (reliable frames) of every trial of the job's participant, by (task, n);
+    the trials loaded on the way are kept in ``loaded``."""
+    from rhubm_qp.datasets import open_dataset
+
+    out: dict[tuple[str, int], Array] = {}
+    try:
+        dataset = open_dataset(job.folder)
+        participant, side = job.keys[0].participant, job.keys[0].side
+        files = dataset.trial_files([participant], side=side)
+    except RhubmError:
+        return out  # the trials themselves will report the problem
+    for f in files:
+        try:
+            trial = dataset.load(f.participant, f.task, f.number, side=side)
+        except RhubmError:
+            continue
+        loaded[(f.task, f.number)] = trial
+        out[(f.task, f.number)] = np.asarray(trial.q)[~np.asarray(trial.flags, bool)]
+    return out
+
+
+def subject_ranges(model: Any, others: Sequence[Array], margin_rad: float) -> Any:
+    """Table limits widened to what the person did in their other trials (leave-one-out).
+
+    ``lower = min(table lower, observed min - margin)``, likewise the upper limit: the trials
+    are activities, not range-of-motion trials, so they can only widen the table, never
+    narrow it. Without other trials the table is returned unchanged.
+    """
+    from rhubm_qp.joint_ranges import JointRanges
+
+    frames = [o for o in others if o.shape[0]]
+    if not frames:
+        return model.ranges
+    seen = JointRanges.from_trials(frames, margin_rad)
+    return JointRanges(
+        np.minimum(model.lower, seen.lower), np.maximum(model.upper, seen.upper), "table+subject"
+    )
+
+
+#: Margin added outside a person's observed extremes for ``limits="subject"`` [deg].
+SUBJECT_LIMIT_MARGIN_DEG = 5.0
+
+
+def _run_one(
+    job: TrialJob,
+    key: TrialKey,
+    observed: dict[tuple[str, int], Array],
+    loaded: dict[tuple[str, int], Any],
+) -> TrialOutcome:
     try:
         from rhubm_qp.datasets import open_dataset
+        from rhubm_qp.model import UpperBodyModel
 
-        dataset = open_dataset(job.folder)
-        trial = dataset.load(key.participant, key.task, key.number, side=key.side)
-        return evaluate_trial(trial, job.methods, tol_mm=job.tol_mm, tol_deg=job.tol_deg)
+        trial = loaded.pop((key.task, key.number), None)
+        if trial is None:
+            dataset = open_dataset(job.folder)
+            trial = dataset.load(key.participant, key.task, key.number, side=key.side)
+        model = None
+        if job.limits == "subject":
+            others = [q for k, q in observed.items() if k != (key.task, key.number)]
+            margin = np.deg2rad(SUBJECT_LIMIT_MARGIN_DEG)
+            ranges = subject_ranges(trial.model, others, margin)
+            model = UpperBodyModel(trial.subject, limits=ranges)
+        return evaluate_trial(
+            trial, job.methods, tol_mm=job.tol_mm, tol_deg=job.tol_deg, model=model
+        )
     except RhubmError as exc:
         return TrialOutcome(key=key, error=f"{type(exc).__name__}: {exc}")
     except Exception as exc:  # a bug must not stop the other trials; keep its traceback
@@ -385,6 +450,7 @@ def evaluate(
     progress: bool | Callable[[int, int, TrialOutcome], None] = False,
     tol_mm: float = 1.0,
     tol_deg: float = 1.0,
+    limits: str = "table",
 ) -> Evaluation:
     """Evaluate methods on every trial of a data set folder.
 
@@ -398,8 +464,16 @@ def evaluate(
         scheduler: A ``dask.distributed`` scheduler address or ``Client``; overrides ``jobs``.
         progress: True for a progress bar, or a callback ``(done, total, outcome)``.
         tol_mm, tol_deg: Tracking tolerances.
+        limits: ``"table"``: the model's limits (Table 3.8 defaults); ``"subject"``: those
+            widened to the person's own extremes in their *other* trials plus
+            :data:`SUBJECT_LIMIT_MARGIN_DEG` (:func:`subject_ranges`; the data sets hold no
+            range-of-motion trials, and leaving the scored trial out keeps its own motion from
+            shaping its limits).
     """
     from rhubm_qp.datasets import open_dataset
+
+    if limits not in ("table", "subject"):
+        raise RhubmError(f"limits: expected 'table' or 'subject', got {limits!r}")
 
     specs = tuple(parse_methods(methods))
     dataset = open_dataset(folder)
@@ -416,7 +490,9 @@ def evaluate(
     groups: dict[str, list[TrialKey]] = {}
     for key in keys:
         groups.setdefault(key.participant, []).append(key)
-    job_list = [TrialJob(str(folder), tuple(g), specs, tol_mm, tol_deg) for g in groups.values()]
+    job_list = [
+        TrialJob(str(folder), tuple(g), specs, tol_mm, tol_deg, limits) for g in groups.values()
+    ]
     t0 = time.perf_counter()
     outcomes = _run(job_list, len(keys), jobs, scheduler, progress)
     from rhubm_qp.model import JOINT_NAMES

@@ -160,3 +160,26 @@ def test_cli_track_writes_mot(tmp_path):
     from rhubm_qp.io import read_mot
 
     assert read_mot(out).values.shape[1] == 10
+
+
+def test_subject_limits_only_widen_the_table(model):
+    from rhubm_qp.evaluate import subject_ranges
+
+    rng = np.random.default_rng(3)
+    inside = rng.uniform(model.lower + 0.1, model.upper - 0.1, size=(50, 10))
+    same = subject_ranges(model, [inside], 0.0)
+    np.testing.assert_array_equal(same.lower, model.lower)
+    np.testing.assert_array_equal(same.upper, model.upper)
+    beyond = inside.copy()
+    beyond[0, 9] = model.lower[9] - 0.3  # a wrist deviation past the table's radial limit
+    wider = subject_ranges(model, [beyond], 0.05)
+    assert wider.lower[9] == pytest.approx(model.lower[9] - 0.35)
+    np.testing.assert_array_equal(wider.upper, model.upper)
+    assert subject_ranges(model, [], 0.05) is model.ranges
+
+
+def test_evaluation_with_subject_limits_runs_leave_one_out():
+    ev = evaluate(sample_folder(), "qp_wln", participants=["ADL003"], limits="subject")
+    assert all(o.ok for o in ev.outcomes) and len(ev.outcomes) == 2
+    with pytest.raises(RhubmError, match="limits"):
+        evaluate(sample_folder(), "ln", limits="mine")
