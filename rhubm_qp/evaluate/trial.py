@@ -1,0 +1,141 @@
+"""One trial: track it with each method and score it against the measured angles."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp.evaluate.results import (
+    FitSummary,
+    MethodOutcome,
+    TrialKey,
+    TrialOutcome,
+    rms_per_joint,
+)
+from rhubm_qp.evaluate.specs import MethodSpec
+
+Array = NDArray[np.float64]
+
+
+def evaluate_trial(
+    trial: Any,
+    methods: Sequence[MethodSpec],
+    *,
+    tol_mm: float = 1.0,
+    tol_deg: float = 1.0,
+    schedule: Any = "auto",
+    model: Any = None,
+) -> TrialOutcome:
+    """Track one loaded trial with each method and score it against the measured angles.
+
+    Args:
+        trial: A loaded trial (``.participant``, ``.task``, ``.number``, ``.model``, ``.q``,
+            ``.hand``, ``.time``, ``.flags``, ``.fit``), e.g. from ``rhubm_qp.datasets``.
+        methods: What to run.
+        tol_mm, tol_deg: Tracking tolerances.
+        schedule: A phase schedule, None, or ``"auto"`` (the shipped schedule of the trial's
+            task when there is one).
+        model: The model to track with (default ``trial.model``), e.g. with other limits.
+    """
+    from rhubm_qp.track import track
+
+    key = TrialKey(trial.participant, trial.task, int(trial.number), getattr(trial, "side", "R"))
+    if isinstance(schedule, str) and schedule == "auto":
+        schedule = _schedule_for(trial.task)
+    q_meas = np.asarray(trial.q, float)
+    valid = ~np.asarray(trial.flags, bool)
+    start = int(np.argmax(valid)) if valid.any() else 0
+    outcomes = []
+    n = q_meas.shape[0]
+    for spec in methods:
+        t0 = time.perf_counter()
+        result = track(
+            trial.model if model is None else model,
+            trial.hand[start:],
+            q_meas[start],
+            method=spec.method,
+            schedule=schedule,
+            tol_mm=tol_mm,
+            tol_deg=tol_deg,
+            **dict(spec.options),
+        )
+        seconds = time.perf_counter() - t0
+        q_sim = np.full_like(q_meas, np.nan)
+        q_sim[start:] = result.q
+        rms = np.rad2deg(rms_per_joint(q_sim[start:], q_meas[start:], valid[start:]))
+        outcomes.append(
+            MethodOutcome(
+                label=spec.label,
+                rms_deg=rms,
+                q=q_sim,
+                converged=_pad(result.converged, n, start, False, bool),
+                flags=_pad(result.flags, n, start, True, bool),
+                position_error=_pad(result.position_error, n, start, np.nan),
+                angle_error=_pad(result.angle_error, n, start, np.nan),
+                iterations=_pad(result.iterations, n, start, 0, int),
+                weights=_pad(result.weights, n, start, np.nan),
+                seconds=seconds,
+                start_violations=tuple(getattr(result, "start_violations", ()) or ()),
+            )
+        )
+    fit = trial.fit
+    fit_summary = FitSummary(
+        elbow_median_mm=_median(fit.elbow_error) * 1e3,
+        wrist_median_mm=_median(fit.wrist_error) * 1e3,
+        hand_angle_median_deg=float(np.rad2deg(_median(fit.hand_angle_error))),
+        flagged_frames=int(np.count_nonzero(trial.flags)),
+        frames=int(q_meas.shape[0]),
+    )
+    return TrialOutcome(
+        key=key,
+        time=np.asarray(trial.time, float),
+        q_measured=q_meas,
+        measured_flags=~valid,
+        fit=fit_summary,
+        methods=tuple(outcomes),
+    )
+
+
+def _median(values: Any) -> float:
+    arr = np.asarray(values, float)
+    return float(np.median(arr[np.isfinite(arr)])) if np.isfinite(arr).any() else math.nan
+
+
+def _pad(values: Any, n: int, start: int, fill: Any, dtype: Any = float) -> Any:
+    """Values of frames ``start..n-1`` placed in an (n, ...) array filled with ``fill``."""
+    out = np.full((n, *np.shape(values)[1:]), fill, dtype=dtype)
+    out[start:] = values
+    return out
+
+
+def _schedule_for(task: str) -> Any:
+    from rhubm_qp.phases import available_schedules, load_schedule
+
+    return load_schedule(task) if task in available_schedules() else None
+
+
+def subject_ranges(model: Any, others: Sequence[Array], margin_rad: float) -> Any:
+    """Table limits widened to what the person did in their other trials (leave-one-out).
+
+    ``lower = min(table lower, observed min - margin)``, likewise the upper limit: the trials
+    are activities, not range-of-motion trials, so they can only widen the table, never
+    narrow it. Without other trials the table is returned unchanged.
+    """
+    from rhubm_qp.joint_ranges import JointRanges
+
+    frames = [o for o in others if o.shape[0]]
+    if not frames:
+        return model.ranges
+    seen = JointRanges.from_trials(frames, margin_rad)
+    return JointRanges(
+        np.minimum(model.lower, seen.lower), np.maximum(model.upper, seen.upper), "table+subject"
+    )
+
+
+#: Margin added outside a person's observed extremes for ``limits="subject"`` [deg].
+SUBJECT_LIMIT_MARGIN_DEG = 5.0
