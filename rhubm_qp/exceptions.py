@@ -65,6 +65,11 @@ class ScheduleError(RhubmError, ValueError):
     """A phase schedule file is malformed."""
 
 
+class AnalysisError(RhubmError, ValueError):
+    """An analysis (:mod:`rhubm_qp.analysis`) gets input it cannot use, e.g. curves on which the
+    SPM paired t-test cannot run."""
+
+
 class TrackingError(RhubmError, RuntimeError):
     """Tracking cannot start (bad trajectory, bad start pose)."""
 
@@ -79,3 +84,11 @@ class QPError(RhubmError, RuntimeError):
     def __init__(self, message: str, problem: Any = None) -> None:
         self.problem = problem
         super().__init__(message)
+
+
+class TaskDefinitionError(QPError, ValueError):
+    """A QP task or limit gets invalid arguments (a weight, gain, margin, cost, bound or target).
+
+    A :class:`QPError`, so that code catching ``QPError`` for a bad task keeps working; solver
+    failures stay plain :class:`QPError`.
+    """

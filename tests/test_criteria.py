@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from rhubm_testing import random_q
+from rhubm_testing import random_q, rtb_robot
 
 import rhubm_qp
 from rhubm_qp.criteria import (
@@ -71,24 +71,6 @@ def test_batches_equal_single_calls(model, rng, criterion):
         # the stacked central differences equal the one-joint-at-a-time loop (to round-off)
         loop = loop_central_difference(criterion, model, q, row)
         np.testing.assert_allclose(numeric[n], loop, rtol=1e-6, atol=1e-7 * np.abs(loop).max())
-
-
-def rtb_robot(model):
-    rtb = pytest.importorskip("roboticstoolbox")
-    from spatialmath import SE3
-
-    links = [
-        rtb.RevoluteMDH(
-            alpha=float(model.alpha[i]),
-            a=float(model.a[i]),
-            d=float(model.d[i]),
-            offset=float(model.offset[i]),
-            flip=bool(model.sign[i] < 0),
-        )
-        for i in range(10)
-    ]
-    base = SE3(model.transform_base_to_dh0, check=False)
-    return rtb.DHRobot(links, base=base, tool=SE3(model.transform_10_to_hand, check=False))
 
 
 def test_manipulability_matches_roboticstoolbox(model, rng):

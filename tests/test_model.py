@@ -5,31 +5,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from rhubm_testing import random_q
+from rhubm_testing import random_q, rtb_robot
 
-import rhubm_qp
 from rhubm_qp.exceptions import InvalidConfigurationError
-
-
-def rtb_robot(model: rhubm_qp.UpperBodyModel):
-    rtb = pytest.importorskip("roboticstoolbox")
-    from spatialmath import SE3
-
-    links = [
-        rtb.RevoluteMDH(
-            alpha=float(model.alpha[i]),
-            a=float(model.a[i]),
-            d=float(model.d[i]),
-            offset=float(model.offset[i]),
-            flip=bool(model.sign[i] < 0),
-        )
-        for i in range(10)
-    ]
-    return rtb.DHRobot(
-        links,
-        base=SE3(model.transform_base_to_dh0, check=False),
-        tool=SE3(model.transform_10_to_hand, check=False),
-    )
 
 
 def test_fk_and_jacobian_match_roboticstoolbox(model, rng):

@@ -29,7 +29,7 @@ import numpy as np
 import spm1d
 from numpy.typing import NDArray
 
-from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.exceptions import AnalysisError
 
 Array = NDArray[np.float64]
 
@@ -72,7 +72,7 @@ def paired_ttest(a: Array, b: Array, alpha: float, two_tailed: bool = True) -> S
         two_tailed: Two-tailed inference (clusters of either sign).
 
     Raises:
-        RhubmError: spm1d failed (the message carries spm1d's).
+        AnalysisError: spm1d failed (the message carries spm1d's).
     """
     diff = np.asarray(a, float) - np.asarray(b, float)
     n_subjects, n_nodes = diff.shape
@@ -89,7 +89,7 @@ def paired_ttest(a: Array, b: Array, alpha: float, two_tailed: bool = True) -> S
         spm = spm1d.stats.ttest(diff, roi=roi)
         inference = spm.inference(alpha, two_tailed=two_tailed)
     except Exception as exc:  # spm1d raises bare exceptions of its own; keep ours
-        raise RhubmError(f"spm1d paired t-test failed: {str(exc).strip()}") from exc
+        raise AnalysisError(f"spm1d paired t-test failed: {str(exc).strip()}") from exc
     t = np.ma.filled(np.ma.masked_array(spm.z, mask=~tested), np.nan).astype(float)
     clusters = tuple(
         SPMCluster(float(c.endpoints[0]), float(c.endpoints[1]), int(c.csign), float(c.P))

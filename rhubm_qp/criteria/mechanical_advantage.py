@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.criteria._directional import DirectionalCriterion
 from rhubm_qp.criteria._kinematics import (
     contract_hessian,
     hand_axes_columns,
@@ -38,12 +39,10 @@ from rhubm_qp.criteria._kinematics import (
 )
 from rhubm_qp.criteria.context import (
     CriterionContext,
-    Part,
     joint_weights,
     unit_direction,
     unit_directions,
 )
-from rhubm_qp.criteria.criterion import Criterion
 
 if TYPE_CHECKING:
     from rhubm_qp.kinematics import PostureKinematics
@@ -55,7 +54,7 @@ Array = NDArray[np.float64]
 NO_TORQUE_RTOL = 1e-24
 
 
-class MechanicalAdvantage(Criterion):
+class MechanicalAdvantage(DirectionalCriterion):
     """Weighted mechanical advantage along the direction of motion (maximised).
 
     Args:
@@ -64,12 +63,6 @@ class MechanicalAdvantage(Criterion):
 
     Needs ``context.direction``; ``context.weights`` (default: the model's link weights) is Wtau.
     """
-
-    maximize = True
-
-    def __init__(self, name: str, part: Part) -> None:
-        self.name = name
-        self.part: Part = part
 
     def _terms(
         self, model: UpperBodyModel, q: Array, context: CriterionContext | None, columns: Array
@@ -84,9 +77,6 @@ class MechanicalAdvantage(Criterion):
         ok = moving & (squared > NO_TORQUE_RTOL * scale)
         value = np.where(ok, 1.0 / np.sqrt(np.where(ok, squared, 1.0)), 0.0)
         return value, weighted_tau, unit, ok
-
-    def evaluate(self, model: UpperBodyModel, q: Array, context: CriterionContext | None) -> Array:
-        return self._terms(model, q, context, hand_axes_columns(model, q, self.part)[1])[0]
 
     def evaluate_gradient(
         self, model: UpperBodyModel, q: Array, context: CriterionContext | None
@@ -109,11 +99,6 @@ class MechanicalAdvantage(Criterion):
         scale = float((block * block).sum(axis=0) @ weights)
         ok = moving and squared > NO_TORQUE_RTOL * scale
         return (1.0 / math.sqrt(squared) if ok else 0.0), weighted_tau, unit, block
-
-    def _value_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
-    ) -> float:
-        return self._terms_single(model, kinematics, context)[0]
 
     def _gradient_single(
         self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.criteria._directional import DirectionalCriterion
 from rhubm_qp.criteria._kinematics import (
     contract_hessian,
     gram,
@@ -35,12 +36,10 @@ from rhubm_qp.criteria._kinematics import (
 )
 from rhubm_qp.criteria.context import (
     CriterionContext,
-    Part,
     joint_weights,
     unit_direction,
     unit_directions,
 )
-from rhubm_qp.criteria.criterion import Criterion
 
 if TYPE_CHECKING:
     from rhubm_qp.kinematics import PostureKinematics
@@ -49,7 +48,7 @@ if TYPE_CHECKING:
 Array = NDArray[np.float64]
 
 
-class VelocityRatio(Criterion):
+class VelocityRatio(DirectionalCriterion):
     """Weighted velocity ratio along the direction of motion (maximised).
 
     Args:
@@ -59,12 +58,6 @@ class VelocityRatio(Criterion):
 
     Needs ``context.direction``; ``context.weights`` (default: the model's link weights) is W.
     """
-
-    maximize = True
-
-    def __init__(self, name: str, part: Part) -> None:
-        self.name = name
-        self.part: Part = part
 
     def _terms(
         self, model: UpperBodyModel, q: Array, context: CriterionContext | None, columns: Array
@@ -78,9 +71,6 @@ class VelocityRatio(Criterion):
         ok = moving & regular & (denominator > 0.0)
         value = np.where(ok, 1.0 / np.where(ok, denominator, 1.0), 0.0)
         return value, y, inverse_weights, ok
-
-    def evaluate(self, model: UpperBodyModel, q: Array, context: CriterionContext | None) -> Array:
-        return self._terms(model, q, context, hand_axes_columns(model, q, self.part)[1])[0]
 
     def evaluate_gradient(
         self, model: UpperBodyModel, q: Array, context: CriterionContext | None
@@ -103,11 +93,6 @@ class VelocityRatio(Criterion):
         denominator = float(unit @ y)
         ok = moving and regular and denominator > 0.0
         return (1.0 / denominator if ok else 0.0), y, inverse_weights, block
-
-    def _value_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
-    ) -> float:
-        return self._terms_single(model, kinematics, context)[0]
 
     def _gradient_single(
         self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None

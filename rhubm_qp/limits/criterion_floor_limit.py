@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.limits.limit import Constraint, Limit
 from rhubm_qp.tasks.criterion_task import criterion_gradient, criterion_value
 from rhubm_qp.tasks.task import Kinematics
@@ -51,16 +51,20 @@ class CriterionFloorLimit(Limit):
     ) -> None:
         super().__init__(model)
         if not callable(getattr(criterion, "value", None)):
-            raise QPError(
+            raise TaskDefinitionError(
                 f"CriterionFloorLimit: expected a criterion with value(model, q, context), got "
                 f"{type(criterion).__name__}"
             )
         if not 0.0 < gain <= 1.0:
-            raise QPError(f"CriterionFloorLimit gain: expected in (0, 1], got {gain!r}")
+            raise TaskDefinitionError(f"CriterionFloorLimit gain: expected in (0, 1], got {gain!r}")
         if side not in ("above", "below"):
-            raise QPError(f"CriterionFloorLimit side: expected 'above' or 'below', got {side!r}")
+            raise TaskDefinitionError(
+                f"CriterionFloorLimit side: expected 'above' or 'below', got {side!r}"
+            )
         if not np.isfinite(bound):
-            raise QPError(f"CriterionFloorLimit bound: expected a finite number, got {bound!r}")
+            raise TaskDefinitionError(
+                f"CriterionFloorLimit bound: expected a finite number, got {bound!r}"
+            )
         self.criterion = criterion
         self.bound = float(bound)
         self.gain = float(gain)

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.limits.limit import Bounds, Constraint, Limit, box_constraint
 from rhubm_qp.tasks.task import Kinematics
 
@@ -37,10 +37,10 @@ class JointPositionLimit(Limit):
     def __init__(self, model: UpperBodyModel, gain: float = 1.0, margin: float = 0.0) -> None:
         super().__init__(model)
         if not 0.0 < gain <= 1.0:
-            raise QPError(f"JointPositionLimit gain: expected in (0, 1], got {gain!r}")
+            raise TaskDefinitionError(f"JointPositionLimit gain: expected in (0, 1], got {gain!r}")
         lower, upper = model.lower + margin, model.upper - margin
         if not (margin >= 0.0 and np.all(lower < upper)):
-            raise QPError(
+            raise TaskDefinitionError(
                 f"JointPositionLimit margin: expected >= 0 and below half of every range, "
                 f"got {margin!r}"
             )

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.limits.limit import Bounds, Constraint, Limit, box_constraint
 from rhubm_qp.tasks.task import Kinematics
 
@@ -33,14 +33,14 @@ class JointVelocityLimit(Limit):
         if isinstance(max_velocity, dict):
             unknown = sorted(set(max_velocity) - set(names))
             if unknown:
-                raise QPError(
+                raise TaskDefinitionError(
                     f"JointVelocityLimit: unknown joints {unknown}; valid names are {list(names)}"
                 )
             speed = np.array([float(max_velocity.get(name, np.inf)) for name in names])
         else:
             speed = np.broadcast_to(np.asarray(max_velocity, dtype=float), (10,)).copy()
         if np.any(np.isnan(speed)) or np.any(speed <= 0.0):
-            raise QPError(f"JointVelocityLimit: speeds must be > 0 rad/s, got {speed}")
+            raise TaskDefinitionError(f"JointVelocityLimit: speeds must be > 0 rad/s, got {speed}")
         self.max_velocity = speed
 
     def bounds(self, kinematics: Kinematics, dt: float) -> Bounds:

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rhubm_qp.criteria.criterion import Criterion
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import QPError, TaskDefinitionError
 from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
 
 if TYPE_CHECKING:
@@ -61,9 +61,11 @@ class CriterionTask(Task):
     ) -> None:
         super().__init__(model, np.ones(1))
         if not (np.isfinite(weight) and weight >= 0.0):
-            raise QPError(f"CriterionTask weight: expected a finite value >= 0, got {weight!r}")
+            raise TaskDefinitionError(
+                f"CriterionTask weight: expected a finite value >= 0, got {weight!r}"
+            )
         if criterion is not None and not callable(getattr(criterion, "value", None)):
-            raise QPError(
+            raise TaskDefinitionError(
                 f"CriterionTask: expected a criterion with value(model, q, context), got "
                 f"{type(criterion).__name__}"
             )

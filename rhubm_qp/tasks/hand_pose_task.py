@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import QPError, TaskDefinitionError
 from rhubm_qp.rotations import pose_error
 from rhubm_qp.tasks.task import Array, Kinematics, Task, _as_vector
 
@@ -56,7 +56,7 @@ class HandPoseTask(Task):
             ]
         )
         if np.any(cost < 0.0):
-            raise QPError(f"HandPoseTask: costs must be >= 0, got {cost.tolist()}")
+            raise TaskDefinitionError(f"HandPoseTask: costs must be >= 0, got {cost.tolist()}")
         super().__init__(model, cost, gain=gain, lm_damping=lm_damping)
         self.transform_target_to_base: Array | None = None
         self._error6: Array | None = None
@@ -65,7 +65,9 @@ class HandPoseTask(Task):
         """Target hand pose (4, 4) in the base frame [m]; the error follows ``q``."""
         target = np.asarray(transform_target_to_base, dtype=float)
         if target.shape != (4, 4) or not np.all(np.isfinite(target)):
-            raise QPError(f"HandPoseTask: expected a finite (4, 4) pose, got {target.shape}")
+            raise TaskDefinitionError(
+                f"HandPoseTask: expected a finite (4, 4) pose, got {target.shape}"
+            )
         self.transform_target_to_base = target.copy()
         self._error6 = None
 

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
 
 if TYPE_CHECKING:
@@ -68,9 +68,13 @@ class JointLimitPotentialTask(Task):
     def __init__(self, model: UpperBodyModel, weight: float = 1.0, margin: float = 1e-3) -> None:
         super().__init__(model, np.ones(10))
         if not (np.isfinite(weight) and weight >= 0.0):
-            raise QPError(f"JointLimitPotentialTask weight: expected >= 0, got {weight!r}")
+            raise TaskDefinitionError(
+                f"JointLimitPotentialTask weight: expected >= 0, got {weight!r}"
+            )
         if not 0.0 < margin < 0.5:
-            raise QPError(f"JointLimitPotentialTask margin: expected in (0, 0.5), got {margin!r}")
+            raise TaskDefinitionError(
+                f"JointLimitPotentialTask margin: expected in (0, 0.5), got {margin!r}"
+            )
         self.weight = float(weight)
         self.margin = float(margin)
         self.lower = model.lower

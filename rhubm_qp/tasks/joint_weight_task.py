@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import QPError, TaskDefinitionError
 from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
 
 if TYPE_CHECKING:
@@ -63,7 +63,7 @@ class JointWeightTask(Task):
         self._fixed: Array | None = None
         if isinstance(weights, str):
             if weights not in WEIGHT_MODES:
-                raise QPError(
+                raise TaskDefinitionError(
                     f"JointWeightTask weights: expected one of {WEIGHT_MODES} or 10 values, "
                     f"got {weights!r}"
                 )
@@ -71,13 +71,13 @@ class JointWeightTask(Task):
         else:
             fixed = np.asarray(weights, dtype=float).reshape(-1)
             if fixed.shape != (10,) or not np.all(np.isfinite(fixed)) or np.any(fixed <= 0.0):
-                raise QPError(
+                raise TaskDefinitionError(
                     f"JointWeightTask weights: expected 10 finite values > 0, got {fixed}"
                 )
             self.mode, self._fixed = "fixed", fixed
         for label, value in (("A", A), ("B", B), ("k", k)):
             if not (np.isfinite(value) and value >= 0.0):
-                raise QPError(
+                raise TaskDefinitionError(
                     f"JointWeightTask {label}: expected a finite value >= 0, got {value!r}"
                 )
         self.A, self.B, self.weight_factor = float(A), float(B), float(k)

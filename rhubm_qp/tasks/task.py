@@ -32,7 +32,7 @@ from mink.tasks.task import Objective
 from numpy.typing import NDArray
 
 from rhubm_qp._validation import NUM_JOINTS
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import TaskDefinitionError
 
 if TYPE_CHECKING:
     from rhubm_qp.kinematics import PostureKinematics
@@ -181,5 +181,7 @@ def _as_vector(value: Any, size: int, name: str) -> Array:
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     if arr.shape != (size,) or not np.all(np.isfinite(arr)):
-        raise QPError(f"{name}: expected a finite number or ({size},) array, got {np.shape(value)}")
+        raise TaskDefinitionError(
+            f"{name}: expected a finite number or ({size},) array, got {np.shape(value)}"
+        )
     return arr

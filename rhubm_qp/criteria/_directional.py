@@ -1,0 +1,66 @@
+"""The shared frame of the criteria along the direction of motion (LVR, AVR, LMA, AMA).
+
+Each is a function of the hand's linear or angular Jacobian block and the unit direction ``u``
+of the hand's motion (``context.direction``). A subclass writes its terms once for a batch
+(:meth:`DirectionalCriterion._terms`) and once for one posture
+(:meth:`DirectionalCriterion._terms_single`), the value first; the value methods follow here and
+the subclass writes the gradients from the same terms.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp.criteria._kinematics import hand_axes_columns
+from rhubm_qp.criteria.context import CriterionContext, Part
+from rhubm_qp.criteria.criterion import Criterion
+
+if TYPE_CHECKING:
+    from rhubm_qp.kinematics import PostureKinematics
+    from rhubm_qp.model import UpperBodyModel
+
+Array = NDArray[np.float64]
+
+
+class DirectionalCriterion(Criterion):
+    """A criterion of one Jacobian block along the direction of motion (maximised).
+
+    Args:
+        name: Criterion name.
+        part: ``"linear"`` or ``"angular"``: which Jacobian block and which half of a 6-vector
+            direction.
+    """
+
+    maximize = True
+
+    def __init__(self, name: str, part: Part) -> None:
+        self.name = name
+        self.part: Part = part
+
+    @abstractmethod
+    def _terms(
+        self, model: UpperBodyModel, q: Array, context: CriterionContext | None, columns: Array
+    ) -> tuple[Array, Array, Array, Array]:
+        """The values (N,) and the terms the batched gradient needs, from the block's
+        ``columns`` (N, 10, 3) at postures ``q`` (N, 10)."""
+
+    @abstractmethod
+    def _terms_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> tuple[float, Array, Array, Array]:
+        """:meth:`_terms` for the one posture ``kinematics`` holds: the value first."""
+
+    def evaluate(self, model: UpperBodyModel, q: Array, context: CriterionContext | None) -> Array:
+        return self._terms(model, q, context, hand_axes_columns(model, q, self.part)[1])[0]
+
+    def _value_single(
+        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    ) -> float:
+        return self._terms_single(model, kinematics, context)[0]
+
+
+__all__ = ["DirectionalCriterion"]
