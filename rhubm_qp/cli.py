@@ -18,9 +18,21 @@ def _csv_list(text: str | None) -> list[str] | None:
     return None if text is None else [t.strip() for t in text.split(",") if t.strip()]
 
 
+def _check_writable(folder: Path) -> None:
+    """Fail before the work, not after it, when the report cannot be written."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".rhubm-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise RhubmError(f"--out {folder}: cannot write there ({exc.strerror or exc})") from None
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from rhubm_qp.demo import run_demo
 
+    _check_writable(Path(args.out))
     run_demo(Path(args.out), methods=args.methods)
     return 0
 
@@ -32,6 +44,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     folder = Path(args.data_dir)
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
+    _check_writable(Path(args.out))
     evaluation = evaluate(
         folder,
         args.methods,
@@ -75,7 +88,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
     outcome = evaluate_trial(trial, [spec], tol_mm=args.tol_mm, tol_deg=args.tol_deg)
     result = outcome.methods[0]
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    _check_writable(out.parent)
     ok = np.all(np.isfinite(result.q), axis=1)
     if out.suffix == ".mot":
         write_mot(out, outcome.time[ok], to_opensim_array(result.q[ok]), list(OPENSIM_NAMES))
@@ -175,6 +188,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except RhubmError as exc:
+        print(f"rhubm-qp: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file the command reads or writes, named by the OS
         print(f"rhubm-qp: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -183,3 +183,48 @@ def test_evaluation_with_subject_limits_runs_leave_one_out():
     assert all(o.ok for o in ev.outcomes) and len(ev.outcomes) == 2
     with pytest.raises(RhubmError, match="limits"):
         evaluate(sample_folder(), "ln", limits="mine")
+
+
+def _mot_folder(tmp_path, q, subjects="participant,height,mass\nP01,1.75,70\n"):
+    from rhubm_qp.io import write_mot
+    from rhubm_qp.model import JOINT_NAMES
+
+    folder = tmp_path / "mot"
+    folder.mkdir()
+    (folder / "subjects.csv").write_text(subjects)
+    write_mot(folder / "P01_reach_1.mot", np.arange(len(q)) / 100.0, q, list(JOINT_NAMES))
+    return folder
+
+
+def _smooth_q(model, n=60):
+    t = np.linspace(0, 1, n)[:, None]
+    return model.ranges.middle + 0.2 * np.sin(2 * np.pi * t) * (model.upper - model.lower) / 4
+
+
+def test_mot_folder_gap_is_bridged_not_a_jump(tmp_path, model):
+    from rhubm_qp.datasets import open_dataset
+
+    q = _smooth_q(model)
+    q[20:25] = np.nan
+    trial = open_dataset(_mot_folder(tmp_path, q)).load("P01", "reach", 1)
+    assert trial.flags[20:25].all() and not trial.flags[:20].any()
+    step = np.linalg.norm(np.diff(trial.hand[:, :3, 3], axis=0), axis=1)
+    assert step.max() < 0.05  # no jump to the hanging arm inside the gap
+
+
+def test_up_front_errors_and_all_flagged_trials(tmp_path, model, capsys):
+    folder = _mot_folder(tmp_path, np.full((10, 10), np.nan))
+    ev = evaluate(folder, "ln")
+    (outcome,) = ev.outcomes
+    assert not outcome.ok and "no reliable measured frame" in outcome.error
+    for bad in (
+        ["--methods", "ln:A=2"],
+        ["--methods", "qp_cwm:solver=nope"],
+        ["--tol-mm", "-1"],
+        ["--jobs", "0"],
+    ):
+        code = main(["evaluate", str(folder), "--out", str(tmp_path / "o"), "--quiet", *bad])
+        assert code == 2, bad
+        assert "error" in capsys.readouterr().err
+    assert main(["evaluate", str(folder), "--out", "/proc/rhubm-out", "--quiet"]) == 2
+    assert "cannot write" in capsys.readouterr().err

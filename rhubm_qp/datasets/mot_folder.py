@@ -64,14 +64,25 @@ class MotTrial:
 
     @cached_property
     def hand(self) -> Array:
-        """(N, 4, 4) hand pose from the forward kinematics of ``q``."""
-        q = np.where(self.flags[:, None], 0.0, self.q)
-        return self.model.hand_pose(q)
+        """(N, 4, 4) hand pose from the forward kinematics of ``q``; over flagged rows ``q`` is
+        interpolated linearly per joint (held at the ends), so a gap is no jump of the target."""
+        return self.model.hand_pose(_bridge(self.q, self.flags))
 
     @property
     def fit(self) -> NoFit:
         nan = np.full(self.q.shape[0], np.nan)
         return NoFit(nan, nan, nan)
+
+
+def _bridge(q: Array, flags: NDArray[np.bool_]) -> Array:
+    """``q`` with the flagged rows interpolated from the good ones (needs one good row)."""
+    good = ~flags
+    if not good.any():
+        return np.zeros_like(q)
+    if good.all():
+        return q
+    frames = np.arange(q.shape[0])
+    return np.column_stack([np.interp(frames, frames[good], q[good, j]) for j in range(q.shape[1])])
 
 
 class MotFolder:
@@ -92,10 +103,10 @@ class MotFolder:
             raise DataFormatError(path, "expected columns participant,height,mass[,lengths]", 1)
         out = {}
         for line, row in enumerate(rows, start=2):
-            lengths: dict[str, Any] = {
-                k: float(row[k]) for k in LENGTH_FIELDS if row.get(k) not in (None, "")
-            }
             try:
+                lengths: dict[str, Any] = {
+                    k: float(row[k]) for k in LENGTH_FIELDS if row.get(k) not in (None, "")
+                }
                 out[row["participant"]] = Subject(
                     height=float(row["height"]),
                     mass=float(row["mass"]),
@@ -142,6 +153,13 @@ class MotFolder:
         if set(JOINT_NAMES) <= set(names):
             q = table.values[:, [names.index(n) for n in JOINT_NAMES]]
         elif set(OPENSIM_NAMES) & set(names):
+            missing = [n for n in OPENSIM_NAMES if n not in names]
+            if missing:
+                raise DataFormatError(
+                    path,
+                    f"OpenSim coordinates {missing} are missing (all ten are needed: "
+                    f"{list(OPENSIM_NAMES)}); found {names}",
+                )
             angles = {n: table.values[:, names.index(n)] for n in OPENSIM_NAMES if n in names}
             finite = np.all(np.isfinite(np.column_stack(list(angles.values()))), axis=1)
             q = np.full((table.values.shape[0], 10), np.nan)

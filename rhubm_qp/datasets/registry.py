@@ -13,10 +13,11 @@ from .ue_adl import UEADL, DatasetError
 def open_dataset(folder: str | Path) -> Any:
     """The data-set view of ``folder``: :class:`UEADL` or :class:`MotFolder`.
 
-    A folder with ``subjects.csv`` and ``.mot`` files is a :class:`MotFolder`; otherwise a
-    folder of participant folders (``ADLinfo.xlsx`` optional) is a :class:`UEADL`. The view is
-    cached per resolved path in this process, so its per-participant calibrations are computed
-    once per process (worker processes each keep their own).
+    A folder with ``subjects.csv`` and ``.mot`` (or ``.sto``) files is a :class:`MotFolder`;
+    otherwise a folder of participant folders (``ADLinfo.xlsx`` optional) is a
+    :class:`UEADL`. The view is cached per resolved path in this process, so its
+    per-participant calibrations are computed once per process (worker processes each keep
+    their own).
 
     Raises:
         DatasetError: Not a folder, or no known layout.
@@ -29,7 +30,7 @@ def _open(folder: str) -> Any:
     path = Path(folder)
     if not path.is_dir():
         raise DatasetError(f"{path}: not a folder")
-    if (path / "subjects.csv").is_file() and any(path.glob("*.mot")):
+    if (path / "subjects.csv").is_file() and (any(path.glob("*.mot")) or any(path.glob("*.sto"))):
         return MotFolder(path)
     dataset = UEADL(path)
     if not dataset.participants:

@@ -107,6 +107,9 @@ class Evaluation:
     methods: tuple[MethodSpec, ...]
     joint_names: tuple[str, ...]
     seconds: float = math.nan
+    tol_mm: float = 1.0
+    tol_deg: float = 1.0
+    limits: str = "table"
 
     @property
     def failed(self) -> list[TrialOutcome]:

@@ -133,6 +133,7 @@ def evaluate(
         raise RhubmError(f"limits: expected 'table' or 'subject', got {limits!r}")
 
     specs = tuple(parse_methods(methods))
+    _check_run_arguments(specs, jobs, tol_mm, tol_deg)
     dataset = open_dataset(folder)
     files = dataset.trial_files(
         participants=None if participants is None else list(participants),
@@ -154,7 +155,31 @@ def evaluate(
     outcomes = _run(job_list, len(keys), jobs, scheduler, progress)
     from rhubm_qp.model import JOINT_NAMES
 
-    return Evaluation(tuple(outcomes), specs, JOINT_NAMES, time.perf_counter() - t0)
+    return Evaluation(
+        tuple(outcomes), specs, JOINT_NAMES, time.perf_counter() - t0, tol_mm, tol_deg, limits
+    )
+
+
+def _check_run_arguments(
+    specs: Sequence[MethodSpec], jobs: int, tol_mm: float, tol_deg: float
+) -> None:
+    """Fail once, before any trial, on what would fail every trial."""
+    import math
+
+    from rhubm_qp.methods import get_method
+
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")
+    for name, tol in (("tol_mm", tol_mm), ("tol_deg", tol_deg)):
+        if not (isinstance(tol, int | float) and math.isfinite(tol) and tol > 0):
+            raise RhubmError(f"{name}: expected a positive number, got {tol!r}")
+    for spec in specs:
+        try:
+            get_method(spec.method, **dict(spec.options))
+        except RhubmError as exc:
+            raise RhubmError(f"method {spec.label}: {exc}") from None
+        except TypeError as exc:  # an option the method's constructor does not take
+            raise RhubmError(f"method {spec.label}: {exc}") from None
 
 
 def _run(

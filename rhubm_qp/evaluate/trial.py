@@ -18,6 +18,7 @@ from rhubm_qp.evaluate.results import (
     rms_per_joint,
 )
 from rhubm_qp.evaluate.specs import MethodSpec
+from rhubm_qp.exceptions import RhubmError
 
 Array = NDArray[np.float64]
 
@@ -49,7 +50,12 @@ def evaluate_trial(
         schedule = _schedule_for(trial.task)
     q_meas = np.asarray(trial.q, float)
     valid = ~np.asarray(trial.flags, bool)
-    start = int(np.argmax(valid)) if valid.any() else 0
+    if not valid.any():
+        raise RhubmError(
+            f"{key}: no reliable measured frame (all {valid.size} flagged by the marker "
+            "pipeline), nothing to start from or score against"
+        )
+    start = int(np.argmax(valid))
     outcomes = []
     n = q_meas.shape[0]
     for spec in methods:

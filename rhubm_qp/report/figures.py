@@ -112,7 +112,8 @@ def trajectory_figure(outcome: TrialOutcome, joint_names: tuple[str, ...], path:
 def write_figures(evaluation: Evaluation, folder: Path, trajectories: str = "first") -> list[Path]:
     """All figures of the report; returns their paths."""
     folder.mkdir(parents=True, exist_ok=True)
-    paths = [rms_figure(evaluation, task, folder / f"rms_{task}.png") for task in evaluation.tasks]
+    tasks = [t for t in evaluation.tasks if evaluation.table(t)]  # tasks with a successful trial
+    paths = [rms_figure(evaluation, task, folder / f"rms_{task}.png") for task in tasks]
     if trajectories != "none":
         seen: set[str] = set()
         for o in evaluation.outcomes:

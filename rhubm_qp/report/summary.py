@@ -35,11 +35,27 @@ def _trial_means(evaluation: Evaluation, task: str, label: str) -> dict[tuple[st
     return out
 
 
+def _labels_by_method(evaluation: Evaluation) -> dict[str, str]:
+    """Base method name -> its label, for methods that appear once (``qp_cwm[A=2]`` counts
+    as ``qp_cwm`` when it is the only ``qp_cwm``)."""
+    seen: dict[str, list[str]] = {}
+    for spec in evaluation.methods:
+        seen.setdefault(spec.method, []).append(spec.label)
+    return {m: labels[0] for m, labels in seen.items() if len(labels) == 1}
+
+
+#: A method flagged on more than this fraction of its frames gets a warning in the summary.
+FLAGGED_WARNING = 0.05
+
+
 def answers(evaluation: Evaluation, task: str) -> list[str]:
     """Sentences answering "does A beat B on this task?" for the methods present."""
     table = evaluation.table(task)
+    by_method = _labels_by_method(evaluation)
     lines = []
-    for challenger, baseline in QUESTIONS:
+    for challenger_name, baseline_name in QUESTIONS:
+        challenger = by_method.get(challenger_name, challenger_name)
+        baseline = by_method.get(baseline_name, baseline_name)
         if challenger not in table or baseline not in table:
             continue
         mean_c, _, n = table[challenger]
@@ -106,13 +122,23 @@ def write_summary(
         + (f"; {evaluation.seconds:.1f} s wall." if np.isfinite(evaluation.seconds) else "."),
         "",
         "RMS error per joint (eq. 6.21) between each method's angles and the measured angles, "
-        "in degrees: mean ± st.d. over trials. Every method starts at the measured first frame "
-        "and tracks the hand trajectory given by the forward kinematics of the measured angles "
-        "(1 mm / 1 deg). Measured frames flagged by the marker pipeline are left out of the RMS.",
+        "in degrees: mean ± st.d. over trials. Every method starts at the first reliable "
+        "measured frame and tracks the hand trajectory given by the forward kinematics of the "
+        f"measured angles ({evaluation.tol_mm:g} mm / {evaluation.tol_deg:g} deg). Measured "
+        "frames flagged by the marker pipeline are left out of the RMS; frames a method did not "
+        "converge on stay in it. Joint limits: "
+        + (
+            "the dissertation's Table 3.8."
+            if evaluation.limits == "table"
+            else "Table 3.8 widened to each person's extremes in their other trials (+5 deg)."
+        ),
         "",
     ]
     for task in evaluation.tasks:
         lines += [f"## {task}", ""]
+        if not any(o.ok and o.key.task == task for o in evaluation.outcomes):
+            lines += ["Every trial of this task failed; see *Failed trials* below.", ""]
+            continue
         lines += [*answers(evaluation, task), ""]
         lines += [*task_table(evaluation, task), ""]
         match = TASK_MATCH.get(task)
@@ -124,18 +150,33 @@ def write_summary(
                 "",
             ]
         tracking = []
+        warnings = []
         for spec in evaluation.methods:
-            conv = [o.method(spec.label).converged for o in ok if o.key.task == task]
-            flags = [o.method(spec.label).flags for o in ok if o.key.task == task]
-            if conv:
-                conv_all = np.concatenate(conv)
-                flag_all = np.concatenate(flags)
+            # only the frames the method tracked (from the first reliable measured frame on)
+            tracked = [
+                (m.converged[np.isfinite(m.position_error)], m.flags[np.isfinite(m.position_error)])
+                for o in ok
+                if o.key.task == task
+                for m in [o.method(spec.label)]
+            ]
+            if tracked:
+                conv_all = np.concatenate([c for c, _ in tracked])
+                flag_all = np.concatenate([f for _, f in tracked])
                 tracking.append(
                     f"{spec.label}: {np.count_nonzero(~conv_all)} of {conv_all.size} frames not "
                     f"converged, {np.count_nonzero(flag_all)} flagged"
                 )
+                share = np.count_nonzero(flag_all) / max(flag_all.size, 1)
+                if share > FLAGGED_WARNING:
+                    warnings.append(
+                        f"**Warning:** {spec.label} was flagged on {share:.0%} of its frames "
+                        "(not converged or a fallback step): its RMS describes a trajectory that "
+                        "does not follow the hand."
+                    )
         if tracking:
             lines += ["Tracking: " + "; ".join(tracking) + ".", ""]
+        if warnings:
+            lines += [*warnings, ""]
     lines += ["## Marker fit of the measured angles", ""]
     lines += [
         "| participant | task | trial | elbow median [mm] | wrist median [mm] | "
