@@ -58,9 +58,8 @@ def parse_methods(methods: str | Sequence[str | MethodSpec] | None) -> list[Meth
     if methods is None:
         items: Sequence[str | MethodSpec] = DEFAULT_METHODS
     elif isinstance(methods, str):
-        items = (
-            [m for m in methods.split(",") if m.strip()] if ":" not in methods else _split(methods)
-        )
+        # commas separate methods; options after a colon use semicolons (MethodSpec.parse)
+        items = [m for m in methods.split(",") if m.strip()]
     else:
         items = methods
     specs = [m if isinstance(m, MethodSpec) else MethodSpec.parse(m) for m in items]
@@ -70,8 +69,3 @@ def parse_methods(methods: str | Sequence[str | MethodSpec] | None) -> list[Meth
     if not specs:
         raise RhubmError("no method to evaluate")
     return specs
-
-
-def _split(text: str) -> list[str]:
-    # "ln,qp_cwm:solver=osqp;A=2,wln" -> commas separate methods, semicolons options
-    return [part for part in text.split(",") if part.strip()]
