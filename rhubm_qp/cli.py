@@ -1,4 +1,4 @@
-"""The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``.
+"""The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``.
 
 Exit status: 0 on success, 2 on bad input (a clear message on stderr), 1 when some trials of
 an evaluation failed (they are listed in the summary; the others still ran).
@@ -104,6 +104,31 @@ def _cmd_track(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_animate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.evaluate import evaluate_trial, parse_methods
+    from rhubm_qp.report.animation import render_animation
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".mp4", ".gif"):
+        raise RhubmError(f"--out {out}: expected a .mp4 or .gif file name")
+    _check_writable(out.parent)
+    specs = parse_methods(args.methods)
+    trial = open_dataset(Path(args.data_dir)).load(args.participant, args.task, args.trial)
+    outcome = evaluate_trial(trial, specs, tol_mm=args.tol_mm, tol_deg=args.tol_deg)
+    render_animation(
+        outcome, out, fps=args.fps, dpi=args.dpi, views=tuple(_csv_list(args.views) or ())
+    )
+    errors = ", ".join(f"{m.label} {np.nanmean(m.rms_deg):.2f}" for m in outcome.methods)
+    print(
+        f"{trial.participant} {trial.task} #{trial.number}: mean RMS per joint [deg] {errors}; "
+        f"animation written to {out}"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rhubm-qp",
@@ -178,6 +203,29 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--tol-mm", type=float, default=1.0)
     tr.add_argument("--tol-deg", type=float, default=1.0)
     tr.set_defaults(func=_cmd_track)
+
+    an = sub.add_parser(
+        "animate",
+        help="a video (MP4 or GIF) of one trial: measured and predicted arms as stick figures",
+        description="Track one trial of DATA_DIR with each method and write a short video of "
+        "the measured arm (black) and each method's arm (colours) as stick figures from two "
+        "views, with the time and each method's per-frame joint error. MP4 (H.264, plays in "
+        "a browser) or GIF by the suffix of --out.",
+    )
+    an.add_argument("data_dir", metavar="DATA_DIR")
+    an.add_argument("--participant", required=True)
+    an.add_argument("--task", required=True)
+    an.add_argument("--trial", type=int, default=1)
+    an.add_argument("--methods", default="ln,wln_cwm,qp_cwm", help="default: %(default)s")
+    an.add_argument("--out", required=True, help="output file (.mp4 or .gif)")
+    an.add_argument("--fps", type=float, default=20.0, help="video frame rate (default 20)")
+    an.add_argument("--dpi", type=float, default=100.0, help="100: 960x544 pixels (default)")
+    an.add_argument(
+        "--views", default="front,side", help="two of front, side, top (default: %(default)s)"
+    )
+    an.add_argument("--tol-mm", type=float, default=1.0)
+    an.add_argument("--tol-deg", type=float, default=1.0)
+    an.set_defaults(func=_cmd_animate)
     return parser
 
 

@@ -200,27 +200,43 @@ def from_opensim(angles: Any, reference: Any = None) -> Array:
     return q[0] if single else q
 
 
-def to_opensim_array(q: Any) -> Array:
+def to_opensim_array(q: Any, in_range: bool = True) -> Array:
     """The model's q [rad] to Rajagopal coordinates [rad] in :data:`OPENSIM_NAMES` order.
 
-    Z-X-Y angles are returned on their principal branch: the middle angles (``lumbar_bending``,
-    ``arm_add_r``) in [-pi/2, pi/2], the others in (-pi, pi]. An arm abducted past 90 deg thus
-    comes back as the equivalent flexion/adduction/rotation triple of the same humerus
-    orientation (Z-X-Y's own singularity is at ``arm_add_r = +-90 deg``).
+    Args:
+        q: (10,) or (N, 10) [rad].
+        in_range: True (default): of the coordinate sets giving the same torso and humerus
+            orientations, the one inside the Rajagopal 2016 ranges where one exists, else the
+            one closest to them (:func:`rhubm_qp.rajagopal.in_range_zxy`; values with no
+            in-range equivalent, such as pronation past 90 deg, are kept). False: the Z-X-Y
+            principal branch, ``lumbar_bending`` and ``arm_add_r`` in [-pi/2, pi/2] and the
+            others in (-pi, pi], so that an arm abducted past 90 deg comes back as
+            ``arm_flex_r = arm_rot_r = 180 deg`` (the branch the dissertation's "MATLAB" space
+            is read on).
     """
     arr, single = as_configuration(q)
     e, b, r = _zxy_angles(torso_rotation_matrix(arr))
     f, a, rot = _zxy_angles(humerus_rotation_matrix(arr))
     out = np.column_stack([e, b, r, f, a, rot, arr[:, 6], arr[:, 7], arr[:, 8], arr[:, 9]])
+    if in_range:
+        from rhubm_qp.rajagopal import RAJAGOPAL_RANGES, in_range_single, in_range_zxy
+
+        lo = np.array([RAJAGOPAL_RANGES[n][0] for n in OPENSIM_NAMES])
+        hi = np.array([RAJAGOPAL_RANGES[n][1] for n in OPENSIM_NAMES])
+        for cols in (slice(0, 3), slice(3, 6)):
+            out[:, cols] = in_range_zxy(out[:, cols], lo[cols], hi[cols])
+        for j in range(6, NUM_JOINTS):
+            out[:, j] = in_range_single(out[:, j], lo[j], hi[j])
     return out[0] if single else out
 
 
-def to_opensim(q: Any) -> dict[str, Array]:
+def to_opensim(q: Any, in_range: bool = True) -> dict[str, Array]:
     """The model's q [rad] to a dict of Rajagopal coordinate name to angle [rad].
 
     Values are scalars for one posture, (N,) for a batch; ``from_opensim`` reads it back.
+    ``in_range`` as in :func:`to_opensim_array`.
     """
-    arr = to_opensim_array(q)
+    arr = to_opensim_array(q, in_range=in_range)
     return {name: arr[..., i] for i, name in enumerate(OPENSIM_NAMES)}
 
 
@@ -246,7 +262,7 @@ def from_matlab(matlab: Any, reference: Any = None) -> Array:
 
 def to_matlab(q: Any) -> Array:
     """The model's q [rad] to the dissertation's "MATLAB" angles [rad] (model order)."""
-    j = to_opensim_array(q)
+    j = to_opensim_array(q, in_range=False)
     out = np.zeros_like(j)
     for i, (offset, sign, name) in enumerate(MATLAB_MAP):
         out[..., i] = np.deg2rad(offset) + sign * j[..., OPENSIM_NAMES.index(name)]

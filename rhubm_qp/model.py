@@ -281,6 +281,12 @@ class UpperBodyModel:
 
         return build_mjcf(self, name=name, payload_mass=payload_mass)
 
+    def osim(self, name: str | None = None) -> str:
+        """The chain as an OpenSim model: the ``.osim`` XML text (:mod:`rhubm_qp.osim`)."""
+        from rhubm_qp.osim import build_osim
+
+        return build_osim(self, name=name)
+
     def segment_inertials(self) -> Sequence[tuple[int, float, Array, Array]]:
         """(DH body index, mass [kg], COM in that body frame [m], diag inertia [kg m^2]) per
         segment (torso, upper arm, forearm, hand): see :mod:`rhubm_qp._inertials`."""

@@ -89,7 +89,7 @@ def test_round_trip_opensim_model_opensim(rng):
         * DEG
     )
     q = conventions.from_opensim(angles)
-    back = conventions.to_opensim_array(q)
+    back = conventions.to_opensim_array(q, in_range=False)  # the principal branch, as drawn
     np.testing.assert_allclose(back, angles, atol=1e-10)
     # and the dict form
     as_dict = conventions.to_opensim(q)

@@ -68,7 +68,8 @@ class FitSummary:
 
 @dataclass(frozen=True)
 class TrialOutcome:
-    """All methods on one trial, or the error that stopped it."""
+    """All methods on one trial, or the error that stopped it (``model``: the
+    :class:`~rhubm_qp.model.UpperBodyModel` tracked with, None for a failed trial)."""
 
     key: TrialKey
     time: Array = field(default_factory=lambda: np.zeros(0))
@@ -77,6 +78,8 @@ class TrialOutcome:
     fit: FitSummary | None = None
     methods: tuple[MethodOutcome, ...] = ()
     error: str | None = None
+    #: The model the methods tracked with (the subject and the limits used), for the exports.
+    model: Any = None
 
     @property
     def ok(self) -> bool:

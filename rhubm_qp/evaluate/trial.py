@@ -104,6 +104,7 @@ def evaluate_trial(
         measured_flags=~valid,
         fit=fit_summary,
         methods=tuple(outcomes),
+        model=trial.model if model is None else model,
     )
 
 

@@ -120,6 +120,7 @@ def write_mot(
     names: Sequence[str],
     in_degrees: bool = True,
     name: str = "rhubm_qp",
+    comments: Sequence[str] = (),
 ) -> Path:
     """Write a tab-separated ``.mot`` file that OpenSim reads (e.g. ``TimeSeriesTable``).
 
@@ -132,6 +133,8 @@ def write_mot(
         in_degrees: Write the rotational columns in degrees with ``inDegrees=yes`` (OpenSim's
             usual choice); otherwise radians with ``inDegrees=no``.
         name: The name written on line 1.
+        comments: Free-text header lines written before ``endheader`` (OpenSim's readers and
+            :func:`read_mot` skip them; :func:`read_mot` keeps them as ``header["comment"]``).
 
     Returns:
         The path written.
@@ -159,13 +162,22 @@ def write_mot(
         )
     if not np.isfinite(t).all() or np.any(np.diff(t) <= 0):
         raise InvalidConfigurationError("write_mot: time must be finite and strictly increasing")
+    notes = [str(c).strip() for c in comments]
+    bad_notes = [c for c in notes if "=" in c or "\n" in c or "\r" in c or c.lower() == "endheader"]
+    if bad_notes:
+        raise InvalidConfigurationError(
+            f"write_mot: comment lines must be one line without '=' (not 'endheader'); got "
+            f"{bad_notes[0]!r}"
+        )
     if in_degrees:
         cols = np.array([is_rotational(n) for n in labels], dtype=bool)
         values[:, cols] = np.degrees(values[:, cols])
     first_line = " ".join(name.split()) or "rhubm_qp"
     head = (
         f"{first_line}\nversion=1\nnRows={t.size}\nnColumns={len(labels) + 1}\n"
-        f"inDegrees={'yes' if in_degrees else 'no'}\nendheader\n"
+        f"inDegrees={'yes' if in_degrees else 'no'}\n"
+        + "".join(f"{c}\n" for c in notes if c)
+        + "endheader\n"
         + "\t".join(["time", *labels])
         + "\n"
     )

@@ -3,13 +3,16 @@
 Files: ``rms.csv`` (one row per participant, task, trial, method, joint), ``frames.csv``
 (per-frame flags and tracking errors), ``fit.csv`` (the marker fit of the measured angles, one
 row per trial), ``summary.md``, ``mot/<participant>_<task>_<n>_<method>.mot`` (predicted
-angles as OpenSim Rajagopal coordinates, plus ``..._measured.mot``) and ``figures/*.png``.
+angles as OpenSim Rajagopal coordinates, plus ``..._measured.mot``), the same in the chain's
+own coordinates (``..._rhubm.mot``) with ``model_<participant>.osim`` to play them
+(:mod:`rhubm_qp.report.opensim_files`), ``figures/*.png`` and ``animations/*.mp4``
+(:mod:`rhubm_qp.report.animation`).
 """
 
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -110,26 +113,11 @@ def write_fit_csv(evaluation: Evaluation, path: Path) -> None:
 
 
 def write_mot_files(evaluation: Evaluation, folder: Path) -> list[Path]:
-    """Predicted (and measured) angles as OpenSim .mot files of Rajagopal coordinates."""
-    from rhubm_qp.conventions import OPENSIM_NAMES, to_opensim_array
-    from rhubm_qp.io import write_mot
+    """Predicted (and measured) angles as OpenSim .mot files: Rajagopal coordinates and the
+    chain's own (:func:`rhubm_qp.report.opensim_files.write_opensim_files`)."""
+    from rhubm_qp.report.opensim_files import write_opensim_files
 
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for o in evaluation.outcomes:
-        if not o.ok:
-            continue
-        stem = f"{o.key.participant}_{o.key.task}_{o.key.number}"
-        series = [("measured", o.q_measured)] + [(m.label, m.q) for m in o.methods]
-        for label, q in series:
-            ok = np.all(np.isfinite(q), axis=1)
-            if not ok.any():
-                continue
-            angles = to_opensim_array(q[ok])
-            path = folder / f"{stem}_{_safe(label)}.mot"
-            write_mot(path, o.time[ok], angles, list(OPENSIM_NAMES), name=f"{stem}_{label}")
-            paths.append(path)
-    return paths
+    return write_opensim_files(evaluation, folder.parent, mot_folder=folder).mot
 
 
 def _safe(label: str) -> str:
@@ -144,12 +132,18 @@ def write_report(
     mot: bool = True,
     trajectory_figures: str = "first",
     title: str = "rhubm-qp evaluation",
+    animations: str = "first",
+    animation_options: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write the whole report folder; returns the path of ``summary.md``.
 
     Args:
         trajectory_figures: ``"first"`` (one measured-vs-predicted figure per task), ``"all"``
             (one per trial) or ``"none"``.
+        animations: Stick-figure videos in ``animations/``: ``"first"`` (the first trial of
+            each task), ``"all"`` or ``"none"``.
+        animation_options: Passed to :func:`rhubm_qp.report.animation.render_animation`
+            (``fps``, ``dpi``, ``max_frames``, ``views``).
     """
     from rhubm_qp.report.summary import write_summary
 
@@ -158,14 +152,25 @@ def write_report(
     write_rms_csv(evaluation, out / "rms.csv")
     write_frames_csv(evaluation, out / "frames.csv")
     write_fit_csv(evaluation, out / "fit.csv")
-    if mot:
-        write_mot_files(evaluation, out / "mot")
+    from rhubm_qp.report.opensim_files import summary_section, write_opensim_files
+
+    opensim_files = write_opensim_files(evaluation, out, mot_folder=out / "mot" if mot else None)
     figure_paths: list[Path] = []
     if figures:
         from rhubm_qp.report.figures import write_figures
 
         figure_paths = write_figures(evaluation, out / "figures", trajectories=trajectory_figures)
-    return write_summary(evaluation, out / "summary.md", figure_paths, title=title)
+    animation_paths: list[Path] = []
+    if animations != "none":
+        from rhubm_qp.report.animation import write_animations
+
+        animation_paths = write_animations(
+            evaluation, out / "animations", which=animations, **dict(animation_options or {})
+        )
+    summary = write_summary(evaluation, out / "summary.md", figure_paths, title=title)
+    with summary.open("a") as handle:
+        handle.write("\n" + "\n".join(summary_section(opensim_files, animation_paths, out)))
+    return summary
 
 
 def outcome_stem(outcome: TrialOutcome) -> str:
