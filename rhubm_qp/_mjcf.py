@@ -24,14 +24,84 @@ def _fmt(values: np.ndarray) -> str:
     return " ".join(f"{v:.17g}" for v in np.asarray(values, float).ravel())
 
 
+#: Capsule radius as a fraction of its segment's length.
+CAPSULE_RADIUS = {
+    "torso": 0.15,
+    "shoulder_girdle": 0.1,
+    "upper_arm": 0.08,
+    "forearm": 0.08,
+    "hand": 0.2,
+}
+_CAPSULE_RGBA = "0.8 0.7 0.55 1"
+
+
+def segment_capsules(model: UpperBodyModel) -> dict[int, list[str]]:
+    """Visual capsules per segment: DH body index -> ``<geom>`` lines in that body's frame.
+
+    One capsule between the joint centres of each segment, at ``q = 0`` (base frame) moved into
+    the body that carries the segment's mass (``model.segment_inertials()``: torso, upper arm,
+    forearm, hand): torso (lumbar base to the torso top above it at shoulder height, length D1),
+    shoulder girdle (torso top to shoulder, A1), upper arm (shoulder to elbow, D2), forearm
+    (elbow to wrist, D3), hand (wrist to palm centre, D4). Radius: :data:`CAPSULE_RADIUS` times
+    the length. ``contype = conaffinity = 0``: seen in the viewer, never in contact; the bodies'
+    explicit inertials keep the masses (the geoms add none).
+    """
+    zero = np.zeros(NUM_JOINTS)
+    marks = {k: np.asarray(v, float) for k, v in model.landmarks(zero).items()}
+    frames = np.asarray(model.frames(zero), float)
+    torso, upper_arm, forearm, hand = (body for body, *_ in model.segment_inertials())
+    top = np.array([0.0, marks["shoulder"][1], 0.0])
+    specs = (
+        ("torso", torso, np.zeros(3), top),
+        ("shoulder_girdle", torso, top, marks["shoulder"]),
+        ("upper_arm", upper_arm, marks["shoulder"], marks["elbow"]),
+        ("forearm", forearm, marks["elbow"], marks["wrist"]),
+        ("hand", hand, marks["wrist"], marks["hand"]),
+    )
+    out: dict[int, list[str]] = {}
+    for segment, body, start, end in specs:
+        rot, origin = frames[body, :3, :3], frames[body, :3, 3]
+        ends = np.concatenate([rot.T @ (start - origin), rot.T @ (end - origin)])
+        radius = CAPSULE_RADIUS[segment] * float(np.linalg.norm(end - start))
+        out.setdefault(body, []).append(
+            f'<geom name="{segment}" type="capsule" fromto="{_fmt(ends)}" size="{radius:.17g}" '
+            f'rgba="{_CAPSULE_RGBA}" contype="0" conaffinity="0"/>'
+        )
+    return out
+
+
+def viewer_cameras(model: UpperBodyModel) -> list[str]:
+    """Fixed cameras with the base frame's y up (MuJoCo's free camera keeps z up, which shows
+    the person lying on their side): ``front`` faces the person (their right on the viewer's
+    left), ``side`` looks from their right; in ``python -m mujoco.viewer`` cycle to them with
+    ``]``."""
+    marks = model.landmarks(np.zeros(NUM_JOINTS))
+    reach = float(sum(np.linalg.norm(marks[b] - marks[a]) for a, b in _ARM))
+    height = float(marks["shoulder"][1])
+    lateral = float(marks["shoulder"][2])
+    far = 1.3 * (height + reach)  # fits the reach in the default 45 deg field of view
+    centre = np.array([0.0, 0.6 * height, lateral])
+    front, side = centre + np.array([far, 0.0, 0.0]), centre + np.array([0.2 * far, 0.0, far])
+    return [
+        f'<camera name="front" pos="{_fmt(front)}" xyaxes="0 0 -1 0 1 0"/>',
+        f'<camera name="side" pos="{_fmt(side)}" xyaxes="1 0 0 0 1 0"/>',
+    ]
+
+
+_ARM = (("shoulder", "elbow"), ("elbow", "wrist"), ("wrist", "hand"))
+
+
 def build_mjcf(model: UpperBodyModel, name: str = "rhubm", payload_mass: float = 0.0) -> str:
-    """MJCF of the chain: body i = DH frame i at q = 0, hinge i about its local +-z axis."""
+    """MJCF of the chain: body i = DH frame i at q = 0, hinge i about its local +-z axis, with
+    the visual capsules of :func:`segment_capsules`."""
     inertials = {body: (m, com, inertia) for body, m, com, inertia in model.segment_inertials()}
+    capsules = segment_capsules(model)
     lines = [
         f'<mujoco model="{name}">',
         '  <compiler angle="radian" autolimits="true"/>',
         '  <option gravity="0 -9.81 0" timestep="0.002"/>',
         "  <worldbody>",
+        *[f"    {camera}" for camera in viewer_cameras(model)],
     ]
     base_rot = model.transform_base_to_dh0[:3, :3]
     indent = "    "
@@ -64,6 +134,7 @@ def build_mjcf(model: UpperBodyModel, name: str = "rhubm", payload_mass: float =
             lines.append(
                 f'{pad}  <inertial pos="0 0 0" mass="1e-9" diaginertia="1e-12 1e-12 1e-12"/>'
             )
+        lines += [f"{pad}  {geom}" for geom in capsules.get(body, [])]
         if body == NUM_JOINTS:
             hand = model.transform_10_to_hand
             lines.append(

@@ -41,7 +41,8 @@ def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm") -> None:
     model = trials[0].model
     _print_model(model)
     (out / "model.xml").write_text(model.mjcf(name=f"rhubm_{model.subject.name}"))
-    print(f"\nMJCF of the model: {out / 'model.xml'}")
+    (out / "model.osim").write_text(model.osim(name=f"rhubm_{model.subject.name}"))
+    print(f"\nThe model for MuJoCo: {out / 'model.xml'}; for OpenSim: {out / 'model.osim'}")
 
     print("\nMeasured angles from the markers (range over the trial, deg) and marker fit:")
     for trial in trials:
@@ -77,4 +78,7 @@ def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm") -> None:
     summary = write_report(
         evaluation, out, trajectory_figures="all", title="rhubm-qp demo: ADL003 (bundled sample)"
     )
-    print(f"\nReport: {summary} (figures in {out / 'figures'})")
+    print(
+        f"\nReport: {summary} (figures in {out / 'figures'}, animations in "
+        f"{out / 'animations'}, OpenSim motions in {out / 'mot'})"
+    )

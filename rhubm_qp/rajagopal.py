@@ -167,7 +167,7 @@ class RangeExcursion:
             more = f" and {len(self.intervals) - 6} more" if len(self.intervals) > 6 else ""
             text += ", t " + ", ".join(spans) + more + " s"
         if self.locked:
-            text += "; locked at 0 in the model, so shown as 0 unless unlocked"
+            text += "; locked at 0 in the model, so every frame shows 0 unless it is unlocked"
         return text
 
 

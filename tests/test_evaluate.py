@@ -57,7 +57,7 @@ def test_evaluation_of_the_bundled_trial(evaluation):
 
 
 def test_report_files(evaluation, tmp_path):
-    summary = write_report(evaluation, tmp_path)
+    summary = write_report(evaluation, tmp_path, animation_options={"dpi": 40, "max_frames": 3})
     text = summary.read_text()
     assert "Does wln_cwm beat ln?" in text and "Does qp_cwm beat wln_cwm?" in text
     with (tmp_path / "rms.csv").open() as f:
@@ -79,11 +79,22 @@ def test_report_files(evaluation, tmp_path):
     assert (tmp_path / "frames.csv").stat().st_size > 0
     assert sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
     mot = sorted((tmp_path / "mot").glob("*.mot"))
-    assert len(mot) == 5  # measured + 4 methods
+    assert len(mot) == 10  # measured + 4 methods, Rajagopal and the chain's own coordinates
     from rhubm_qp.io import read_mot
 
     table = read_mot(mot[0])
     assert table.values.shape[1] == 10
+    assert "Rajagopal" in table.header["comment"]
+    own = read_mot(tmp_path / "mot" / "ADL003_forward_reach_1_ln_rhubm.mot")
+    assert own.names == evaluation.joint_names
+    (outcome,) = evaluation.outcomes
+    finite = np.all(np.isfinite(outcome.method("ln").q), axis=1)
+    np.testing.assert_allclose(own.values, outcome.method("ln").q[finite], atol=1e-9)
+    assert (tmp_path / "model_ADL003.osim").read_text().startswith("<?xml")
+    assert sorted(p.name for p in (tmp_path / "animations").iterdir()) == [
+        "ADL003_forward_reach_1.mp4"
+    ]
+    assert "## Files to open" in text and "| pro_sup_r | 0..90 |" in text
 
 
 def test_parallel_and_dask_give_identical_rms_csv(tmp_path):
@@ -130,7 +141,7 @@ def test_cli_bad_input_is_a_clear_error(tmp_path, capsys):
     assert "unknown method" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("command", [[], ["demo"], ["evaluate"], ["track"]])
+@pytest.mark.parametrize("command", [[], ["demo"], ["evaluate"], ["track"], ["animate"]])
 def test_cli_help(command, capsys):
     with pytest.raises(SystemExit) as info:
         main([*command, "--help"])

@@ -165,7 +165,7 @@ def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) 
             "Frames outside the ranges of `Rajagopal2016.osim` in the written `.mot` files "
             "(after choosing, per posture, the equivalent coordinates inside the ranges where "
             "they exist), summed over trials. OpenSim moves such values onto the bound; the "
-            "wrist is locked at 0 in that model. The chain's own model (`model_*.osim`) shows "
+            "wrist is locked at 0 in that model, which shows no wrist motion at all. The chain's own model (`model_*.osim`) shows "
             "every frame as it is. Geometry differs too: see the README, *Which OpenSim model*.",
             "",
             "| coordinate | range [deg] | " + " | ".join(files.series) + " |",
@@ -177,7 +177,7 @@ def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) 
             cells = []
             for label in files.series:
                 bad, total = files.rajagopal.get((label, coordinate), [0, 0])
-                cells.append(f"{bad}/{total}")
+                cells.append(f"{bad}/{total}" + (", all shown as 0" if note else ""))
             lines.append(f"| {coordinate}{note} | {lo:.0f}..{hi:.0f} | " + " | ".join(cells) + " |")
         lines.append("")
     return lines
