@@ -165,8 +165,9 @@ def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) 
             "Frames outside the ranges of `Rajagopal2016.osim` in the written `.mot` files "
             "(after choosing, per posture, the equivalent coordinates inside the ranges where "
             "they exist), summed over trials. OpenSim moves such values onto the bound; the "
-            "wrist is locked at 0 in that model, which shows no wrist motion at all. The chain's own model (`model_*.osim`) shows "
-            "every frame as it is. Geometry differs too: see the README, *Which OpenSim model*.",
+            "wrist is locked at 0 in that model, which shows no wrist motion at all. The "
+            "chain's own model (`model_*.osim`) shows every frame as it is. Geometry differs "
+            "too: see the README, *Which OpenSim model*.",
             "",
             "| coordinate | range [deg] | " + " | ".join(files.series) + " |",
             "|---|---|" + "---|" * len(files.series),
