@@ -10,7 +10,8 @@ it sideways, positive ``elbow_flex_r`` flexes, negative ``lumbar_extension`` ben
 positive ``lumbar_bending`` bends to the right, positive ``lumbar_rotation`` turns the chest
 left, positive ``pro_sup_r`` pronates, positive ``wrist_flex_r`` flexes (palm side),
 positive ``wrist_dev_r`` is ulnar deviation. All zero: standing, arm at the side, palm
-forward -- the model's ``q = 0``.
+forward -- the model's ``q = 0``. :func:`to_opensim_array` writes, per posture, the equivalent
+coordinate set inside the Rajagopal 2016 ranges where one exists (:mod:`rhubm_qp.rajagopal`).
 
 The torso (model X-Z-Y vs OpenSim Z-X-Y) and the shoulder (model Y-X-Y vs OpenSim Z-X-Y) order
 their rotations differently, so they are converted through the segment orientation, not angle

@@ -112,14 +112,6 @@ def write_fit_csv(evaluation: Evaluation, path: Path) -> None:
     _write_csv(path, header, rows)
 
 
-def write_mot_files(evaluation: Evaluation, folder: Path) -> list[Path]:
-    """Predicted (and measured) angles as OpenSim .mot files: Rajagopal coordinates and the
-    chain's own (:func:`rhubm_qp.report.opensim_files.write_opensim_files`)."""
-    from rhubm_qp.report.opensim_files import write_opensim_files
-
-    return write_opensim_files(evaluation, folder.parent, mot_folder=folder).mot
-
-
 def _safe(label: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in label).strip("_")
 
