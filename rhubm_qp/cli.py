@@ -77,10 +77,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def _cmd_track(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from rhubm_qp.conventions import OPENSIM_NAMES, to_opensim_array
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate import MethodSpec, evaluate_trial
-    from rhubm_qp.io import write_mot
 
     dataset = open_dataset(Path(args.data_dir))
     trial = dataset.load(args.participant, args.task, args.trial)
@@ -90,8 +88,10 @@ def _cmd_track(args: argparse.Namespace) -> int:
     out = Path(args.out)
     _check_writable(out.parent)
     ok = np.all(np.isfinite(result.q), axis=1)
-    if out.suffix == ".mot":
-        write_mot(out, outcome.time[ok], to_opensim_array(result.q[ok]), list(OPENSIM_NAMES))
+    if out.suffix == ".mot":  # Rajagopal coordinates, what they cannot show in the header
+        from rhubm_qp.report.opensim_files import write_rajagopal_mot
+
+        write_rajagopal_mot(out, outcome.time[ok], result.q[ok], out.stem)
     else:
         header = "time," + ",".join(trial.model.joint_names)
         data = np.column_stack([outcome.time[ok], result.q[ok]])

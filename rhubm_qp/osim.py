@@ -327,7 +327,10 @@ def build_osim(model: UpperBodyModel, name: str | None = None) -> str:
         for i in stage.indices:
             out += [
                 f'    <Coordinate name="{model.joint_names[i]}">',
-                "      <default_value>0</default_value>",
+                # the anatomical zero, or the nearest limit: OpenSim refuses a default outside
+                # the range once a coordinate is clamped
+                f"      <default_value>{min(max(0.0, model.lower[i]), model.upper[i]):.17g}"
+                "</default_value>",
                 f"      <range>{_fmt([model.lower[i], model.upper[i]])}</range>",
                 "      <clamped>false</clamped>",
                 "      <locked>false</locked>",

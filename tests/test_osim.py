@@ -28,10 +28,10 @@ def _vec(v) -> np.ndarray:
     return np.array([v.get(i) for i in range(3)])
 
 
-def _drive(loaded, state, names, q):
+def _drive(loaded, state, names, q, enforce=False):
     coordinates = loaded.getCoordinateSet()
     for name, value in zip(names, q, strict=True):
-        coordinates.get(name).setValue(state, float(value), False)
+        coordinates.get(name).setValue(state, float(value), enforce)
     loaded.realizePosition(state)
 
 
@@ -70,6 +70,8 @@ def test_coordinates_ranges_bodies_and_masses(model, opensim_model):
         assert c.getRangeMin() == pytest.approx(model.lower[i], abs=1e-12)
         assert c.getRangeMax() == pytest.approx(model.upper[i], abs=1e-12)
         assert not c.getDefaultClamped() and not c.getDefaultLocked()
+        # zero (the anatomical posture) where the limits allow, else the nearest limit
+        assert c.getDefaultValue() == pytest.approx(np.clip(0.0, model.lower[i], model.upper[i]))
         assert c.getMotionType() == osim.Coordinate.Rotational
     bodies = loaded.getBodySet()
     masses = {bodies.get(i).getName(): bodies.get(i).getMass() for i in range(bodies.getSize())}
@@ -125,7 +127,7 @@ def test_mot_in_model_coordinates_plays_back_exactly(model, opensim_model, rng, 
     values = np.deg2rad(table.getMatrix().to_numpy())
     expected = model.landmarks(q)
     for k in range(values.shape[0]):
-        _drive(loaded, state, labels, values[k])
+        _drive(loaded, state, labels, values[k], enforce=True)  # as the GUI: clamps if clamped
         got = _markers(loaded, state)
         for name in MARKERS:
             np.testing.assert_allclose(got[name], expected[name][k], atol=1e-9)
@@ -137,3 +139,15 @@ def test_a_model_with_other_joints_is_refused(subject):
 
     with pytest.raises(ConventionError, match="joint names"):
         Renamed(subject).osim()
+
+
+def test_report_model_spans_every_trials_limits(model):
+    from rhubm_qp.report.opensim_files import _widest
+
+    narrow = rhubm_qp.UpperBodyModel(model.subject, limits=(model.lower + 0.1, model.upper))
+    wide = rhubm_qp.UpperBodyModel(model.subject, limits=(model.lower, model.upper + 0.2))
+    assert _widest([model, model]) is model
+    both = _widest([narrow, wide])
+    np.testing.assert_array_equal(both.lower, model.lower)
+    np.testing.assert_array_equal(both.upper, model.upper + 0.2)
+    assert both.subject is model.subject

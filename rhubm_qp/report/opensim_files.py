@@ -93,13 +93,13 @@ def write_opensim_files(
     from rhubm_qp.report.writers import _safe, outcome_stem
 
     files = OpenSimFiles()
-    done: set[str] = set()
+    models: dict[str, list[Any]] = {}
     for o in evaluation.outcomes:
-        if not o.ok or o.model is None or o.key.participant in done:
-            continue
-        done.add(o.key.participant)
-        path = out / f"model_{o.key.participant}.osim"
-        path.write_text(o.model.osim(name=f"rhubm_{o.key.participant}"))
+        if o.ok and o.model is not None:
+            models.setdefault(o.key.participant, []).append(o.model)
+    for participant, tracked in models.items():
+        path = out / f"model_{participant}.osim"
+        path.write_text(_widest(tracked).osim(name=f"rhubm_{participant}"))
         files.models.append(path)
     if mot_folder is None:
         return files
@@ -130,6 +130,17 @@ def write_opensim_files(
                 write_model_mot(own, o.time[ok], q[ok], o.model, f"{stem}_{label}", osim_file)
                 files.mot.append(own)
     return files
+
+
+def _widest(models: Sequence[Any]) -> Any:
+    """The participant's model, with the widest of its trials' limits (``--limits subject``
+    gives each trial its own; the coordinates are unclamped, so every trial plays exactly)."""
+    first = models[0]
+    lower = np.min([m.lower for m in models], axis=0)
+    upper = np.max([m.upper for m in models], axis=0)
+    if np.array_equal(lower, first.lower) and np.array_equal(upper, first.upper):
+        return first
+    return type(first)(first.subject, limits=(lower, upper))
 
 
 def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) -> list[str]:
