@@ -29,7 +29,9 @@ its pronation.
 
 **Coordinates** are named by ``model.joint_names``, in radians, with the model's limits as
 ranges and ``clamped = false``: a motion outside the limits (measured motion is not bound by
-them) plays back as written instead of being moved onto a bound. **Markers** ``shoulder``,
+them) plays back as written instead of being moved onto a bound. Their default is 0 (the
+anatomical posture) or, where the limits exclude it, the nearest limit (OpenSim refuses a
+default outside the range of a clamped coordinate). **Markers** ``shoulder``,
 ``elbow``, ``wrist``, ``hand`` sit at ``model.landmarks``; the frame ``/bodyset/hand/palm`` is
 ``model.hand_pose``.
 """

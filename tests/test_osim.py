@@ -60,6 +60,24 @@ def test_markers_and_hand_frame_follow_the_model_over_200_postures(model, opensi
     assert worst_rotation < 1e-9
 
 
+def test_segment_cylinders_lie_along_the_segments(model, opensim_model, rng):
+    loaded, state = opensim_model
+    sticks = {
+        "/bodyset/humerus/humerus": ("shoulder", "elbow"),
+        "/bodyset/radius/forearm": ("elbow", "wrist"),
+    }
+    for q in random_q(model, rng, 5):
+        _drive(loaded, state, model.joint_names, q)
+        marks = model.landmarks(q)
+        for path, (a, b) in sticks.items():
+            frame = osim.PhysicalFrame.safeDownCast(loaded.getComponent(path))
+            pose = frame.getTransformInGround(state)
+            y = np.array([pose.R().get(i, 1) for i in range(3)])
+            segment = marks[b] - marks[a]
+            np.testing.assert_allclose(_vec(pose.p()), (marks[a] + marks[b]) / 2, atol=1e-12)
+            np.testing.assert_allclose(y, segment / np.linalg.norm(segment), atol=1e-12)
+
+
 def test_coordinates_ranges_bodies_and_masses(model, opensim_model):
     loaded, state = opensim_model
     coordinates = loaded.getCoordinateSet()
