@@ -46,6 +46,7 @@ from xml.sax.saxutils import escape
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp import _osim_xml as elements
 from rhubm_qp.exceptions import ConventionError
 
 if TYPE_CHECKING:
@@ -71,6 +72,7 @@ INTERSECTION_TOL = 1e-9
 STICK_RADIUS = {"torso": 0.15, "shoulder_girdle": 0.1, "humerus": 0.08, "radius": 0.08}
 #: Half-size of the hand box as fractions of the hand length (palmar, proximal, lateral).
 HAND_BOX = (0.15, 0.75, 0.45)
+BONE, SKIN = "0.8 0.7 0.55", "0.9 0.6 0.45"
 
 
 @dataclass(frozen=True)
@@ -82,10 +84,6 @@ class _Stage:
     indices: tuple[int, ...]  # model joint indices, chain order
     axes: Array  # (k, 3) positive joint axes at q = 0 (base = ground = body frames)
     origin: Array  # (3,) joint centre at q = 0, the child body's origin
-
-
-def _fmt(values: Sequence[float] | Array | float) -> str:
-    return " ".join(f"{float(v):.17g}" for v in np.atleast_1d(np.asarray(values, float)))
 
 
 def _meeting_point(axes: Array, points: Array) -> tuple[Array, float]:
@@ -146,81 +144,6 @@ def _stages(model: UpperBodyModel) -> list[_Stage]:
     return stages
 
 
-def _complement(axes: Array) -> list[Array]:
-    """Unit axes completing ``axes`` (k, 3) to three independent ones."""
-    basis = [a / np.linalg.norm(a) for a in axes]
-    for e in np.eye(3):
-        if len(basis) == 3:
-            break
-        v = e - sum((e @ b) * b for b in basis)
-        if np.linalg.norm(v) > 1e-6:
-            basis.append(v / np.linalg.norm(v))
-    return basis[len(axes) :]
-
-
-def _transform_axis(name: str, axis: Array, coordinate: str | None) -> list[str]:
-    function = (
-        '<LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction>'
-        if coordinate
-        else '<Constant name="function"><value>0</value></Constant>'
-    )
-    return [
-        f'<TransformAxis name="{name}">',
-        f"  <coordinates>{coordinate or ''}</coordinates>",
-        f"  <axis>{_fmt(axis)}</axis>",
-        f"  {function}",
-        "</TransformAxis>",
-    ]
-
-
-def _euler_xyz(rot: Array) -> Array:
-    """Body-fixed X-Y-Z angles [rad] of ``R = Rx(a) Ry(b) Rz(c)`` (OpenSim's frame
-    ``orientation``); at gimbal lock (``cos b = 0``) ``c = 0``."""
-    b = np.arcsin(np.clip(rot[0, 2], -1.0, 1.0))
-    if np.hypot(rot[0, 0], rot[0, 1]) < 1e-12:
-        return np.array([np.arctan2(rot[2, 1], rot[1, 1]), b, 0.0])
-    return np.array([np.arctan2(-rot[1, 2], rot[2, 2]), b, np.arctan2(-rot[0, 1], rot[0, 0])])
-
-
-def _offset_frame(name: str, parent: str, translation: Array, rotation: Array) -> list[str]:
-    return [
-        f'<PhysicalOffsetFrame name="{name}">',
-        f"  <socket_parent>{parent}</socket_parent>",
-        f"  <translation>{_fmt(translation)}</translation>",
-        f"  <orientation>{_fmt(_euler_xyz(rotation))}</orientation>",
-        "</PhysicalOffsetFrame>",
-    ]
-
-
-def _aligning_y(direction: Array) -> Array:
-    """A rotation taking +y onto ``direction`` (OpenSim cylinders lie along their frame's y)."""
-    y = direction / np.linalg.norm(direction)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
-    x = np.cross(y, helper)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, y, np.cross(x, y)])
-
-
-def _geometry_frame(
-    name: str, start: Array, end: Array, radius_fraction: float, color: str
-) -> list[str]:
-    """A cylinder from ``start`` to ``end`` (body coordinates [m]) on its own offset frame."""
-    length = float(np.linalg.norm(end - start))
-    lines = _offset_frame(name, "..", (start + end) / 2.0, _aligning_y(end - start))[:-1]
-    lines += [
-        "  <attached_geometry>",
-        f'    <Cylinder name="{name}_geometry">',
-        "      <socket_frame>..</socket_frame>",
-        f"      <Appearance><color>{color}</color></Appearance>",
-        f"      <radius>{radius_fraction * length:.17g}</radius>",
-        f"      <half_height>{length / 2.0:.17g}</half_height>",
-        "    </Cylinder>",
-        "  </attached_geometry>",
-        "</PhysicalOffsetFrame>",
-    ]
-    return lines
-
-
 def _sticks(model: UpperBodyModel) -> dict[str, list[tuple[str, Array, Array, float]]]:
     """Cylinders (name, start, end [m, ground at q = 0], radius fraction) per body."""
     marks = model.landmarks(np.zeros(len(model.joint_names)))
@@ -249,26 +172,13 @@ def build_osim(model: UpperBodyModel, name: str | None = None) -> str:
     label = name or f"rhubm_{subject.name or 'subject'}"
     zero = np.zeros(len(model.joint_names))
     stages = _stages(model)
-    body_of_joint = {i: s.body for s in stages for i in s.indices}
     origin_of = {s.body: s.origin for s in stages}
     origin_of["ground"] = np.zeros(3)
-
-    # masses: DH body k moves with joints 1..k, i.e. it is the body of joint k (index k - 1)
-    frames0 = np.asarray(model.frames(zero), float)
-    inertial: dict[str, tuple[float, Array, Array]] = {}
-    for dh_body, mass, com, inertia in model.segment_inertials():
-        stage = next((s for s in stages if s.indices[-1] == dh_body - 1), None)
-        if stage is None:
-            raise ConventionError(f"model.osim: no OpenSim body for DH body {dh_body}")
-        rot, pos = frames0[dh_body, :3, :3], frames0[dh_body, :3, 3]
-        com_body = rot @ np.asarray(com, float) + pos - stage.origin
-        tensor = rot @ np.diag(np.asarray(inertia, float)) @ rot.T
-        inertial[stage.body] = (float(mass), com_body, tensor)
-
+    inertial = _inertials(model, stages)
     sticks = _sticks(model)
     hand = np.asarray(model.hand_pose(zero), float)
-    hand_body = body_of_joint[len(model.joint_names) - 1]
-    hand_length = float(np.linalg.norm(hand[:3, 3] - origin_of[hand_body]))
+    hand_stage = stages[-1]
+    hand_length = float(np.linalg.norm(hand[:3, 3] - hand_stage.origin))
 
     out = [
         '<?xml version="1.0" encoding="UTF-8" ?>',
@@ -287,85 +197,64 @@ def build_osim(model: UpperBodyModel, name: str | None = None) -> str:
     ]
     for stage in stages:
         mass, com, tensor = inertial.get(stage.body, (0.0, np.zeros(3), np.zeros((3, 3))))
-        six = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2], tensor[1, 2]]
-        out += [
-            f'<Body name="{stage.body}">',
-            f"  <mass>{mass:.17g}</mass>",
-            f"  <mass_center>{_fmt(com)}</mass_center>",
-            f"  <inertia>{_fmt(six)}</inertia>",
-            "  <components>",
-        ]
         parts: list[str] = []
         for stick, start, end, fraction in sticks.get(stage.body, []):
-            parts += _geometry_frame(
-                stick, start - stage.origin, end - stage.origin, fraction, "0.8 0.7 0.55"
+            radius = fraction * float(np.linalg.norm(end - start))
+            parts += elements.cylinder_frame(
+                stick, start - stage.origin, end - stage.origin, radius, BONE
             )
-        if stage.body == hand_body:
-            parts += _offset_frame("palm", "..", hand[:3, 3] - stage.origin, hand[:3, :3])[:-1]
+        if stage is hand_stage:  # the palm frame, with a flat box showing the hand's turn
             half = np.array(HAND_BOX) * hand_length
-            parts += [
-                "  <attached_geometry>",
-                '    <Brick name="palm_geometry">',
-                "      <socket_frame>..</socket_frame>",
-                "      <Appearance><color>0.9 0.6 0.45</color></Appearance>",
-                f"      <half_lengths>{_fmt(half)}</half_lengths>",
-                "    </Brick>",
-                "  </attached_geometry>",
-                "</PhysicalOffsetFrame>",
-            ]
-        out += ["    " + line for line in parts]
-        out += ["  </components>", "</Body>"]
+            parts += elements.brick_frame(
+                "palm", hand[:3, 3] - stage.origin, hand[:3, :3], half, SKIN
+            )
+        out += elements.body(stage.body, mass, com, tensor, parts)
     out += ["</objects>", "</BodySet>", '<JointSet name="jointset">', "<objects>"]
     parent = "ground"
     for stage in stages:
-        parent_path = "/ground" if parent == "ground" else f"/bodyset/{parent}"
-        coords = [model.joint_names[i] for i in stage.indices]
-        out += [
-            f'<CustomJoint name="{stage.joint}">',
-            f"  <socket_parent_frame>{parent}_offset</socket_parent_frame>",
-            f"  <socket_child_frame>{stage.body}_offset</socket_child_frame>",
-            "  <coordinates>",
+        names = [model.joint_names[i] for i in stage.indices]
+        coordinates = [
+            # the anatomical zero, or the nearest limit: OpenSim refuses a default outside
+            # the range once a coordinate is clamped
+            elements.coordinate(
+                model.joint_names[i],
+                model.lower[i],
+                model.upper[i],
+                min(max(0.0, model.lower[i]), model.upper[i]),
+            )
+            for i in stage.indices
         ]
-        for i in stage.indices:
-            out += [
-                f'    <Coordinate name="{model.joint_names[i]}">',
-                # the anatomical zero, or the nearest limit: OpenSim refuses a default outside
-                # the range once a coordinate is clamped
-                f"      <default_value>{min(max(0.0, model.lower[i]), model.upper[i]):.17g}"
-                "</default_value>",
-                f"      <range>{_fmt([model.lower[i], model.upper[i]])}</range>",
-                "      <clamped>false</clamped>",
-                "      <locked>false</locked>",
-                "    </Coordinate>",
-            ]
-        out += ["  </coordinates>", "  <frames>"]
         translation = stage.origin - origin_of[parent]
-        for frame in (
-            _offset_frame(f"{parent}_offset", parent_path, translation, np.eye(3)),
-            _offset_frame(f"{stage.body}_offset", f"/bodyset/{stage.body}", np.zeros(3), np.eye(3)),
-        ):
-            out += ["    " + line for line in frame]
-        out += ["  </frames>", "  <SpatialTransform>"]
-        rotations = [*stage.axes, *_complement(stage.axes)]
-        for k, axis in enumerate(rotations):
-            coordinate = coords[k] if k < len(coords) else None
-            out += ["    " + line for line in _transform_axis(f"rotation{k + 1}", axis, coordinate)]
-        for k, axis in enumerate(np.eye(3)):
-            out += ["    " + line for line in _transform_axis(f"translation{k + 1}", axis, None)]
-        out += ["  </SpatialTransform>", "</CustomJoint>"]
+        out += elements.custom_joint(
+            stage.joint, parent, stage.body, translation, stage.axes, coordinates, names
+        )
         parent = stage.body
     out += ["</objects>", "</JointSet>", '<MarkerSet name="markerset">', "<objects>"]
     for marker, position in model.landmarks(zero).items():
         body = _marker_body(marker, stages, model)
-        out += [
-            f'<Marker name="{marker}">',
-            f"  <socket_parent_frame>/bodyset/{body}</socket_parent_frame>",
-            f"  <location>{_fmt(np.asarray(position) - origin_of[body])}</location>",
-            "  <fixed>true</fixed>",
-            "</Marker>",
-        ]
+        out += elements.marker(marker, body, np.asarray(position) - origin_of[body])
     out += ["</objects>", "</MarkerSet>", "</Model>", "</OpenSimDocument>", ""]
     return "\n".join(out)
+
+
+def _inertials(
+    model: UpperBodyModel, stages: Sequence[_Stage]
+) -> dict[str, tuple[float, Array, Array]]:
+    """Mass [kg], COM [m] and inertia tensor about it [kg m^2] per OpenSim body (body frame).
+
+    DH body k moves with joints 1..k: it is the body of the stage ending with joint k.
+    """
+    frames0 = np.asarray(model.frames(np.zeros(len(model.joint_names))), float)
+    out: dict[str, tuple[float, Array, Array]] = {}
+    for dh_body, mass, com, inertia in model.segment_inertials():
+        stage = next((s for s in stages if s.indices[-1] == dh_body - 1), None)
+        if stage is None:
+            raise ConventionError(f"model.osim: no OpenSim body for DH body {dh_body}")
+        rot, pos = frames0[dh_body, :3, :3], frames0[dh_body, :3, 3]
+        com_body = rot @ np.asarray(com, float) + pos - stage.origin
+        tensor = rot @ np.diag(np.asarray(inertia, float)) @ rot.T
+        out[stage.body] = (float(mass), com_body, tensor)
+    return out
 
 
 def _marker_body(name: str, stages: Sequence[_Stage], model: UpperBodyModel) -> str:

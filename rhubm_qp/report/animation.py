@@ -14,8 +14,7 @@ frame stride brings the trial's rate down to ``fps`` (a 10 s trial at 100 Hz is 
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -24,6 +23,7 @@ from numpy.typing import NDArray
 
 from rhubm_qp.exceptions import RhubmError
 from rhubm_qp.report.stick import project, stick_points
+from rhubm_qp.report.video import frame_writer
 
 if TYPE_CHECKING:
     from rhubm_qp.evaluate import TrialOutcome
@@ -124,7 +124,7 @@ def render_animation(
     fig.canvas.draw()
     background = fig.canvas.copy_from_bbox(fig.bbox)
     try:
-        with _writer(out, width, height, video_fps) as write:
+        with frame_writer(out, width, height, video_fps) as write:
             for frame in frames:
                 for v, view in enumerate(views):
                     for k, p in enumerate(points):
@@ -231,52 +231,6 @@ def _equal_limits(ax: Any, h: Array, v: Array, margin: float = 0.08) -> None:
     ax.set_xlim(ch - half_w, ch + half_w)
     ax.set_ylim(cv - half_w * aspect, cv + half_w * aspect)
     ax.set_aspect("equal", adjustable="box")
-
-
-@contextmanager
-def _writer(path: Path, width: int, height: int, fps: float) -> Iterator[Any]:
-    """A function taking the Agg canvas's RGBA buffer (height, width, 4), for MP4 or GIF."""
-    if path.suffix.lower() == ".gif":
-        from PIL import Image
-
-        images: list[Any] = []
-        yield lambda rgba: images.append(
-            Image.fromarray(np.asarray(rgba)[:, :, :3].copy()).quantize(
-                64, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE
-            )
-        )
-        if images:
-            images[0].save(
-                path,
-                save_all=True,
-                append_images=images[1:],
-                loop=0,
-                duration=max(20, round(1000 / fps)),
-            )
-        return
-    try:
-        import imageio_ffmpeg
-    except ImportError:
-        raise RhubmError(
-            f"animation {path}: MP4 needs the imageio-ffmpeg package (pip install "
-            "imageio-ffmpeg), or ask for a .gif"
-        ) from None
-    gen = imageio_ffmpeg.write_frames(
-        str(path),
-        (width, height),
-        pix_fmt_in="rgba",
-        fps=fps,
-        codec="libx264",
-        pix_fmt_out="yuv420p",
-        quality=7,
-        macro_block_size=16,
-        output_params=["-preset", "veryfast", "-movflags", "+faststart"],
-    )
-    gen.send(None)
-    try:
-        yield lambda rgba: gen.send(bytes(rgba))
-    finally:
-        gen.close()
 
 
 def write_animations(
