@@ -6,6 +6,7 @@ before issue 15) and with the in-range rewriting (the default, what the report w
 the humerus orientation OpenSim shows after clamping, against the true one.
 
 Run: python benchmarks/rajagopal_ranges.py [DATA_DIR] [--methods ln,wln_cwm,qp_cwm] [--jobs 2]
+     python benchmarks/rajagopal_ranges.py --random 20000   (uniform postures in our limits)
 """
 
 from __future__ import annotations
@@ -34,12 +35,36 @@ def clamped_humerus_error_deg(angles: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
+def random_postures(n: int) -> None:
+    """Share of postures drawn uniformly inside the Table 3.8 limits that leave each range."""
+    import rhubm_qp
+
+    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.80, mass=86.0))
+    q = np.random.default_rng(0).uniform(model.lower, model.upper, size=(n, 10))
+    print(f"{n} postures uniform in the Table 3.8 limits: share outside the Rajagopal ranges")
+    for label, in_range in (("principal branch", False), ("in-range rewriting", True)):
+        a = to_opensim_array(q, in_range=in_range)
+        out = (a < LO - 1e-9) | (a > HI + 1e-9)
+        shares = " ".join(f"{n}:{100 * out[:, j].mean():.0f}%" for j, n in enumerate(OPENSIM_NAMES))
+        err = clamped_humerus_error_deg(a, q)
+        print(f"  {label}: {shares}")
+        print(
+            f"    any arm_* outside {100 * out[:, 3:6].any(axis=1).mean():.1f}%; humerus shown "
+            f"after clamping: median {np.median(err):.1f}, p90 {np.percentile(err, 90):.1f}, "
+            f"max {err.max():.1f} deg off"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("data_dir", nargs="?", default=str(DEFAULT))
     parser.add_argument("--methods", default="ln,wln_cwm,qp_cwm")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--random", type=int, help="N random postures instead of the data")
     args = parser.parse_args()
+    if args.random:
+        random_postures(args.random)
+        return
     evaluation = evaluate(args.data_dir, args.methods, jobs=args.jobs)
     series: dict[str, list[np.ndarray]] = {"measured": []}
     for o in evaluation.outcomes:
