@@ -92,3 +92,16 @@ class TaskDefinitionError(QPError, ValueError):
     A :class:`QPError`, so that code catching ``QPError`` for a bad task keeps working; solver
     failures stay plain :class:`QPError`.
     """
+
+
+class ClusterTrackingError(DataFormatError):
+    """A movement trial's marker cluster is never tracked where the measurement needs it.
+
+    Attributes:
+        path: The movement trial's file.
+        cluster: The segment whose cluster is at fault (``"thorax"``, ``"humerus"``, ...).
+    """
+
+    def __init__(self, path: Any, cluster: str, message: str) -> None:
+        self.cluster = cluster
+        super().__init__(path, message)

@@ -32,7 +32,7 @@ from rhubm_qp.io import read_mot
 from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
 from rhubm_qp.subject import LENGTH_FIELDS, Subject
 
-from .ue_adl import DatasetError, TrialFile
+from .trials import DatasetError, TrialFile
 
 Array = NDArray[np.float64]
 _NAME = re.compile(r"^(?P<pid>[^_]+)_(?P<task>.+)_(?P<n>\d+)\.(mot|sto)$")

@@ -7,7 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from .mot_folder import MotFolder
-from .ue_adl import UEADL, DatasetError
+from .trials import DatasetError
+from .ue_adl import UEADL
 
 
 def open_dataset(folder: str | Path) -> Any:

@@ -41,11 +41,13 @@ from rhubm_qp.subject_from_data import SubjectFromData, subject_from_static
 from . import frames as fr
 from .base import torso_angles
 from .filtering import lowpass
-from .fit import FitTargets, FitWeights, ModelFit, TorsoMode, fit_model
+from .fit import ModelFit, TorsoMode, fit_model
 from .gaps import MAX_GAP_FRAMES, fill_gaps
 from .joint_centres import ScoreResult, midpoint, score_centre
 from .markersets import AnatomicalMarkerSet
+from .residuals import FitWeights
 from .rigid import rigid_fit
+from .targets import FitTargets
 
 Array = NDArray[np.float64]
 

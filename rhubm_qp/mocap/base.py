@@ -31,12 +31,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp.conventions import _xzy_angles, torso_rotation_matrix
-from rhubm_qp.exceptions import DataFormatError
+from rhubm_qp.exceptions import ClusterTrackingError
 from rhubm_qp.model import UpperBodyModel
 
 from .calibration import Calibration
-from .fit import FitTargets
 from .segments import SegmentKinematics
+from .targets import FitTargets
 
 Array = NDArray[np.float64]
 
@@ -93,7 +93,8 @@ def trial_base(
     """The trial's base frame and the measured torso angles (N, 3) [rad] (module docstring).
 
     Raises:
-        DataFormatError: No frame where the thorax and both acromion clusters are tracked.
+        ClusterTrackingError: No frame where the thorax and the acromion cluster are both
+            tracked; names the movement trial and the cluster at fault.
     """
     rot_t = kinematics.rotations["thorax"]
     pts = kinematics.points
@@ -104,11 +105,7 @@ def trial_base(
     )
     idx = np.flatnonzero(ok)[:REFERENCE_FRAMES]
     if idx.size == 0:
-        raise DataFormatError(
-            calibration.source,
-            "no frame of the trial tracks the thorax, both acromion clusters and the GH centre; "
-            "cannot place the model's base frame",
-        )
+        raise untracked_error(kinematics, ("thorax", "acromion"), "place the model's base frame")
     up = calibration.up
     lateral = np.mean(pts["acromion"][idx] - pts["contralateral_acromion"][idx], axis=0)
     lateral -= (lateral @ up) * up
@@ -125,6 +122,27 @@ def trial_base(
     offset = rotation @ (torso_rotation_matrix(q_ref) @ shoulder0).T  # (3, K)
     origin = np.mean(pts["shoulder"][idx] - offset.T, axis=0)
     return BaseFrame(rotation=rotation, origin=origin, reference=idx), q_torso
+
+
+def untracked_error(
+    kinematics: SegmentKinematics, clusters: tuple[str, ...], purpose: str
+) -> ClusterTrackingError:
+    """The error for clusters never tracked together: names the trial, the cluster with the
+    fewest tracked frames, and why its frames are flagged."""
+    counts = {c: int(np.count_nonzero(kinematics.valid[c])) for c in clusters}
+    worst = min(counts, key=lambda c: counts[c])
+    quality = kinematics.quality[worst]
+    n = kinematics.n_frames
+    why = "; ".join(quality.describe(worst, named=False)) or "no frame has a pose"
+    others = ", ".join(f"{c} {k}" for c, k in counts.items() if c != worst)
+    return ClusterTrackingError(
+        kinematics.source,
+        worst,
+        f"cannot {purpose}: the {worst} cluster ({', '.join(quality.markers)}) is tracked in "
+        f"{counts[worst]} of {n} frames"
+        + (f" (tracked frames of the others: {others}; none shared)" if counts[worst] else "")
+        + f": {why}",
+    )
 
 
 def fit_targets(kinematics: SegmentKinematics, base: BaseFrame, q_torso: Array) -> FitTargets:

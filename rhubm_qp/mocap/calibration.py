@@ -235,21 +235,27 @@ def calibrate(static: MarkerTrial, markerset: MarkerSet) -> Calibration:
 
 
 def cluster_fits(
-    positions: Array, names: Sequence[str], calibration: Calibration
+    positions: Array,
+    names: Sequence[str],
+    calibration: Calibration,
+    segments: Sequence[str] | None = None,
 ) -> dict[str, RigidFit]:
-    """Rigid fits of every cluster of the calibration's marker set.
+    """Rigid fits of the clusters of the calibration's marker set, to their static shapes.
 
     Args:
         positions: (N, M, 3) marker positions [m] (gaps NaN).
         names: The M marker names of ``positions``.
         calibration: The static calibration.
+        segments: Which clusters (default: every one).
 
     Raises:
         MissingMarkerError: A cluster marker is not among ``names``.
     """
     index = {n: i for i, n in enumerate(names)}
     out = {}
-    for seg, cluster in calibration.markerset.clusters.items():
+    clusters = calibration.markerset.clusters
+    for seg in clusters if segments is None else segments:
+        cluster = clusters[seg]
         missing = [n for n in cluster if n not in index]
         if missing:
             raise MissingMarkerError(

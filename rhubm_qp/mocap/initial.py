@@ -21,8 +21,6 @@ get angles interpolated in time from the measured ones.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -34,9 +32,7 @@ from rhubm_qp.conventions import (
 )
 
 from .frames import frame_from_y_and_z
-
-if TYPE_CHECKING:
-    from .fit import FitTargets
+from .targets import FitTargets
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

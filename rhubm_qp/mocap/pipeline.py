@@ -16,11 +16,14 @@ from numpy.typing import NDArray
 from rhubm_qp.io import MarkerTrial
 from rhubm_qp.model import UpperBodyModel
 
-from .base import BaseFrame, fit_targets, trial_base
+from .base import BaseFrame, fit_targets, trial_base, untracked_error
 from .calibration import Calibration
-from .fit import FitTargets, FitWeights, ModelFit, TorsoMode, fit_model
+from .fit import ModelFit, TorsoMode, fit_model
 from .gaps import MAX_GAP_FRAMES
+from .residuals import FitWeights
 from .segments import SegmentKinematics, track_segments
+from .targets import FitTargets
+from .thorax import ThoraxShape
 
 Array = NDArray[np.float64]
 
@@ -49,6 +52,15 @@ class MeasuredMotion:
     targets: FitTargets
     torso_measured: Array
 
+    def flag_reasons(self) -> list[str]:
+        """Why frames are flagged (or repaired): cluster dropouts and outliers by name, and the
+        frames the model fit did not converge on."""
+        lines = self.kinematics.flag_reasons()
+        stuck = ~self.fit.converged & self.kinematics.valid["humerus"]
+        if stuck.any():
+            lines.append(f"model fit: {int(stuck.sum())} frames did not converge")
+        return lines
+
 
 def measure_motion(
     trial: MarkerTrial,
@@ -59,6 +71,7 @@ def measure_motion(
     max_gap: int = MAX_GAP_FRAMES,
     positions: Array | None = None,
     lowpass_hz: float | None = None,
+    thorax: ThoraxShape = "trial",
 ) -> MeasuredMotion:
     """Joint angles of a movement trial in the model's convention.
 
@@ -71,15 +84,24 @@ def measure_motion(
         max_gap: Gap-filling cap [frames].
         positions: Replacement marker positions (e.g. mirrored for a left arm).
         lowpass_hz: Low-pass cut-off for the markers [Hz], or None (no filtering).
+        thorax: The thorax cluster's shape, ``"trial"`` (default) or ``"static"``
+            (:mod:`~rhubm_qp.mocap.thorax`).
 
     Raises:
         MissingMarkerError: A marker of the set is missing from the trial.
-        DataFormatError: The thorax is never tracked (no base frame).
-        FitError: No frame with a tracked upper arm.
+        ClusterTrackingError: The thorax and acromion clusters are never tracked together (no
+            base frame), or the upper-arm cluster never is; names the trial and the cluster.
     """
     kin = track_segments(
-        trial, calibration, max_gap=max_gap, positions=positions, lowpass_hz=lowpass_hz
+        trial,
+        calibration,
+        max_gap=max_gap,
+        positions=positions,
+        lowpass_hz=lowpass_hz,
+        thorax=thorax,
     )
+    if not kin.valid["humerus"].any():
+        raise untracked_error(kin, ("humerus",), "fit the model")
     base, q_torso = trial_base(kin, calibration, model)
     targets = fit_targets(kin, base, q_torso)
     fit = fit_model(model, targets, weights=weights, torso=torso, flags=kin.flags)

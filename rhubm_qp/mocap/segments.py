@@ -17,9 +17,12 @@ forearm frame      forearm cluster; wrist centre (styloid midpoint) too
 hand frame         hand cluster
 =================  ==============================================================
 
-A frame is **flagged** where a cluster it needs has fewer than three visible markers after gap
-filling, or where a cluster's rigid-fit RMS exceeds :data:`MAX_CLUSTER_RMS` (a marker swapped
-or knocked off). Flagged frames carry NaN for that segment; nothing is extrapolated.
+The thorax cluster's reference shape is the trial's own (:mod:`~rhubm_qp.mocap.thorax`); the
+other clusters keep their static shape, which carries the anatomical calibration. A frame is
+**flagged** where a cluster it needs has fewer than three visible markers after gap filling, or
+fits worse than that cluster's own noise allows with no single outlying marker to blame
+(:mod:`~rhubm_qp.mocap.quality`). Flagged frames carry NaN for that segment; nothing is
+extrapolated.
 """
 
 from __future__ import annotations
@@ -34,16 +37,17 @@ from numpy.typing import NDArray
 from rhubm_qp.exceptions import MissingMarkerError
 from rhubm_qp.io import MarkerTrial
 
-from .calibration import Calibration, cluster_fits
+from .calibration import Calibration
 from .filtering import lowpass
 from .gaps import MAX_GAP_FRAMES, GapMethod, fill_gaps
+from .quality import MAX_CLUSTER_RMS, ClusterQuality, checked_fit
 from .rigid import RigidFit
+from .thorax import ThoraxShape, trial_shape
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-#: RMS of a cluster's rigid fit above which the frame is flagged [m].
-MAX_CLUSTER_RMS = 0.015
+__all__ = ["MAX_CLUSTER_RMS", "SegmentKinematics", "track_segments"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,13 +64,16 @@ class SegmentKinematics:
             forearm cluster), ``wrist_hand`` (wrist carried by the hand cluster), ``sternum``,
             ``acromion`` and ``contralateral_acromion`` (cluster centroids), ``fingertip``
             -> (N, 3) [m].
-        valid: Cluster name -> (N,) True where its pose is determined and its RMS is small.
+        valid: Cluster name -> (N,) True where its pose is trusted (``quality[name].valid``).
         cluster_rms: Cluster name -> (N,) RMS of the rigid fit [m].
+        quality: Cluster name -> its noise, threshold, dropouts, outliers, dropped markers.
         filled: (N, M) markers interpolated over short gaps (M = the marker set's markers).
         unfilled: (N, M) markers still missing.
         marker_names: The M names of ``filled``/``unfilled``.
         flags: (N,) True where any arm segment or the thorax is unavailable.
         max_gap: The gap cap used [frames].
+        source: The movement trial's file.
+        thorax_shape: ``"trial"`` or ``"static"`` (:mod:`~rhubm_qp.mocap.thorax`).
     """
 
     time: Array
@@ -74,23 +81,32 @@ class SegmentKinematics:
     points: Mapping[str, Array]
     valid: Mapping[str, BoolArray]
     cluster_rms: Mapping[str, Array]
+    quality: Mapping[str, ClusterQuality]
     filled: BoolArray
     unfilled: BoolArray
     marker_names: tuple[str, ...]
     flags: BoolArray
     max_gap: int
+    source: str = ""
+    thorax_shape: str = "trial"
 
     @property
     def n_frames(self) -> int:
         """Number of frames N."""
         return int(self.time.shape[0])
 
+    def flag_reasons(self) -> list[str]:
+        """Why frames are flagged or repaired, cluster by cluster (empty if nothing is)."""
+        return [line for seg, q in self.quality.items() for line in q.describe(seg)]
 
-def _centroid(calibration: Calibration, names: tuple[str, ...]) -> Array:
-    """Static-trial centroid of some cluster markers [m]."""
+
+def _centroid(
+    calibration: Calibration, references: Mapping[str, Array], names: tuple[str, ...]
+) -> Array:
+    """Centroid of some cluster markers in their cluster's reference shape [m]."""
     for seg, cluster in calibration.markerset.clusters.items():
         if set(names) <= set(cluster):
-            ref = calibration.references[seg]
+            ref = references[seg]
             return np.mean([ref[cluster.index(n)] for n in names], axis=0)
     raise MissingMarkerError(
         calibration.source, f"no cluster of the marker set holds {', '.join(names)}"
@@ -104,6 +120,7 @@ def track_segments(
     method: GapMethod = "cubic",
     positions: Array | None = None,
     lowpass_hz: float | None = None,
+    thorax: ThoraxShape = "trial",
 ) -> SegmentKinematics:
     """Segment frames and joint centres in every frame of a movement trial.
 
@@ -116,10 +133,15 @@ def track_segments(
             for a left arm), same marker order.
         lowpass_hz: If given, the gap-filled markers are low-pass filtered at this cut-off
             [Hz] (:mod:`~rhubm_qp.mocap.filtering`) before the cluster fits.
+        thorax: The thorax cluster's reference shape: ``"trial"`` (default, the trial's first
+            frames) or ``"static"`` (:mod:`~rhubm_qp.mocap.thorax`).
 
     Raises:
         MissingMarkerError: A marker the set needs is not in the trial.
+        ValueError: An unknown ``thorax``.
     """
+    if thorax not in ("trial", "static"):
+        raise ValueError(f"thorax: expected 'trial' or 'static', got {thorax!r}")
     names = calibration.markerset.movement_markers
     trial.require(names)
     cols = [trial.index(n) for n in names]
@@ -128,9 +150,16 @@ def track_segments(
     markers = gaps.positions
     if lowpass_hz is not None:
         markers = lowpass(markers, trial.rate, lowpass_hz)
-    fits = cluster_fits(markers, names, calibration)
-    valid = {seg: f.valid & ~(f.rms > MAX_CLUSTER_RMS) for seg, f in fits.items()}
     index = {n: i for i, n in enumerate(names)}
+    references = dict(calibration.references)
+    fits: dict[str, RigidFit] = {}
+    quality: dict[str, ClusterQuality] = {}
+    for seg, cluster in calibration.markerset.clusters.items():
+        measured = markers[:, [index[n] for n in cluster]]
+        if seg == "thorax" and thorax == "trial":
+            references[seg] = trial_shape(references[seg], measured)
+        fits[seg], quality[seg] = checked_fit(references[seg], measured, cluster)
+    valid = {seg: q.valid for seg, q in quality.items()}
 
     def carry(fit: RigidFit, ok: BoolArray, point: Array) -> Array:
         out = fit.apply(point)
@@ -156,13 +185,17 @@ def track_segments(
     gh = np.where(np.isfinite(gh_a) & np.isfinite(gh_b), 0.5 * (gh_a + gh_b), np.fmax(gh_a, gh_b))
     ms = cal.markerset
     points = {
-        "sternum": carry(fits["thorax"], valid["thorax"], cal.landmarks["sternum"]),
+        "sternum": carry(
+            fits["thorax"], valid["thorax"], _centroid(cal, references, (ms.landmarks["sternum"],))
+        ),
         "shoulder": gh,
         "shoulder_acromion": gh_a,
         "shoulder_humerus": gh_b,
-        "acromion": carry(fits["acromion"], valid["acromion"], _centroid(cal, ms.acromion)),
+        "acromion": carry(
+            fits["acromion"], valid["acromion"], _centroid(cal, references, ms.acromion)
+        ),
         "contralateral_acromion": carry(
-            fits["thorax"], valid["thorax"], _centroid(cal, ms.contralateral_acromion)
+            fits["thorax"], valid["thorax"], _centroid(cal, references, ms.contralateral_acromion)
         ),
         "elbow": carry(fits["humerus"], valid["humerus"], cal.elbow),
         "wrist": carry(fits["forearm"], valid["forearm"], cal.wrist),
@@ -179,9 +212,12 @@ def track_segments(
         points=MappingProxyType(points),
         valid=MappingProxyType(valid),
         cluster_rms=MappingProxyType({seg: f.rms for seg, f in fits.items()}),
+        quality=MappingProxyType(quality),
         filled=gaps.filled,
         unfilled=gaps.missing,
         marker_names=tuple(names),
         flags=flags,
         max_gap=gaps.max_gap,
+        source=str(trial.source),
+        thorax_shape=thorax,
     )

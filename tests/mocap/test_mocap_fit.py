@@ -7,8 +7,8 @@ import pytest
 
 import rhubm_qp
 from rhubm_qp.mocap import FitError, FitTargets, FitWeights, fit_model
-from rhubm_qp.mocap.fit import _Problem
 from rhubm_qp.mocap.initial import fill_unwrapped, unwrap_columns
+from rhubm_qp.mocap.residuals import FitResiduals
 
 DEG = np.pi / 180.0
 
@@ -74,7 +74,7 @@ def test_fixed_torso_is_held(arm) -> None:
 def test_analytic_jacobian_matches_finite_differences(arm) -> None:
     q = smooth_q(20, seed=2)
     tg = targets_from(arm, q + 0.05)  # residuals away from zero
-    problem = _Problem(arm, tg, FitWeights(position=0.7, humerus=0.2, forearm=0.3, hand=0.4))
+    problem = FitResiduals(arm, tg, FitWeights(position=0.7, humerus=0.2, forearm=0.3, hand=0.4))
     _, jac = problem.evaluate(q, jacobian=True)
     assert jac is not None
     h = 1e-6

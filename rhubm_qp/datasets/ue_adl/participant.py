@@ -1,0 +1,108 @@
+"""One participant's arm, once: the static calibration, the pooled SCoRE shoulder centre and
+the subject, from trials read as a right arm.
+
+**A left arm as a right arm.** A left-arm recording (``side="L"``) is mirrored through the
+lab's x = 0 plane as it is read (:func:`read_trial`), so that the right-arm model and its
+conventions process it unchanged: a reflection changes no distance and no angle magnitude, and
+the marker roles are those of the left set. Joint angles of a left arm are therefore in the
+same anatomical sense as a right arm's (flexion, abduction, pronation positive alike).
+
+**Setup** (:func:`build_setup`): calibrate the static trial
+(:func:`~rhubm_qp.mocap.calibration.calibrate`), pool the SCoRE GH centre over all the
+participant's movement trials of that side (prior only, with a note, if SCoRE cannot run),
+and build the subject (:func:`~rhubm_qp.subject_from_data.subject_from_static`: landmark
+lengths win, tapes and defaults reported).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from rhubm_qp.exceptions import DataFormatError
+from rhubm_qp.io import MarkerTrial, read_vicon_csv
+from rhubm_qp.mocap import calibrate, cluster_fits, functional_shoulder, ue_adl_markerset
+from rhubm_qp.model import UpperBodyModel
+from rhubm_qp.subject_from_data import subject_from_static
+
+from ..trials import ParticipantSetup, TrialFile
+from .layout import Side
+
+#: The clusters SCoRE needs (fitting only these keeps a participant's setup cheap).
+_SCORE_CLUSTERS = ("acromion", "humerus")
+
+
+def read_trial(path: Path, side: str) -> MarkerTrial:
+    """A Vicon CSV as a right arm: x negated for ``side="L"`` (module docstring)."""
+    trial = read_vicon_csv(path, expected_units=None)
+    if side == "L":
+        pos = trial.positions.copy()
+        pos[..., 0] *= -1.0
+        trial = replace(trial, positions=pos)
+    return trial
+
+
+def build_setup(
+    participant: str,
+    side: Side,
+    static_path: Path,
+    files: list[TrialFile],
+    anthropometrics: Mapping[str, Any],
+    cache: dict[Path, MarkerTrial] | None = None,
+) -> ParticipantSetup:
+    """The calibration, subject and model of one participant's arm (module docstring).
+
+    Args:
+        participant: The participant id.
+        side: ``"R"`` or ``"L"``.
+        static_path: The static trial.
+        files: The participant's movement trials of that side (pooled for SCoRE).
+        anthropometrics: The participant's ``ADLinfo.xlsx`` row ({} if none).
+        cache: If given, every movement trial read is put here by path, so that loading it
+            next does not read the file again.
+
+    Raises:
+        MissingMarkerError: A marker of the set is missing from the static trial.
+        DataFormatError: The static trial cannot be read or calibrated.
+    """
+    markerset = ue_adl_markerset(side)
+    cal = calibrate(read_trial(static_path, side), markerset)
+    notes: list[str] = []
+    fits = []
+    for tf in files:
+        try:
+            trial = read_trial(tf.path, side)
+        except DataFormatError as exc:
+            # One unreadable trial must not stop the participant's other trials: SCoRE
+            # pools the ones that read (that trial itself still fails when loaded).
+            notes.append(f"{tf.path.name} left out of SCoRE: {exc}")
+            continue
+        if cache is not None:
+            cache[tf.path] = trial
+        fits.append(cluster_fits(trial.positions, trial.names, cal, _SCORE_CLUSTERS))
+    try:
+        cal = cal.with_score(functional_shoulder(cal, fits))
+    except DataFormatError as exc:
+        notes.append(f"SCoRE not possible ({exc}); GH centre from the tubercle prior")
+    row = dict(anthropometrics)
+    info = subject_from_static(
+        cal.static_lengths,
+        height=row.get("Height"),
+        mass=row.get("Weight"),
+        tape_upper_arm=_mm(row.get(f"{side}UA")),
+        tape_forearm=_mm(row.get(f"{side}LA")),
+        name=participant,
+    )
+    if not row:
+        notes.append(f"{participant} not in ADLinfo.xlsx: height and mass are defaults")
+    notes.extend(info.warnings)
+    return ParticipantSetup(cal, info, UpperBodyModel(info.subject), tuple(notes))
+
+
+def _mm(value: Any) -> float | None:
+    try:
+        return float(value) / 1000.0
+    except (TypeError, ValueError):
+        return None
