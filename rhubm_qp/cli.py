@@ -50,12 +50,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         args.methods,
         participants=_csv_list(args.participants),
         tasks=_csv_list(args.tasks),
+        sides=args.sides,
         jobs=args.jobs,
         scheduler=args.scheduler,
         progress=not args.quiet,
         tol_mm=args.tol_mm,
         tol_deg=args.tol_deg,
         limits=args.limits,
+        min_reliable=args.min_reliable,
     )
     summary = write_report(
         evaluation,
@@ -65,8 +67,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         title=f"rhubm-qp evaluation of {folder.name} (limits: {args.limits})",
     )
     print(
-        f"{len(evaluation.outcomes) - len(evaluation.failed)} trials evaluated in "
-        f"{evaluation.seconds:.1f} s; summary: {summary}"
+        f"{len(evaluation.outcomes) - len(evaluation.failed)} trials evaluated "
+        f"({','.join(evaluation.sides)}) in {evaluation.seconds:.1f} s, "
+        f"{len(evaluation.excluded)} left out of the means; summary: {summary}"
     )
     for outcome in evaluation.failed:
         first = (outcome.error or "").splitlines()[0]
@@ -83,7 +86,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
     from rhubm_qp.io import write_mot
 
     dataset = open_dataset(Path(args.data_dir))
-    trial = dataset.load(args.participant, args.task, args.trial)
+    trial = dataset.load(args.participant, args.task, args.trial, side=args.side)
     spec = MethodSpec.parse(args.method)
     outcome = evaluate_trial(trial, [spec], tol_mm=args.tol_mm, tol_deg=args.tol_deg)
     result = outcome.methods[0]
@@ -97,7 +100,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
         data = np.column_stack([outcome.time[ok], result.q[ok]])
         np.savetxt(out, data, delimiter=",", header=header, comments="", fmt="%.9g")
     print(
-        f"{trial.participant} {trial.task} #{trial.number} with {spec.label}: "
+        f"{trial.participant} {trial.task} #{trial.number} ({trial.side}) with {spec.label}: "
         f"{int(np.count_nonzero(~result.converged))} frames not converged; "
         f"mean RMS {np.nanmean(result.rms_deg):.2f} deg; angles [rad] written to {out}"
     )
@@ -126,8 +129,8 @@ def build_parser() -> argparse.ArgumentParser:
         "evaluate",
         help="evaluate methods against the measured motion of a data set",
         description="Track every trial of DATA_DIR (a UE-ADL-style folder, or a folder of .mot "
-        "files with subjects.csv) with each method and write rms.csv, frames.csv, fit.csv, "
-        "summary.md, .mot files and figures to OUT.",
+        "files with subjects.csv), both arms unless --sides says otherwise, with each method "
+        "and write rms.csv, frames.csv, fit.csv, summary.md, .mot files and figures to OUT.",
     )
     ev.add_argument("data_dir", metavar="DATA_DIR")
     ev.add_argument("--out", required=True, help="report folder")
@@ -141,6 +144,18 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--tasks",
         help="comma-separated tasks: reach_across, comb_hair, drink, forward_reach (default: all)",
+    )
+    ev.add_argument(
+        "--sides",
+        help="arms to evaluate: R, L or R,L (default: every side present in DATA_DIR); a left "
+        "arm is measured mirrored into the right-arm model",
+    )
+    ev.add_argument(
+        "--min-reliable",
+        type=float,
+        default=0.8,
+        help="least share of reliable measured frames for a trial to count in the means "
+        "(default: %(default)s); the others are kept in rms.csv with included=0",
     )
     ev.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     ev.add_argument("--scheduler", help="dask.distributed scheduler address (overrides --jobs)")
@@ -173,6 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--participant", required=True)
     tr.add_argument("--task", required=True)
     tr.add_argument("--trial", type=int, default=1)
+    tr.add_argument("--side", choices=("R", "L"), default="R", help="arm (default: %(default)s)")
     tr.add_argument("--method", default="wln_cwm")
     tr.add_argument("--out", required=True, help="output file (.mot or .csv)")
     tr.add_argument("--tol-mm", type=float, default=1.0)

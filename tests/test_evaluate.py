@@ -7,6 +7,7 @@ import shutil
 
 import numpy as np
 import pytest
+from rhubm_testing import UE_ADL
 
 from rhubm_qp.cli import main
 from rhubm_qp.evaluate import MethodSpec, evaluate, parse_methods, rms_per_joint
@@ -62,20 +63,37 @@ def test_report_files(evaluation, tmp_path):
     assert "Does wln_cwm beat ln?" in text and "Does qp_cwm beat wln_cwm?" in text
     with (tmp_path / "rms.csv").open() as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["participant", "task", "trial", "method", "joint", "rms_deg"]
-    assert len(rows) == 4 * 10
+    assert list(rows[0]) == [
+        "participant",
+        "side",
+        "task",
+        "trial",
+        "method",
+        "joint",
+        "rms_deg",
+        "included",
+    ]
+    assert len(rows) == 4 * 10 and {(r["side"], r["included"]) for r in rows} == {("R", "1")}
     with (tmp_path / "fit.csv").open() as f:
         fit = list(csv.DictReader(f))
     assert list(fit[0]) == [
         "participant",
+        "side",
         "task",
         "trial",
         "elbow_median_mm",
         "wrist_median_mm",
+        "shoulder_median_mm",
         "hand_angle_median_deg",
         "flagged_frames",
         "frames",
+        "included",
     ]
+    assert fit[0]["side"] == "R" and float(fit[0]["shoulder_median_mm"]) < 30.0
+    frames_header = (tmp_path / "frames.csv").read_text().splitlines()[0]
+    assert frames_header.startswith("participant,side,task,trial,method,frame")
+    (outcome,) = evaluation.outcomes
+    assert f"1 trials ({outcome.scored_frames} scored frames) count in the means" in text
     assert (tmp_path / "frames.csv").stat().st_size > 0
     assert sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
     mot = sorted((tmp_path / "mot").glob("*.mot"))
@@ -138,6 +156,16 @@ def test_cli_help(command, capsys):
     assert "usage: rhubm-qp" in capsys.readouterr().out
 
 
+def test_cli_track_takes_the_side(tmp_path, capsys):
+    if not (UE_ADL / "ADL003").is_dir():
+        pytest.skip(f"UE ADL data not found at {UE_ADL}")
+    out = tmp_path / "left.csv"
+    args = ["track", str(UE_ADL), "--participant", "ADL003", "--task", "forward_reach"]
+    assert main([*args, "--method", "ln", "--side", "L", "--out", str(out)]) == 0
+    assert "(L) with ln" in capsys.readouterr().out
+    assert np.loadtxt(out, delimiter=",", skiprows=1).shape[1] == 11
+
+
 def test_cli_track_writes_mot(tmp_path):
     out = tmp_path / "angles.mot"
     assert (
@@ -185,14 +213,15 @@ def test_evaluation_with_subject_limits_runs_leave_one_out():
         evaluate(sample_folder(), "ln", limits="mine")
 
 
-def _mot_folder(tmp_path, q, subjects="participant,height,mass\nP01,1.75,70\n"):
+def _mot_folder(tmp_path, q, subjects="participant,height,mass\nP01,1.75,70\n", more=()):
     from rhubm_qp.io import write_mot
     from rhubm_qp.model import JOINT_NAMES
 
     folder = tmp_path / "mot"
     folder.mkdir()
     (folder / "subjects.csv").write_text(subjects)
-    write_mot(folder / "P01_reach_1.mot", np.arange(len(q)) / 100.0, q, list(JOINT_NAMES))
+    for k, qk in enumerate([q, *more], start=1):
+        write_mot(folder / f"P01_reach_{k}.mot", np.arange(len(qk)) / 100.0, qk, list(JOINT_NAMES))
     return folder
 
 
@@ -228,3 +257,125 @@ def test_up_front_errors_and_all_flagged_trials(tmp_path, model, capsys):
         assert "error" in capsys.readouterr().err
     assert main(["evaluate", str(folder), "--out", "/proc/rhubm-out", "--quiet"]) == 2
     assert "cannot write" in capsys.readouterr().err
+
+
+def test_a_trial_with_few_reliable_frames_is_run_marked_and_left_out_of_every_mean(tmp_path, model):
+    good = _smooth_q(model)
+    poor = _smooth_q(model) + 0.05
+    poor[10:25] = np.nan  # 15 of 60 frames unreliable: 75 % reliable, below the 80 % share
+    folder = _mot_folder(tmp_path, good, more=[poor])
+    ev = evaluate(folder, "ln")
+    assert [o.ok for o in ev.outcomes] == [True, True]
+    kept, left = ev.outcomes
+    assert ev.included(kept) and not ev.included(left) and ev.excluded == [left]
+    assert left.reliable_share == pytest.approx(0.75)
+    assert "45 of 60 measured frames reliable (75% < 80%)" in ev.exclusion_reason(left)
+    # every mean is the good trial's alone, and says so
+    table = ev.table("reach")["ln"]
+    assert (table.trials, table.frames) == (1, 60)
+    np.testing.assert_array_equal(table.mean, kept.method("ln").rms_deg)
+    # a lower share lets it in: both trials, their frames summed
+    both = evaluate(folder, "ln", min_reliable=0.7).table("reach")["ln"]
+    assert (both.trials, both.frames) == (2, 60 + 45)
+    out = tmp_path / "out"
+    assert (
+        main(
+            [
+                "evaluate",
+                str(folder),
+                "--out",
+                str(out),
+                "--methods",
+                "ln",
+                "--quiet",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
+    with (out / "rms.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert {(r["trial"], r["included"]) for r in rows} == {("1", "1"), ("2", "0")}
+    assert len(rows) == 20  # the left-out trial is marked, not deleted
+    text = (out / "summary.md").read_text()
+    assert "## Trials left out of the means" in text
+    assert "- P01 reach #2 (R): 45 of 60 measured frames reliable (75% < 80%)" in text
+    assert "| reach | right arm | 1 | 60 |" in text
+    with pytest.raises(RhubmError, match="min_reliable"):
+        evaluate(folder, "ln", min_reliable=1.5)
+    with pytest.raises(RhubmError, match="no L trials"):
+        evaluate(folder, "ln", sides="L")
+    with pytest.raises(RhubmError, match="sides"):
+        evaluate(folder, "ln", sides="X")
+
+
+def test_both_arms_by_default_with_a_side_column_and_tables_per_side(tmp_path):
+    from rhubm_qp.datasets import UEADL
+
+    if not (UE_ADL / "ADL003").is_dir():
+        pytest.skip(f"UE ADL data not found at {UE_ADL}")
+    assert UEADL(UE_ADL).sides == ("R", "L")
+    out = tmp_path / "both"
+    code = main(
+        [
+            "evaluate",
+            str(UE_ADL),
+            "--out",
+            str(out),
+            "--methods",
+            "ln",
+            "--quiet",
+            "--participants",
+            "ADL003",
+            "--tasks",
+            "forward_reach",
+            "--no-figures",
+        ]
+    )
+    assert code == 0
+    with (out / "rms.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert sorted({(r["side"], r["trial"]) for r in rows}) == [
+        ("L", "1"),
+        ("L", "2"),
+        ("R", "1"),
+        ("R", "2"),
+    ]
+    with (out / "fit.csv").open() as f:
+        fit = {(r["side"], r["trial"]): r for r in csv.DictReader(f)}
+    assert len(fit) == 4 and all(float(r["elbow_median_mm"]) < 30 for r in fit.values())
+    frames = (out / "frames.csv").read_text()
+    assert ",L,forward_reach," in frames and ",R,forward_reach," in frames
+    text = (out / "summary.md").read_text()
+    for heading in ("### both arms: 4 trials", "### right arm: 2 trials", "### left arm: 2 trials"):
+        assert heading in text
+    assert "| forward_reach | left arm | 2 |" in text
+    mot = sorted(p.name for p in (out / "mot").glob("*.mot"))
+    assert "ADL003_forward_reach_1_L_ln.mot" in mot and "ADL003_forward_reach_1_R_ln.mot" in mot
+    one = tmp_path / "left"
+    assert (
+        main(
+            [
+                "evaluate",
+                str(UE_ADL),
+                "--out",
+                str(one),
+                "--methods",
+                "ln",
+                "--quiet",
+                "--participants",
+                "ADL003",
+                "--tasks",
+                "forward_reach",
+                "--no-figures",
+                "--sides",
+                "L",
+            ]
+        )
+        == 0
+    )
+    assert "right arm" not in (one / "summary.md").read_text().split("## Marker fit")[0]
+    # the left arm's rows are the same numbers whichever way it was asked for
+    left = [r for r in rows if r["side"] == "L"]
+    with (one / "rms.csv").open() as f:
+        assert list(csv.DictReader(f)) == left

@@ -121,6 +121,11 @@ class MotFolder:
     def participants(self) -> tuple[str, ...]:
         return tuple(sorted({f.participant for f in self.trial_files()}))
 
+    @property
+    def sides(self) -> tuple[str, ...]:
+        """``("R",)``: the angles are those of the model's (right) arm."""
+        return ("R",)
+
     def trial_files(
         self,
         participants: Iterable[str] | None = None,
@@ -129,7 +134,9 @@ class MotFolder:
     ) -> list[TrialFile]:
         wanted_p = None if participants is None else set(participants)
         wanted_t = None if tasks is None else set(tasks)
-        out = []
+        out: list[TrialFile] = []
+        if side not in (None, "R"):
+            return out
         for path in sorted(self.folder.iterdir()):
             m = _NAME.match(path.name)
             if m is None:

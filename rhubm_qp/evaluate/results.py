@@ -1,10 +1,19 @@
-"""Results of an evaluation: per method, per trial, and all trials."""
+"""Results of an evaluation: per method, per trial, and all trials.
+
+**Which trials a mean is over.** A trial is *included* in every mean when it ran and at least
+:data:`MIN_RELIABLE_SHARE` (80 %) of its measured frames are reliable (not flagged by the marker
+pipeline). A trial below that share would be scored on whatever frames are left (one such trial
+scored 1.6 deg, the best of its set, on 6 of 609 frames), so it is left out of the means, kept
+in ``rms.csv`` with ``included = 0`` and listed in the summary with the reason. Within an
+included trial the RMS is over its reliable frames; frames a method did not converge on stay
+in it (they are the method's output).
+"""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,6 +21,9 @@ from numpy.typing import NDArray
 from rhubm_qp.evaluate.specs import MethodSpec
 
 Array = NDArray[np.float64]
+
+#: Least share of reliable measured frames for a trial to count in the means.
+MIN_RELIABLE_SHARE = 0.8
 
 
 @dataclass(frozen=True)
@@ -25,6 +37,11 @@ class TrialKey:
 
     def __str__(self) -> str:
         return f"{self.participant} {self.task} #{self.number} ({self.side})"
+
+    @property
+    def stem(self) -> str:
+        """``<participant>_<task>_<n>_<side>``: the trial's part of report file names."""
+        return f"{self.participant}_{self.task}_{self.number}_{self.side}"
 
 
 @dataclass(frozen=True)
@@ -64,6 +81,16 @@ class FitSummary:
     hand_angle_median_deg: float
     flagged_frames: int
     frames: int
+    shoulder_median_mm: float = math.nan
+
+
+class MeanRMS(NamedTuple):
+    """Mean and st.d. over trials of the RMS per joint [deg] (10,), and what they are over."""
+
+    mean: Array
+    std: Array
+    trials: int
+    frames: int
 
 
 @dataclass(frozen=True)
@@ -77,10 +104,18 @@ class TrialOutcome:
     fit: FitSummary | None = None
     methods: tuple[MethodOutcome, ...] = ()
     error: str | None = None
+    scored_frames: int = 0
+    flag_reasons: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
         return self.error is None
+
+    @property
+    def reliable_share(self) -> float:
+        """Share of the trial's measured frames not flagged by the marker pipeline."""
+        n = self.measured_flags.size
+        return float(np.count_nonzero(~self.measured_flags) / n) if n else 0.0
 
     def method(self, label: str) -> MethodOutcome:
         for m in self.methods:
@@ -110,44 +145,74 @@ class Evaluation:
     tol_mm: float = 1.0
     tol_deg: float = 1.0
     limits: str = "table"
+    min_reliable: float = MIN_RELIABLE_SHARE
 
     @property
     def failed(self) -> list[TrialOutcome]:
         return [o for o in self.outcomes if not o.ok]
 
+    def included(self, outcome: TrialOutcome) -> bool:
+        """True if the trial counts in the means (module docstring)."""
+        return outcome.ok and outcome.reliable_share >= self.min_reliable
+
+    @property
+    def excluded(self) -> list[TrialOutcome]:
+        """Trials that ran but are left out of every mean (too few reliable frames)."""
+        return [o for o in self.outcomes if o.ok and not self.included(o)]
+
+    def exclusion_reason(self, outcome: TrialOutcome) -> str | None:
+        """Why a trial that ran is left out of the means (None if it is not)."""
+        if not outcome.ok or self.included(outcome):
+            return None
+        n = outcome.measured_flags.size
+        text = (
+            f"{n - int(outcome.measured_flags.sum())} of {n} measured frames reliable "
+            f"({outcome.reliable_share:.0%} < {self.min_reliable:.0%})"
+        )
+        return text + (": " + "; ".join(outcome.flag_reasons) if outcome.flag_reasons else "")
+
     def rms_rows(self) -> list[dict[str, Any]]:
-        """Rows ``participant, task, trial, method, joint, rms_deg``."""
+        """Rows ``participant, side, task, trial, method, joint, rms_deg, included``."""
         rows = []
         for o in self.outcomes:
+            included = int(self.included(o))
             for m in o.methods:
                 for j, name in enumerate(self.joint_names):
                     rows.append(
                         {
                             "participant": o.key.participant,
+                            "side": o.key.side,
                             "task": o.key.task,
                             "trial": o.key.number,
                             "method": m.label,
                             "joint": name,
                             "rms_deg": float(m.rms_deg[j]),
+                            "included": included,
                         }
                     )
         return rows
 
-    def table(self, task: str | None = None) -> dict[str, tuple[Array, Array, int]]:
-        """Mean and st.d. over trials of the RMS per joint [deg], per method: (mean, std, n)."""
+    def table(self, task: str | None = None, side: str | None = None) -> dict[str, MeanRMS]:
+        """Mean and st.d. over the included trials (of a task, a side; None: all) of the RMS
+        per joint [deg], per method, with the number of trials and of scored frames."""
         out = {}
+        chosen = [
+            o
+            for o in self.outcomes
+            if self.included(o)
+            and (task is None or o.key.task == task)
+            and (side is None or o.key.side == side)
+        ]
+        frames = sum(o.scored_frames for o in chosen)
         for spec in self.methods:
-            values = [
-                o.method(spec.label).rms_deg
-                for o in self.outcomes
-                if o.ok and (task is None or o.key.task == task)
-            ]
+            values = [o.method(spec.label).rms_deg for o in chosen]
             if values:
                 stack = np.vstack(values)
-                out[spec.label] = (
+                out[spec.label] = MeanRMS(
                     np.nanmean(stack, axis=0),
                     np.nanstd(stack, axis=0, ddof=1) if len(values) > 1 else np.zeros(10),
                     len(values),
+                    frames,
                 )
         return out
 
@@ -156,4 +221,12 @@ class Evaluation:
         seen: dict[str, None] = {}
         for o in self.outcomes:
             seen.setdefault(o.key.task, None)
+        return list(seen)
+
+    @property
+    def sides(self) -> list[str]:
+        """The sides evaluated, in trial order (right first)."""
+        seen: dict[str, None] = {}
+        for o in self.outcomes:
+            seen.setdefault(o.key.side, None)
         return list(seen)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.evaluate.results import Evaluation, TrialKey, TrialOutcome
+from rhubm_qp.evaluate.results import MIN_RELIABLE_SHARE, Evaluation, TrialKey, TrialOutcome
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
 from rhubm_qp.evaluate.trial import SUBJECT_LIMIT_MARGIN_DEG, evaluate_trial, subject_ranges
 from rhubm_qp.exceptions import RhubmError
@@ -22,9 +22,9 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class TrialJob:
-    """A picklable unit of work for processes and dask workers: one participant's trials.
+    """A picklable unit of work for processes and dask workers: one participant's arm's trials.
 
-    Grouping by participant lets a worker calibrate each participant once (the data set view
+    Grouping by participant and side lets a worker calibrate each arm once (the data set view
     is cached per process); the results do not depend on the grouping.
     """
 
@@ -101,13 +101,15 @@ def evaluate(
     *,
     participants: Iterable[str] | None = None,
     tasks: Iterable[str] | None = None,
-    side: str = "R",
+    sides: str | Iterable[str] | None = None,
     jobs: int = 1,
     scheduler: str | Any | None = None,
     progress: bool | Callable[[int, int, TrialOutcome], None] = False,
     tol_mm: float = 1.0,
     tol_deg: float = 1.0,
     limits: str = "table",
+    min_reliable: float = MIN_RELIABLE_SHARE,
+    side: str | None = None,
 ) -> Evaluation:
     """Evaluate methods on every trial of a data set folder.
 
@@ -116,7 +118,9 @@ def evaluate(
             folder of ``.mot`` files with a ``subjects.csv`` (see :mod:`rhubm_qp.datasets`).
         methods: Names (``"ln,wln_cwm,qp_cwm"``), specs, or None for :data:`DEFAULT_METHODS`.
         participants, tasks: Filters (None: all).
-        side: ``"R"`` (the model is a right arm).
+        sides: Arms, ``"R,L"``, ``["L"]`` ...; None: every side present in the data. A left
+            arm is measured mirrored, as a right arm (:mod:`rhubm_qp.datasets.ue_adl`), so the
+            same right-arm model and methods run on it.
         jobs: Worker processes on this machine (1: in this process).
         scheduler: A ``dask.distributed`` scheduler address or ``Client``; overrides ``jobs``.
         progress: True for a progress bar, or a callback ``(done, total, outcome)``.
@@ -126,6 +130,13 @@ def evaluate(
             :data:`SUBJECT_LIMIT_MARGIN_DEG` (:func:`subject_ranges`; the data sets hold no
             range-of-motion trials, and leaving the scored trial out keeps its own motion from
             shaping its limits).
+        min_reliable: Least share of reliable measured frames for a trial to count in the
+            means (:data:`~rhubm_qp.evaluate.results.MIN_RELIABLE_SHARE`); the others are
+            still run, kept in ``rms.csv`` with ``included = 0`` and listed in the summary.
+        side: One side (the former argument): the same as ``sides=[side]``.
+
+    Raises:
+        RhubmError: Bad methods, tolerances, jobs, sides or share; no trial matches.
     """
     from rhubm_qp.datasets import open_dataset
 
@@ -134,20 +145,28 @@ def evaluate(
 
     specs = tuple(parse_methods(methods))
     _check_run_arguments(specs, jobs, tol_mm, tol_deg)
+    if not (isinstance(min_reliable, int | float) and 0.0 <= min_reliable <= 1.0):
+        raise RhubmError(f"min_reliable: expected a share in [0, 1], got {min_reliable!r}")
     dataset = open_dataset(folder)
-    files = dataset.trial_files(
-        participants=None if participants is None else list(participants),
-        tasks=None if tasks is None else list(tasks),
-        side=side,
-    )
+    chosen = _sides(sides if sides is not None or side is None else [side], dataset.sides)
+    files = [
+        f
+        for s in chosen
+        for f in dataset.trial_files(
+            participants=None if participants is None else list(participants),
+            tasks=None if tasks is None else list(tasks),
+            side=s,
+        )
+    ]
     keys = [TrialKey(t.participant, t.task, t.number, t.side) for t in files]
     if not keys:
         raise RhubmError(
-            f"no trial in {folder} matches participants={participants} tasks={tasks} side={side}"
+            f"no trial in {folder} matches participants={participants} tasks={tasks} "
+            f"sides={','.join(chosen)}"
         )
-    groups: dict[str, list[TrialKey]] = {}
+    groups: dict[tuple[str, str], list[TrialKey]] = {}
     for key in keys:
-        groups.setdefault(key.participant, []).append(key)
+        groups.setdefault((key.participant, key.side), []).append(key)
     job_list = [
         TrialJob(str(folder), tuple(g), specs, tol_mm, tol_deg, limits) for g in groups.values()
     ]
@@ -156,8 +175,32 @@ def evaluate(
     from rhubm_qp.model import JOINT_NAMES
 
     return Evaluation(
-        tuple(outcomes), specs, JOINT_NAMES, time.perf_counter() - t0, tol_mm, tol_deg, limits
+        tuple(outcomes),
+        specs,
+        JOINT_NAMES,
+        time.perf_counter() - t0,
+        tol_mm,
+        tol_deg,
+        limits,
+        float(min_reliable),
     )
+
+
+def _sides(sides: str | Iterable[str] | None, present: Sequence[str]) -> list[str]:
+    """The sides asked for (``"R,L"`` or a list), checked; None: every side present."""
+    if sides is None:
+        return list(present)
+    items = sides.split(",") if isinstance(sides, str) else list(sides)
+    out = [s.strip().upper() for s in items if s.strip()]
+    bad = [s for s in out if s not in ("R", "L")]
+    if bad or not out:
+        raise RhubmError(f"sides: expected R, L or R,L, got {sides!r}")
+    absent = [s for s in out if s not in present]
+    if absent:
+        raise RhubmError(
+            f"sides: no {'/'.join(absent)} trials in the data (present: {','.join(present)})"
+        )
+    return list(dict.fromkeys(out))
 
 
 def _check_run_arguments(

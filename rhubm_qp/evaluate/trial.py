@@ -96,7 +96,9 @@ def evaluate_trial(
         hand_angle_median_deg=float(np.rad2deg(_median(fit.hand_angle_error))),
         flagged_frames=int(np.count_nonzero(trial.flags)),
         frames=int(q_meas.shape[0]),
+        shoulder_median_mm=_median(getattr(fit, "shoulder_error", np.nan)) * 1e3,
     )
+    reasons = getattr(trial, "metadata", {}).get("flag_reasons", ())
     return TrialOutcome(
         key=key,
         time=np.asarray(trial.time, float),
@@ -104,11 +106,13 @@ def evaluate_trial(
         measured_flags=~valid,
         fit=fit_summary,
         methods=tuple(outcomes),
+        scored_frames=int(np.count_nonzero(valid[start:])),
+        flag_reasons=tuple(reasons),
     )
 
 
 def _median(values: Any) -> float:
-    arr = np.asarray(values, float)
+    arr = np.atleast_1d(np.asarray(values, float))
     return float(np.median(arr[np.isfinite(arr)])) if np.isfinite(arr).any() else math.nan
 
 

@@ -1,8 +1,10 @@
 """Figures of an evaluation (matplotlib, imported here only, with the Agg backend).
 
 - ``rms_<task>.png``: RMS error per joint, one bar per method (mean ± st.d. over trials),
-- ``trajectories_<participant>_<task>_<n>.png``: measured vs predicted joint angles over time,
-  like the dissertation's Figures 6.2-6.9.
+- ``trajectories_<participant>_<task>_<n>_<side>.png``: measured vs predicted joint angles over
+  time, like the dissertation's Figures 6.2-6.9.
+
+Both over the trials included in the means (:mod:`rhubm_qp.evaluate.results`), both arms.
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ def rms_figure(evaluation: Evaluation, task: str, path: Path) -> Path:
     height = 0.8 / max(len(labels), 1)
     fig, ax = plt.subplots(figsize=(8, 6), constrained_layout=True)
     for k, label in enumerate(labels):
-        mean, std, n = table[label]
+        mean, std, n, _ = table[label]
         ax.barh(
             y + (k - (len(labels) - 1) / 2) * height,
             mean,
@@ -65,8 +67,9 @@ def rms_figure(evaluation: Evaluation, task: str, path: Path) -> Path:
     ax.set_yticks(y, joints)
     ax.invert_yaxis()
     ax.set_xlabel("RMS error vs measured angles [deg]")
-    n_trials = max((v[2] for v in table.values()), default=0)
-    ax.set_title(f"{task}: RMS error per joint ({n_trials} trials)")
+    n_trials = max((v.trials for v in table.values()), default=0)
+    sides = "+".join(evaluation.sides)
+    ax.set_title(f"{task}: RMS error per joint ({n_trials} trials, {sides})")
     ax.grid(axis="x", alpha=0.3)
     ax.legend(loc="lower right")
     fig.savefig(path, dpi=110)
@@ -102,7 +105,8 @@ def trajectory_figure(outcome: TrialOutcome, joint_names: tuple[str, ...], path:
         ax.set_xlabel("time [s]")
     key = outcome.key
     fig.suptitle(
-        f"{key.participant} {key.task} trial {key.number}: measured vs predicted joint angles"
+        f"{key.participant} {key.task} trial {key.number} ({key.side}): measured vs predicted "
+        "joint angles"
     )
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -117,9 +121,9 @@ def write_figures(evaluation: Evaluation, folder: Path, trajectories: str = "fir
     if trajectories != "none":
         seen: set[str] = set()
         for o in evaluation.outcomes:
-            if not o.ok or (trajectories == "first" and o.key.task in seen):
+            if not evaluation.included(o) or (trajectories == "first" and o.key.task in seen):
                 continue
             seen.add(o.key.task)
-            name = f"trajectories_{o.key.participant}_{o.key.task}_{o.key.number}.png"
+            name = f"trajectories_{o.key.stem}.png"
             paths.append(trajectory_figure(o, evaluation.joint_names, folder / name))
     return paths

@@ -1,5 +1,7 @@
-"""The Markdown summary: RMS tables per task (like Tables 6.2/6.6/6.10/6.14), the published
-numbers beside ours where the task matches, and plain answers to the comparison questions."""
+"""The Markdown summary: RMS tables per task (like Tables 6.2/6.6/6.10/6.14) for both arms
+together and for each arm, the published numbers beside ours where the task matches, plain
+answers to the comparison questions, and what every mean is over (trials, frames, the trials
+left out and why)."""
 
 from __future__ import annotations
 
@@ -17,6 +19,8 @@ if TYPE_CHECKING:
 #: twin to ~1e-9 where no inequality binds).
 TIE_DEG = 0.005
 
+SIDE_NAMES = {"R": "right arm", "L": "left arm"}
+
 #: Comparisons answered in the summary: (challenger, baseline).
 QUESTIONS: tuple[tuple[str, str], ...] = (
     ("wln_cwm", "ln"),
@@ -27,11 +31,14 @@ QUESTIONS: tuple[tuple[str, str], ...] = (
 )
 
 
-def _trial_means(evaluation: Evaluation, task: str, label: str) -> dict[tuple[str, int], float]:
+def _trial_means(
+    evaluation: Evaluation, task: str, label: str
+) -> dict[tuple[str, int, str], float]:
     out = {}
     for o in evaluation.outcomes:
-        if o.ok and o.key.task == task:
-            out[(o.key.participant, o.key.number)] = float(np.nanmean(o.method(label).rms_deg))
+        if evaluation.included(o) and o.key.task == task:
+            key = (o.key.participant, o.key.number, o.key.side)
+            out[key] = float(np.nanmean(o.method(label).rms_deg))
     return out
 
 
@@ -58,8 +65,8 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         baseline = by_method.get(baseline_name, baseline_name)
         if challenger not in table or baseline not in table:
             continue
-        mean_c, _, n = table[challenger]
-        mean_b, _, _ = table[baseline]
+        mean_c, _, n, _ = table[challenger]
+        mean_b = table[baseline].mean
         a, b = float(np.nanmean(mean_c)), float(np.nanmean(mean_b))
         joints = int(np.sum(mean_c < mean_b))
         per_trial_c = _trial_means(evaluation, task, challenger)
@@ -86,47 +93,164 @@ def _cell(mean: float, std: float, n: int) -> str:
     return f"{mean:.2f} ± {std:.2f}" if n > 1 else f"{mean:.2f}"
 
 
-def task_table(evaluation: Evaluation, task: str) -> list[str]:
-    table = evaluation.table(task)
+def task_table(evaluation: Evaluation, task: str, side: str | None = None) -> list[str]:
+    """The RMS table of one task, one side (None: both), with the published numbers when
+    both sides are pooled and the task has a counterpart."""
+    table = evaluation.table(task, side)
     labels = list(table)
-    match = TASK_MATCH.get(task)
+    match = TASK_MATCH.get(task) if side is None else None
     published = PUBLISHED_RMS_DEG[match[0]] if match else {}
-    header = ["joint", *[f"{lab} (n={table[lab][2]})" for lab in labels]]
+    header = ["joint", *[f"{lab} (n={table[lab].trials})" for lab in labels]]
     header += [f"dissertation {m.upper()} ({match[1]})" for m in published] if match else []
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for j, joint in enumerate(evaluation.joint_names):
         cells = [joint] + [
-            _cell(table[lab][0][j], table[lab][1][j], table[lab][2]) for lab in labels
+            _cell(table[lab].mean[j], table[lab].std[j], table[lab].trials) for lab in labels
         ]
         cells += [f"{published[m][j][0]:.2f} ± {published[m][j][1]:.2f}" for m in published]
         lines.append("| " + " | ".join(cells) + " |")
-    sums = ["**sum of 10 joints**"] + [f"{np.nansum(table[lab][0]):.1f}" for lab in labels]
+    sums = ["**sum of 10 joints**"] + [f"{np.nansum(table[lab].mean):.1f}" for lab in labels]
     sums += [f"{sum(v[0] for v in published[m]):.1f}" for m in published]
-    arm = ["**mean of 7 arm joints**"] + [f"{np.nanmean(table[lab][0][3:]):.2f}" for lab in labels]
+    arm = ["**mean of 7 arm joints**"] + [
+        f"{np.nanmean(table[lab].mean[3:]):.2f}" for lab in labels
+    ]
     arm += [f"{np.mean([v[0] for v in published[m][3:]]):.2f}" for m in published]
     lines += ["| " + " | ".join(sums) + " |", "| " + " | ".join(arm) + " |"]
     return lines
 
 
-def write_summary(
-    evaluation: Evaluation, path: Path, figures: list[Path], title: str = "rhubm-qp evaluation"
-) -> Path:
-    """Write ``summary.md``; returns its path."""
-    lines = [f"# {title}", ""]
+def _over(evaluation: Evaluation, task: str | None, side: str | None) -> str:
+    table = evaluation.table(task, side)
+    first = next(iter(table.values()), None)
+    if first is None:
+        return "no trial included"
+    return f"{first.trials} trials, {first.frames} frames"
+
+
+def _sides_label(side: str | None) -> str:
+    return "both arms" if side is None else SIDE_NAMES.get(side, side)
+
+
+def overview_table(evaluation: Evaluation) -> list[str]:
+    """Mean RMS of the 7 arm joints per task and side, with what each mean is over."""
+    labels = [spec.label for spec in evaluation.methods]
+    sides: list[str | None] = [*evaluation.sides]
+    if len(sides) > 1:
+        sides.append(None)
+    lines = [
+        "| task | arm | trials | frames | " + " | ".join(labels) + " |",
+        "|" + "---|" * (4 + len(labels)),
+    ]
+    for task in evaluation.tasks:
+        for side in sides:
+            table = evaluation.table(task, side)
+            first = next(iter(table.values()), None)
+            if first is None:
+                continue
+            cells = [
+                f"{np.nanmean(table[lab].mean[3:]):.2f}" if lab in table else "n/a"
+                for lab in labels
+            ]
+            lines.append(
+                f"| {task} | {_sides_label(side)} | {first.trials} | {first.frames} | "
+                + " | ".join(cells)
+                + " |"
+            )
+    return lines
+
+
+def _tracking(evaluation: Evaluation, task: str) -> list[str]:
+    """Non-converged and flagged frames per method over the included trials of a task."""
+    tracking = []
+    warnings = []
+    chosen = [o for o in evaluation.outcomes if evaluation.included(o) and o.key.task == task]
+    for spec in evaluation.methods:
+        # only the frames the method tracked (from the first reliable measured frame on)
+        tracked = [
+            (m.converged[np.isfinite(m.position_error)], m.flags[np.isfinite(m.position_error)])
+            for o in chosen
+            for m in [o.method(spec.label)]
+        ]
+        if not tracked:
+            continue
+        conv_all = np.concatenate([c for c, _ in tracked])
+        flag_all = np.concatenate([f for _, f in tracked])
+        tracking.append(
+            f"{spec.label}: {np.count_nonzero(~conv_all)} of {conv_all.size} frames not "
+            f"converged, {np.count_nonzero(flag_all)} flagged"
+        )
+        share = np.count_nonzero(flag_all) / max(flag_all.size, 1)
+        if share > FLAGGED_WARNING:
+            warnings.append(
+                f"**Warning:** {spec.label} was flagged on {share:.0%} of its frames "
+                "(not converged or a fallback step): its RMS describes a trajectory that "
+                "does not follow the hand."
+            )
+    lines = ["Tracking: " + "; ".join(tracking) + ".", ""] if tracking else []
+    return lines + ([*warnings, ""] if warnings else [])
+
+
+def _task_section(evaluation: Evaluation, task: str) -> list[str]:
+    lines = [f"## {task}", ""]
+    if not any(evaluation.included(o) and o.key.task == task for o in evaluation.outcomes):
+        return [
+            *lines,
+            "No trial of this task counts in the means; see *Trials left out of the means* and "
+            "*Failed trials* below.",
+            "",
+        ]
+    sides = evaluation.sides
+    lines += [
+        f"### {_sides_label(None if len(sides) > 1 else sides[0])}: "
+        f"{_over(evaluation, task, None)}",
+        "",
+    ]
+    lines += [*answers(evaluation, task), ""]
+    lines += [*task_table(evaluation, task), ""]
+    match = TASK_MATCH.get(task)
+    if match:
+        lines += [
+            f"The dissertation's numbers ({match[1]}, its task '{match[0]}') come from other "
+            "people, other data and OpenSim-derived angles; they are shown for scale, not as "
+            "a target.",
+            "",
+        ]
+    lines += _tracking(evaluation, task)
+    if len(sides) > 1:
+        for side in sides:
+            lines += [f"### {_sides_label(side)}: {_over(evaluation, task, side)}", ""]
+            if evaluation.table(task, side):
+                lines += [*task_table(evaluation, task, side), ""]
+    return lines
+
+
+def _intro(evaluation: Evaluation) -> list[str]:
     ok = [o for o in evaluation.outcomes if o.ok]
     participants = sorted({o.key.participant for o in ok})
-    lines += [
-        f"{len(ok)} trials of {len(participants)} participants evaluated "
-        f"({len(evaluation.failed)} failed), methods: "
+    per_side = ", ".join(
+        f"{sum(o.key.side == s for o in ok)} {_sides_label(s)}" for s in evaluation.sides
+    )
+    included = [o for o in ok if evaluation.included(o)]
+    frames = sum(o.scored_frames for o in included)
+    return [
+        f"{len(ok)} trials of {len(participants)} participants evaluated ({per_side}; "
+        f"{len(evaluation.failed)} failed), methods: "
         + ", ".join(s.label for s in evaluation.methods)
         + (f"; {evaluation.seconds:.1f} s wall." if np.isfinite(evaluation.seconds) else "."),
+        "",
+        f"**What the means are over.** {len(included)} trials ({frames} scored frames) count "
+        f"in the means: those with at least {evaluation.min_reliable:.0%} of their measured "
+        f"frames reliable. {len(evaluation.excluded)} trials have fewer and are left out of "
+        "every mean (listed below with the reason; in `rms.csv` with `included = 0`). Each "
+        "table states its trials and frames.",
         "",
         "RMS error per joint (eq. 6.21) between each method's angles and the measured angles, "
         "in degrees: mean ± st.d. over trials. Every method starts at the first reliable "
         "measured frame and tracks the hand trajectory given by the forward kinematics of the "
         f"measured angles ({evaluation.tol_mm:g} mm / {evaluation.tol_deg:g} deg). Measured "
         "frames flagged by the marker pipeline are left out of the RMS; frames a method did not "
-        "converge on stay in it. Joint limits: "
+        "converge on stay in it. A left arm is measured mirrored into the right-arm model, so "
+        "its angles have the same anatomical sense. Joint limits: "
         + (
             "the dissertation's Table 3.8."
             if evaluation.limits == "table"
@@ -134,64 +258,57 @@ def write_summary(
         ),
         "",
     ]
-    for task in evaluation.tasks:
-        lines += [f"## {task}", ""]
-        if not any(o.ok and o.key.task == task for o in evaluation.outcomes):
-            lines += ["Every trial of this task failed; see *Failed trials* below.", ""]
-            continue
-        lines += [*answers(evaluation, task), ""]
-        lines += [*task_table(evaluation, task), ""]
-        match = TASK_MATCH.get(task)
-        if match:
-            lines += [
-                f"The dissertation's numbers ({match[1]}, its task '{match[0]}') come from other "
-                "people, other data and OpenSim-derived angles; they are shown for scale, not as "
-                "a target.",
-                "",
-            ]
-        tracking = []
-        warnings = []
-        for spec in evaluation.methods:
-            # only the frames the method tracked (from the first reliable measured frame on)
-            tracked = [
-                (m.converged[np.isfinite(m.position_error)], m.flags[np.isfinite(m.position_error)])
-                for o in ok
-                if o.key.task == task
-                for m in [o.method(spec.label)]
-            ]
-            if tracked:
-                conv_all = np.concatenate([c for c, _ in tracked])
-                flag_all = np.concatenate([f for _, f in tracked])
-                tracking.append(
-                    f"{spec.label}: {np.count_nonzero(~conv_all)} of {conv_all.size} frames not "
-                    f"converged, {np.count_nonzero(flag_all)} flagged"
-                )
-                share = np.count_nonzero(flag_all) / max(flag_all.size, 1)
-                if share > FLAGGED_WARNING:
-                    warnings.append(
-                        f"**Warning:** {spec.label} was flagged on {share:.0%} of its frames "
-                        "(not converged or a fallback step): its RMS describes a trajectory that "
-                        "does not follow the hand."
-                    )
-        if tracking:
-            lines += ["Tracking: " + "; ".join(tracking) + ".", ""]
-        if warnings:
-            lines += [*warnings, ""]
-    lines += ["## Marker fit of the measured angles", ""]
+
+
+def _fit_section(evaluation: Evaluation) -> list[str]:
+    lines = ["## Marker fit of the measured angles", ""]
     lines += [
-        "| participant | task | trial | elbow median [mm] | wrist median [mm] | "
-        "hand angle median [deg] | flagged frames |",
-        "|---|---|---|---|---|---|---|",
+        "| participant | arm | task | trial | elbow median [mm] | wrist median [mm] | "
+        "shoulder median [mm] | hand angle median [deg] | flagged frames | included |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for o in ok:
-        if o.fit is not None:
+    for o in evaluation.outcomes:
+        if o.ok and o.fit is not None:
             f = o.fit
             lines.append(
-                f"| {o.key.participant} | {o.key.task} | {o.key.number} | "
+                f"| {o.key.participant} | {o.key.side} | {o.key.task} | {o.key.number} | "
                 f"{f.elbow_median_mm:.1f} | {f.wrist_median_mm:.1f} | "
-                f"{f.hand_angle_median_deg:.1f} | {f.flagged_frames}/{f.frames} |"
+                f"{f.shoulder_median_mm:.1f} | {f.hand_angle_median_deg:.1f} | "
+                f"{f.flagged_frames}/{f.frames} | {'yes' if evaluation.included(o) else 'no'} |"
             )
     lines.append("")
+    noted = [o for o in evaluation.outcomes if o.ok and o.flag_reasons]
+    if noted:
+        lines += [
+            "Measured frames flagged or repaired by the marker pipeline (cluster dropouts and "
+            "outliers by name):",
+            "",
+        ]
+        for o in noted:
+            flagged = int(o.measured_flags.sum())
+            lines.append(
+                f"- {o.key}: {flagged} of {o.measured_flags.size} frames flagged; "
+                + "; ".join(o.flag_reasons)
+            )
+        lines.append("")
+    return lines
+
+
+def write_summary(
+    evaluation: Evaluation, path: Path, figures: list[Path], title: str = "rhubm-qp evaluation"
+) -> Path:
+    """Write ``summary.md``; returns its path."""
+    lines = [f"# {title}", "", *_intro(evaluation)]
+    if any(evaluation.included(o) for o in evaluation.outcomes):
+        lines += ["## Mean RMS of the 7 arm joints [deg]", "", *overview_table(evaluation), ""]
+    for task in evaluation.tasks:
+        lines += _task_section(evaluation, task)
+    if evaluation.excluded:
+        lines += ["## Trials left out of the means", ""]
+        for o in evaluation.excluded:
+            lines.append(f"- {o.key}: {evaluation.exclusion_reason(o)}")
+        lines.append("")
+    lines += _fit_section(evaluation)
     if evaluation.failed:
         lines += ["## Failed trials", ""]
         for o in evaluation.failed:

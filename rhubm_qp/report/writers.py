@@ -1,8 +1,9 @@
 """Writing an :class:`~rhubm_qp.evaluate.Evaluation` to a report folder.
 
-Files: ``rms.csv`` (one row per participant, task, trial, method, joint), ``frames.csv``
+Files: ``rms.csv`` (one row per participant, side, task, trial, method, joint; ``included``
+1/0: whether the trial counts in the means, :mod:`rhubm_qp.evaluate.results`), ``frames.csv``
 (per-frame flags and tracking errors), ``fit.csv`` (the marker fit of the measured angles, one
-row per trial), ``summary.md``, ``mot/<participant>_<task>_<n>_<method>.mot`` (predicted
+row per trial), ``summary.md``, ``mot/<participant>_<task>_<n>_<side>_<method>.mot`` (predicted
 angles as OpenSim Rajagopal coordinates, plus ``..._measured.mot``) and ``figures/*.png``.
 """
 
@@ -30,17 +31,21 @@ def _fmt(value: float, digits: int = 6) -> str:
     return "nan" if not np.isfinite(value) else f"{value:.{digits}f}"
 
 
+RMS_COLUMNS = ["participant", "side", "task", "trial", "method", "joint", "rms_deg", "included"]
+
+
 def write_rms_csv(evaluation: Evaluation, path: Path) -> None:
     rows = (
-        [r["participant"], r["task"], r["trial"], r["method"], r["joint"], _fmt(r["rms_deg"])]
+        [*(r[c] for c in RMS_COLUMNS[:6]), _fmt(r["rms_deg"]), r["included"]]
         for r in evaluation.rms_rows()
     )
-    _write_csv(path, ["participant", "task", "trial", "method", "joint", "rms_deg"], rows)
+    _write_csv(path, RMS_COLUMNS, rows)
 
 
 def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
     header = [
         "participant",
+        "side",
         "task",
         "trial",
         "method",
@@ -62,6 +67,7 @@ def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
                 for k in range(o.time.shape[0]):
                     yield [
                         o.key.participant,
+                        o.key.side,
                         o.key.task,
                         o.key.number,
                         m.label,
@@ -81,13 +87,16 @@ def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
 def write_fit_csv(evaluation: Evaluation, path: Path) -> None:
     header = [
         "participant",
+        "side",
         "task",
         "trial",
         "elbow_median_mm",
         "wrist_median_mm",
+        "shoulder_median_mm",
         "hand_angle_median_deg",
         "flagged_frames",
         "frames",
+        "included",
     ]
     rows = []
     for o in evaluation.outcomes:
@@ -97,13 +106,16 @@ def write_fit_csv(evaluation: Evaluation, path: Path) -> None:
         rows.append(
             [
                 o.key.participant,
+                o.key.side,
                 o.key.task,
                 o.key.number,
                 _fmt(f.elbow_median_mm, 2),
                 _fmt(f.wrist_median_mm, 2),
+                _fmt(f.shoulder_median_mm, 2),
                 _fmt(f.hand_angle_median_deg, 2),
                 f.flagged_frames,
                 f.frames,
+                int(evaluation.included(o)),
             ]
         )
     _write_csv(path, header, rows)
@@ -119,7 +131,7 @@ def write_mot_files(evaluation: Evaluation, folder: Path) -> list[Path]:
     for o in evaluation.outcomes:
         if not o.ok:
             continue
-        stem = f"{o.key.participant}_{o.key.task}_{o.key.number}"
+        stem = o.key.stem
         series = [("measured", o.q_measured)] + [(m.label, m.q) for m in o.methods]
         for label, q in series:
             ok = np.all(np.isfinite(q), axis=1)
@@ -169,4 +181,5 @@ def write_report(
 
 
 def outcome_stem(outcome: TrialOutcome) -> str:
-    return f"{outcome.key.participant}_{outcome.key.task}_{outcome.key.number}"
+    """``<participant>_<task>_<n>_<side>``: the trial's part of its file names."""
+    return outcome.key.stem
