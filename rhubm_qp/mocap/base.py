@@ -15,8 +15,9 @@ with a tracked thorax (hands at the start position):
 
 **Torso angles (measured).** The trunk is taken as upright at the trial's start; the torso
 joints measure how the thorax cluster (sternum + contralateral acromion cluster: the markers the
-moving arm does not carry) turns from there, expressed in the base frame and read in the model's
-torso sequence ``Rx(q1) Rz(-q2) Ry(q3)``. (The static trial cannot give an absolute trunk tilt:
+moving arm does not carry; its shape the trial's own, :mod:`~rhubm_qp.mocap.thorax`) turns from
+there, expressed in the base frame and read in the model's torso sequence
+``Rx(q1) Rz(-q2) Ry(q3)``. (The static trial cannot give an absolute trunk tilt:
 the contralateral acromion cluster moves with that arm's calibration pose, which would show as a
 trunk tilt of up to 40 degrees.) These angles are the *prior* of the fit's torso joints; the fit
 lets the torso deviate to carry the shoulder toward the girdle-displaced GH centre

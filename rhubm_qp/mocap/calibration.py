@@ -11,7 +11,9 @@ either trial, except the vertical described next.
 centre and the epicondyles (carried by the upper-arm cluster), forearm from the elbow centre and
 the styloids (forearm cluster), hand from the wrist centre, the metacarpal marker and the
 styloids (hand cluster), thorax from "up" and the two acromion clusters (thorax cluster: the
-sternum and the contralateral acromion cluster).
+sternum and the contralateral acromion cluster). The thorax cluster's static shape only starts
+each movement trial's own shape (:mod:`~rhubm_qp.mocap.thorax`): the other shoulder does not
+sit against the sternum in the static trial as it does in the movement trials.
 
 **The hand's long axis.** It runs from the wrist centre toward the metacarpal marker (``RFB``,
 about 0.1 m distal of the styloids); the marker's radial-ulnar placement is not documented (it

@@ -11,7 +11,8 @@ Two sets are defined:
   styloids, over the metacarpal heads; its radial-ulnar placement varies, see
   :mod:`~rhubm_qp.mocap.calibration`) and ``RTHUM`` (thumb) are present in every trial. The
   thorax "cluster" is ``STRN`` plus the *contralateral* acromion cluster: the only markers that
-  the moving arm's shoulder girdle does not carry.
+  the moving arm's shoulder girdle does not carry (not rigid: the other girdle moves against
+  the sternum, so its shape is taken per trial, :mod:`~rhubm_qp.mocap.thorax`).
 * :data:`BOX_LIFTING` -- the pyomeca/IRSST box-lifting c3d (Wu shoulder model marker set), with
   anatomical markers in every frame: pelvis ``ASISl/r, PSISl/r``; thorax ``STER, XIPH, T1,
   T10``; humerus ``EPICl/m``; forearm ``STYLr/u``; hand ``WRIST, INDEX, LASTC, MEDH, LATH``. It

@@ -26,7 +26,7 @@ displacement (a 5 cm girdle elevation bends the fitted elbow by 10 degrees); fit
 segment's own vector keeps the arm angles those of the measured arm, and the absolute shoulder
 term lets the torso joints (with a weak prior toward the measured thorax angles) carry the
 shoulder toward the measured GH. The absolute elbow/wrist term is kept small. Measured on the
-64 UE ADL trials (see :mod:`rhubm_qp.datasets.ue_adl`).
+64 UE ADL trials (see :mod:`rhubm_qp.datasets.ue_adl.view`).
 """
 
 from __future__ import annotations
@@ -68,6 +68,7 @@ class FitResiduals:
 
     def __init__(self, model: UpperBodyModel, targets: FitTargets, w: FitWeights) -> None:
         self.model = model
+        self.targets = targets
         self.neutral = model._dh_frames(np.zeros((1, 10)))[0, :, :3, :3]
         self.w = w
         self.points = {"shoulder": targets.shoulder, "elbow": targets.elbow, "wrist": targets.wrist}
@@ -84,7 +85,23 @@ class FitResiduals:
         ]
         self.torso_target = targets.torso
 
+    def subset(self, rows: NDArray[np.int64]) -> FitResiduals:
+        """The same residuals for some frames only (frames are independent)."""
+        t = self.targets
+        return FitResiduals(
+            self.model,
+            FitTargets(
+                shoulder=t.shoulder[rows],
+                elbow=t.elbow[rows],
+                wrist=t.wrist[rows],
+                rotations={k: v[rows] for k, v in t.rotations.items()},
+                torso=t.torso[rows],
+            ),
+            self.w,
+        )
+
     def evaluate(self, q: Array, jacobian: bool) -> tuple[Array, Array | None]:
+        """Residuals (N, R) at ``q`` (N, 10) and, if asked, their Jacobian (N, R, 10)."""
         n = q.shape[0]
         frames = self.model._dh_frames(q)
         axes = frames[:, 1:, :3, 2] * self.model.sign[None, :, None]  # (N, 10, 3)

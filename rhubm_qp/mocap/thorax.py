@@ -18,12 +18,37 @@ The trunk angles are measured from the trial's start anyway (:mod:`rhubm_qp.moca
 only the shape within the trial must hold, not the static one; the fit's RMS then measures
 how far the other shoulder moves against the sternum *during* the trial.
 
-Measured alternatives (128 shipped trials, both arms; numbers in CHANGELOG / the issue note):
-the static shape (the former default, ``thorax="static"``); the mean shape over the whole trial
-instead of its start; a rigid fit that weighs the sternum as much as the four acromion
-markers together; a frame built per frame from the sternum and both acromion-cluster
-centroids (it turns with the moving arm's girdle: the arm's shoulder elevation shows as trunk
-roll).
+**Measured alternatives** (``python benchmarks/thorax_alternatives.py``: the 128 shipped
+trials, both arms; medians over trials, worst trial in brackets; "turn": the largest angle of
+the thorax from its start orientation during the trial, where the trunk was held still by
+instruction; "3 cm": the contralateral acromion cluster moved 3 cm laterally in the static
+trial only):
+
+=======================================  ===========  =======  ============  ===============
+thorax                                   RMS [mm]     > 15 mm  turn [deg]    3 cm: failed
+=======================================  ===========  =======  ============  ===============
+static shape (the former default)        7.2 (14.9)   17 %     3.9 (19.5)    83 of 128
+shape of the trial's first 20 frames     0.8 (4.0)    0        3.9 (19.7)    0 (0.00 deg)
+mean shape over the whole trial          0.5 (1.4)    0        3.9 (19.7)    0 (0.00 deg)
+static shape, sternum weighted x4        7.2 (14.9)   17 %     3.9 (19.6)    83 of 128
+frame from sternum + both acromion       -            0        10.0 (24.6)   0
+centroids (no fit)
+=======================================  ===========  =======  ============  ===============
+
+("> 15 mm": the worst trial's share of frames above the former fixed cut: ADL002 left comb
+hair 2; "failed": trials whose every frame would be above it.) Weighting the sternum cannot
+help: the other shoulder's four markers move together, so a rigid displacement of that
+sub-cluster stays in the residual whatever the weights. The centroid frame needs no shape but
+turns with the *moving* arm's girdle (the acromion it reads rises with the arm): its trunk
+turns 2.6 times as far. The whole-trial mean fits a little better than the start but makes the
+shape depend on the whole movement and costs a fit of every frame; the start is where the
+trunk's zero and the base frame are defined anyway (:mod:`~rhubm_qp.mocap.base`). The arm's
+residuals hardly depend on the choice (elbow / wrist / shoulder medians 5.4 / 8.9 / 3.8 mm on
+the right arms, 5.5 / 9.7 / 3.5 mm on the left, within 0.4 mm for every alternative; measured
+with the former fixed cut, through the whole pipeline): the fit follows the
+segment vectors (:mod:`~rhubm_qp.mocap.residuals`), and the thorax only gives the torso prior
+and the base frame. Load time is the same (``python benchmarks/bench_load.py``: 0.999 of the
+static shape's).
 """
 
 from __future__ import annotations
