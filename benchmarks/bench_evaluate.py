@@ -1,10 +1,11 @@
 """The whole main job on the shipped data set: wall time and peak memory (not a timed test).
 
 Goal (issue 6): 8 participants x 4 tasks x 2 trials x 3 methods in <= 30 s wall with
-``--jobs 2`` on the 2-core machine, peak memory <= 1 GB. Also prints the --jobs 1 time in the
-same process as the baseline, so the ratio is measured, not assumed.
+``--jobs 2`` on the 2-core machine, peak memory <= 1 GB (right arms: ``--sides R``; both arms,
+the default since the left arms were shipped, are twice the trials). Also prints the --jobs 1
+time in the same process as the baseline, so the ratio is measured, not assumed.
 
-Run: python benchmarks/bench_evaluate.py [DATA_DIR] [--jobs-only N]
+Run: python benchmarks/bench_evaluate.py [DATA_DIR] [--jobs-only N] [--sides R]
 """
 
 from __future__ import annotations
@@ -29,9 +30,9 @@ def peak_rss_mb() -> tuple[float, float]:
     return own, children
 
 
-def run(folder: Path, jobs: int) -> float:
+def run(folder: Path, jobs: int, sides: str | None = None) -> float:
     start = time.perf_counter()
-    ev = evaluate(folder, "ln,wln_cwm,qp_cwm", jobs=jobs)
+    ev = evaluate(folder, "ln,wln_cwm,qp_cwm", jobs=jobs, sides=sides)
     with tempfile.TemporaryDirectory() as out:
         write_report(ev, out, trajectory_figures="first")
     wall = time.perf_counter() - start
@@ -44,15 +45,16 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("data_dir", nargs="?", default=str(DEFAULT))
     parser.add_argument("--jobs-only", type=int, default=None)
+    parser.add_argument("--sides", default=None, help="R, L or R,L (default: both)")
     args = parser.parse_args()
     folder = Path(args.data_dir)
     if not folder.is_dir():
         sys.exit(f"no data folder at {folder}")
     if args.jobs_only:
-        run(folder, args.jobs_only)
+        run(folder, args.jobs_only, args.sides)
     else:
-        one = run(folder, 1)
-        two = run(folder, 2)
+        one = run(folder, 1, args.sides)
+        two = run(folder, 2, args.sides)
         print(f"speed-up of --jobs 2 over --jobs 1: {one / two:.2f}x (goal: <= 30 s wall)")
     own, child = peak_rss_mb()
     print(f"peak memory: main process {own:.0f} MB, largest worker {child:.0f} MB (goal <= 1 GB)")

@@ -315,23 +315,10 @@ def test_both_arms_by_default_with_a_side_column_and_tables_per_side(tmp_path):
     if not (UE_ADL / "ADL003").is_dir():
         pytest.skip(f"UE ADL data not found at {UE_ADL}")
     assert UEADL(UE_ADL).sides == ("R", "L")
+    adl003 = ["--methods", "ln", "--quiet", "--participants", "ADL003", "--no-figures"]
+    adl003 += ["--tasks", "forward_reach"]
     out = tmp_path / "both"
-    code = main(
-        [
-            "evaluate",
-            str(UE_ADL),
-            "--out",
-            str(out),
-            "--methods",
-            "ln",
-            "--quiet",
-            "--participants",
-            "ADL003",
-            "--tasks",
-            "forward_reach",
-            "--no-figures",
-        ]
-    )
+    code = main(["evaluate", str(UE_ADL), "--out", str(out), *adl003])
     assert code == 0
     with (out / "rms.csv").open() as f:
         rows = list(csv.DictReader(f))
@@ -353,27 +340,7 @@ def test_both_arms_by_default_with_a_side_column_and_tables_per_side(tmp_path):
     mot = sorted(p.name for p in (out / "mot").glob("*.mot"))
     assert "ADL003_forward_reach_1_L_ln.mot" in mot and "ADL003_forward_reach_1_R_ln.mot" in mot
     one = tmp_path / "left"
-    assert (
-        main(
-            [
-                "evaluate",
-                str(UE_ADL),
-                "--out",
-                str(one),
-                "--methods",
-                "ln",
-                "--quiet",
-                "--participants",
-                "ADL003",
-                "--tasks",
-                "forward_reach",
-                "--no-figures",
-                "--sides",
-                "L",
-            ]
-        )
-        == 0
-    )
+    assert main(["evaluate", str(UE_ADL), "--out", str(one), *adl003, "--sides", "L"]) == 0
     assert "right arm" not in (one / "summary.md").read_text().split("## Marker fit")[0]
     # the left arm's rows are the same numbers whichever way it was asked for
     left = [r for r in rows if r["side"] == "L"]

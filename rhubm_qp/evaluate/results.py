@@ -218,15 +218,10 @@ class Evaluation:
 
     @property
     def tasks(self) -> list[str]:
-        seen: dict[str, None] = {}
-        for o in self.outcomes:
-            seen.setdefault(o.key.task, None)
-        return list(seen)
+        """The tasks evaluated, in trial order."""
+        return list(dict.fromkeys(o.key.task for o in self.outcomes))
 
     @property
     def sides(self) -> list[str]:
         """The sides evaluated, in trial order (right first)."""
-        seen: dict[str, None] = {}
-        for o in self.outcomes:
-            seen.setdefault(o.key.side, None)
-        return list(seen)
+        return list(dict.fromkeys(o.key.side for o in self.outcomes))

@@ -34,7 +34,7 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.exceptions import MissingMarkerError
+from rhubm_qp.exceptions import MissingMarkerError, RhubmError
 from rhubm_qp.io import MarkerTrial
 
 from .calibration import Calibration
@@ -138,10 +138,10 @@ def track_segments(
 
     Raises:
         MissingMarkerError: A marker the set needs is not in the trial.
-        ValueError: An unknown ``thorax``.
+        RhubmError: An unknown ``thorax``.
     """
     if thorax not in ("trial", "static"):
-        raise ValueError(f"thorax: expected 'trial' or 'static', got {thorax!r}")
+        raise RhubmError(f"thorax: expected 'trial' or 'static', got {thorax!r}")
     names = calibration.markerset.movement_markers
     trial.require(names)
     cols = [trial.index(n) for n in names]
