@@ -11,7 +11,9 @@ either trial, except the vertical described next.
 centre and the epicondyles (carried by the upper-arm cluster), forearm from the elbow centre and
 the styloids (forearm cluster), hand from the wrist centre, the metacarpal marker and the
 styloids (hand cluster), thorax from "up" and the two acromion clusters (thorax cluster: the
-sternum and the contralateral acromion cluster).
+sternum and the contralateral acromion cluster). The thorax cluster's static shape only starts
+each movement trial's own shape (:mod:`~rhubm_qp.mocap.thorax`): the other shoulder does not
+sit against the sternum in the static trial as it does in the movement trials.
 
 **The hand's long axis.** It runs from the wrist centre toward the metacarpal marker (``RFB``,
 about 0.1 m distal of the styloids); the marker's radial-ulnar placement is not documented (it
@@ -235,21 +237,27 @@ def calibrate(static: MarkerTrial, markerset: MarkerSet) -> Calibration:
 
 
 def cluster_fits(
-    positions: Array, names: Sequence[str], calibration: Calibration
+    positions: Array,
+    names: Sequence[str],
+    calibration: Calibration,
+    segments: Sequence[str] | None = None,
 ) -> dict[str, RigidFit]:
-    """Rigid fits of every cluster of the calibration's marker set.
+    """Rigid fits of the clusters of the calibration's marker set, to their static shapes.
 
     Args:
         positions: (N, M, 3) marker positions [m] (gaps NaN).
         names: The M marker names of ``positions``.
         calibration: The static calibration.
+        segments: Which clusters (default: every one).
 
     Raises:
         MissingMarkerError: A cluster marker is not among ``names``.
     """
     index = {n: i for i, n in enumerate(names)}
     out = {}
-    for seg, cluster in calibration.markerset.clusters.items():
+    clusters = calibration.markerset.clusters
+    for seg in clusters if segments is None else segments:
+        cluster = clusters[seg]
         missing = [n for n in cluster if n not in index]
         if missing:
             raise MissingMarkerError(
