@@ -65,6 +65,11 @@ class ScheduleError(RhubmError, ValueError):
     """A phase schedule file is malformed."""
 
 
+class PhaseNotPlacedError(ScheduleError):
+    """A phase-segmentation rule cannot place a boundary on a trial (the segmentation then
+    falls back to fractions of the trial, flagged; :mod:`rhubm_qp.phases.segmentation`)."""
+
+
 class AnalysisError(RhubmError, ValueError):
     """An analysis (:mod:`rhubm_qp.analysis`) gets input it cannot use, e.g. curves on which the
     SPM paired t-test cannot run."""

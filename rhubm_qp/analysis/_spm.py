@@ -24,6 +24,7 @@ this adapter does instead:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import spm1d
@@ -61,6 +62,42 @@ class SPMResult:
     df: float
 
 
+def critical_threshold(a: float, df: float, resels: Any, n_nodes: int) -> float:
+    """The RFT critical threshold ``u`` of SPM{t} with ``sf(u) = a`` (Bonferroni-limited, as
+    ``spm1d``'s inference): the root of spm1d's own survival function
+    ``rft1d.t.sf_resels(u, df, resels, withBonf=True, nNodes=n_nodes)``.
+
+    spm1d finds it by Nelder-Mead on the squared difference (``xtol`` 1e-9, about 50 ms per
+    test); Brent's method on the monotone difference finds the same root (to 1e-9) in about a
+    tenth of the time, which matters for thousands of tests (cross-validation folds x phases x
+    pairs). Bracket: the uncorrected 0-D threshold ``t.isf(a)`` below (RFT only raises it) and
+    the Bonferroni threshold ``t.isf(a / n_nodes)`` above (the correction never exceeds it).
+    """
+    from scipy import optimize, stats
+
+    def excess(u: float) -> float:
+        return float(spm1d.rft1d.t.sf_resels(u, df, resels, withBonf=True, nNodes=n_nodes)) - a
+
+    lo = float(stats.t.isf(a, df)) - 1e-6
+    hi = float(stats.t.isf(a / max(n_nodes, 1), df)) + 1e-6
+    if excess(lo) <= 0.0:  # no correction at all (e.g. a field of one resel)
+        return lo + 1e-6
+    if excess(hi) > 0.0:  # cannot happen (Bonferroni bounds it); fall back to spm1d's search
+        return float(spm1d.rft1d.t.isf_resels(a, df, resels, withBonf=True, nNodes=n_nodes))
+    return float(optimize.brentq(excess, lo, hi, xtol=1e-12, rtol=1e-12))
+
+
+def _threshold_of(spm: Any) -> Any:
+    """A replacement for ``spm._isf(a, withBonf)`` of an SPM{t} (:func:`critical_threshold`)."""
+
+    def isf(a: float, with_bonf: bool) -> float:
+        if not with_bonf:  # not what the adapter asks for; keep spm1d's own search
+            return float(spm1d.rft1d.t.isf_resels(a, spm.df[1], spm.resels, nNodes=spm.Q))
+        return critical_threshold(a, float(spm.df[1]), spm.resels, int(spm.Q))
+
+    return isf
+
+
 def paired_ttest(a: Array, b: Array, alpha: float, two_tailed: bool = True) -> SPMResult:
     """``spm1d.stats.ttest_paired(a, b).inference(alpha, two_tailed=two_tailed)`` (module
     docstring: computed as ``ttest(a - b)``, untestable nodes left out).
@@ -87,6 +124,7 @@ def paired_ttest(a: Array, b: Array, alpha: float, two_tailed: bool = True) -> S
         roi = tested
     try:
         spm = spm1d.stats.ttest(diff, roi=roi)
+        spm._isf = _threshold_of(spm)  # the same root as spm1d's, found ~10x faster
         inference = spm.inference(alpha, two_tailed=two_tailed)
     except Exception as exc:  # spm1d raises bare exceptions of its own; keep ours
         raise AnalysisError(f"spm1d paired t-test failed: {str(exc).strip()}") from exc

@@ -40,6 +40,9 @@ class MethodOutcome:
         weights: Per-frame weight components (N, 3, 10) (link, joint limit, gradient) or NaN.
         seconds: Wall time of the tracking [s].
         start_violations: Messages for joints of the start posture outside the limits.
+        schedule: The phase schedule tracked with (its file, or its name; "" for none).
+        segmentation: The trial's phases from its motion when the schedule has a
+            segmentation rule (trial frame numbers), else None.
     """
 
     label: str
@@ -53,6 +56,8 @@ class MethodOutcome:
     weights: Array
     seconds: float
     start_violations: tuple[str, ...] = ()
+    schedule: str = ""
+    segmentation: Any = None
 
 
 @dataclass(frozen=True)

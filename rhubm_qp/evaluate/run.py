@@ -34,6 +34,7 @@ class TrialJob:
     tol_mm: float = 1.0
     tol_deg: float = 1.0
     limits: str = "table"
+    schedules: str | None = None
 
 
 def run_job(job: TrialJob) -> list[TrialOutcome]:
@@ -86,7 +87,12 @@ def _run_one(
             ranges = subject_ranges(trial.model, others, margin)
             model = UpperBodyModel(trial.subject, limits=ranges)
         return evaluate_trial(
-            trial, job.methods, tol_mm=job.tol_mm, tol_deg=job.tol_deg, model=model
+            trial,
+            job.methods,
+            tol_mm=job.tol_mm,
+            tol_deg=job.tol_deg,
+            model=model,
+            schedules=job.schedules,
         )
     except RhubmError as exc:
         return TrialOutcome(key=key, error=f"{type(exc).__name__}: {exc}")
@@ -108,6 +114,7 @@ def evaluate(
     tol_mm: float = 1.0,
     tol_deg: float = 1.0,
     limits: str = "table",
+    schedules: str | Path | None = None,
 ) -> Evaluation:
     """Evaluate methods on every trial of a data set folder.
 
@@ -126,6 +133,9 @@ def evaluate(
             :data:`SUBJECT_LIMIT_MARGIN_DEG` (:func:`subject_ranges`; the data sets hold no
             range-of-motion trials, and leaving the scored trial out keeps its own motion from
             shaping its limits).
+        schedules: A folder of ``<task>.toml`` phase schedules used instead of the shipped
+            ones (e.g. the learned schedules of ``rhubm-qp analyse dominance``); a method's
+            own ``schedules`` option overrides it (:mod:`rhubm_qp.evaluate.schedules`).
     """
     from rhubm_qp.datasets import open_dataset
 
@@ -133,7 +143,7 @@ def evaluate(
         raise RhubmError(f"limits: expected 'table' or 'subject', got {limits!r}")
 
     specs = tuple(parse_methods(methods))
-    _check_run_arguments(specs, jobs, tol_mm, tol_deg)
+    _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
     dataset = open_dataset(folder)
     files = dataset.trial_files(
         participants=None if participants is None else list(participants),
@@ -148,8 +158,10 @@ def evaluate(
     groups: dict[str, list[TrialKey]] = {}
     for key in keys:
         groups.setdefault(key.participant, []).append(key)
+    folder_of_schedules = None if schedules is None else str(schedules)
     job_list = [
-        TrialJob(str(folder), tuple(g), specs, tol_mm, tol_deg, limits) for g in groups.values()
+        TrialJob(str(folder), tuple(g), specs, tol_mm, tol_deg, limits, folder_of_schedules)
+        for g in groups.values()
     ]
     t0 = time.perf_counter()
     outcomes = _run(job_list, len(keys), jobs, scheduler, progress)
@@ -161,12 +173,20 @@ def evaluate(
 
 
 def _check_run_arguments(
-    specs: Sequence[MethodSpec], jobs: int, tol_mm: float, tol_deg: float
+    specs: Sequence[MethodSpec],
+    jobs: int,
+    tol_mm: float,
+    tol_deg: float,
+    schedules: str | Path | None = None,
 ) -> None:
     """Fail once, before any trial, on what would fail every trial."""
     import math
 
+    from rhubm_qp.evaluate.schedules import check_schedules_folder, method_options
     from rhubm_qp.methods import get_method
+
+    if schedules is not None:
+        check_schedules_folder(schedules)
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")
@@ -174,8 +194,14 @@ def _check_run_arguments(
         if not (isinstance(tol, int | float) and math.isfinite(tol) and tol > 0):
             raise RhubmError(f"{name}: expected a positive number, got {tol!r}")
     for spec in specs:
+        options, own = method_options(spec)
+        if own is not None:
+            try:
+                check_schedules_folder(own)
+            except RhubmError as exc:
+                raise RhubmError(f"method {spec.label}: {exc}") from None
         try:
-            get_method(spec.method, **dict(spec.options))
+            get_method(spec.method, **options)
         except RhubmError as exc:
             raise RhubmError(f"method {spec.label}: {exc}") from None
         except TypeError as exc:  # an option the method's constructor does not take
@@ -189,59 +215,6 @@ def _run(
     scheduler: str | Any | None,
     progress: bool | Callable[[int, int, TrialOutcome], None],
 ) -> list[TrialOutcome]:
-    bar = None
-    if progress is True:
-        from tqdm import tqdm
+    from rhubm_qp._parallel import run_in_parallel
 
-        bar = tqdm(total=total, unit="trial", desc="evaluate")
-    done = 0
-
-    def report(outcomes: list[TrialOutcome]) -> None:
-        nonlocal done
-        for outcome in outcomes:
-            done += 1
-            if bar is not None:
-                bar.set_postfix_str(str(outcome.key))
-                bar.update(1)
-            elif callable(progress):
-                progress(done, total, outcome)
-
-    results: list[list[TrialOutcome] | None] = [None] * len(jobs_list)
-    try:
-        if scheduler is not None:
-            from distributed import Client, as_completed
-
-            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
-            try:
-                futures = client.map(run_job, jobs_list, pure=False)
-                index = {f.key: i for i, f in enumerate(futures)}
-                for future in as_completed(futures):
-                    outcomes = future.result()
-                    results[index[future.key]] = outcomes
-                    report(outcomes)
-            finally:
-                if client is not scheduler:
-                    client.close()
-        elif jobs > 1 and len(jobs_list) > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-            from concurrent.futures import as_completed as cf_completed
-
-            # spawn, not fork: MuJoCo and BLAS threads do not survive a fork reliably.
-            ctx = mp.get_context("spawn")
-            workers = min(jobs, len(jobs_list))
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                fut_index = {pool.submit(run_job, job): i for i, job in enumerate(jobs_list)}
-                for fut in cf_completed(fut_index):
-                    outcomes = fut.result()
-                    results[fut_index[fut]] = outcomes
-                    report(outcomes)
-        else:
-            for i, job in enumerate(jobs_list):
-                outcomes = run_job(job)
-                results[i] = outcomes
-                report(outcomes)
-    finally:
-        if bar is not None:
-            bar.close()
-    return [outcome for group in results if group is not None for outcome in group]
+    return run_in_parallel(run_job, jobs_list, total, jobs, scheduler, progress)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,7 @@ from rhubm_qp.evaluate.results import (
     TrialOutcome,
     rms_per_joint,
 )
+from rhubm_qp.evaluate.schedules import method_options, schedule_for, trial_schedule
 from rhubm_qp.evaluate.specs import MethodSpec
 from rhubm_qp.exceptions import RhubmError
 
@@ -31,6 +33,7 @@ def evaluate_trial(
     tol_deg: float = 1.0,
     schedule: Any = "auto",
     model: Any = None,
+    schedules: str | Path | None = None,
 ) -> TrialOutcome:
     """Track one loaded trial with each method and score it against the measured angles.
 
@@ -42,12 +45,18 @@ def evaluate_trial(
         schedule: A phase schedule, None, or ``"auto"`` (the shipped schedule of the trial's
             task when there is one).
         model: The model to track with (default ``trial.model``), e.g. with other limits.
+        schedules: A folder of ``<task>.toml`` schedules that replaces ``schedule`` for the
+            trial's task when it has a file for it; a method's own ``schedules`` option
+            overrides it (:mod:`rhubm_qp.evaluate.schedules`). A schedule with a segmentation
+            rule gets the trial's phases from its motion.
     """
     from rhubm_qp.track import track
 
     key = TrialKey(trial.participant, trial.task, int(trial.number), getattr(trial, "side", "R"))
     if isinstance(schedule, str) and schedule == "auto":
         schedule = _schedule_for(trial.task)
+    from rhubm_qp.phases import load_schedule
+
     q_meas = np.asarray(trial.q, float)
     valid = ~np.asarray(trial.flags, bool)
     if not valid.any():
@@ -58,17 +67,26 @@ def evaluate_trial(
     start = int(np.argmax(valid))
     outcomes = []
     n = q_meas.shape[0]
+    placed: dict[int, tuple[Any, Any]] = {}  # id(schedule) -> (trial schedule, segmentation)
     for spec in methods:
+        options, own = method_options(spec)
+        folder = own if own is not None else schedules
+        chosen = schedule_for(trial.task, folder) if folder is not None else schedule
+        if isinstance(chosen, str | Path):
+            chosen = load_schedule(chosen)
+        if id(chosen) not in placed:
+            placed[id(chosen)] = trial_schedule(chosen, trial.hand[start:], trial.time[start:])
+        tracked, segmentation = placed[id(chosen)]
         t0 = time.perf_counter()
         result = track(
             trial.model if model is None else model,
             trial.hand[start:],
             q_meas[start],
             method=spec.method,
-            schedule=schedule,
+            schedule=tracked,
             tol_mm=tol_mm,
             tol_deg=tol_deg,
-            **dict(spec.options),
+            **options,
         )
         seconds = time.perf_counter() - t0
         q_sim = np.full_like(q_meas, np.nan)
@@ -87,6 +105,8 @@ def evaluate_trial(
                 weights=_pad(result.weights, n, start, np.nan),
                 seconds=seconds,
                 start_violations=tuple(getattr(result, "start_violations", ()) or ()),
+                schedule="" if chosen is None else (chosen.source or chosen.name),
+                segmentation=_shift(segmentation, start),
             )
         )
     fit = trial.fit
@@ -104,6 +124,21 @@ def evaluate_trial(
         measured_flags=~valid,
         fit=fit_summary,
         methods=tuple(outcomes),
+    )
+
+
+def _shift(segmentation: Any, start: int) -> Any:
+    """A segmentation of the tracked frames ``start..`` in the trial's own frame numbers."""
+    if segmentation is None or start == 0:
+        return segmentation
+    from dataclasses import replace
+
+    return replace(
+        segmentation,
+        starts=(0, *(s + start for s in segmentation.starts[1:])),
+        n_frames=segmentation.n_frames + start,
+        onset=segmentation.onset + start,
+        offset=segmentation.offset + start,
     )
 
 

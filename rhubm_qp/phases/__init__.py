@@ -23,12 +23,37 @@ otherwise be ignored).
 The shipped files use equal fractions: the dissertation's phase markers were set per subject
 and are not published, and the UE ADL database has none. :meth:`Schedule.with_frames` puts a
 trial's own phase markers in.
+
+**Phases from the motion.** ``segmentation = "drink"`` (a rule of :data:`RULES`, one per UE ADL
+task) makes a schedule find each trial's phases in the hand's kinematics
+(:mod:`rhubm_qp.phases.rules`, :func:`segment`); its phases must then be the rule's, and its
+fractions are the fallback for a trial the rule cannot read (:func:`schedule_for_trial`). The
+optional ``[analysis]`` table records how a learned schedule was made (``rhubm-qp analyse
+dominance`` writes both); :func:`write_schedule` writes any schedule back to TOML.
 """
 
 from __future__ import annotations
 
 from rhubm_qp.phases.loader import SCHEDULE_DIR as SCHEDULE_DIR  # re-exported: the files' folder
 from rhubm_qp.phases.loader import available_schedules, load_schedule
+from rhubm_qp.phases.rules import RULES, SegmentationRule, schedule_for_trial, segment
 from rhubm_qp.phases.schedule import FramePhases, Phase, Schedule
+from rhubm_qp.phases.segmentation import HandKinematics, Segmentation, hand_kinematics
+from rhubm_qp.phases.writer import schedule_toml, write_schedule
 
-__all__ = ["FramePhases", "Phase", "Schedule", "available_schedules", "load_schedule"]
+__all__ = [
+    "RULES",
+    "FramePhases",
+    "HandKinematics",
+    "Phase",
+    "Schedule",
+    "Segmentation",
+    "SegmentationRule",
+    "available_schedules",
+    "hand_kinematics",
+    "load_schedule",
+    "schedule_for_trial",
+    "schedule_toml",
+    "segment",
+    "write_schedule",
+]

@@ -22,7 +22,16 @@ __all__ = ["SCHEDULE_DIR", "available_schedules", "load_schedule"]
 
 #: The folder of the shipped schedules (package data ``rhubm_qp/phases/*.toml``).
 SCHEDULE_DIR = Path(__file__).resolve().parent
-_TOP_KEYS = {"name", "description", "payload", "source", "notes", "phases"}
+_TOP_KEYS = {
+    "name",
+    "description",
+    "payload",
+    "source",
+    "notes",
+    "phases",
+    "segmentation",
+    "analysis",
+}
 _PHASE_KEYS = {"name", "description", "start", "end", "start_frame", "end_frame", "criterion"}
 _FRACTION_TOL = 1e-9
 
@@ -96,7 +105,37 @@ def _parse(data: dict[str, Any], where: str) -> Schedule:
         _check_frames(phases, fail)
     else:
         raise fail("phases", "give every phase either start/end fractions or start_frame/end_frame")
-    return Schedule(name.strip(), description.strip(), payload, tuple(phases), units, where)
+    segmentation = _segmentation(data.get("segmentation"), names, fail)
+    analysis = data.get("analysis", {})
+    if not isinstance(analysis, dict):
+        raise fail("analysis", f"expected a table ([analysis]), got {analysis!r}")
+    return Schedule(
+        name.strip(),
+        description.strip(),
+        payload,
+        tuple(phases),
+        units,
+        where,
+        segmentation,
+        analysis,
+    )
+
+
+def _segmentation(value: Any, names: list[str], fail: Any) -> str | None:
+    """The segmentation rule's name, checked to exist and to find these phases."""
+    if value is None:
+        return None
+    from rhubm_qp.phases.rules import RULES
+
+    if not isinstance(value, str) or value not in RULES:
+        raise fail("segmentation", f"expected one of {sorted(RULES)}, got {value!r}")
+    found = list(RULES[value].phase_names)
+    if names != found:
+        raise fail(
+            "phases",
+            f"the segmentation rule {value!r} finds the phases {found}; the file names {names}",
+        )
+    return value
 
 
 def _payload(value: Any, fail: Any) -> str | float | None:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -66,6 +67,11 @@ class Schedule:
         phases: The phases in order.
         units: ``"fraction"`` or ``"frame"``.
         source: The file it was read from (empty if built in code).
+        segmentation: The rule (:data:`rhubm_qp.phases.rules.RULES`) that finds the phases
+            of each trial from its motion, or None: the phases are the fractions (or frames)
+            given. With a rule the fractions are the fallback for a trial the rule cannot read.
+        analysis: How the schedule was made (e.g. the chapter-5 settings and the participants
+            of ``rhubm-qp analyse dominance``); metadata, not used to track.
     """
 
     name: str
@@ -74,6 +80,8 @@ class Schedule:
     phases: tuple[Phase, ...]
     units: Literal["fraction", "frame"] = "fraction"
     source: str = ""
+    segmentation: str | None = None
+    analysis: Mapping[str, object] = field(default_factory=dict, compare=False)
 
     @property
     def payload_kg(self) -> float:

@@ -1,0 +1,174 @@
+"""Leave-one-participant-out cross-validation of anything learned from data.
+
+For ``K`` participants there are ``K`` folds; fold ``k`` holds participant ``k`` out and
+trains on the others. A *training callback* gets the :class:`Fold` (its training participants)
+and returns the methods to evaluate on the held-out participant: method names or
+:class:`~rhubm_qp.evaluate.MethodSpec` s whose options carry what was learned (a schedules
+folder, a prior's file, fitted weights). The labels must be the same in every fold (the
+options may differ), so that the held-out results pool into one table per method. Nothing of
+the held-out participant reaches the callback.
+
+The held-out participants' trials then run as one evaluation (in processes or on dask, as
+:func:`~rhubm_qp.evaluate.evaluate`), each with its own fold's methods; every result row gets
+its ``fold``. Training runs in this process, fold after fold, before the tracking starts.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rhubm_qp.evaluate.results import Evaluation, TrialKey
+from rhubm_qp.evaluate.run import TrialJob, _check_run_arguments, _run
+from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
+from rhubm_qp.exceptions import RhubmError
+
+
+@dataclass(frozen=True)
+class Fold:
+    """One fold: its number (1-based), the held-out participant and the training ones."""
+
+    number: int
+    held_out: str
+    training: tuple[str, ...]
+
+
+def lopo_folds(participants: Iterable[str]) -> tuple[Fold, ...]:
+    """One fold per participant, in the given order.
+
+    Raises:
+        RhubmError: Fewer than two participants, or one listed twice.
+    """
+    people = [str(p) for p in participants]
+    if len(set(people)) != len(people):
+        raise RhubmError(f"participants: listed twice in {people}")
+    if len(people) < 2:
+        raise RhubmError(
+            f"leave-one-participant-out needs at least 2 participants, got {len(people)}"
+        )
+    return tuple(Fold(i + 1, p, tuple(q for q in people if q != p)) for i, p in enumerate(people))
+
+
+Train = Callable[[Fold], Sequence[str | MethodSpec] | str]
+
+
+@dataclass(frozen=True)
+class CrossValidation:
+    """The held-out results of every fold.
+
+    Attributes:
+        evaluation: The held-out participants' outcomes, as one evaluation (``methods`` are
+            the first fold's specs; the labels are the same in every fold).
+        folds: The folds.
+        methods: Per fold number, the specs it evaluated with (what it learned).
+        seconds_training: Wall time of the training callbacks [s].
+    """
+
+    evaluation: Evaluation
+    folds: tuple[Fold, ...]
+    methods: dict[int, tuple[MethodSpec, ...]]
+    seconds_training: float = 0.0
+
+    def fold_of(self, participant: str) -> int:
+        for fold in self.folds:
+            if fold.held_out == participant:
+                return fold.number
+        raise KeyError(participant)
+
+    def rms_rows(self) -> list[dict[str, Any]]:
+        """The evaluation's rows (``participant, task, trial, method, joint, rms_deg``) with
+        the ``fold`` of each."""
+        return [
+            {**row, "fold": self.fold_of(row["participant"])} for row in self.evaluation.rms_rows()
+        ]
+
+
+def crossval(
+    folder: str | Path,
+    train: Train,
+    *,
+    participants: Iterable[str] | None = None,
+    tasks: Iterable[str] | None = None,
+    side: str = "R",
+    jobs: int = 1,
+    scheduler: str | Any | None = None,
+    progress: bool | Callable[[int, int, Any], None] = False,
+    tol_mm: float = 1.0,
+    tol_deg: float = 1.0,
+    limits: str = "table",
+    schedules: str | Path | None = None,
+) -> CrossValidation:
+    """Leave-one-participant-out cross-validation (module docstring).
+
+    Args:
+        folder: A data-set folder (as :func:`~rhubm_qp.evaluate.evaluate`).
+        train: The training callback: fold -> methods for its held-out participant.
+        participants: The participants (folds); default all of the data set.
+        tasks, side, jobs, scheduler, progress, tol_mm, tol_deg, limits, schedules: As
+            :func:`~rhubm_qp.evaluate.evaluate`.
+
+    Raises:
+        RhubmError: Fewer than 2 participants, no trial, bad arguments, or a callback whose
+            labels differ between folds.
+    """
+    from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.model import JOINT_NAMES
+
+    if limits not in ("table", "subject"):
+        raise RhubmError(f"limits: expected 'table' or 'subject', got {limits!r}")
+    dataset = open_dataset(folder)
+    people = list(dataset.participants if participants is None else participants)
+    folds = lopo_folds(people)
+    wanted = None if tasks is None else list(tasks)
+    files = dataset.trial_files(people, wanted, side=side)
+    if not files:
+        raise RhubmError(f"no trial in {folder} matches participants={people} tasks={tasks}")
+    t0 = time.perf_counter()
+    methods: dict[int, tuple[MethodSpec, ...]] = {}
+    for fold in folds:
+        specs = tuple(parse_methods(train(fold)))
+        _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
+        labels = [s.label for s in specs]
+        first = [s.label for s in methods.get(1, specs)]
+        if labels != first:
+            raise RhubmError(
+                f"fold {fold.number} ({fold.held_out} held out): the training callback "
+                f"returned methods {labels}, fold 1 returned {first}; the labels must match"
+            )
+        methods[fold.number] = specs
+    trained = time.perf_counter() - t0
+    keys: dict[str, list[TrialKey]] = {}
+    for f in files:
+        keys.setdefault(f.participant, []).append(TrialKey(f.participant, f.task, f.number, f.side))
+    folder_of_schedules = None if schedules is None else str(schedules)
+    job_list = [
+        TrialJob(
+            str(folder),
+            tuple(keys[fold.held_out]),
+            methods[fold.number],
+            tol_mm,
+            tol_deg,
+            limits,
+            folder_of_schedules,
+        )
+        for fold in folds
+        if fold.held_out in keys
+    ]
+    t1 = time.perf_counter()
+    outcomes = _run(job_list, len(files), jobs, scheduler, progress)
+    evaluation = Evaluation(
+        tuple(outcomes),
+        methods[1],
+        JOINT_NAMES,
+        time.perf_counter() - t1,
+        tol_mm,
+        tol_deg,
+        limits,
+    )
+    return CrossValidation(evaluation, folds, methods, trained)
+
+
+__all__ = ["CrossValidation", "Fold", "Train", "crossval", "lopo_folds"]

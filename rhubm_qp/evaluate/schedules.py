@@ -1,0 +1,80 @@
+"""Which phase schedule each method tracks a trial with.
+
+By default the shipped schedule of the trial's task (:mod:`rhubm_qp.phases`). A *schedules
+folder* (``evaluate(..., schedules=DIR)``, ``rhubm-qp evaluate --schedules DIR``) holds
+``<task>.toml`` files, e.g. the learned ones ``rhubm-qp analyse dominance`` writes; a task
+without a file there keeps its shipped schedule. A method can carry its own folder as the
+option ``schedules`` (``wln_cwm:schedules=OUT/schedules``), so that one evaluation compares
+the same method with two schedules; the option is taken off before the method is built.
+
+A schedule with a ``segmentation`` rule finds each trial's phases in its motion (the frames
+the method tracks), :func:`rhubm_qp.phases.schedule_for_trial`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from rhubm_qp.evaluate.specs import MethodSpec
+from rhubm_qp.exceptions import RhubmError, ScheduleError
+from rhubm_qp.phases import Schedule, Segmentation, schedule_for_trial
+
+#: The method option naming a schedules folder.
+SCHEDULES_OPTION = "schedules"
+
+
+def method_options(spec: MethodSpec) -> tuple[dict[str, Any], str | None]:
+    """The method's constructor options and its own schedules folder (or None)."""
+    options = dict(spec.options)
+    folder = options.pop(SCHEDULES_OPTION, None)
+    return options, None if folder is None else str(folder)
+
+
+def check_schedules_folder(folder: str | Path) -> None:
+    """Fail up front on a folder that is not one, or a ``.toml`` in it that does not load.
+
+    Raises:
+        RhubmError: Not a folder, or a schedule file with an error (the message names it).
+    """
+    from rhubm_qp.phases import load_schedule
+
+    path = Path(folder)
+    if not path.is_dir():
+        raise RhubmError(f"schedules {path}: not a folder of <task>.toml schedule files")
+    for file in sorted(path.glob("*.toml")):
+        try:
+            load_schedule(file)
+        except ScheduleError as exc:
+            raise RhubmError(f"schedules {path}: {exc}") from None
+
+
+def schedule_for(task: str, folder: str | Path | None) -> Schedule | None:
+    """The schedule of ``task``: ``folder/<task>.toml`` if there is one, else the shipped one
+    (None if the task has none)."""
+    from rhubm_qp.phases import available_schedules, load_schedule
+
+    if folder is not None:
+        path = Path(folder) / f"{task}.toml"
+        if path.is_file():
+            return load_schedule(path)
+    return load_schedule(task) if task in available_schedules() else None
+
+
+def trial_schedule(
+    schedule: Schedule | None, hand: Any, time: Any
+) -> tuple[Schedule | None, Segmentation | None]:
+    """``schedule`` on the frames a method tracks (its phases from the motion if it has a
+    segmentation rule), and that segmentation."""
+    if schedule is None:
+        return None, None
+    return schedule_for_trial(schedule, hand, time)
+
+
+__all__ = [
+    "SCHEDULES_OPTION",
+    "check_schedules_folder",
+    "method_options",
+    "schedule_for",
+    "trial_schedule",
+]
