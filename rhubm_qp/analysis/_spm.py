@@ -15,7 +15,9 @@ this adapter does instead:
   ``spm1d.stats.ttest_paired`` with an error, and would break its smoothness estimate. They
   carry no test: they are left out through spm1d's region of interest (``roi``), their
   differences filled in by linear interpolation from the tested nodes (so the smoothness
-  estimate sees a continuous field), and they are reported as untested (``t`` = NaN there).
+  estimate sees a continuous field; where that fill has no variance either, e.g. between
+  differences of opposite sign, by the nearest tested node's), and they are reported as
+  untested (``t`` = NaN there).
   Such nodes also end a cluster.
 * If no node can be tested (e.g. two identical criteria), no test is run: no cluster, ``t`` all
   NaN, threshold NaN.
@@ -120,8 +122,15 @@ def paired_ttest(a: Array, b: Array, alpha: float, two_tailed: bool = True) -> S
     roi = None
     if not np.all(tested):
         nodes = np.arange(n_nodes)
-        diff = np.array([np.interp(nodes, nodes[tested], row[tested]) for row in diff])
-        roi = tested
+        filled = np.array([np.interp(nodes, nodes[tested], row[tested]) for row in diff])
+        # A linear fill can itself have no variance (neighbours of opposite differences, e.g.
+        # a criterion and its mirror image): spm1d refuses any such node, so those copy
+        # their nearest tested node instead.
+        flat = ~tested & ~(filled.std(axis=0) > ZERO_STD_RTOL * scale)
+        known = nodes[tested]
+        for j in nodes[flat]:
+            filled[:, j] = diff[:, known[np.argmin(np.abs(known - j))]]
+        diff, roi = filled, tested
     try:
         spm = spm1d.stats.ttest(diff, roi=roi)
         spm._isf = _threshold_of(spm)  # the same root as spm1d's, found ~10x faster
