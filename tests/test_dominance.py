@@ -137,9 +137,15 @@ def _phase_trial(participant: str, number: int, rng: np.random.Generator) -> Pha
 def test_learned_schedule_round_trips_through_toml(tmp_path):
     rng = np.random.default_rng(3)
     trials = [_phase_trial(f"P{p}", k, rng) for p in range(6) for k in (1, 2)]
-    fallen = PhaseTrial("P9", "drink", 1, segmentation=Segmentation(
-        "drink", RULES["drink"].phase_names, (0, 48, 96, 144, 192), 240, 0, 239, True, "test"
-    ), criteria=trials[0].criteria)
+    fallen = PhaseTrial(
+        "P9",
+        "drink",
+        1,
+        segmentation=Segmentation(
+            "drink", RULES["drink"].phase_names, (0, 48, 96, 144, 192), 240, 0, 239, True, "test"
+        ),
+        criteria=trials[0].criteria,
+    )
     settings = DominanceSettings(rule="mean_pairwise", criteria=("LM", "AVR", "GL"))
     result = task_dominance([*trials, fallen], "drink", settings=settings)
     assert result.participants == tuple(f"P{p}" for p in range(6))
@@ -150,7 +156,8 @@ def test_learned_schedule_round_trips_through_toml(tmp_path):
     schedule = learned_schedule(result)
     assert schedule.segmentation == "drink" and schedule.payload == "cup"
     assert schedule.phases[0].start == 0.0 and schedule.phases[-1].end == 1.0
-    np.testing.assert_allclose([p.start for p in schedule.phases], np.array((0, 50, 100, 140, 190)) / 240, atol=1e-6)
+    starts = [p.start for p in schedule.phases]
+    np.testing.assert_allclose(starts, np.array((0, 50, 100, 140, 190)) / 240, atol=1e-6)
     assert schedule.analysis["participants"] == list(result.participants)
     path = write_schedule(schedule, tmp_path / "drink.toml", comments=["a comment"])
     again = load_schedule(path)
@@ -172,7 +179,7 @@ def test_every_shipped_schedule_round_trips(name, tmp_path):
 
 def test_frame_schedules_and_odd_strings_round_trip(tmp_path):
     schedule = Schedule(
-        "odd \"name\" \\ ünïcode",
+        'odd "name" \\ ünïcode',
         "line one\nline two",
         1.25,
         (Phase("a", "GL", start_frame=0, end_frame=30), Phase("b", None, start_frame=30)),

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rhubm_testing import require_data
 
 from rhubm_qp.exceptions import ScheduleError
 from rhubm_qp.phases import (
@@ -19,7 +20,6 @@ from rhubm_qp.phases import (
     segment,
 )
 from rhubm_qp.phases.segmentation import fallback_segmentation
-from rhubm_testing import require_data
 
 RATE = 100.0
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "ue_adl"
@@ -37,7 +37,7 @@ def _path(start, legs):
     here = np.asarray(start, float)
     chunks, starts, frame = [], [], 0
     for target, seconds in legs:
-        n = int(round(seconds * RATE))
+        n = round(seconds * RATE)
         starts.append(frame)
         if target is None:
             chunks.append(np.repeat(here[None], n, axis=0))
