@@ -96,7 +96,7 @@ def _rules(text: str) -> list[str]:
     return rules
 
 
-def _phase_trials(args: argparse.Namespace) -> list[PhaseTrial]:
+def _phase_trials(args: argparse.Namespace, cache: str | None = None) -> list[PhaseTrial]:
     from rhubm_qp.analysis.trial_phases import collect_phase_trials
 
     folder = Path(args.data_dir)
@@ -108,6 +108,7 @@ def _phase_trials(args: argparse.Namespace) -> list[PhaseTrial]:
         tasks=_csv_list(args.tasks),
         jobs=args.jobs,
         progress=not args.quiet,
+        cache=cache,
     )
 
 
@@ -240,6 +241,13 @@ def _cmd_analyse_extrema(args: argparse.Namespace) -> int:
 
 
 def _cmd_crossval(args: argparse.Namespace) -> int:
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="rhubm-trials-") as cache:
+        return _crossval(args, cache)
+
+
+def _crossval(args: argparse.Namespace, cache: str) -> int:
     from rhubm_qp.evaluate.crossval import crossval
     from rhubm_qp.report.crossval_report import write_crossval_report
 
@@ -258,7 +266,7 @@ def _cmd_crossval(args: argparse.Namespace) -> int:
     if args.learn == "schedules":
         rules = _rules(args.rule)
         learner = ScheduleLearner(
-            _phase_trials(args),
+            _phase_trials(args, cache),
             out / "folds",
             args.methods,
             {rule: _settings(args, rule) for rule in rules},
@@ -281,6 +289,7 @@ def _cmd_crossval(args: argparse.Namespace) -> int:
         tol_deg=args.tol_deg,
         limits=args.limits,
         schedules=args.schedules,
+        cache=cache,
     )
     notes = [n for fold in (learner.notes.values() if learner else []) for n in fold]
     path = write_crossval_report(

@@ -89,6 +89,8 @@ def test_evaluate_cli_takes_a_schedules_folder(dominance_out, tmp_path):
     args += ["--participants", "ADL004", "--tasks", "drink", "--no-figures", "--quiet"]
     assert main([*args, "--schedules", str(dominance_out / "schedules")]) == 0
     assert len(_rows(out / "rms.csv")) == 2 * 10
+    summary = (out / "summary.md").read_text()
+    assert "schedules/drink.toml (phases from the motion on 2 trials, 0 fell back)" in summary
 
 
 def test_lopo_folds_and_a_training_callback():
@@ -187,3 +189,26 @@ def test_extrema_survey_on_a_few_frames(tmp_path):
         assert not (r["local_max"] == "true" and r["local_min"] == "true")
         assert 0.0 <= float(r["percentile"]) <= 1.0 and r["configurations"] == "7"
     assert "N local max" in (out / "extrema.md").read_text()
+
+
+def test_trials_kept_from_the_learning_pass_give_the_same_results(tmp_path, monkeypatch):
+    from rhubm_qp.analysis.trial_phases import collect_phase_trials
+    from rhubm_qp.datasets import UEADL
+
+    data = require_data(DATA)
+    people = dict(participants=["ADL003", "ADL004"], tasks=["reach_across"])
+    collect_phase_trials(data, **people, cache=tmp_path)
+    assert len(list(tmp_path.glob("*.pkl"))) == 4
+
+    def train(fold):
+        return "wln_cwm"
+
+    read = crossval(data, train, **people).rms_rows()
+
+    def no_reading(*args, **kwargs):
+        raise AssertionError("the markers were read again")
+
+    monkeypatch.setattr(UEADL, "load", no_reading)
+    kept = crossval(data, train, **people, cache=tmp_path)
+    assert not kept.evaluation.failed
+    assert kept.rms_rows() == read  # bit for bit

@@ -119,6 +119,7 @@ class PhaseJob:
     participant: str
     tasks: tuple[str, ...] | None
     side: str = "R"
+    cache: str | None = None  # keep each loaded trial there (rhubm_qp._trial_cache)
 
 
 def run_phase_job(job: PhaseJob) -> list[PhaseTrial]:
@@ -130,6 +131,10 @@ def run_phase_job(job: PhaseJob) -> list[PhaseTrial]:
     for f in dataset.trial_files([job.participant], job.tasks, side=job.side):
         try:
             trial = dataset.load(f.participant, f.task, f.number, side=job.side)
+            if job.cache is not None:
+                from rhubm_qp._trial_cache import TrialCache
+
+                TrialCache(job.cache).put(trial)
             out.append(phase_trial(trial))
         except RhubmError as exc:
             out.append(_failed(f, job.side, f"{type(exc).__name__}: {exc}"))
@@ -151,8 +156,12 @@ def collect_phase_trials(
     side: str = "R",
     jobs: int = 1,
     progress: bool | Callable[[int, int, Any], None] = False,
+    cache: str | Path | None = None,
 ) -> list[PhaseTrial]:
     """:func:`phase_trial` of every trial of a data-set folder, in the data set's trial order.
+
+    ``cache``: a folder where each loaded trial is also kept (:mod:`rhubm_qp._trial_cache`), so
+    that a later pass (cross-validation's tracking) need not read the markers again.
 
     Raises:
         DatasetError: Unknown participants or tasks, or no trial matches.
@@ -171,7 +180,8 @@ def collect_phase_trials(
     if not files:
         raise RhubmError(f"no trial in {folder} matches participants={participants} tasks={tasks}")
     order = list(dict.fromkeys(f.participant for f in files))
-    job_list = [PhaseJob(str(folder), p, wanted, side) for p in order]
+    keep = None if cache is None else str(cache)
+    job_list = [PhaseJob(str(folder), p, wanted, side, keep) for p in order]
     return run_in_parallel(run_phase_job, job_list, len(files), jobs, None, progress, "phases")
 
 

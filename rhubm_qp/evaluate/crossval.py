@@ -100,6 +100,7 @@ def crossval(
     tol_deg: float = 1.0,
     limits: str = "table",
     schedules: str | Path | None = None,
+    cache: str | Path | None = None,
 ) -> CrossValidation:
     """Leave-one-participant-out cross-validation (module docstring).
 
@@ -109,6 +110,9 @@ def crossval(
         participants: The participants (folds); default all of the data set.
         tasks, side, jobs, scheduler, progress, tol_mm, tol_deg, limits, schedules: As
             :func:`~rhubm_qp.evaluate.evaluate`.
+        cache: A folder of trials already read (:mod:`rhubm_qp._trial_cache`, e.g. filled
+            while collecting what the callback learns from); trials found there are not read
+            again.
 
     Raises:
         RhubmError: Fewer than 2 participants, no trial, bad arguments, or a callback whose
@@ -153,6 +157,7 @@ def crossval(
             tol_deg,
             limits,
             folder_of_schedules,
+            None if cache is None else str(cache),
         )
         for fold in folds
         if fold.held_out in keys

@@ -35,6 +35,7 @@ class TrialJob:
     tol_deg: float = 1.0
     limits: str = "table"
     schedules: str | None = None
+    cache: str | None = None  # a rhubm_qp._trial_cache folder to read trials from first
 
 
 def run_job(job: TrialJob) -> list[TrialOutcome]:
@@ -58,12 +59,23 @@ def _observed_ranges(job: TrialJob, loaded: dict[tuple[str, int], Any]) -> dict[
         return out  # the trials themselves will report the problem
     for f in files:
         try:
-            trial = dataset.load(f.participant, f.task, f.number, side=side)
+            trial = _load(job, dataset, f.participant, f.task, f.number, side)
         except RhubmError:
             continue
         loaded[(f.task, f.number)] = trial
         out[(f.task, f.number)] = np.asarray(trial.q)[~np.asarray(trial.flags, bool)]
     return out
+
+
+def _load(job: TrialJob, dataset: Any, participant: str, task: str, number: int, side: str) -> Any:
+    """The trial from the job's cache folder if it is there, else from the data set."""
+    if job.cache is not None:
+        from rhubm_qp._trial_cache import TrialCache
+
+        cached = TrialCache(job.cache).get(participant, task, number, side)
+        if cached is not None:
+            return cached
+    return dataset.load(participant, task, number, side=side)
 
 
 def _run_one(
@@ -79,7 +91,7 @@ def _run_one(
         trial = loaded.pop((key.task, key.number), None)
         if trial is None:
             dataset = open_dataset(job.folder)
-            trial = dataset.load(key.participant, key.task, key.number, side=key.side)
+            trial = _load(job, dataset, key.participant, key.task, key.number, key.side)
         model = None
         if job.limits == "subject":
             others = [q for k, q in observed.items() if k != (key.task, key.number)]

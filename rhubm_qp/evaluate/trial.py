@@ -67,16 +67,20 @@ def evaluate_trial(
     start = int(np.argmax(valid))
     outcomes = []
     n = q_meas.shape[0]
-    placed: dict[int, tuple[Any, Any]] = {}  # id(schedule) -> (trial schedule, segmentation)
+    # per schedules folder (None: the ``schedule`` argument): the schedule, and it on this trial
+    placed: dict[str | None, tuple[Any, Any, Any]] = {}
     for spec in methods:
         options, own = method_options(spec)
-        folder = own if own is not None else schedules
-        chosen = schedule_for(trial.task, folder) if folder is not None else schedule
-        if isinstance(chosen, str | Path):
-            chosen = load_schedule(chosen)
-        if id(chosen) not in placed:
-            placed[id(chosen)] = trial_schedule(chosen, trial.hand[start:], trial.time[start:])
-        tracked, segmentation = placed[id(chosen)]
+        folder = own if own is not None else None if schedules is None else str(schedules)
+        if folder not in placed:
+            chosen = schedule_for(trial.task, folder) if folder is not None else schedule
+            if isinstance(chosen, str | Path):
+                chosen = load_schedule(chosen)
+            placed[folder] = (
+                chosen,
+                *trial_schedule(chosen, trial.hand[start:], trial.time[start:]),
+            )
+        chosen, tracked, segmentation = placed[folder]
         t0 = time.perf_counter()
         result = track(
             trial.model if model is None else model,

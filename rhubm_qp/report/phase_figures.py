@@ -36,13 +36,15 @@ CRITERION_COLORS = {
 
 
 def _draw_phases(ax: Any, trial: PhaseTrial, legend: bool) -> None:
+    """One trial; phase names and the legend only on a single (large) figure."""
     seg = trial.segmentation
     t = trial.time - trial.time[0]
     ax.plot(t, trial.speed, color="black", lw=1.2, label="palm speed")
-    ax.set_ylabel("speed [m/s]")
     twin = ax.twinx()
     twin.plot(t, trial.height, color="tab:blue", lw=0.9, alpha=0.8, label="height")
-    twin.set_ylabel("height above start [m]", color="tab:blue")
+    if legend:  # the grid says it once, in its title
+        ax.set_ylabel("speed [m/s]")
+        twin.set_ylabel("height above start [m]", color="tab:blue")
     if seg is None:
         return
     color = "tab:orange" if seg.fallback else "tab:red"
@@ -52,8 +54,9 @@ def _draw_phases(ax: Any, trial: PhaseTrial, legend: bool) -> None:
         ax.axvline(t[b], color=color, lw=1.0, ls=":")
     edges = [seg.onset, *seg.boundaries, seg.offset]
     top = float(np.max(trial.speed)) if trial.speed.size else 1.0
-    for name, a, b in zip(seg.phases, edges[:-1], edges[1:], strict=True):
-        ax.text(0.5 * (t[a] + t[b]), 1.02 * top, name, ha="center", va="bottom", fontsize=7)
+    if legend:
+        for name, a, b in zip(seg.phases, edges[:-1], edges[1:], strict=True):
+            ax.text(0.5 * (t[a] + t[b]), 1.02 * top, name, ha="center", va="bottom", fontsize=7)
     ax.set_ylim(0.0, 1.15 * top)
     note = f" FALLBACK: {seg.reason}" if seg.fallback else ""
     ax.set_title(f"{trial.participant} {trial.task} #{trial.number}{note}", fontsize=8)
@@ -72,14 +75,20 @@ def phase_figure(trials: Sequence[PhaseTrial], path: Path, columns: int = 4) -> 
         ax.set_xlabel("time [s]")
     else:
         rows = -(-n // columns)
-        fig, axes = plt.subplots(
-            rows, columns, figsize=(4.2 * columns, 2.6 * rows), constrained_layout=True
-        )
+        fig, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 2.6 * rows))
+        fig.subplots_adjust(left=0.04, right=0.95, bottom=0.04, top=0.93, wspace=0.4, hspace=0.45)
         for ax, trial in zip(np.ravel(axes), trials, strict=False):
             _draw_phases(ax, trial, legend=False)
+        names = ", ".join(trials[0].segmentation.phases) if trials[0].segmentation else ""
+        fig.suptitle(
+            f"{trials[0].task}: palm speed [m/s] (black, left), height above the start [m] "
+            f"(blue, right), phase boundaries (red; orange: fallback), movement onset and "
+            f"offset (dotted); phases: {names}",
+            fontsize=10,
+        )
         for ax in np.ravel(axes)[n:]:
             ax.set_visible(False)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=90 if n == 1 else 70)
     plt.close(fig)
     return path
 

@@ -80,6 +80,24 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
     return lines
 
 
+def schedules_used(evaluation: Evaluation, task: str) -> str:
+    """ "Schedules: ..." per method: the file, and on how many trials the phases came from the
+    motion (and fell back); "" when no method used a schedule."""
+    parts = []
+    for spec in evaluation.methods:
+        used = [o.method(spec.label) for o in evaluation.outcomes if o.ok and o.key.task == task]
+        files = sorted({m.schedule for m in used if m.schedule})
+        if not files:
+            continue
+        found = [m.segmentation for m in used if m.segmentation is not None]
+        note = ""
+        if found:
+            fell = sum(1 for s in found if s.fallback)
+            note = f" (phases from the motion on {len(found)} trials, {fell} fell back)"
+        parts.append(f"{spec.label}: {', '.join(files)}{note}")
+    return "Schedules: " + "; ".join(parts) + "." if parts else ""
+
+
 def _cell(mean: float, std: float, n: int) -> str:
     if not np.isfinite(mean):
         return "n/a"
@@ -175,6 +193,9 @@ def write_summary(
                     )
         if tracking:
             lines += ["Tracking: " + "; ".join(tracking) + ".", ""]
+        used = schedules_used(evaluation, task)
+        if used:
+            lines += [used, ""]
         if warnings:
             lines += [*warnings, ""]
     lines += ["## Marker fit of the measured angles", ""]
