@@ -212,3 +212,32 @@ def test_trials_kept_from_the_learning_pass_give_the_same_results(tmp_path, monk
     kept = crossval(data, train, **people, cache=tmp_path)
     assert not kept.evaluation.failed
     assert kept.rms_rows() == read  # bit for bit
+
+
+@pytest.mark.parametrize(
+    "command",
+    [["crossval"], ["analyse"], ["analyse", "dominance"], ["analyse", "nullspace"],
+     ["analyse", "extrema"]],
+)  # fmt: skip
+def test_analysis_commands_have_help(command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([*command, "--help"])
+    assert info.value.code == 0 and "usage: rhubm-qp" in capsys.readouterr().out
+
+
+def test_analysis_commands_refuse_bad_input_clearly(tmp_path, capsys):
+    data = str(sample_folder())
+    out = str(tmp_path / "o")
+    assert main(["analyse", "dominance", data, "--out", out, "--rule", "majority"]) == 2
+    assert "--rule" in capsys.readouterr().err
+    assert main(["analyse", "dominance", data, "--out", out, "--alpha", "2"]) == 2
+    assert "alpha" in capsys.readouterr().err
+    assert main(["analyse", "dominance", data, "--out", out, "--tasks", "juggling"]) == 2
+    assert "unknown task" in capsys.readouterr().err
+    assert main(["crossval", data, "--out", out, "--methods", "foo"]) == 2
+    assert "unknown method" in capsys.readouterr().err
+    assert main(["crossval", data, "--out", out, "--learn", "none", "--methods", "ln"]) == 2
+    assert "at least 2 participants" in capsys.readouterr().err
+    args = ["evaluate", data, "--out", out, "--schedules", str(tmp_path / "missing")]
+    assert main(args) == 2
+    assert "not a folder" in capsys.readouterr().err

@@ -37,7 +37,12 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class DominanceSettings:
-    """The chapter-5 settings (:func:`~rhubm_qp.analysis.phase_dominance`'s arguments)."""
+    """The chapter-5 settings (:func:`~rhubm_qp.analysis.phase_dominance`'s arguments).
+
+    Raises:
+        CriterionError: An alpha outside (0, 1), an unknown rule, normalisation or orientation.
+        ScheduleError: ``n_points`` < 2.
+    """
 
     alpha: float = 0.05
     rule: Rule = "all_others"
@@ -45,6 +50,11 @@ class DominanceSettings:
     normalisation: Normalisation = "trial"
     orientation: Orientation = "value"
     criteria: tuple[str, ...] = tuple(CRITERIA)
+
+    def __post_init__(self) -> None:
+        from rhubm_qp.analysis.phase_dominance import _check_options
+
+        _check_options(self.alpha, self.n_points, self.normalisation, self.orientation, self.rule)
 
     def as_table(self) -> dict[str, Any]:
         return {
