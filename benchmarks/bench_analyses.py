@@ -7,7 +7,9 @@ on the 2-core machine. Every command runs as its own process (imports included, 
 runs it). The baseline, run in the same session, is ``rhubm-qp evaluate DATA --methods ln
 --no-figures --jobs 2``: it loads every trial through the marker pipeline as the analyses do,
 so each ratio says how much the analysis adds to reading the data. The machine is shared:
-compare the ratios, and repeat (``--repeat``) to see the spread.
+compare the ratios, repeat (``--repeat``) to see the spread, and read the CPU time (of the
+command and its worker processes): on an idle 2-core machine the wall time of a ``--jobs 2``
+run is about half of it.
 
 Run: python benchmarks/bench_analyses.py [DATA_DIR] [--repeat N] [--only NAME[,NAME]]
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -48,9 +51,17 @@ def commands(data: str, out: Path) -> dict[str, list[str]]:
     }  # fmt: skip
 
 
-def run(args: list[str]) -> float:
+def cpu_of_children() -> float:
+    """User + system CPU time [s] of the finished child processes (and theirs)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run(args: list[str]) -> tuple[float, float]:
+    """Wall time and CPU time [s] of one command (its worker processes included)."""
     parallel = [] if args[0] == "analyse" and args[1] == "nullspace" else ["--jobs", "2"]
     quiet = [] if args[0] == "analyse" and args[1] == "nullspace" else ["--quiet"]
+    cpu = cpu_of_children()
     start = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-m", "rhubm_qp.cli", *args, *parallel, *quiet],
@@ -61,7 +72,7 @@ def run(args: list[str]) -> float:
     wall = time.perf_counter() - start
     if done.returncode not in (0, 1):
         sys.exit(f"{' '.join(args)} failed:\n{done.stderr}")
-    return wall
+    return wall, cpu_of_children() - cpu
 
 
 def main() -> None:
@@ -84,10 +95,13 @@ def main() -> None:
         for _ in range(args.repeat):
             base = None
             for name in wanted:
-                wall = run(table[name])
+                wall, cpu = run(table[name])
                 base = base or wall
                 verdict = "ok" if wall <= GOAL_S else "OVER 60 s"
-                print(f"{name:34s} {wall:6.1f} s  {wall / base:5.2f}x baseline  {verdict}")
+                print(
+                    f"{name:34s} {wall:6.1f} s wall ({wall / base:4.2f}x baseline), "
+                    f"{cpu:6.1f} s CPU  {verdict}"
+                )
         print(f"load average at end: {os.getloadavg()[0]:.1f}")
 
 

@@ -39,13 +39,20 @@ Array = NDArray[np.float64]
 class DominanceSettings:
     """The chapter-5 settings (:func:`~rhubm_qp.analysis.phase_dominance`'s arguments).
 
+    The rule defaults to ``"mean_pairwise"`` (``phase_dominance``'s own default is
+    ``"all_others"``): with seven criteria and eight participants, being significantly above
+    all six others at the same time is rare, and on the 64 shipped UE ADL trials
+    ``"all_others"`` leaves 5 of the 12 task phases without a dominant criterion (so without
+    gradient weights), ``"mean_pairwise"`` none. ``rhubm-qp crossval --rule
+    mean_pairwise,all_others`` compares the two on held-out participants.
+
     Raises:
         CriterionError: An alpha outside (0, 1), an unknown rule, normalisation or orientation.
         ScheduleError: ``n_points`` < 2.
     """
 
     alpha: float = 0.05
-    rule: Rule = "all_others"
+    rule: Rule = "mean_pairwise"
     n_points: int = N_POINTS
     normalisation: Normalisation = "trial"
     orientation: Orientation = "value"
