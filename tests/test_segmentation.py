@@ -175,6 +175,7 @@ def test_a_schedule_with_a_rule_carries_each_trials_phases(tmp_path):
     assert isinstance(schedule, Schedule) and schedule.segmentation == "drink"
     tracked, seg = schedule_for_trial(schedule, pos, _time(len(pos)))
     assert seg is not None and not seg.fallback
+    assert tracked.units == "frame" and tracked.segmentation is None  # nothing left to find
     table = tracked.phase_at(len(pos))
     assert [b[0] for b in table.bounds] == list(seg.starts)
     assert table.criteria[seg.boundaries[0]] == "LM"  # forward transport

@@ -21,6 +21,7 @@ from rhubm_qp.evaluate.results import (
 from rhubm_qp.evaluate.schedules import method_options, schedule_for, trial_schedule
 from rhubm_qp.evaluate.specs import MethodSpec
 from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.phases import load_schedule
 
 Array = NDArray[np.float64]
 
@@ -55,8 +56,6 @@ def evaluate_trial(
     key = TrialKey(trial.participant, trial.task, int(trial.number), getattr(trial, "side", "R"))
     if isinstance(schedule, str) and schedule == "auto":
         schedule = _schedule_for(trial.task)
-    from rhubm_qp.phases import load_schedule
-
     q_meas = np.asarray(trial.q, float)
     valid = ~np.asarray(trial.flags, bool)
     if not valid.any():

@@ -34,7 +34,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -187,15 +187,15 @@ class Segmentation:
         return (0, *(b - self.onset for b in self.boundaries), self.offset - self.onset)
 
     def apply(self, schedule: Schedule) -> Schedule:
-        """``schedule`` with these phase starts (:meth:`Schedule.with_frames`), its phase
-        names checked against the rule's."""
+        """``schedule`` with these phase starts (:meth:`Schedule.with_frames`; a frame schedule
+        with no rule left to apply), its phase names checked against the rule's."""
         names = tuple(p.name for p in schedule.phases)
         if names != self.phases:
             raise ScheduleError(
                 f"schedule {schedule.name!r} ({schedule.source or 'in code'}) has phases "
                 f"{list(names)}, the segmentation rule {self.rule!r} finds {list(self.phases)}"
             )
-        return schedule.with_frames(self.starts)
+        return replace(schedule.with_frames(self.starts), segmentation=None)
 
 
 def fallback_segmentation(
