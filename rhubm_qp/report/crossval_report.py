@@ -4,7 +4,8 @@ Files: ``rms.csv`` (the evaluation's columns ``participant,task,trial,method,joi
 plus ``fold``) and ``crossval.md``: per task and method the mean RMS over the 7 arm joints
 (joints 4-10; the torso is not measured in the UE ADL data, only fitted with a prior), mean
 and st.d. over the held-out participants (each participant's trials averaged first), the
-paired difference to the first method, on how many participants it is lower, the Wilcoxon
+paired difference to the first method (mean and median over participants: one participant's
+tracking failure can move the mean alone), on how many participants it is lower, the Wilcoxon
 signed-rank p over participants, and the RMS per joint; then which method wins per task.
 """
 
@@ -73,7 +74,7 @@ def task_comparison(result: CrossValidation, task: str) -> list[str]:
         f"{len(people)} held-out participants. Mean RMS over the 7 arm joints [deg], per "
         f"participant averaged over their trials; differences paired against `{base}`.",
         "",
-        "| method | 7-arm-joint mean RMS | difference | lower on | Wilcoxon p |",
+        "| method | 7-arm-joint mean RMS | difference: mean (median) | lower on | Wilcoxon p |",
         "|---|---|---|---|---|",
     ]
     for lab in labels:
@@ -82,7 +83,7 @@ def task_comparison(result: CrossValidation, task: str) -> list[str]:
         cells = [
             f"`{lab}`",
             f"{np.mean(arm[lab]):.2f} ± {np.std(arm[lab], ddof=1) if len(people) > 1 else 0:.2f}",
-            "-" if lab == base else f"{np.mean(diff):+.2f}",
+            "-" if lab == base else f"{np.mean(diff):+.2f} ({np.median(diff):+.2f})",
             "-" if lab == base else f"{better}/{len(people)}",
             "-" if lab == base else f"{_wilcoxon(diff):.3f}",
         ]
