@@ -1,4 +1,5 @@
-"""The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``.
+"""The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``, ``crossval``,
+``analyse``.
 
 Exit status: 0 on success, 2 on bad input (a clear message on stderr), 1 when some trials of
 an evaluation failed (they are listed in the summary; the others still ran).
@@ -58,6 +59,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         tol_deg=args.tol_deg,
         limits=args.limits,
         min_reliable=args.min_reliable,
+        schedules=args.schedules,
     )
     summary = write_report(
         evaluation,
@@ -193,6 +195,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="joint limits: the dissertation's Table 3.8 (default), or those widened to each "
         "person's extremes in their other trials (+5 deg)",
     )
+    ev.add_argument(
+        "--schedules",
+        metavar="DIR",
+        help="folder of <task>.toml phase schedules to use instead of the shipped ones, e.g. "
+        "the learned OUT/schedules of 'analyse dominance' (a method's own schedules=DIR "
+        "option overrides it)",
+    )
     ev.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ev.add_argument(
         "--trajectory-figures",
@@ -242,6 +251,10 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--tol-mm", type=float, default=1.0)
     an.add_argument("--tol-deg", type=float, default=1.0)
     an.set_defaults(func=_cmd_animate)
+
+    from rhubm_qp.cli_analyses import add_analysis_commands
+
+    add_analysis_commands(sub)
     return parser
 
 

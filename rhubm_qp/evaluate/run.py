@@ -34,6 +34,8 @@ class TrialJob:
     tol_mm: float = 1.0
     tol_deg: float = 1.0
     limits: str = "table"
+    schedules: str | None = None
+    cache: str | None = None  # a rhubm_qp._trial_cache folder to read trials from first
 
 
 def run_job(job: TrialJob) -> list[TrialOutcome]:
@@ -57,12 +59,23 @@ def _observed_ranges(job: TrialJob, loaded: dict[tuple[str, int], Any]) -> dict[
         return out  # the trials themselves will report the problem
     for f in files:
         try:
-            trial = dataset.load(f.participant, f.task, f.number, side=side)
+            trial = _load(job, dataset, f.participant, f.task, f.number, side)
         except RhubmError:
             continue
         loaded[(f.task, f.number)] = trial
         out[(f.task, f.number)] = np.asarray(trial.q)[~np.asarray(trial.flags, bool)]
     return out
+
+
+def _load(job: TrialJob, dataset: Any, participant: str, task: str, number: int, side: str) -> Any:
+    """The trial from the job's cache folder if it is there, else from the data set."""
+    if job.cache is not None:
+        from rhubm_qp._trial_cache import TrialCache
+
+        cached = TrialCache(job.cache).get(participant, task, number, side)
+        if cached is not None:
+            return cached
+    return dataset.load(participant, task, number, side=side)
 
 
 def _run_one(
@@ -78,7 +91,7 @@ def _run_one(
         trial = loaded.pop((key.task, key.number), None)
         if trial is None:
             dataset = open_dataset(job.folder)
-            trial = dataset.load(key.participant, key.task, key.number, side=key.side)
+            trial = _load(job, dataset, key.participant, key.task, key.number, key.side)
         model = None
         if job.limits == "subject":
             others = [q for k, q in observed.items() if k != (key.task, key.number)]
@@ -86,7 +99,12 @@ def _run_one(
             ranges = subject_ranges(trial.model, others, margin)
             model = UpperBodyModel(trial.subject, limits=ranges)
         return evaluate_trial(
-            trial, job.methods, tol_mm=job.tol_mm, tol_deg=job.tol_deg, model=model
+            trial,
+            job.methods,
+            tol_mm=job.tol_mm,
+            tol_deg=job.tol_deg,
+            model=model,
+            schedules=job.schedules,
         )
     except RhubmError as exc:
         return TrialOutcome(key=key, error=f"{type(exc).__name__}: {exc}")
@@ -110,6 +128,7 @@ def evaluate(
     limits: str = "table",
     min_reliable: float = MIN_RELIABLE_SHARE,
     side: str | None = None,
+    schedules: str | Path | None = None,
 ) -> Evaluation:
     """Evaluate methods on every trial of a data set folder.
 
@@ -134,6 +153,9 @@ def evaluate(
             means (:data:`~rhubm_qp.evaluate.results.MIN_RELIABLE_SHARE`); the others are
             still run, kept in ``rms.csv`` with ``included = 0`` and listed in the summary.
         side: One side (the former argument): the same as ``sides=[side]``.
+        schedules: A folder of ``<task>.toml`` phase schedules used instead of the shipped
+            ones (e.g. the learned schedules of ``rhubm-qp analyse dominance``); a method's
+            own ``schedules`` option overrides it (:mod:`rhubm_qp.evaluate.schedules`).
 
     Raises:
         RhubmError: Bad methods, tolerances, jobs, sides or share; no trial matches.
@@ -144,7 +166,7 @@ def evaluate(
         raise RhubmError(f"limits: expected 'table' or 'subject', got {limits!r}")
 
     specs = tuple(parse_methods(methods))
-    _check_run_arguments(specs, jobs, tol_mm, tol_deg)
+    _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
     if not (isinstance(min_reliable, int | float) and 0.0 <= min_reliable <= 1.0):
         raise RhubmError(f"min_reliable: expected a share in [0, 1], got {min_reliable!r}")
     dataset = open_dataset(folder)
@@ -167,8 +189,10 @@ def evaluate(
     groups: dict[tuple[str, str], list[TrialKey]] = {}
     for key in keys:
         groups.setdefault((key.participant, key.side), []).append(key)
+    folder_of_schedules = None if schedules is None else str(schedules)
     job_list = [
-        TrialJob(str(folder), tuple(g), specs, tol_mm, tol_deg, limits) for g in groups.values()
+        TrialJob(str(folder), tuple(g), specs, tol_mm, tol_deg, limits, folder_of_schedules)
+        for g in groups.values()
     ]
     t0 = time.perf_counter()
     outcomes = _run(job_list, len(keys), jobs, scheduler, progress)
@@ -204,12 +228,20 @@ def _sides(sides: str | Iterable[str] | None, present: Sequence[str]) -> list[st
 
 
 def _check_run_arguments(
-    specs: Sequence[MethodSpec], jobs: int, tol_mm: float, tol_deg: float
+    specs: Sequence[MethodSpec],
+    jobs: int,
+    tol_mm: float,
+    tol_deg: float,
+    schedules: str | Path | None = None,
 ) -> None:
     """Fail once, before any trial, on what would fail every trial."""
     import math
 
+    from rhubm_qp.evaluate.schedules import check_schedules_folder, method_options
     from rhubm_qp.methods import get_method
+
+    if schedules is not None:
+        check_schedules_folder(schedules)
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")
@@ -217,8 +249,14 @@ def _check_run_arguments(
         if not (isinstance(tol, int | float) and math.isfinite(tol) and tol > 0):
             raise RhubmError(f"{name}: expected a positive number, got {tol!r}")
     for spec in specs:
+        options, own = method_options(spec)
+        if own is not None:
+            try:
+                check_schedules_folder(own)
+            except RhubmError as exc:
+                raise RhubmError(f"method {spec.label}: {exc}") from None
         try:
-            get_method(spec.method, **dict(spec.options))
+            get_method(spec.method, **options)
         except RhubmError as exc:
             raise RhubmError(f"method {spec.label}: {exc}") from None
         except TypeError as exc:  # an option the method's constructor does not take
@@ -232,59 +270,6 @@ def _run(
     scheduler: str | Any | None,
     progress: bool | Callable[[int, int, TrialOutcome], None],
 ) -> list[TrialOutcome]:
-    bar = None
-    if progress is True:
-        from tqdm import tqdm
+    from rhubm_qp._parallel import run_in_parallel
 
-        bar = tqdm(total=total, unit="trial", desc="evaluate")
-    done = 0
-
-    def report(outcomes: list[TrialOutcome]) -> None:
-        nonlocal done
-        for outcome in outcomes:
-            done += 1
-            if bar is not None:
-                bar.set_postfix_str(str(outcome.key))
-                bar.update(1)
-            elif callable(progress):
-                progress(done, total, outcome)
-
-    results: list[list[TrialOutcome] | None] = [None] * len(jobs_list)
-    try:
-        if scheduler is not None:
-            from distributed import Client, as_completed
-
-            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
-            try:
-                futures = client.map(run_job, jobs_list, pure=False)
-                index = {f.key: i for i, f in enumerate(futures)}
-                for future in as_completed(futures):
-                    outcomes = future.result()
-                    results[index[future.key]] = outcomes
-                    report(outcomes)
-            finally:
-                if client is not scheduler:
-                    client.close()
-        elif jobs > 1 and len(jobs_list) > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-            from concurrent.futures import as_completed as cf_completed
-
-            # spawn, not fork: MuJoCo and BLAS threads do not survive a fork reliably.
-            ctx = mp.get_context("spawn")
-            workers = min(jobs, len(jobs_list))
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                fut_index = {pool.submit(run_job, job): i for i, job in enumerate(jobs_list)}
-                for fut in cf_completed(fut_index):
-                    outcomes = fut.result()
-                    results[fut_index[fut]] = outcomes
-                    report(outcomes)
-        else:
-            for i, job in enumerate(jobs_list):
-                outcomes = run_job(job)
-                results[i] = outcomes
-                report(outcomes)
-    finally:
-        if bar is not None:
-            bar.close()
-    return [outcome for group in results if group is not None for outcome in group]
+    return run_in_parallel(run_job, jobs_list, total, jobs, scheduler, progress)
