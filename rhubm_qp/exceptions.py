@@ -92,3 +92,16 @@ class TaskDefinitionError(QPError, ValueError):
     A :class:`QPError`, so that code catching ``QPError`` for a bad task keeps working; solver
     failures stay plain :class:`QPError`.
     """
+
+
+class PriorError(RhubmError, ValueError):
+    """A posture prior gets input it cannot use (bad hand poses, an unknown task, too little
+    training data) or a prior file is not one (:mod:`rhubm_qp.prior`).
+
+    Attributes:
+        path: The prior file, when the error is about one, else None.
+    """
+
+    def __init__(self, message: str, path: Any = None) -> None:
+        self.path = None if path is None else str(path)
+        super().__init__(f"{self.path}: {message}" if path is not None else message)
