@@ -12,10 +12,10 @@ from __future__ import annotations
 
 from rhubm_qp.exceptions import RhubmError
 from rhubm_qp.joint_ranges import JointRanges, default_ranges
-from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
-from rhubm_qp.subject import Subject
+from rhubm_qp.joints import JOINT_NAMES
+from rhubm_qp.model import UpperBodyModel
+from rhubm_qp.subject import Subject, link_weights
 from rhubm_qp.track import TrackResult, track
-from rhubm_qp.weights import link_weights
 
 __version__ = "0.1.0"
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS
+from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.subject import COM_FRACTIONS, GYRATION_FRACTIONS
 
 if TYPE_CHECKING:

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp._validation import NUM_JOINTS
+from rhubm_qp.joints import NUM_JOINTS
 
 if TYPE_CHECKING:
     from rhubm_qp.model import UpperBodyModel

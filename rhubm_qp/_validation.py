@@ -9,8 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp.exceptions import InvalidConfigurationError
+from rhubm_qp.joints import NUM_JOINTS
 
-NUM_JOINTS = 10
+__all__ = ["NUM_JOINTS", "as_configuration", "positive_finite"]
 
 
 def positive_finite(value: Any, field: str, error: type[Exception]) -> float:

@@ -40,8 +40,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp._validation import as_configuration
 from rhubm_qp.exceptions import ConventionError
+from rhubm_qp.joints import NUM_JOINTS
 
 Array = NDArray[np.float64]
 

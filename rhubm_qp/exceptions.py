@@ -57,6 +57,19 @@ class UnitError(DataFormatError):
     """Values are inconsistent with their declared units (e.g. millimetres declared as metres)."""
 
 
+class MissingStaticTrialError(DataFormatError):
+    """A participant's folder has no ``<PID>_static.csv(.gz)``."""
+
+
+class DatasetError(RhubmError, LookupError):
+    """A participant, task or trial asked for is not in the dataset."""
+
+
+class FitError(RhubmError, ValueError):
+    """The model fit to measured motion cannot start: wrong shapes, or no frame with a measured
+    humerus (:func:`rhubm_qp.mocap.fit_model`)."""
+
+
 class CriterionError(RhubmError, ValueError):
     """A performance criterion is unknown or gets an invalid context."""
 

@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS
 from rhubm_qp.exceptions import JointLimitError
+from rhubm_qp.joints import JOINT_NAMES, NUM_JOINTS
 
 Array = NDArray[np.float64]
 
@@ -100,8 +100,6 @@ class JointRanges:
             raise JointLimitError("limits must be finite")
         bad = np.nonzero(lower >= upper)[0]
         if bad.size:
-            from rhubm_qp.model import JOINT_NAMES
-
             names = ", ".join(
                 f"{JOINT_NAMES[i]} ({np.rad2deg(lower[i]):.1f} >= {np.rad2deg(upper[i]):.1f} deg)"
                 for i in bad

@@ -55,25 +55,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp._validation import as_configuration
 from rhubm_qp.joint_ranges import JointRanges, default_ranges
+from rhubm_qp.joints import JOINT_NAMES, LANDMARK_FRAME, NUM_JOINTS, SEGMENT_FRAME
 from rhubm_qp.kinematics import PostureKinematics, dh_frames, hand_jacobian
-from rhubm_qp.subject import Subject
+from rhubm_qp.subject import Subject, link_weights
 
 Array = NDArray[np.float64]
 
-JOINT_NAMES: tuple[str, ...] = (
-    "torso_lateral_flexion",
-    "torso_flexion",
-    "torso_rotation",
-    "shoulder_horizontal_flexion",
-    "shoulder_abduction",
-    "shoulder_rotation",
-    "elbow_flexion",
-    "forearm_pronation",
-    "wrist_flexion",
-    "wrist_deviation",
-)
+__all__ = ["JOINT_NAMES", "LANDMARKS", "UpperBodyModel"]
 
 #: Table 3.5 twist angles alpha_{i-1} [deg].
 DH_ALPHA_DEG = np.array([0.0, 90.0, -90.0, 0.0, -90.0, -90.0, -90.0, -90.0, -90.0, -90.0])
@@ -86,8 +76,6 @@ DH_SIGN = np.array([1.0, 1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -1.0, 1.0, -1.0])
 ROTATION_BASE_TO_DH0 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 LANDMARKS = ("shoulder", "elbow", "wrist", "hand")
-#: DH frame index (0..10) whose origin is each joint centre.
-_LANDMARK_FRAME = {"shoulder": 4, "elbow": 6, "wrist": 8}
 
 
 def _rot_x(a: Array) -> Array:
@@ -173,8 +161,6 @@ class UpperBodyModel:
         """Static link weights [kg] per joint (section 6.1.2.1), (10,) (a new array)."""
         cached = self._link_weights
         if cached is None or cached[0] is not self.subject:  # computed once per subject
-            from rhubm_qp.weights import link_weights
-
             cached = self._link_weights = (self.subject, link_weights(self.subject))
         return cached[1].copy()
 
@@ -215,7 +201,7 @@ class UpperBodyModel:
         """
         arr, single = as_configuration(q)
         frames = self._dh_frames(arr)
-        points = {name: frames[:, k, :3, 3] for name, k in _LANDMARK_FRAME.items()}
+        points = {name: frames[:, k, :3, 3] for name, k in LANDMARK_FRAME.items()}
         points["hand"] = (frames[:, 10] @ self.transform_10_to_hand)[:, :3, 3]
         return {k: (v[0] if single else v) for k, v in points.items()}
 
@@ -229,7 +215,7 @@ class UpperBodyModel:
         frames = self._dh_frames(arr)
         neutral = self._dh_frames(np.zeros((1, NUM_JOINTS)))[0]
         out = {}
-        for name, k in (("torso", 3), ("humerus", 6), ("ulna", 7), ("forearm", 8), ("hand", 10)):
+        for name, k in SEGMENT_FRAME.items():
             rot = frames[:, k, :3, :3] @ neutral[k, :3, :3].T
             out[name] = rot[0] if single else rot
         return out

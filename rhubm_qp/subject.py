@@ -29,6 +29,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from rhubm_qp._validation import positive_finite
 from rhubm_qp.exceptions import InvalidSubjectError
 
@@ -184,3 +187,19 @@ class Subject:
             forearm=lower,
             name=participant,
         )
+
+
+def link_weights(subject: Subject) -> NDArray[np.float64]:
+    """Static link weights [kg], (10,), in joint order (section 6.1.2.1, eq. 6.11).
+
+    Each joint carries the mass of every segment distal to it, its own segment included
+    (Table 3.4 fractions): torso joints W1+W2+W3+W4, shoulder joints W2+W3+W4, elbow flexion and
+    pronation W3+W4, wrist joints W4. For 86 kg: 52.35, 4.962, 2.167, 0.559. (Also
+    ``rhubm_qp.link_weights`` and ``rhubm_qp.weights.link_weights``.)
+    """
+    masses = subject.segment_masses
+    hand = masses["hand"]
+    forearm = masses["forearm"] + hand
+    arm = masses["upper_arm"] + forearm
+    torso = masses["torso"] + arm
+    return np.array([torso] * 3 + [arm] * 3 + [forearm] * 2 + [hand] * 2)

@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp._validation import as_configuration
 from rhubm_qp.exceptions import RhubmError, TrackingError
+from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.methods import get_method
 from rhubm_qp.phases import Schedule, load_schedule
 from rhubm_qp.rotations import _pose_error_single, pose_error

@@ -38,8 +38,8 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS
 from rhubm_qp.criteria.context import Part
+from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.kinematics import LEVI_CIVITA_9
 
 if TYPE_CHECKING:

@@ -28,9 +28,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp._validation import as_configuration
 from rhubm_qp.criteria.context import CriterionContext
 from rhubm_qp.exceptions import CriterionError
+from rhubm_qp.joints import NUM_JOINTS
 
 if TYPE_CHECKING:
     from rhubm_qp.kinematics import PostureKinematics

@@ -23,10 +23,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp._validation import as_configuration
 from rhubm_qp.criteria._kinematics import axes_origins, contract_hessian, cross
 from rhubm_qp.criteria.context import CriterionContext
 from rhubm_qp.criteria.criterion import Criterion
+from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.kinematics import chain_hessian, cross_rows
 
 if TYPE_CHECKING:

@@ -11,7 +11,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.exceptions import DataFormatError, RhubmError
+from rhubm_qp.exceptions import DatasetError as DatasetError  # re-exported (defined there)
+from rhubm_qp.exceptions import MissingStaticTrialError as MissingStaticTrialError
 from rhubm_qp.io import AngleTable, MarkerTrial, read_angles_csv
 from rhubm_qp.mocap import Calibration, MeasuredMotion, ModelFit
 from rhubm_qp.model import UpperBodyModel
@@ -21,14 +22,6 @@ from rhubm_qp.subject_from_data import SubjectFromData
 from .processed import Alignment, elbow_correlation
 
 Array = NDArray[np.float64]
-
-
-class MissingStaticTrialError(DataFormatError):
-    """A participant's folder has no ``<PID>_static.csv(.gz)``."""
-
-
-class DatasetError(RhubmError, LookupError):
-    """A participant, task or trial asked for is not in the dataset."""
 
 
 @dataclass(frozen=True)

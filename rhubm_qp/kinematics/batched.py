@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS
+from rhubm_qp.joints import NUM_JOINTS
 
 if TYPE_CHECKING:
     from rhubm_qp.model import UpperBodyModel

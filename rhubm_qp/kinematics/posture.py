@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS
+from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.kinematics.hessian import LEVI_CIVITA_9, ChainHessian, chain_hessian
 
 if TYPE_CHECKING:

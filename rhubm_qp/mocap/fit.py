@@ -43,7 +43,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.exceptions import FitError
 from rhubm_qp.model import UpperBodyModel
 
 from .initial import fill_invalid, initial_angles, unwrap_columns
@@ -60,10 +60,6 @@ _SEGMENT_FRAME = {"humerus": 6, "forearm": 8, "hand": 10}
 _COLUMNS = {"humerus": [0, 1, 2], "forearm": [1], "hand": [0, 1, 2]}
 #: Largest Levenberg-Marquardt damping before a frame is given up as converged.
 _MAX_DAMPING = 1e6
-
-
-class FitError(RhubmError, ValueError):
-    """The fit cannot start: wrong shapes, or no frame with a measured humerus."""
 
 
 @dataclass(frozen=True)

@@ -31,8 +31,8 @@ import numpy as np
 from mink.tasks.task import Objective
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS
 from rhubm_qp.exceptions import TaskDefinitionError
+from rhubm_qp.joints import NUM_JOINTS
 
 if TYPE_CHECKING:
     from rhubm_qp.kinematics import PostureKinematics

@@ -13,7 +13,7 @@ from rhubm_qp._validation import as_configuration
 from rhubm_qp.criteria import Criterion, CriterionContext, get_criterion
 from rhubm_qp.criteria.criterion import DEFAULT_STEP
 from rhubm_qp.exceptions import CriterionError
-from rhubm_qp.subject import Subject
+from rhubm_qp.subject import link_weights
 from rhubm_qp.weights.joint_limit import _gain, _joint_limit_weights, _previous
 
 if TYPE_CHECKING:
@@ -21,20 +21,14 @@ if TYPE_CHECKING:
 
 Array = NDArray[np.float64]
 
-
-def link_weights(subject: Subject) -> Array:
-    """Static link weights [kg], (10,), in joint order (section 6.1.2.1, eq. 6.11).
-
-    Each joint carries the mass of every segment distal to it, its own segment included
-    (Table 3.4 fractions): torso joints W1+W2+W3+W4, shoulder joints W2+W3+W4, elbow flexion and
-    pronation W3+W4, wrist joints W4. For 86 kg: 52.35, 4.962, 2.167, 0.559.
-    """
-    masses = subject.segment_masses
-    hand = masses["hand"]
-    forearm = masses["forearm"] + hand
-    arm = masses["upper_arm"] + forearm
-    torso = masses["torso"] + arm
-    return np.array([torso] * 3 + [arm] * 3 + [forearm] * 2 + [hand] * 2)
+#: ``link_weights`` lives with the subject (:func:`rhubm_qp.subject.link_weights`); re-exported.
+__all__ = [
+    "WeightComponents",
+    "WeightShares",
+    "combined_weights",
+    "gradient_weights",
+    "link_weights",
+]
 
 
 # ------------------------------------------------------------- criterion gradient (6.1.2.3)

@@ -27,10 +27,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS
 from rhubm_qp.criteria import Criterion, CriterionContext, get_criterion
 from rhubm_qp.criteria.criterion import DEFAULT_STEP
 from rhubm_qp.exceptions import CriterionError
+from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.weights.combined import WeightComponents, combined_weights, link_weights
 from rhubm_qp.weights.joint_limit import JOINT_LIMIT_WEIGHT_CAP, _gain, _joint_limit_weights
 
