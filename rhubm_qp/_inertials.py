@@ -13,41 +13,44 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.joints import NUM_JOINTS
+from rhubm_qp.joints import SEGMENT_FRAME
 from rhubm_qp.subject import COM_FRACTIONS, GYRATION_FRACTIONS
 
 if TYPE_CHECKING:
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.geometry import ChainGeometry
+    from rhubm_qp.subject import Subject
 
 Array = NDArray[np.float64]
 
 
-def segment_inertials(model: UpperBodyModel) -> Sequence[tuple[int, float, Array, Array]]:
+def segment_inertials(
+    geometry: ChainGeometry, subject: Subject
+) -> Sequence[tuple[int, float, Array, Array]]:
     """(DH body index, mass [kg], COM in that body frame [m], diag inertia [kg m^2])."""
-    masses = model.subject.segment_masses
-    neutral = model._dh_frames(np.zeros((1, NUM_JOINTS)))[0]
+    masses = subject.segment_masses
+    neutral = geometry.neutral_frames
     out = []
-    lengths = model.subject.lengths
+    lengths = subject.lengths
     specs = (
         (
             "torso",
-            3,
+            SEGMENT_FRAME["torso"],
             np.array([0.0, COM_FRACTIONS["torso"] * lengths["torso_height"], 0.0]),
             lengths["torso_height"],
         ),
         (
             "upper_arm",
-            6,
+            SEGMENT_FRAME["humerus"],
             np.array([0.0, (1.0 - COM_FRACTIONS["upper_arm"]) * lengths["upper_arm"], 0.0]),
             lengths["upper_arm"],
         ),
         (
             "forearm",
-            8,
+            SEGMENT_FRAME["forearm"],
             np.array([0.0, (1.0 - COM_FRACTIONS["forearm"]) * lengths["forearm"], 0.0]),
             lengths["forearm"],
         ),
-        ("hand", 10, np.array([0.0, -lengths["hand"], 0.0]), lengths["hand"]),
+        ("hand", SEGMENT_FRAME["hand"], np.array([0.0, -lengths["hand"], 0.0]), lengths["hand"]),
     )
     for seg, body, com_anat, length in specs:
         # Centre of mass: given in the segment's anatomical frame relative to the body origin

@@ -56,35 +56,32 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp._validation import as_configuration
+from rhubm_qp.geometry import (
+    DH_ALPHA_DEG,
+    DH_OFFSET_DEG,
+    DH_SIGN,
+    ROTATION_BASE_TO_DH0,
+    ChainGeometry,
+)
 from rhubm_qp.joint_ranges import JointRanges, default_ranges
-from rhubm_qp.joints import JOINT_NAMES, LANDMARK_FRAME, NUM_JOINTS, SEGMENT_FRAME
+from rhubm_qp.joints import JOINT_NAMES, LANDMARK_FRAME, SEGMENT_FRAME
 from rhubm_qp.kinematics import PostureKinematics, dh_frames, hand_jacobian
 from rhubm_qp.subject import Subject, link_weights
 
 Array = NDArray[np.float64]
 
-__all__ = ["JOINT_NAMES", "LANDMARKS", "UpperBodyModel"]
-
-#: Table 3.5 twist angles alpha_{i-1} [deg].
-DH_ALPHA_DEG = np.array([0.0, 90.0, -90.0, 0.0, -90.0, -90.0, -90.0, -90.0, -90.0, -90.0])
-#: theta offsets [deg] making q = 0 the anatomical posture (Table 3.5 prints 90, 90, -90, 0,
-#: -90, 0, 180, 90, 90, 180; see the module docstring).
-DH_OFFSET_DEG = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 90.0, 180.0, 0.0, 90.0, 0.0])
-#: Joint signs: theta_i = offset_i + sign_i q_i.
-DH_SIGN = np.array([1.0, 1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -1.0, 1.0, -1.0])
-#: DH frame 0 in the ISB base frame (columns x0, y0, z0): z0 forward.
-ROTATION_BASE_TO_DH0 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+#: The DH constants live in :mod:`rhubm_qp.geometry` (re-exported here).
+__all__ = [
+    "DH_ALPHA_DEG",
+    "DH_OFFSET_DEG",
+    "DH_SIGN",
+    "JOINT_NAMES",
+    "LANDMARKS",
+    "ROTATION_BASE_TO_DH0",
+    "UpperBodyModel",
+]
 
 LANDMARKS = ("shoulder", "elbow", "wrist", "hand")
-
-
-def _rot_x(a: Array) -> Array:
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros((*np.shape(a), 3, 3))
-    out[..., 0, 0] = 1.0
-    out[..., 1, 1], out[..., 1, 2] = c, -s
-    out[..., 2, 1], out[..., 2, 2] = s, c
-    return out
 
 
 class UpperBodyModel:
@@ -111,39 +108,50 @@ class UpperBodyModel:
             limits = JointRanges(np.asarray(limits[0], float), np.asarray(limits[1], float))
         self.ranges: JointRanges = limits
         self._link_weights: tuple[Subject, Array] | None = None
-        lengths = subject.lengths
-        self.a = np.zeros(NUM_JOINTS)
-        self.d = np.zeros(NUM_JOINTS)
-        self.a[3] = lengths["shoulder_offset"]  # A1
-        self.d[3] = lengths["torso_height"]  # D1
-        self.d[5] = lengths["upper_arm"]  # D2
-        self.d[7] = lengths["forearm"]  # D3
-        self.hand_length = lengths["hand"]  # D4
-        self.alpha = np.deg2rad(DH_ALPHA_DEG)
-        self.offset = np.deg2rad(DH_OFFSET_DEG)
-        self.sign = DH_SIGN.copy()
-        self._link_fixed = np.zeros((NUM_JOINTS, 4, 4))  # RotX(alpha_{i-1}) TransX(a_{i-1})
-        for i in range(NUM_JOINTS):
-            self._link_fixed[i, :3, :3] = _rot_x(self.alpha[i])
-            self._link_fixed[i, 0, 3] = self.a[i]
-            self._link_fixed[i, 3, 3] = 1.0
-        self._cos_alpha, self._sin_alpha = np.cos(self.alpha), np.sin(self.alpha)
-        # constant entries of RotX(alpha) TransX(a) RotZ(theta) TransZ(d)
-        self._link_template = np.zeros((NUM_JOINTS, 4, 4))
-        self._link_template[:, 0, 3] = self.a
-        self._link_template[:, 1, 2] = -self._sin_alpha
-        self._link_template[:, 1, 3] = -self._sin_alpha * self.d
-        self._link_template[:, 2, 2] = self._cos_alpha
-        self._link_template[:, 2, 3] = self._cos_alpha * self.d
-        self._link_template[:, 3, 3] = 1.0
-        self.transform_base_to_dh0 = np.eye(4)
-        self.transform_base_to_dh0[:3, :3] = ROTATION_BASE_TO_DH0
-        # The hand (palm-centre) frame in DH frame 10: base-aligned at q = 0, D4 distally.
-        frames0 = self._dh_frames(np.zeros((1, NUM_JOINTS)))[0]
-        rotation_10 = frames0[10, :3, :3]
-        self.transform_10_to_hand = np.eye(4)
-        self.transform_10_to_hand[:3, :3] = rotation_10.T
-        self.transform_10_to_hand[:3, 3] = rotation_10.T @ np.array([0.0, -self.hand_length, 0.0])
+        #: The chain's constant geometry (:class:`~rhubm_qp.geometry.ChainGeometry`), read by
+        #: the kinematics, the inertials and the MJCF.
+        self.geometry: ChainGeometry = ChainGeometry.from_subject(subject)
+
+    # ---------------------------------------------------------------- geometry
+    @property
+    def alpha(self) -> Array:
+        """DH twist angles alpha_{i-1} [rad] (10,) (read-only; ``geometry.alpha``)."""
+        return self.geometry.alpha
+
+    @property
+    def a(self) -> Array:
+        """DH link lengths a_{i-1} [m] (10,) (read-only; ``geometry.a``)."""
+        return self.geometry.a
+
+    @property
+    def d(self) -> Array:
+        """DH link offsets d_i [m] (10,) (read-only; ``geometry.d``)."""
+        return self.geometry.d
+
+    @property
+    def offset(self) -> Array:
+        """theta offsets [rad] (10,) (read-only; ``geometry.offset``)."""
+        return self.geometry.offset
+
+    @property
+    def sign(self) -> Array:
+        """Joint signs (10,): ``theta_i = offset_i + sign_i q_i`` (read-only)."""
+        return self.geometry.sign
+
+    @property
+    def hand_length(self) -> float:
+        """D4, wrist centre to palm centre [m]."""
+        return self.geometry.hand_length
+
+    @property
+    def transform_base_to_dh0(self) -> Array:
+        """DH frame 0 in the base frame (4, 4) (read-only)."""
+        return self.geometry.transform_base_to_dh0
+
+    @property
+    def transform_10_to_hand(self) -> Array:
+        """The hand (palm-centre) frame in DH frame 10 (4, 4) (read-only)."""
+        return self.geometry.transform_10_to_hand
 
     # ------------------------------------------------------------------ limits
     @property
@@ -165,11 +173,6 @@ class UpperBodyModel:
         return cached[1].copy()
 
     # -------------------------------------------------------------- kinematics
-    def _dh_frames(self, q: Array) -> Array:
-        """Base-frame poses of DH frames 0..10, (N, 11, 4, 4), for a float (N, 10) array ``q``
-        (no validation: :func:`rhubm_qp.kinematics.dh_frames`)."""
-        return dh_frames(self, q)
-
     def single_kinematics(self) -> PostureKinematics:
         """A reusable single-posture kinematics object: ``hand, jacobian = kinematics(q)``.
 
@@ -183,7 +186,7 @@ class UpperBodyModel:
     def frames(self, q: Any) -> Array:
         """Poses of DH frames 0..10 and the hand in the base frame, (N, 12, 4, 4) or (12, 4, 4)."""
         arr, single = as_configuration(q)
-        frames = self._dh_frames(arr)
+        frames = dh_frames(self.geometry, arr)
         hand = frames[:, 10] @ self.transform_10_to_hand
         out = np.concatenate([frames, hand[:, None]], axis=1)
         return out[0] if single else out
@@ -191,7 +194,7 @@ class UpperBodyModel:
     def hand_pose(self, q: Any) -> Array:
         """Pose of the hand (palm-centre) frame in the base frame, (4, 4) or (N, 4, 4)."""
         arr, single = as_configuration(q)
-        hand = self._dh_frames(arr)[:, 10] @ self.transform_10_to_hand
+        hand = dh_frames(self.geometry, arr)[:, 10] @ self.transform_10_to_hand
         return hand[0] if single else hand
 
     def landmarks(self, q: Any) -> dict[str, Array]:
@@ -200,7 +203,7 @@ class UpperBodyModel:
         Each value is (3,) or (N, 3). ``hand`` is the palm centre.
         """
         arr, single = as_configuration(q)
-        frames = self._dh_frames(arr)
+        frames = dh_frames(self.geometry, arr)
         points = {name: frames[:, k, :3, 3] for name, k in LANDMARK_FRAME.items()}
         points["hand"] = (frames[:, 10] @ self.transform_10_to_hand)[:, :3, 3]
         return {k: (v[0] if single else v) for k, v in points.items()}
@@ -212,8 +215,8 @@ class UpperBodyModel:
         coincides with the base frame at ``q = 0`` (ISB axes: x forward, y up/proximal, z right).
         """
         arr, single = as_configuration(q)
-        frames = self._dh_frames(arr)
-        neutral = self._dh_frames(np.zeros((1, NUM_JOINTS)))[0]
+        frames = dh_frames(self.geometry, arr)
+        neutral = self.geometry.neutral_frames
         out = {}
         for name, k in SEGMENT_FRAME.items():
             rot = frames[:, k, :3, :3] @ neutral[k, :3, :3].T
@@ -227,17 +230,13 @@ class UpperBodyModel:
         the hand's angular velocity, both in base-frame coordinates.
         """
         arr, single = as_configuration(q)
-        jac = self._jacobian(arr)
+        jac = hand_jacobian(self.geometry, arr)
         return jac[0] if single else jac
-
-    def _jacobian(self, arr: Array, frames: Array | None = None) -> Array:
-        """Hand Jacobians (N, 6, 10) for a float (N, 10) array (no validation)."""
-        return hand_jacobian(self, arr, frames)
 
     def joint_axes(self, q: Any) -> tuple[Array, Array]:
         """Joint axes (unit, positive direction) and points on them, each (N, 10, 3) or (10, 3)."""
         arr, single = as_configuration(q)
-        frames = self._dh_frames(arr)
+        frames = dh_frames(self.geometry, arr)
         axes = frames[:, 1:, :3, 2] * self.sign[None, :, None]
         origins = frames[:, 1:, :3, 3]
         return (axes[0], origins[0]) if single else (axes, origins)
@@ -265,14 +264,16 @@ class UpperBodyModel:
         """
         from rhubm_qp._mjcf import build_mjcf
 
-        return build_mjcf(self, name=name, payload_mass=payload_mass)
+        return build_mjcf(
+            self.geometry, self.ranges, self.segment_inertials(), name, payload_mass=payload_mass
+        )
 
     def segment_inertials(self) -> Sequence[tuple[int, float, Array, Array]]:
         """(DH body index, mass [kg], COM in that body frame [m], diag inertia [kg m^2]) per
         segment (torso, upper arm, forearm, hand): see :mod:`rhubm_qp._inertials`."""
         from rhubm_qp._inertials import segment_inertials
 
-        return segment_inertials(self)
+        return segment_inertials(self.geometry, self.subject)
 
     def __repr__(self) -> str:
         s = self.subject

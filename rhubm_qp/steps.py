@@ -89,4 +89,6 @@ def jacobian_at(model: Any, q: Array, state: StepState) -> Array:
     """``state.jacobian`` if set, else the model's Jacobian at ``q`` (fast path, (6, 10))."""
     if state.jacobian is not None:
         return state.jacobian
-    return model._jacobian(np.asarray(q, dtype=float).reshape(1, -1))[0]
+    from rhubm_qp.kinematics import hand_jacobian
+
+    return hand_jacobian(model.geometry, np.asarray(q, dtype=float).reshape(1, -1))[0]

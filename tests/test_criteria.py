@@ -24,6 +24,8 @@ from rhubm_qp.criteria import (
     gravity_torques,
 )
 from rhubm_qp.exceptions import CriterionError
+from rhubm_qp.geometry import ChainGeometry
+from rhubm_qp.kinematics import dh_frames
 
 DIRECTIONAL = (LVR, AVR, LMA, AMA)
 ALL = tuple(CRITERIA.values())  # a new criterion in CRITERIA is tested automatically
@@ -178,18 +180,17 @@ class PointChain:
     part of the model the criteria use."""
 
     def __init__(self, model):
-        self.model = model
+        g = model.geometry
+        zeros = np.zeros(10)
+        self.geometry = ChainGeometry(
+            g.alpha, zeros, zeros, g.offset, g.sign, g.hand_length, g.transform_base_to_dh0
+        )
         self.sign = model.sign
         self.transform_10_to_hand = model.transform_10_to_hand
         self.link_weights = model.link_weights
 
-    def _dh_frames(self, q):
-        frames = self.model._dh_frames(q).copy()
-        frames[..., :3, 3] = 0.0  # rotations do not depend on the translations
-        return frames
-
     def palm_and_jv(self, q):
-        frames = self._dh_frames(q[None])[0]
+        frames = dh_frames(self.geometry, q[None])[0]
         palm = frames[10, :3, :3] @ self.transform_10_to_hand[:3, 3]
         axes = frames[1:, :3, 2] * self.sign[:, None]
         return palm, np.cross(axes, palm).T
@@ -269,7 +270,7 @@ class HandHeight(Criterion):
     name = "HH"
 
     def evaluate(self, model, q, context):
-        return (model._dh_frames(q)[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
+        return (dh_frames(model.geometry, q)[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
 
 
 def test_a_value_only_criterion_gets_the_numeric_gradient(model, rng):

@@ -15,6 +15,7 @@ import rhubm_qp
 from rhubm_qp.closed_form import VARIABLE_DAMPING, WLNCWM, wln_step
 from rhubm_qp.criteria import AVR, CRITERIA, GL, LM, LVR, PAYLOADS, Criterion, CriterionContext
 from rhubm_qp.exceptions import CriterionError, InvalidConfigurationError, JointLimitError
+from rhubm_qp.kinematics import dh_frames
 from rhubm_qp.qp import QPMethod
 from rhubm_qp.steps import StepState
 from rhubm_qp.weights import CombinedWeights, combined_weights
@@ -29,7 +30,7 @@ class HandHeight(Criterion):
     name = "HH"
 
     def evaluate(self, model, q, context):
-        return (model._dh_frames(q)[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
+        return (dh_frames(model.geometry, q)[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
 
 
 def random_error(rng):

@@ -9,7 +9,7 @@ import numpy as np
 from rhubm_testing import random_q
 
 from rhubm_qp.criteria._kinematics import hand_axes_columns, hessian
-from rhubm_qp.kinematics import PostureKinematics, chain_hessian, cross_rows
+from rhubm_qp.kinematics import PostureKinematics, chain_hessian, cross_rows, dh_frames
 from rhubm_qp.tasks import HAND_SITE, configuration_for
 
 
@@ -26,7 +26,9 @@ def test_single_kinematics_equals_the_model(model, rng):
         hand, jacobian = kinematics(q)
         np.testing.assert_allclose(hand, model.hand_pose(q), rtol=0, atol=1e-14)
         np.testing.assert_allclose(jacobian, model.jacobian(q), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(kinematics.frames, model._dh_frames(q[None])[0], atol=1e-14)
+        np.testing.assert_allclose(
+            kinematics.frames, dh_frames(model.geometry, q[None])[0], atol=1e-14
+        )
         axes, origins = model.joint_axes(q)
         np.testing.assert_allclose(kinematics.axes, axes, rtol=0, atol=1e-14)
         np.testing.assert_allclose(kinematics.origins, origins, rtol=0, atol=1e-14)
@@ -64,7 +66,9 @@ def test_an_adopted_jacobian_computes_the_frames_when_read(model, rng):
         mujoco.mj_jacSite(configuration.model, configuration.data, mj[:3], mj[3:], site)
         assert kinematics.adopt(q, mj).jacobian is mj
         assert kinematics.at(q).jacobian is mj  # held: no recomputation
-        np.testing.assert_allclose(kinematics.frames, model._dh_frames(q[None])[0], atol=1e-14)
+        np.testing.assert_allclose(
+            kinematics.frames, dh_frames(model.geometry, q[None])[0], atol=1e-14
+        )
         np.testing.assert_allclose(kinematics.jacobian, mj, atol=1e-14)  # now the model's
         np.testing.assert_allclose(kinematics.hand, model.hand_pose(q), atol=1e-14)
 
@@ -76,7 +80,7 @@ def test_pickling_rebuilds_the_buffers(model, rng):
     copy = pickle.loads(pickle.dumps(kinematics))
     _, jacobian = copy(q2)
     np.testing.assert_allclose(jacobian, model.jacobian(q2), atol=1e-14)
-    np.testing.assert_allclose(copy.frames, model._dh_frames(q2[None])[0], atol=1e-14)
+    np.testing.assert_allclose(copy.frames, dh_frames(model.geometry, q2[None])[0], atol=1e-14)
 
 
 def test_chain_hessian_equals_the_reference_tensor(model, rng):

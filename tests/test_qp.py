@@ -14,6 +14,7 @@ import rhubm_qp
 from rhubm_qp.closed_form import LN, WLN, WLNCWM
 from rhubm_qp.criteria import LM, Criterion, CriterionContext
 from rhubm_qp.exceptions import QPError
+from rhubm_qp.kinematics import dh_frames
 from rhubm_qp.limits import JointPositionLimit, JointVelocityLimit
 from rhubm_qp.qp import (
     SOLVER_TOLERANCES,
@@ -55,7 +56,7 @@ class ElbowLowCriterion(Criterion):
     maximize = False
 
     def evaluate(self, model, q, context):
-        return model._dh_frames(q)[:, 6, 1, 3]
+        return dh_frames(model.geometry, q)[:, 6, 1, 3]
 
 
 def random_error(rng: np.random.Generator) -> np.ndarray:

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from rhubm_qp.criteria.context import Part
 from rhubm_qp.joints import NUM_JOINTS
-from rhubm_qp.kinematics import LEVI_CIVITA_9
+from rhubm_qp.kinematics import LEVI_CIVITA_9, dh_frames
 
 if TYPE_CHECKING:
     from rhubm_qp.kinematics import PostureKinematics
@@ -72,14 +72,14 @@ def cross(a: Array, b: Array) -> Array:
 
 
 def axes_origins(model: UpperBodyModel, frames: Array) -> tuple[Array, Array]:
-    """Signed joint axes and points on them, each (N, 10, 3), from ``model._dh_frames``."""
+    """Signed joint axes and points on them, each (N, 10, 3), from DH frames (N, 11, 4, 4)."""
     return frames[:, 1:, :3, 2] * model.sign[None, :, None], frames[:, 1:, :3, 3]
 
 
 def hand_axes_columns(model: UpperBodyModel, q: Array, part: Part) -> tuple[Array, Array]:
     """Joint axes and the hand's linear or angular Jacobian columns, each (N, 10, 3), at
     validated postures ``q`` (N, 10)."""
-    frames = model._dh_frames(q)
+    frames = dh_frames(model.geometry, q)
     axes, origins = axes_origins(model, frames)
     if part == "angular":
         return axes, axes

@@ -10,8 +10,7 @@ from central differences (eq. 6.19) until you also write :meth:`Criterion.evalua
         maximize = True
 
         def evaluate(self, model, q, context):
-            frames = model._dh_frames(q)  # q is already a float (N, 10) array
-            return (frames[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
+            return model.landmarks(q)["hand"][:, 1]  # q: a float (N, 10) array
 
 The hot paths (tracking, the WLN_CWM weights, the QP tasks) evaluate one posture at a time on
 the kinematics they already computed (:class:`~rhubm_qp.kinematics.PostureKinematics`) through

@@ -28,7 +28,7 @@ from rhubm_qp.criteria._kinematics import axes_origins, contract_hessian, cross
 from rhubm_qp.criteria.context import CriterionContext
 from rhubm_qp.criteria.criterion import Criterion
 from rhubm_qp.joints import NUM_JOINTS
-from rhubm_qp.kinematics import chain_hessian, cross_rows
+from rhubm_qp.kinematics import chain_hessian, cross_rows, dh_frames
 
 if TYPE_CHECKING:
     from rhubm_qp.kinematics import PostureKinematics
@@ -66,7 +66,7 @@ def _weighted_columns(model: UpperBodyModel, q: Array, payload: float) -> tuple[
     bodies, masses, points = _mass_points(model)
     masses = masses.copy()
     masses[-1] = payload
-    frames = model._dh_frames(q)
+    frames = dh_frames(model.geometry, q)
     body_frames = frames[:, bodies]
     positions = np.einsum("npab,pb->npa", body_frames[..., :3, :3], points)
     positions += body_frames[..., :3, 3]

@@ -26,13 +26,13 @@ module                         contents
 ``kinematics.hessian``         :func:`chain_hessian`, :class:`ChainHessian`, :func:`cross_rows`
 =============================  ===============================================================
 
-They read the model's link constants (``_link_fixed``, ``_link_template``, ``_cos_alpha``,
-``_sin_alpha``) that :class:`~rhubm_qp.model.UpperBodyModel` sets up.
+They read the chain's geometry record (:class:`rhubm_qp.geometry.ChainGeometry`,
+``model.geometry``: the DH parameters and the link constants precomputed from them).
 """
 
 from __future__ import annotations
 
-from rhubm_qp.kinematics.batched import dh_frames, hand_jacobian
+from rhubm_qp.kinematics.batched import dh_frames, geometry_of, hand_jacobian
 from rhubm_qp.kinematics.hessian import LEVI_CIVITA_9, ChainHessian, chain_hessian, cross_rows
 from rhubm_qp.kinematics.posture import PostureKinematics
 
@@ -43,5 +43,6 @@ __all__ = [
     "chain_hessian",
     "cross_rows",
     "dh_frames",
+    "geometry_of",
     "hand_jacobian",
 ]

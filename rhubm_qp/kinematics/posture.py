@@ -30,7 +30,8 @@ class PostureKinematics:
         kinematics.hessian("linear")        # d Jv / d q (ChainHessian, on first use)
 
     The same numbers as ``model.hand_pose(q)``, ``model.jacobian(q)``, ``model.joint_axes(q)``
-    and ``model._dh_frames(q[None])[0]`` (the same operations: the tests hold them to 1e-14),
+    and ``dh_frames(model.geometry, q[None])[0]`` (the same operations: the tests hold them
+    to 1e-14),
     without input validation: ``q`` must be a finite float (10,) array [rad]. ``frames`` and
     ``origins`` are buffers that the next call overwrites; ``hand``, ``jacobian`` and the
     Hessians are new arrays every call (``axes`` is a view of the Jacobian's angular rows). One
@@ -44,13 +45,14 @@ class PostureKinematics:
 
     def __init__(self, model: UpperBodyModel) -> None:
         self.model = model
-        self._offset = np.array(model.offset, dtype=float)
-        self._sign = np.array(model.sign, dtype=float)
+        geometry = model.geometry
+        self._offset = np.array(geometry.offset, dtype=float)
+        self._sign = np.array(geometry.sign, dtype=float)
         # link_i = template_i + cos(theta_i) C_i + sin(theta_i) S_i: C_i, S_i hold the
         # coefficients of the rotation entries (the template is 0 there), so the sum is exact.
-        self._template = np.array(model._link_template, dtype=float).reshape(NUM_JOINTS, 1, 16)
+        self._template = np.array(geometry.link_template, dtype=float).reshape(NUM_JOINTS, 1, 16)
         trig = np.zeros((NUM_JOINTS, 2, 4, 4))
-        ca, sa = model._cos_alpha, model._sin_alpha
+        ca, sa = geometry.cos_alpha, geometry.sin_alpha
         trig[:, 0, 0, 0], trig[:, 1, 0, 1] = 1.0, -1.0
         trig[:, 1, 1, 0], trig[:, 0, 1, 1] = ca, ca
         trig[:, 1, 2, 0], trig[:, 0, 2, 1] = sa, sa
@@ -59,9 +61,9 @@ class PostureKinematics:
         self._link = np.empty((NUM_JOINTS, 1, 16))
         self._links = [self._link[i].reshape(4, 4) for i in range(NUM_JOINTS)]
         self._frames = np.empty((NUM_JOINTS + 1, 4, 4))
-        self._frames[0] = model.transform_base_to_dh0
+        self._frames[0] = geometry.transform_base_to_dh0
         self._frame_views = [self._frames[i] for i in range(NUM_JOINTS + 1)]
-        self._tool = np.array(model.transform_10_to_hand, dtype=float)
+        self._tool = np.array(geometry.transform_10_to_hand, dtype=float)
         # views (3, 10): unsigned z axes and origins of DH frames 1..10, by component
         self._z_rows = self._frames[1:, :3, 2].T
         self._origin_rows = self._frames[1:, :3, 3].T

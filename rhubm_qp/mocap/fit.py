@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp.exceptions import FitError
+from rhubm_qp.kinematics import dh_frames
 from rhubm_qp.model import UpperBodyModel
 
 from .initial import fill_invalid, initial_angles, unwrap_columns
@@ -143,7 +144,7 @@ class _Problem:
 
     def __init__(self, model: UpperBodyModel, targets: FitTargets, w: FitWeights) -> None:
         self.model = model
-        self.neutral = model._dh_frames(np.zeros((1, 10)))[0, :, :3, :3]
+        self.neutral = model.geometry.neutral_frames[:, :3, :3]
         self.w = w
         self.points = {"shoulder": targets.shoulder, "elbow": targets.elbow, "wrist": targets.wrist}
         self.point_weight = {"shoulder": w.shoulder, "elbow": w.position, "wrist": w.position}
@@ -161,7 +162,7 @@ class _Problem:
 
     def evaluate(self, q: Array, jacobian: bool) -> tuple[Array, Array | None]:
         n = q.shape[0]
-        frames = self.model._dh_frames(q)
+        frames = dh_frames(self.model.geometry, q)
         axes = frames[:, 1:, :3, 2] * self.model.sign[None, :, None]  # (N, 10, 3)
         origins = frames[:, 1:, :3, 3]
         res: list[Array] = []

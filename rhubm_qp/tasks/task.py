@@ -13,7 +13,7 @@ so they cannot drift apart.
 
 The Jacobian comes from the tracker (``StepState.jacobian``, with its single-posture
 kinematics) or from MuJoCo (``mj_jacSite`` at the ``hand`` site, about 3 us) rather than the
-checked numpy model (``model._jacobian``, about 50 us); the two agree to 1e-15
+checked numpy model (``model.jacobian``, about 50 us); the two agree to 1e-15
 (:meth:`Kinematics.from_model` is the independent numpy route, used by the tests). Tasks that
 evaluate a criterion gradient read ``Kinematics.posture`` (a
 :class:`~rhubm_qp.kinematics.PostureKinematics` at ``q``, holding that Jacobian) when the fast
@@ -97,7 +97,7 @@ class Kinematics:
     def from_model(cls, model: UpperBodyModel, q: Array) -> Kinematics:
         """From the numpy model (no MuJoCo): slower, an independent check of the MuJoCo path."""
         arr = np.asarray(q, dtype=float).reshape(1, NUM_JOINTS)
-        return cls(arr[0].copy(), model._jacobian(arr)[0], model.hand_pose(arr[0]))
+        return cls(arr[0].copy(), model.jacobian(arr)[0], model.hand_pose(arr[0]))
 
 
 def configuration_for(model: UpperBodyModel, q: Array | None = None) -> mink.Configuration:
