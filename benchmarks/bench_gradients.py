@@ -15,7 +15,7 @@ joint-limit and criterion-gradient weights (eq. 6.20) and the damped WLN solve (
   eq. 6.19 writes them, ``(f(q + h e_i) - f(q - h e_i)) / 2h`` for i = 1..10 with h = 1e-6 rad:
   20 evaluations of the criterion, each one the forward kinematics and the criterion's value at
   a perturbed posture, on the same unchecked single-posture fast path the analytic gradient uses
-  (``model.single_kinematics()`` and the criterion's ``_value_single``). The rest of the step is
+  (``model.single_kinematics()`` and the criterion's ``value_at``). The rest of the step is
   the same code.
 
 Goals: analytic >= 8x faster than numeric; the two steps ``dq`` equal to 1e-6 rad.

@@ -1,6 +1,6 @@
 """The single-posture fast paths equal the public, checked functions (to 1e-12, or bit for bit).
 
-Criteria (``_value_single``, ``_gradient_single``), weights (:class:`CombinedWeights` against
+Criteria (``value_at``, ``gradient_at``), weights (:class:`CombinedWeights` against
 :func:`combined_weights`), the WLN_CWM step with the tracker's kinematics, and the QP_CWM step
 with MuJoCo's Jacobian, at random postures inside, at and beyond the joint limits.
 """
@@ -59,9 +59,9 @@ def test_single_posture_paths_equal_the_public_ones(model, rng, criterion):
             value = criterion.value(model, q, context)
             gradient = criterion.gradient(model, q, context)
             scale = max(1.0, abs(value), float(np.abs(gradient).max()))
-            fast_value = criterion._value_single(model, kinematics, context)
+            fast_value = criterion.value_at(model, kinematics, context)
             assert fast_value == pytest.approx(value, rel=1e-12, abs=1e-12 * scale)
-            fast_gradient = criterion._gradient_single(model, kinematics, context)
+            fast_gradient = criterion.gradient_at(model, kinematics, context)
             assert fast_gradient.shape == (10,)
             np.testing.assert_allclose(fast_gradient, gradient, rtol=1e-12, atol=1e-12 * scale)
 
@@ -71,18 +71,18 @@ def test_single_posture_paths_raise_as_the_public_ones(model, rng, criterion):
     kinematics = model.single_kinematics()
     kinematics(random_q(model, rng, 1)[0])
     with pytest.raises(CriterionError, match="direction"):
-        criterion._gradient_single(model, kinematics, None)
+        criterion.gradient_at(model, kinematics, None)
     with pytest.raises(CriterionError, match="rows"):
-        criterion._value_single(model, kinematics, CriterionContext(direction=np.ones((2, 3))))
+        criterion.value_at(model, kinematics, CriterionContext(direction=np.ones((2, 3))))
 
 
 def test_a_value_only_criterion_falls_back_on_one_posture(model, rng):
     criterion, kinematics = HandHeight(), model.single_kinematics()
     for q in random_q(model, rng, 3):
         kinematics(q)
-        assert criterion._value_single(model, kinematics, None) == criterion.value(model, q)
+        assert criterion.value_at(model, kinematics, None) == criterion.value(model, q)
         np.testing.assert_array_equal(
-            criterion._gradient_single(model, kinematics, None), criterion.gradient(model, q)
+            criterion.gradient_at(model, kinematics, None), criterion.gradient(model, q)
         )
 
 

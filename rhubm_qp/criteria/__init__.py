@@ -13,8 +13,10 @@ GL     norm of the gravity and payload torques             minimise    ``gravity
 =====  ==================================================  ==========  =====================
 
 Every criterion has an analytic gradient (from the kinematic Hessian) and the central-difference
-one of eq. 6.19 (:meth:`Criterion.numeric_gradient`). To add a criterion: subclass
-:class:`Criterion` in a new module and add its instance to :data:`CRITERIA` below.
+one of eq. 6.19 (:meth:`Criterion.numeric_gradient`), for batches (``value``, ``gradient``) and
+for the one posture a :class:`~rhubm_qp.kinematics.PostureKinematics` holds (``value_at``,
+``gradient_at``). To add a criterion: subclass :class:`Criterion` (in your own module; in the
+package, add its instance to :data:`CRITERIA` below).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 from rhubm_qp.criteria.context import PAYLOADS, CriterionContext
-from rhubm_qp.criteria.criterion import Criterion
+from rhubm_qp.criteria.criterion import Criterion, as_criterion
 from rhubm_qp.criteria.gravity_load import GL, GravityLoad, gravity_torques
 from rhubm_qp.criteria.manipulability import AM, LM, Manipulability
 from rhubm_qp.criteria.mechanical_advantage import AMA, LMA, MechanicalAdvantage
@@ -66,6 +68,7 @@ __all__ = [
     "Manipulability",
     "MechanicalAdvantage",
     "VelocityRatio",
+    "as_criterion",
     "get_criterion",
     "gravity_torques",
 ]

@@ -50,15 +50,21 @@ class DirectionalCriterion(Criterion):
 
     @abstractmethod
     def _terms_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> tuple[float, Array, Array, Array]:
         """:meth:`_terms` for the one posture ``kinematics`` holds: the value first."""
 
     def evaluate(self, model: UpperBodyModel, q: Array, context: CriterionContext | None) -> Array:
         return self._terms(model, q, context, hand_axes_columns(model, q, self.part)[1])[0]
 
-    def _value_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def value_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> float:
         return self._terms_single(model, kinematics, context)[0]
 

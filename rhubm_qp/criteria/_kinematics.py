@@ -20,7 +20,7 @@ n x n Hessian, by the triple-product identity ``a . (b x c) = b . (c x a)``::
 
 :func:`hessian` forms the full tensor (for reference and tests).
 
-**One posture** (the criteria's ``_value_single`` / ``_gradient_single`` on a
+**One posture** (the criteria's ``value_at`` / ``gradient_at`` on a
 :class:`~rhubm_qp.kinematics.PostureKinematics`): there numpy's per-call cost, not the
 arithmetic, sets the time, and the full Hessian in the layout of
 :func:`rhubm_qp.kinematics.chain_hessian` (four numpy calls, cached per posture) makes every

@@ -13,14 +13,22 @@ from central differences (eq. 6.19) until you also write :meth:`Criterion.evalua
             return model.landmarks(q)["hand"][:, 1]  # q: a float (N, 10) array
 
 The hot paths (tracking, the WLN_CWM weights, the QP tasks) evaluate one posture at a time on
-the kinematics they already computed (:class:`~rhubm_qp.kinematics.PostureKinematics`) through
-:meth:`Criterion._value_single` and :meth:`Criterion._gradient_single`. These fall back to the
-batched methods; the built-in criteria override them with one-posture versions of the same
-formulas (equal to the batched ones to rounding; the tests hold them to 1e-12).
+the kinematics they already computed (:class:`~rhubm_qp.kinematics.PostureKinematics`, the one
+per-posture record) through the public single-posture API :meth:`Criterion.value_at` and
+:meth:`Criterion.gradient_at`. These fall back to the batched methods; override them for speed
+(the built-in criteria do, with one-posture versions of the same formulas, equal to the batched
+ones to rounding; the tests hold them to 1e-12).
+
+This base class is the one criterion protocol: the tasks, limits, weights and analyses take a
+:class:`Criterion` (or a name, :func:`~rhubm_qp.criteria.get_criterion`). An object that only
+duck-types ``name``, ``maximize`` and ``value(model, q, context)`` is wrapped by
+:func:`as_criterion` (deprecated; its gradient then comes from this class's central
+differences).
 """
 
 from __future__ import annotations
 
+import warnings
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, Any
 
@@ -29,7 +37,7 @@ from numpy.typing import NDArray
 
 from rhubm_qp._validation import as_configuration
 from rhubm_qp.criteria.context import CriterionContext
-from rhubm_qp.exceptions import CriterionError
+from rhubm_qp.exceptions import CriterionError, RhubmError
 from rhubm_qp.joints import NUM_JOINTS
 
 if TYPE_CHECKING:
@@ -73,25 +81,39 @@ class Criterion(ABC):
         return self.evaluate_numeric_gradient(model, q, context, DEFAULT_STEP)
 
     # ------------------------------------------------- one posture, unchecked
-    def _value_single(
+    def value_at(
         self,
         model: UpperBodyModel,
         kinematics: PostureKinematics,
-        context: CriterionContext | None,
+        context: CriterionContext | None = None,
     ) -> float:
-        """``f`` at the posture ``kinematics`` holds (its frames and Jacobian reused, no input
-        validation). Default: :meth:`evaluate` of that posture."""
+        """``f`` at the posture ``kinematics`` holds (a
+        :class:`~rhubm_qp.kinematics.PostureKinematics` of ``model``: its frames and Jacobian
+        are reused; no input validation). Default: :meth:`evaluate` of that posture."""
         return float(self.evaluate(model, kinematics.q[None, :], context)[0])
 
-    def _gradient_single(
+    def gradient_at(
         self,
         model: UpperBodyModel,
         kinematics: PostureKinematics,
-        context: CriterionContext | None,
+        context: CriterionContext | None = None,
     ) -> Array:
-        """``df/dq`` (10,) at the posture ``kinematics`` holds (a new array, no input
-        validation). Default: :meth:`evaluate_gradient` of that posture."""
+        """``df/dq`` (10,) [unit of f per rad] at the posture ``kinematics`` holds (a new
+        array, no input validation). Default: :meth:`evaluate_gradient` of that posture."""
         return self.evaluate_gradient(model, kinematics.q[None, :], context)[0]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        # Deprecated: the single-posture methods were the private _value_single and
+        # _gradient_single; a subclass that still overrides them keeps working, with a warning.
+        for old, new in (("_value_single", "value_at"), ("_gradient_single", "gradient_at")):
+            if old in cls.__dict__ and new not in cls.__dict__:
+                warnings.warn(
+                    f"{cls.__name__}.{old} is deprecated; override {new} (the same arguments)",
+                    DeprecationWarning,
+                    stacklevel=2,
+                )
+                setattr(cls, new, cls.__dict__[old])
 
     # ----------------------------------------------------------------- public
     def value(self, model: UpperBodyModel, q: Any, context: CriterionContext | None = None) -> Any:
@@ -165,3 +187,79 @@ def _repeat_rows(
             f"direction has {rows.shape[0]} rows for {n} posture(s); expected 1 or one per posture"
         )
     return context.replace(direction=np.repeat(rows, 2 * NUM_JOINTS, axis=0))
+
+
+class _DuckCriterion(Criterion):
+    """A duck-typed criterion (``name``, ``maximize``, ``value(model, q, context)``, optionally
+    ``gradient``) seen through the base class: batched values, the base class's central
+    differences where it has no gradient."""
+
+    def __init__(self, criterion: Any) -> None:
+        self.criterion = criterion
+
+    # Read through to the wrapped object (which may change them), not copied.
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return str(getattr(self.criterion, "name", "") or type(self.criterion).__name__)
+
+    @property
+    def maximize(self) -> bool:  # type: ignore[override]
+        return bool(getattr(self.criterion, "maximize", True))
+
+    def evaluate(self, model: UpperBodyModel, q: Array, context: CriterionContext | None) -> Array:
+        try:  # written for batches: one call
+            values = np.asarray(self.criterion.value(model, q, context), dtype=float).reshape(-1)
+            if values.shape == (q.shape[0],):
+                return values
+        except (TypeError, ValueError, IndexError, RhubmError):
+            pass  # written for one posture only: one call per posture
+        return np.array(
+            [
+                float(np.asarray(self.criterion.value(model, row, context)).reshape(-1)[0])
+                for row in q
+            ]
+        )
+
+    def evaluate_gradient(
+        self, model: UpperBodyModel, q: Array, context: CriterionContext | None
+    ) -> Array:
+        gradient = getattr(self.criterion, "gradient", None)
+        if not callable(gradient):
+            return super().evaluate_gradient(model, q, context)
+        rows = [np.asarray(gradient(model, row, context), dtype=float).reshape(-1) for row in q]
+        out = np.array(rows)
+        if out.shape != q.shape or not np.all(np.isfinite(out)):
+            raise CriterionError(
+                f"criterion {self.name!r}: gradient must be 10 finite values per posture, got "
+                f"shape {out.shape}"
+            )
+        return out
+
+
+def as_criterion(criterion: Any) -> Criterion:
+    """A :class:`Criterion` for ``criterion``: a Criterion passes through, a name resolves
+    through :func:`~rhubm_qp.criteria.get_criterion`; an object with only ``name``,
+    ``maximize`` and ``value(model, q, context)`` (the former duck-typed protocol) is wrapped
+    (deprecated: subclass :class:`Criterion` and write ``evaluate``).
+
+    Raises:
+        CriterionError: Not a criterion, a name or an object with ``value``.
+    """
+    if isinstance(criterion, Criterion):
+        return criterion
+    if isinstance(criterion, str):
+        from rhubm_qp.criteria import get_criterion
+
+        return get_criterion(criterion)
+    if not callable(getattr(criterion, "value", None)):
+        raise CriterionError(
+            f"expected a Criterion (rhubm_qp.criteria.Criterion) or a criterion name, got "
+            f"{type(criterion).__name__}"
+        )
+    warnings.warn(
+        f"a duck-typed criterion ({type(criterion).__name__} with value()) is deprecated: "
+        "subclass rhubm_qp.criteria.Criterion and write evaluate(model, q, context)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return _DuckCriterion(criterion)

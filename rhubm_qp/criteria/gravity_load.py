@@ -129,15 +129,21 @@ class GravityLoad(Criterion):
         k = (tau * -scale[:, None])[:, :, None] * _G
         return contract_hessian(axes, columns, k, "linear")
 
-    def _value_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def value_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> float:
         payload = 0.0 if context is None else context.payload
         tau = -(_weighted_columns_single(model, kinematics, payload) @ _G)
         return math.sqrt(float(tau @ tau))
 
-    def _gradient_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def gradient_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> Array:
         payload = 0.0 if context is None else context.payload
         columns = _weighted_columns_single(model, kinematics, payload)

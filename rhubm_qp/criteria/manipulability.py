@@ -68,14 +68,20 @@ class Manipulability(Criterion):
         weighted = np.einsum("nab,nib->nia", inverse, columns) * value[:, None, None]  # m A^-1 J
         return contract_hessian(axes, columns, weighted, self.part)
 
-    def _value_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def value_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> float:
         block = jacobian_block(kinematics, self.part)
         return math.sqrt(max(det3(block @ block.T), 0.0))
 
-    def _gradient_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def gradient_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> Array:
         block = jacobian_block(kinematics, self.part)
         adjugate, det, regular = gram_adjugate_single(block @ block.T)

@@ -87,7 +87,10 @@ class MechanicalAdvantage(DirectionalCriterion):
         return np.where(ok[:, None], contract_hessian(axes, columns, k, self.part), 0.0)
 
     def _terms_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> tuple[float, Array, Array, Array]:
         """:meth:`_terms` for one posture: MA, ``W tau`` (10,), ``u`` (3,), ``Jv|Jw`` (3, 10)."""
         unit, moving = unit_direction(context, self.part, self.name)
@@ -100,8 +103,11 @@ class MechanicalAdvantage(DirectionalCriterion):
         ok = moving and squared > NO_TORQUE_RTOL * scale
         return (1.0 / math.sqrt(squared) if ok else 0.0), weighted_tau, unit, block
 
-    def _gradient_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def gradient_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> Array:
         value, weighted_tau, unit, block = self._terms_single(model, kinematics, context)
         if value == 0.0:

@@ -82,7 +82,10 @@ class VelocityRatio(DirectionalCriterion):
         return np.where(ok[:, None], contract_hessian(axes, columns, k, self.part), 0.0)
 
     def _terms_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> tuple[float, Array, Array, Array]:
         """:meth:`_terms` for one posture: VR, ``y`` (3,), ``W^-1`` (10,), ``Jv|Jw`` (3, 10)."""
         unit, moving = unit_direction(context, self.part, self.name)
@@ -94,8 +97,11 @@ class VelocityRatio(DirectionalCriterion):
         ok = moving and regular and denominator > 0.0
         return (1.0 / denominator if ok else 0.0), y, inverse_weights, block
 
-    def _gradient_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def gradient_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> Array:
         value, y, inverse_weights, block = self._terms_single(model, kinematics, context)
         if value == 0.0:

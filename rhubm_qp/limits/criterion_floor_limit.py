@@ -6,7 +6,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from rhubm_qp.exceptions import TaskDefinitionError
+from rhubm_qp.criteria.criterion import as_criterion
+from rhubm_qp.exceptions import CriterionError, TaskDefinitionError
 from rhubm_qp.limits.limit import Constraint, Limit
 from rhubm_qp.tasks.criterion_task import criterion_gradient, criterion_value
 from rhubm_qp.tasks.task import Kinematics
@@ -32,8 +33,7 @@ class CriterionFloorLimit(Limit):
 
     Args:
         model: The model.
-        criterion: Any object with ``value`` (and optionally ``gradient``), see
-            :class:`rhubm_qp.tasks.CriterionTask`.
+        criterion: A :class:`~rhubm_qp.criteria.Criterion` or its name.
         bound: The floor (or ceiling) [unit of f].
         gain: Fraction of the margin one step may use, in (0, 1].
         context: The criterion's context; None: the step state's.
@@ -50,11 +50,10 @@ class CriterionFloorLimit(Limit):
         side: Literal["above", "below"] = "above",
     ) -> None:
         super().__init__(model)
-        if not callable(getattr(criterion, "value", None)):
-            raise TaskDefinitionError(
-                f"CriterionFloorLimit: expected a criterion with value(model, q, context), got "
-                f"{type(criterion).__name__}"
-            )
+        try:
+            criterion = as_criterion(criterion)
+        except CriterionError as exc:
+            raise TaskDefinitionError(f"CriterionFloorLimit: {exc}") from None
         if not 0.0 < gain <= 1.0:
             raise TaskDefinitionError(f"CriterionFloorLimit gain: expected in (0, 1], got {gain!r}")
         if side not in ("above", "below"):

@@ -6,8 +6,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp.criteria.criterion import Criterion
-from rhubm_qp.exceptions import QPError, TaskDefinitionError
+from rhubm_qp.criteria.criterion import Criterion, as_criterion
+from rhubm_qp.exceptions import CriterionError, QPError, TaskDefinitionError
 from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
 
 if TYPE_CHECKING:
@@ -16,18 +16,15 @@ if TYPE_CHECKING:
     from rhubm_qp.model import UpperBodyModel
     from rhubm_qp.tasks.joint_weight_task import JointWeightTask
 
-#: Step [rad] of the central differences for criteria without a gradient.
-NUMERIC_STEP = 1e-6
-
 
 class CriterionTask(Task):
     r"""The linear cost ``c^T dq`` that moves a criterion ``f`` the way it should go.
 
     ``c = -s weight grad f(q)`` with ``s = +1`` for a criterion to maximise (manipulability,
     velocity ratio, mechanical advantage) and ``s = -1`` for one to minimise (gravity load), so
-    minimising ``c^T dq`` is a first-order step up (or down) ``f``. Any object with ``name``,
-    ``maximize`` and ``value(model, q, context)`` works; its ``gradient(model, q, context)`` is
-    used when it has one, central differences of ``value`` [unit of f per rad] otherwise.
+    minimising ``c^T dq`` is a first-order step up (or down) ``f``. The criterion is a
+    :class:`~rhubm_qp.criteria.Criterion` (or a name); its gradient is analytic where it has
+    one, else the base class's central differences [unit of f per rad].
 
     **Null-space projection.** With ``null_space_of`` (the hand task), ``c`` is replaced by
     ``N_W^T c`` with the weighted null-space projector ``N_W = I - W^-1 J^T (J W^-1 J^T)^-1 J``
@@ -64,12 +61,12 @@ class CriterionTask(Task):
             raise TaskDefinitionError(
                 f"CriterionTask weight: expected a finite value >= 0, got {weight!r}"
             )
-        if criterion is not None and not callable(getattr(criterion, "value", None)):
-            raise TaskDefinitionError(
-                f"CriterionTask: expected a criterion with value(model, q, context), got "
-                f"{type(criterion).__name__}"
-            )
-        self.criterion = criterion
+        if criterion is not None:
+            try:
+                criterion = as_criterion(criterion)
+            except CriterionError as exc:
+                raise TaskDefinitionError(f"CriterionTask: {exc}") from None
+        self.criterion: Criterion | None = criterion
         self.weight = float(weight)
         self.context = context
         self.null_space_of = null_space_of
@@ -136,74 +133,36 @@ def project_cost(c: Array, jacobian: Array, inv_w: Array) -> Array:
 
 
 def criterion_value(
-    criterion: Any,
+    criterion: Criterion,
     model: UpperBodyModel,
     q: Array,
     context: CriterionContext | None,
     posture: PostureKinematics | None = None,
 ) -> float:
-    """``f(q)``: from ``posture`` (the single-posture kinematics at ``q``) for a
-    :class:`~rhubm_qp.criteria.Criterion`, else through its ``value``."""
-    if posture is not None and isinstance(criterion, Criterion):
-        return criterion._value_single(model, posture.at(q), context)
-    return float(np.asarray(criterion.value(model, q, context)).reshape(-1)[0])
+    """``f(q)``: :meth:`~rhubm_qp.criteria.Criterion.value_at` on ``posture`` (the
+    single-posture kinematics at ``q``), else the checked ``value``."""
+    if posture is not None:
+        return criterion.value_at(model, posture.at(q), context)
+    return float(criterion.value(model, q, context))
 
 
 def criterion_gradient(
-    criterion: Any,
+    criterion: Criterion,
     model: UpperBodyModel,
     q: Array,
     context: CriterionContext | None,
     posture: PostureKinematics | None = None,
 ) -> Array:
-    """``grad f`` (10,): the criterion's own gradient, else central differences of its value.
-
-    With ``posture`` (the model's single-posture kinematics at ``q``) a
-    :class:`~rhubm_qp.criteria.Criterion` reuses its frames (``_gradient_single``).
-    """
-    gradient = getattr(criterion, "gradient", None)
-    if callable(gradient):
-        try:
-            if posture is not None and isinstance(criterion, Criterion):
-                out = criterion._gradient_single(model, posture.at(q), context)
-            else:
-                out = np.asarray(gradient(model, q, context), dtype=float).reshape(-1)
-        except NotImplementedError:
-            out = None
-        if out is not None:
-            if out.shape != (10,) or not np.all(np.isfinite(out)):
-                raise QPError(
-                    f"criterion {getattr(criterion, 'name', criterion)!r}: gradient must be 10 "
-                    f"finite values, got shape {out.shape}"
-                )
-            return out
-    return numeric_gradient(criterion, model, q, context)
-
-
-def numeric_gradient(
-    criterion: Any,
-    model: UpperBodyModel,
-    q: Array,
-    context: CriterionContext | None,
-    h: float = NUMERIC_STEP,
-) -> Array:
-    """Central differences ``(f(q + h e_i) - f(q - h e_i)) / 2h`` of ``criterion.value``.
-
-    The 20 perturbed postures go to ``value`` as one (20, 10) batch when the criterion accepts
-    batches (returns 20 values), else one at a time.
-    """
-    base = np.asarray(q, dtype=float).reshape(10)
-    stacked = np.concatenate([base + h * np.eye(10), base - h * np.eye(10)])
-    values: Array | None = None
-    try:
-        batch = np.asarray(criterion.value(model, stacked, context), dtype=float).reshape(-1)
-        if batch.shape == (20,):
-            values = batch
-    except Exception:  # a criterion written for one posture only: evaluate one at a time
-        values = None
-    if values is None:
-        values = np.array([float(criterion.value(model, row, context)) for row in stacked])
-    grad = (values[:10] - values[10:]) / (2.0 * h)
-    if not np.all(np.isfinite(grad)):
-        raise QPError(f"criterion {getattr(criterion, 'name', criterion)!r}: value is not finite")
-    return grad
+    """``grad f`` (10,): :meth:`~rhubm_qp.criteria.Criterion.gradient_at` on ``posture``, else
+    the checked ``gradient`` (analytic where the criterion has it, else the base class's
+    central differences)."""
+    if posture is not None:
+        out = criterion.gradient_at(model, posture.at(q), context)
+    else:
+        out = np.asarray(criterion.gradient(model, q, context), dtype=float)
+    if out.shape != (10,) or not np.all(np.isfinite(out)):
+        raise QPError(
+            f"criterion {criterion.name!r}: gradient must be 10 finite values, got "
+            f"{np.array2string(np.asarray(out), precision=3)}"
+        )
+    return out

@@ -11,7 +11,7 @@ bit for bit) without validating again:
   the operations of :mod:`rhubm_qp.weights.joint_limit` in the same order, so the same bits,
   without ``numpy.errstate`` (a joint inside its range by less than ``_SAFE_GAP``, where
   numpy's overflow rules decide, takes that module's code);
-* the gradient weights come from the criterion's ``_gradient_single`` on a
+* the gradient weights come from the criterion's ``gradient_at`` on a
   :class:`~rhubm_qp.kinematics.PostureKinematics` (the caller's, or the object's own).
 
 Input it cannot take unchecked (not one (10,) posture, or an angle that could be degrees or
@@ -141,7 +141,7 @@ class CombinedWeights:
             if self.numeric:
                 grad = self._numeric_gradient(criterion, q, context)
             else:
-                grad = criterion._gradient_single(self.model, kinematics.at(q), context)
+                grad = criterion.gradient_at(self.model, kinematics.at(q), context)
             gradient = np.maximum(-grad if criterion.maximize else grad, 0.0)  # eq. 6.19
         return WeightComponents(self._link_weights(), joint_limit, gradient, self.A, self.B)
 
@@ -156,10 +156,10 @@ class CombinedWeights:
         for i in range(NUM_JOINTS):  # a loop over joints, as eq. 6.19 reads
             x[i] = q[i] + h
             kinematics(x)
-            plus = criterion._value_single(model, kinematics, context)
+            plus = criterion.value_at(model, kinematics, context)
             x[i] = q[i] - h
             kinematics(x)
-            grad[i] = (plus - criterion._value_single(model, kinematics, context)) / (2.0 * h)
+            grad[i] = (plus - criterion.value_at(model, kinematics, context)) / (2.0 * h)
             x[i] = q[i]
         return grad
 

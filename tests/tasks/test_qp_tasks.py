@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from rhubm_testing import random_q
 
+from rhubm_qp.criteria import as_criterion
 from rhubm_qp.exceptions import QPError
 from rhubm_qp.rotations import pose_error
 from rhubm_qp.steps import StepState
@@ -20,7 +21,7 @@ from rhubm_qp.tasks import (
     Kinematics,
     configuration_for,
 )
-from rhubm_qp.tasks.criterion_task import numeric_gradient, project_cost
+from rhubm_qp.tasks.criterion_task import project_cost
 from rhubm_qp.tasks.joint_limit_potential_task import potential_derivatives
 
 
@@ -168,7 +169,7 @@ def test_criterion_task_gradient_and_sign(model, configuration, rng):
     kin = kinematics_at(configuration, q)
     criterion = HandHeight()
     task = CriterionTask(model, criterion, weight=2.0)
-    expected = numeric_gradient(criterion, model, q, None)
+    expected = as_criterion(criterion).gradient(model, q)
     h = 1e-6
     fd = np.array(
         [
@@ -199,7 +200,7 @@ def test_criterion_task_single_posture_criterion(model, configuration, rng):
             return float(np.sin(q[6]) + q[0] ** 2)
 
     q = random_q(model, rng, 1)[0]
-    grad = numeric_gradient(OnePosture(), model, q, None)
+    grad = as_criterion(OnePosture()).gradient(model, q)
     expected = np.zeros(10)
     expected[0], expected[6] = 2 * q[0], np.cos(q[6])
     np.testing.assert_allclose(grad, expected, atol=1e-8)
@@ -230,7 +231,7 @@ def test_null_space_projection(model, configuration, rng):
     c = task.objective(kin).c
     inv_w = 1.0 / model.link_weights
     np.testing.assert_allclose(kin.jacobian @ (inv_w * c), 0.0, atol=1e-12)
-    raw = -numeric_gradient(ElbowHeight(), model, q, None)
+    raw = -as_criterion(ElbowHeight()).gradient(model, q)
     np.testing.assert_allclose(project_cost(raw, kin.jacobian, inv_w), c, atol=1e-14)
     # Soft hand task: P = W + J^T C J; the criterion's share of the step is null-space motion.
     hand_soft = HandPoseTask(model, 30.0, 30.0)
