@@ -37,10 +37,9 @@ from typing import Any
 import numpy as np
 
 import rhubm_qp
-from rhubm_qp.closed_form import WLNCWM
 from rhubm_qp.criteria import AVR, LM, Criterion, CriterionContext
+from rhubm_qp.ik import WLNCWM, StepState
 from rhubm_qp.kinematics import PostureKinematics
-from rhubm_qp.steps import StepState
 from rhubm_qp.weights import combined_weights
 
 

@@ -1,7 +1,8 @@
 """The QP step against mink's own solve_ik, same process, same MJCF (goal: <= 1.0x).
 
-Ours: ``QPMethod("cwm")`` (link + joint-limit + gradient weights of eq. 6.20, LM the dominant
-criterion, hand task hard, hard joint limits), DAQP, one step per call at postures that change
+Ours: the ``qp_cwm`` method, ``qp_method("cwm")`` (a :class:`rhubm_qp.ik.QPMethod` of the
+link + joint-limit + gradient weights of eq. 6.20, LM the dominant criterion, hand task hard,
+hard joint limits), DAQP, one step per call at postures that change
 every call (no cache hits). mink: a ``FrameTask`` on the ``hand`` site plus a ``DampingTask``,
 ``mink.solve_ik(..., "daqp")`` after ``configuration.update(q)``, in three variants: default
 limits (mink builds a ``ConfigurationLimit`` per call), a prebuilt ``ConfigurationLimit`` (hard
@@ -29,8 +30,7 @@ import numpy as np
 
 import rhubm_qp
 from rhubm_qp.criteria import LM
-from rhubm_qp.qp import QPMethod, available_solvers, solve_ik
-from rhubm_qp.steps import StepState
+from rhubm_qp.ik import QPMethod, StepState, available_solvers, qp_method, solve_ik
 from rhubm_qp.weights import CombinedWeights, combined_weights
 
 POSTURES = 256
@@ -90,10 +90,10 @@ def main() -> None:
 
         return run
 
-    cwm = QPMethod("cwm", solver="daqp")
+    cwm = qp_method("cwm", solver="daqp")
     rows = {
         "ours: QPMethod('cwm'), DAQP": ours_step(cwm),
-        "ours: QPMethod('link'), DAQP": ours_step(QPMethod("link", solver="daqp")),
+        "ours: QPMethod('link'), DAQP": ours_step(qp_method("link", solver="daqp")),
         "mink: prebuilt ConfigurationLimit": mink_step(prebuilt),
         "mink: default limits (built per call)": mink_step(None),
         "mink: no limits": mink_step([]),
@@ -125,7 +125,7 @@ def main() -> None:
 
     # The same QP with the combined weights given (fixed weights: no weights computed).
     given = [
-        (QPMethod(combined_weights(model, q, q_prev=q_prev, criterion=LM).total), q, error6)
+        (qp_method(combined_weights(model, q, q_prev=q_prev, criterion=LM).total), q, error6)
         for q, q_prev, error6 in frames[:16]
     ]
     given_items = cycle(given)
@@ -156,7 +156,7 @@ def main() -> None:
     q, q_prev, error6 = frames[0]
     solve_state = StepState(q_prev=q_prev, criterion=LM)
     for solver in available_solvers():
-        method = QPMethod("cwm", solver=solver)
+        method = qp_method("cwm", solver=solver)
         step_us = per_call_us(ours_step(method), calls=300)
         problem = method.build(model, q, error6, solve_state)
         solve_us = per_call_us(lambda p=problem, s=solver: solve_ik(p, s), calls=300)

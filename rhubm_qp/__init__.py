@@ -5,17 +5,21 @@ criteria, least-norm and weighted-least-norm inverse kinematics, and the same we
 of a quadratic program solved with mink.
 
 ``rhubm_qp.track(model, hand, q0, method=...)`` tracks a hand trajectory with any method
-(``ln``, ``wln``, ``wln_cwm``, ``qp``, ``qp_wln``, ``qp_cwm`` or a method object).
+(``ln``, ``wln``, ``wln_cwm``, ``qp``, ``qp_wln``, ``qp_cwm``, a ``"module.path:recipe"`` of
+yours, or a method object): :mod:`rhubm_qp.ik`, the IK core.
 """
 
 from __future__ import annotations
 
+# The module rhubm_qp.track (deprecated) is imported first so that the name rhubm_qp.track
+# is the function below, whatever imports that module later.
+from rhubm_qp import track as _track_module  # noqa: F401
 from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.ik import TrackResult, track
 from rhubm_qp.joint_ranges import JointRanges, default_ranges
 from rhubm_qp.joints import JOINT_NAMES
 from rhubm_qp.model import UpperBodyModel
 from rhubm_qp.subject import Subject, link_weights
-from rhubm_qp.track import TrackResult, track
 
 __version__ = "0.1.0"
 

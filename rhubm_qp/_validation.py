@@ -1,17 +1,36 @@
-"""One shared helper for validating inputs at the package's boundaries."""
+"""Input validation at the package's boundaries, in one module.
+
+Postures (:func:`as_configuration`), positive and non-negative numbers (the one rule every
+factor, gain and damping of the step methods obeys, :func:`nonnegative` / :func:`positive`,
+shared by a closed-form method and its QP twin), hand poses (:func:`check_hand_poses`), vectors
+and joint weights. Each check raises the caller's project exception with a message naming the
+field and saying what was expected and what came.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.exceptions import InvalidConfigurationError
+from rhubm_qp.exceptions import InvalidConfigurationError, MethodError, TrackingError
 from rhubm_qp.joints import NUM_JOINTS
 
-__all__ = ["NUM_JOINTS", "as_configuration", "positive_finite"]
+__all__ = [
+    "NUM_JOINTS",
+    "ORTHONORMAL_TOL",
+    "as_configuration",
+    "as_vector",
+    "check_hand_poses",
+    "damping_option",
+    "joint_weights",
+    "nonnegative",
+    "positive",
+    "positive_finite",
+]
 
 
 def positive_finite(value: Any, field: str, error: type[Exception]) -> float:
@@ -67,3 +86,112 @@ def as_configuration(q: Any, name: str = "q") -> tuple[NDArray[np.float64], bool
             "these look like degrees (use numpy.deg2rad)"
         )
     return arr, single
+
+
+# ------------------------------------------------------------------ numbers (options, gains)
+def nonnegative(value: Any, name: str, error: Callable[[str], Exception] | None = None) -> float:
+    """``value`` as a float, or ``error(message)`` unless finite and >= 0.
+
+    The one rule of every factor, gain, weight and damping of the step methods (``A``, ``B``,
+    ``k``, ``damping``, ``joint_limit_potential``): a closed-form method and its QP twin call
+    it with the same name. ``error`` defaults to a :class:`~rhubm_qp.exceptions.MethodError`
+    naming the option.
+    """
+    return _number(value, name, error, strict=False)
+
+
+def positive(value: Any, name: str, error: Callable[[str], Exception] | None = None) -> float:
+    """``value`` as a float, or ``error(message)`` unless finite and > 0 (``dt``,
+    ``soft_hand_weight``, ``max_joint_velocity``, tolerances)."""
+    return _number(value, name, error, strict=True)
+
+
+def _number(value: Any, name: str, error: Callable[[str], Exception] | None, strict: bool) -> float:
+    expected = "a finite number > 0" if strict else "a finite number >= 0"
+    try:
+        ok = not isinstance(value, bool | str)
+        number = float(value) if ok else math.nan
+    except (TypeError, ValueError):
+        number, ok = math.nan, False
+    if ok and math.isfinite(number) and (number > 0.0 if strict else number >= 0.0):
+        return number
+    message = f"{name}: expected {expected}, got {value!r}"
+    if error is None:
+        raise MethodError(message, option=name, expected=expected)
+    raise error(message)
+
+
+def damping_option(value: Any, name: str = "damping") -> Any:
+    """A closed-form damping (``DampingSpec``): None (exact), a Damping object, or a constant
+    factor lambda checked by :func:`nonnegative` (the rule of the QP twin's ``damping``)."""
+    if value is None or hasattr(value, "lambda_squared"):
+        return value
+    return nonnegative(value, name)
+
+
+# ------------------------------------------------------------------------- hand poses
+#: Tolerance on |R^T R - I| and on the bottom row of the hand poses.
+ORTHONORMAL_TOL = 1e-6
+
+
+def check_hand_poses(hand: Any) -> NDArray[np.float64]:
+    """Hand poses (N, 4, 4) as floats, checked to be finite rigid transforms.
+
+    Raises:
+        TrackingError: Wrong shape, non-finite values (naming the first frame) or a pose that
+            is not a rigid transform (naming it).
+    """
+    try:
+        arr = np.asarray(hand, dtype=float)
+    except (TypeError, ValueError):
+        raise TrackingError(f"hand: expected numbers, got {type(hand).__name__}") from None
+    if arr.ndim != 3 or arr.shape[1:] != (4, 4) or arr.shape[0] < 1:
+        raise TrackingError(f"hand: expected poses of shape (N, 4, 4), N >= 1; got {arr.shape}")
+    finite = np.all(np.isfinite(arr), axis=(1, 2))
+    if not np.all(finite):
+        bad = np.nonzero(~finite)[0]
+        raise TrackingError(
+            f"hand: non-finite values in {bad.size} pose(s), first at frame {int(bad[0])}"
+        )
+    rot = arr[:, :3, :3]
+    gram = np.swapaxes(rot, 1, 2) @ rot - np.eye(3)
+    deviation = np.max(np.abs(gram), axis=(1, 2))
+    bottom = np.max(np.abs(arr[:, 3] - np.array([0.0, 0.0, 0.0, 1.0])), axis=1)
+    det = np.linalg.det(rot)
+    bad = np.nonzero((deviation > ORTHONORMAL_TOL) | (bottom > ORTHONORMAL_TOL) | (det <= 0))[0]
+    if bad.size:
+        k = int(bad[0])
+        raise TrackingError(
+            f"hand: pose {k} is not a rigid transform (|R^T R - I| = {deviation[k]:.2e}, "
+            f"det R = {det[k]:.4f}, bottom row {arr[k, 3].tolist()}; expected an orthonormal "
+            f"rotation with det +1 and bottom row [0, 0, 0, 1]); {bad.size} bad pose(s)"
+        )
+    return arr
+
+
+# ----------------------------------------------------------------------------- vectors
+def as_vector(value: Any, size: int, name: str, error: Callable[[str], Exception]) -> Any:
+    """``value`` broadcast to a finite float vector (size,), or ``error(message)``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{name}: expected numbers, got {type(value).__name__}") from None
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise error(f"{name}: expected a finite number or ({size},) array, got {np.shape(value)}")
+    return arr
+
+
+def joint_weights(value: Any, name: str, error: Callable[[str], Exception]) -> Any:
+    """Joint weights (10,) > 0 as floats (``inf`` allowed: it freezes a joint), or ``error``."""
+    try:
+        weights = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise error(f"{name}: expected {NUM_JOINTS} numbers, got {type(value).__name__}") from None
+    if weights.shape != (NUM_JOINTS,) or np.any(np.isnan(weights)) or np.any(weights <= 0.0):
+        raise error(
+            f"{name}: expected {NUM_JOINTS} values > 0 (inf freezes a joint), got "
+            f"{np.array2string(weights)}"
+        )
+    return weights

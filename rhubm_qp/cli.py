@@ -134,8 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--methods",
         default="ln,wln_cwm,qp_cwm",
-        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm; options after "
-        "a colon, e.g. qp_cwm:solver=osqp;A=2 (default: %(default)s)",
+        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm, or a recipe of yours "
+        "as module.path:function (importable: on PYTHONPATH); options after a colon, "
+        "semicolon-separated, e.g. qp_cwm:solver=osqp;A=2 or mypkg.mod:recipe:clearance=0.1 "
+        "(default: %(default)s)",
     )
     ev.add_argument("--participants", help="comma-separated participant ids (default: all)")
     ev.add_argument(
@@ -173,7 +175,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--participant", required=True)
     tr.add_argument("--task", required=True)
     tr.add_argument("--trial", type=int, default=1)
-    tr.add_argument("--method", default="wln_cwm")
+    tr.add_argument(
+        "--method",
+        default="wln_cwm",
+        help="a method name or module.path:function, with options after a colon "
+        "(default: %(default)s)",
+    )
     tr.add_argument("--out", required=True, help="output file (.mot or .csv)")
     tr.add_argument("--tol-mm", type=float, default=1.0)
     tr.add_argument("--tol-deg", type=float, default=1.0)

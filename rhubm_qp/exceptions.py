@@ -87,6 +87,40 @@ class TrackingError(RhubmError, RuntimeError):
     """Tracking cannot start (bad trajectory, bad start pose)."""
 
 
+class MethodError(TrackingError, ValueError):
+    """A step method is unknown, cannot be imported, or gets an unknown or invalid option.
+
+    Raised before any step (by :func:`rhubm_qp.ik.get_method`, and so up front by
+    :func:`rhubm_qp.track`, :func:`rhubm_qp.evaluate.evaluate` and the CLI).
+
+    Attributes:
+        method: The method's name or ``module:recipe`` text, or None where not known yet.
+        option: The option at fault, or None.
+        expected: What the option should have been (``"a number >= 0"``, ...), or None.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        method: str | None = None,
+        option: str | None = None,
+        expected: str | None = None,
+    ) -> None:
+        self.method = method
+        self.option = option
+        self.expected = expected
+        self.detail = message
+        where = f"method {method!r}: " if method is not None else ""
+        super().__init__(where + message)
+
+    def for_method(self, method: str) -> MethodError:
+        """The same error naming ``method`` (if it does not already)."""
+        if self.method is not None:
+            return self
+        return MethodError(self.detail, method=method, option=self.option, expected=self.expected)
+
+
 class QPError(RhubmError, RuntimeError):
     """A quadratic program could not be solved.
 

@@ -19,7 +19,7 @@ well conditioned up to and including phi = pi (where ``sin(phi) = 0`` makes eq. 
 sign of the axis is then taken from the antisymmetric part.
 
 Every function accepts one matrix (3, 3) / (4, 4) or a stack (N, 3, 3) / (N, 4, 4).
-:func:`_pose_error_single` is the tracker's allocation-light path for one pose.
+:func:`pose_error_single` is the tracker's allocation-light path for one pose.
 """
 
 from __future__ import annotations
@@ -171,10 +171,11 @@ def _log_so3_single(r: list[float]) -> tuple[float, float, float, float]:
     return scale * c[0], scale * c[1], scale * c[2], phi
 
 
-def _pose_error_single(
+def pose_error_single(
     transform_current: Array, transform_target: Array, out: Array
 ) -> tuple[float, float]:
-    """One pose's error written into ``out`` (6,); returns (position [m], angle [rad]).
+    """One pose's error (:func:`pose_error`) written into ``out`` (6,); returns (position [m],
+    angle [rad]).
 
     The tracker's hot path: no validation, one small matmul, the log in plain floats.
     """
@@ -186,3 +187,7 @@ def _pose_error_single(
     out[3], out[4], out[5] = wx, wy, wz
     px, py, pz = dp.tolist()
     return math.sqrt(px * px + py * py + pz * pz), phi
+
+
+#: The former private name of :func:`pose_error_single`.
+_pose_error_single = pose_error_single

@@ -11,19 +11,24 @@ from rhubm_qp import Subject, UpperBodyModel
 from rhubm_qp.closed_form import (
     DAMPING_MAX,
     DAMPING_THRESHOLD,
-    LN,
     VARIABLE_DAMPING,
-    WLN,
-    WLNCWM,
     Damping,
     ln_step,
     solve_step,
     wln_step,
 )
 from rhubm_qp.criteria import LM, CriterionContext
-from rhubm_qp.exceptions import TrackingError
-from rhubm_qp.methods import METHOD_NAMES, get_method
-from rhubm_qp.steps import StepMethod, StepResult, StepState
+from rhubm_qp.exceptions import MethodError, TrackingError
+from rhubm_qp.ik import (
+    LN,
+    METHOD_NAMES,
+    WLN,
+    WLNCWM,
+    StepMethod,
+    StepResult,
+    StepState,
+    get_method,
+)
 from rhubm_qp.weights import combined_weights
 
 RNG = np.random.default_rng(7)
@@ -219,7 +224,7 @@ def test_get_method_names() -> None:
 def test_get_method_errors() -> None:
     with pytest.raises(TrackingError, match="unknown method"):
         get_method("pinv")
-    with pytest.raises(TrackingError, match="invalid options"):
+    with pytest.raises(MethodError, match="unknown option 'A'"):
         get_method("ln", A=1.0)
     with pytest.raises(TrackingError, match="QP methods only"):
         get_method("wln", solver="osqp")
@@ -229,7 +234,7 @@ def test_get_method_errors() -> None:
         get_method(LN(), A=1.0)  # type: ignore[arg-type]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("rhubm_qp.qp") is None, reason="rhubm_qp.qp absent")
+@pytest.mark.skipif(importlib.util.find_spec("mink") is None, reason="mink absent")
 def test_get_method_qp_names() -> None:
     for name in ("qp", "qp_wln", "qp_cwm"):
         method = get_method(name)

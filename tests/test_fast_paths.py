@@ -12,12 +12,11 @@ import pytest
 from rhubm_testing import random_q
 
 import rhubm_qp
-from rhubm_qp.closed_form import VARIABLE_DAMPING, WLNCWM, wln_step
+from rhubm_qp.closed_form import VARIABLE_DAMPING, wln_step
 from rhubm_qp.criteria import AVR, CRITERIA, GL, LM, LVR, PAYLOADS, Criterion, CriterionContext
 from rhubm_qp.exceptions import CriterionError, InvalidConfigurationError, JointLimitError
+from rhubm_qp.ik import WLNCWM, StepState, qp_method
 from rhubm_qp.kinematics import dh_frames
-from rhubm_qp.qp import QPMethod
-from rhubm_qp.steps import StepState
 from rhubm_qp.weights import CombinedWeights, combined_weights
 
 ALL = tuple(CRITERIA.values())  # a new criterion in CRITERIA is tested automatically
@@ -179,7 +178,7 @@ def test_wln_cwm_reuses_the_trackers_kinematics(model, rng):
 def test_cwm_kinematics_from_the_tracker_or_mujoco_agree(model, rng, criterion):
     """The cwm weights and terms from MuJoCo's Jacobian (frames computed only for GL) equal
     those from the tracker's kinematics and the public combined_weights."""
-    method = QPMethod("cwm", criteria=[(criterion, 0.5)], floors=[(criterion, -1.0)])
+    method = qp_method("cwm", criteria=[(criterion, 0.5)], floors=[(criterion, -1.0)])
     kinematics = model.single_kinematics()
     for q in random_q(model, rng, 4):
         error6 = random_error(rng)

@@ -11,46 +11,49 @@ import pytest
 from rhubm_testing import random_q
 
 import rhubm_qp
-from rhubm_qp.closed_form import LN, WLN, WLNCWM
 from rhubm_qp.criteria import LM, Criterion, CriterionContext
 from rhubm_qp.exceptions import QPError
-from rhubm_qp.kinematics import dh_frames
-from rhubm_qp.limits import JointPositionLimit, JointVelocityLimit
-from rhubm_qp.qp import (
+from rhubm_qp.ik import (
+    LN,
     SOLVER_TOLERANCES,
+    WLN,
+    WLNCWM,
     QPMethod,
+    Status,
+    StepState,
     available_solvers,
     build_ik,
     solve_ik,
+    track,
 )
+from rhubm_qp.ik import qp_method as recipe
+from rhubm_qp.kinematics import dh_frames
+from rhubm_qp.limits import JointPositionLimit, JointVelocityLimit
 from rhubm_qp.rotations import pose_error
-from rhubm_qp.steps import StepState
 from rhubm_qp.tasks import (
     CriterionTask,
     HandPoseTask,
     JointLimitPotentialTask,
     JointWeightTask,
-    Kinematics,
     configuration_for,
 )
-from rhubm_qp.track import track
 
 SOLVERS = available_solvers()
 EXACT = {"daqp", "quadprog"}  # active-set solvers: 1e-8 on dq; the others: 1e-6 on J dq
 
 
-class ElbowLow:
+class ElbowLow(Criterion):
     """ "Keep the elbow low", written here and nowhere in the package: value only."""
 
     name = "elbow_low"
     maximize = False  # minimise the elbow's height [m]
 
-    def value(self, model, q, context=None):
-        return model.landmarks(q)["elbow"][..., 1]
+    def evaluate(self, model, q, context):
+        return model.landmarks(q)["elbow"][:, 1]
 
 
 class ElbowLowCriterion(Criterion):
-    """The same as a subclass of the library's base class (evaluate only, numeric gradient)."""
+    """The same from the DH frames (the elbow is the origin of DH frame 6)."""
 
     name = "elbow_low_subclass"
     maximize = False
@@ -89,7 +92,7 @@ def assert_inactive(problem, dq):
     ids=["qp=LN", "qp_wln=WLN", "qp_cwm=WLN_CWM"],
 )
 def test_qp_step_equals_closed_form(model, rng, solver, weights, closed_form):
-    method = QPMethod(weights, solver=solver)
+    method = recipe(weights, solver=solver)
     criteria = [LM, rhubm_qp.criteria.AVR, rhubm_qp.criteria.GL, None]
     for i, q in enumerate(random_q(model, rng, 12)):
         error6 = random_error(rng)
@@ -147,7 +150,7 @@ def test_hard_limits_hold_on_a_trajectory_into_a_limit(model, solver):
             assert np.max(np.abs(result.q[first] - wln.q[first])) > 1e-3
             assert np.any(np.abs(result.q[:, 6] - model.upper[6]) < 1e-12)  # held at the limit
     # And at every step, not only at the frames: step by step with the method object.
-    method = QPMethod("link", solver=solver)
+    method = recipe("link", solver=solver)
     q = q_ref[0].copy()
     state = StepState()
     for target in hand[::4]:
@@ -161,34 +164,32 @@ def test_hard_limits_hold_on_a_trajectory_into_a_limit(model, solver):
 
 
 def test_start_outside_limits_moves_back_or_stays(model):
-    method = QPMethod("link")
+    method = recipe("link")
     q = 0.5 * (model.lower + model.upper)
     q[6] = model.upper[6] + 0.1  # start outside
     error6 = np.r_[0.0, 0.005, 0.0, 0.0, 0.0, 0.0]
     result = method.step(model, q, error6, StepState())
     assert result.dq[6] <= 1e-12  # never further out
-    assert result.status in ("ok", "soft_fallback")
+    assert result.status in ("ok", Status.QP_FAILED_FALLBACK)
 
 
 def test_soft_fallback_when_infeasible(model, rng):
     """Target out of reach within the limits: a soft-hand step, flagged, never zero."""
     q = random_q(model, rng, 1)[0]
     error6 = np.r_[0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
-    method = QPMethod("link", max_joint_velocity=1e-3)  # |dq| <= 1 mrad: cannot move 5 cm
+    method = recipe("link", max_joint_velocity=1e-3)  # |dq| <= 1 mrad: cannot move 5 cm
     result = method.step(model, q, error6, StepState())
-    assert result.status == "soft_fallback"
+    assert result.status == Status.QP_FAILED_FALLBACK
     assert np.max(np.abs(result.dq)) <= 1e-3 + 1e-15
     assert np.linalg.norm(result.dq) > 1e-4
     assert (model.jacobian(q) @ result.dq)[0] > 0.0  # toward the target
     with pytest.raises(QPError) as info:
-        QPMethod("link", max_joint_velocity=1e-3, fallback=False).step(
-            model, q, error6, StepState()
-        )
+        recipe("link", max_joint_velocity=1e-3, fallback=False).step(model, q, error6, StepState())
     assert info.value.problem is not None and info.value.problem.A is not None
 
 
 def test_solve_ik_raises_with_the_problem(model, rng):
-    kin = Kinematics.from_model(model, random_q(model, rng, 1)[0])
+    kin = model.single_kinematics().at(random_q(model, rng, 1)[0])
     hand = HandPoseTask(model)
     hand.set_error(np.r_[1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     problem = build_ik(kin, [JointWeightTask(model)], [hand], [JointVelocityLimit(model, 1e-3)])
@@ -205,8 +206,8 @@ def test_track_flags_fallback_frames(model):
     hand[:, 0, 3] += 1.0
     result = track(model, hand, q_ref[0], "qp", max_iter=20)
     assert np.all(result.q <= model.upper + 1e-9) and np.all(result.q >= model.lower - 1e-9)
-    assert "soft_fallback" in result.status
-    fallback = np.array([s == "soft_fallback" for s in result.status])
+    assert Status.QP_FAILED_FALLBACK in result.status
+    fallback = np.array([s == Status.QP_FAILED_FALLBACK for s in result.status])
     assert result.flags[fallback].all()
     assert np.all(np.isfinite(result.q))
 
@@ -218,7 +219,7 @@ def test_mink_solve_ik_equals_fast_path(model, rng):
     target = model.hand_pose(q + rng.normal(size=10) * 0.02)
     state = StepState(q_prev=q - 0.01, criterion=LM)
     error6 = pose_error(model.hand_pose(q), target).error6
-    method = QPMethod("cwm", joint_limit_potential=0.01, criteria=[(ElbowLow(), 0.5)])
+    method = recipe("cwm", joint_limit_potential=0.01, criteria=[(ElbowLow(), 0.5)])
     fast = method.step(model, q, error6, state).dq
 
     configuration = configuration_for(model, q)
@@ -227,36 +228,36 @@ def test_mink_solve_ik_equals_fast_path(model, rng):
     weights = JointWeightTask(model, "cwm")
     criterion = CriterionTask(model, ElbowLow(), 0.5, null_space_of=hand, metric=weights)
     tasks = [weights, JointLimitPotentialTask(model, weight=0.01), criterion]
-    for task in tasks:
-        task.set_step_state(state)
-    dq = mink.solve_ik(
+    dq = mink.solve_ik(  # mink passes only the configuration: the tasks see the state via views
         configuration,
-        tasks,
+        [task.with_state(state) for task in tasks],
         1.0,
         "daqp",
         damping=0.0,
         constraints=[hand],
-        limits=[JointPositionLimit(model)],
+        limits=[JointPositionLimit(model).with_state(state)],
     )
     np.testing.assert_allclose(dq, fast, atol=1e-10)
 
 
 def test_problem_is_inspectable(model, rng):
     q = random_q(model, rng, 1)[0]
-    problem = QPMethod("link").build(model, q, random_error(rng), StepState())
+    problem = recipe("link").build(model, q, random_error(rng), StepState())
     np.testing.assert_allclose(problem.P, np.diag(model.link_weights))
     np.testing.assert_allclose(problem.A, model.jacobian(q), atol=1e-12)
     assert problem.G is None and problem.lb.shape == (10,)
-    soft = QPMethod("link").build(model, q, random_error(rng), StepState(), hard=False)
+    soft = recipe("link").build(model, q, random_error(rng), StepState(), hard=False)
     assert soft.A is None
 
 
 # ------------------------------------------------------------ plug-in criteria
-@pytest.mark.parametrize("criterion", [ElbowLow(), ElbowLowCriterion()], ids=["duck", "subclass"])
+@pytest.mark.parametrize(
+    "criterion", [ElbowLow(), ElbowLowCriterion()], ids=["landmarks", "frames"]
+)
 def test_outside_criterion_moves_the_solution(model, rng, criterion):
     """A criterion defined in this test lowers the elbow while the hand still tracks."""
-    plain = QPMethod("link")
-    low = QPMethod("link", criteria=[(criterion, 2.0)])
+    plain = recipe("link")
+    low = recipe("link", criteria=[(criterion, 2.0)])
     for q in random_q(model, rng, 8):
         error6 = random_error(rng)
         dq0 = plain.step(model, q, error6, StepState()).dq
@@ -283,8 +284,8 @@ def test_outside_criterion_moves_the_solution(model, rng, criterion):
 def test_library_criterion_by_name(model, rng):
     q = random_q(model, rng, 1)[0]
     error6 = random_error(rng)
-    dq0 = QPMethod("link").step(model, q, error6, StepState()).dq
-    dq1 = QPMethod("link", criteria=[("LM", 5.0)]).step(model, q, error6, StepState()).dq
+    dq0 = recipe("link").step(model, q, error6, StepState()).dq
+    dq1 = recipe("link", criteria=[("LM", 5.0)]).step(model, q, error6, StepState()).dq
     assert LM.gradient(model, q) @ (dq1 - dq0) > 0.0  # manipulability up
 
 
@@ -295,8 +296,8 @@ def test_joint_limit_potential_slows_the_approach(model):
     jacobian = model.jacobian(q)
     # An error that the elbow alone could remove: its column.
     error = jacobian[:, 6] * 0.05
-    free = QPMethod("identity").step(model, q, error, StepState()).dq
-    soft = QPMethod("identity", joint_limit_potential=0.01).step(model, q, error, StepState()).dq
+    free = recipe("identity").step(model, q, error, StepState()).dq
+    soft = recipe("identity", joint_limit_potential=0.01).step(model, q, error, StepState()).dq
     assert soft[6] < free[6]
 
 
@@ -307,21 +308,22 @@ def test_solver_table_and_names(model):
     assert SOLVER_TOLERANCES["osqp"]["eps_abs"] == 1e-9
     assert SOLVER_TOLERANCES["osqp"]["polishing"] is True
     with pytest.raises(QPError, match="installed") as info:
-        QPMethod(solver="cplex")
+        recipe(solver="cplex")
+    assert isinstance(recipe(), QPMethod)
     assert all(name in str(info.value) for name in SOLVERS)
-    assert QPMethod(solver=None).solver == "daqp"
-    assert [QPMethod(w).name for w in ("identity", "none", "link", "cwm")] == [
+    assert recipe(solver=None).solver == "daqp"
+    assert [recipe(w).name for w in ("identity", "none", "link", "cwm")] == [
         "qp",
         "qp",
         "qp_wln",
         "qp_cwm",
     ]
     with pytest.raises(QPError, match="weights"):
-        QPMethod("mass")
+        recipe("mass")
 
 
 def test_method_pickles(model, rng):
-    method = QPMethod("cwm")
+    method = recipe("cwm")
     q = random_q(model, rng, 1)[0]
     error6 = random_error(rng)
     before = method.step(model, q, error6, StepState()).dq
@@ -333,7 +335,7 @@ def test_state_jacobian_is_used(model, rng):
     """The tracker's Jacobian (state.jacobian) gives the same step as MuJoCo's."""
     q = random_q(model, rng, 1)[0]
     error6 = random_error(rng)
-    method = QPMethod("link")
+    method = recipe("link")
     mujoco_step = method.step(model, q, error6, StepState()).dq
     given = method.step(model, q, error6, StepState(jacobian=model.jacobian(q))).dq
     np.testing.assert_allclose(given, mujoco_step, atol=1e-12)
@@ -343,8 +345,8 @@ def test_soft_hand_with_projected_criterion(model, rng):
     """hand="soft": the projected criterion moves the joints without moving the hand."""
     q = random_q(model, rng, 1)[0]
     error6 = random_error(rng)
-    soft = QPMethod("link", hand="soft").step(model, q, error6, StepState())
-    crit = QPMethod("link", hand="soft", criteria=[(ElbowLow(), 2.0)])
+    soft = recipe("link", hand="soft").step(model, q, error6, StepState())
+    crit = recipe("link", hand="soft", criteria=[(ElbowLow(), 2.0)])
     moved = crit.step(model, q, error6, StepState())
     jacobian = model.jacobian(q)
     np.testing.assert_allclose(jacobian @ moved.dq, jacobian @ soft.dq, atol=1e-9)
@@ -357,11 +359,11 @@ def test_fixed_weights(model, rng):
     q = random_q(model, rng, 1)[0]
     error6 = random_error(rng)
     w = np.linspace(1.0, 3.0, 10)
-    result = QPMethod(w).step(model, q, error6, StepState())
+    result = recipe(w).step(model, q, error6, StepState())
     np.testing.assert_allclose(
         result.dq, WLN(w, damping=None).step(model, q, error6, StepState()).dq, atol=1e-10
     )
-    assert QPMethod(w).uses_criterion is False
+    assert recipe(w).uses_criterion is False
 
 
 @pytest.mark.parametrize("solver", sorted(EXACT & set(SOLVERS)))
@@ -385,6 +387,6 @@ def test_singular_jacobian_falls_back(model, rng, solver):
     jacobian = model.jacobian(q)
     jacobian[5] = 0.0  # no joint can rotate the hand about z
     error6 = np.r_[0.003, 0.0, 0.0, 0.0, 0.0, 0.02]
-    result = QPMethod("link", solver=solver).step(model, q, error6, StepState(jacobian=jacobian))
-    assert result.status == "soft_fallback"
+    result = recipe("link", solver=solver).step(model, q, error6, StepState(jacobian=jacobian))
+    assert result.status == Status.QP_FAILED_FALLBACK
     np.testing.assert_allclose((jacobian @ result.dq)[:5], error6[:5], atol=1e-5)

@@ -11,8 +11,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rhubm_qp import Subject, UpperBodyModel
-from rhubm_qp.closed_form import LN
 from rhubm_qp.exceptions import TrackingError
+from rhubm_qp.ik import LN, MAX_STEP_POSITION_M, StepResult, StepState, TrackResult, track
 from rhubm_qp.rotations import (
     _log_so3_single,
     _pose_error_single,
@@ -21,8 +21,6 @@ from rhubm_qp.rotations import (
     pose_error,
     rotation_error,
 )
-from rhubm_qp.steps import StepResult, StepState
-from rhubm_qp.track import MAX_STEP_POSITION_M, TrackResult, track
 
 RNG = np.random.default_rng(11)
 TOL_M, TOL_RAD = 1e-3, math.radians(1.0)
@@ -250,6 +248,7 @@ class _Stub:
 
     name = "stub"
     uses_criterion = False
+    hard_limits = False
 
     def __init__(self, status: str = "ok", nan: bool = False) -> None:
         self.status, self.nan, self.ln = status, nan, LN()
@@ -270,11 +269,12 @@ def test_method_object_fallback_and_nan_steps_are_flagged(
     assert r.flags[1:].all() and set(r.status[1:]) == {"qp_failed_fallback"}
     r = track(model, hand, smooth[0], method=_Stub(nan=True))
     assert np.all(np.isfinite(r.q)) and r.flags[1:].all() and not r.converged[1:].any()
-    assert all(s.startswith("step_failed") for s in r.status[1:])
+    assert all(s == "step_failed" for s in r.status[1:])
+    assert all("non-finite" in e for e in r.errors[1:]) and r.errors[0] == ""
 
 
 @pytest.mark.skipif(
-    importlib.util.find_spec("rhubm_qp.qp") is None, reason="rhubm_qp.qp not available"
+    importlib.util.find_spec("mink") is None, reason="mink (the QP methods) not available"
 )
 def test_qp_methods_run_through_the_same_loop(model: UpperBodyModel, smooth: np.ndarray) -> None:
     hand = model.hand_pose(smooth[:10])

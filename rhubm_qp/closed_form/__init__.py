@@ -31,13 +31,16 @@ The step is solved through one symmetric eigen-decomposition of the 6 x 6 matrix
 for the switch and the (damped) inverse together; no pseudo-inverse or SVD of ``J``. Without damping
 (``damping=None``), ``s_min <= SINGULAR_RCOND s_max`` raises instead of returning a huge step.
 
-Method objects (:class:`LN`, :class:`WLN`, :class:`WLNCWM`; module ``closed_form.method``)
-implement :class:`rhubm_qp.steps.StepMethod`; the step itself is ``closed_form.solve``.
+This package is the closed-form math (module ``closed_form.solve``). The step methods on it,
+:class:`~rhubm_qp.ik.LN`, :class:`~rhubm_qp.ik.WLN` and :class:`~rhubm_qp.ik.WLNCWM`, live in
+:mod:`rhubm_qp.ik` (``rhubm_qp.closed_form.LN`` etc. keep working for one release, with a
+DeprecationWarning).
 """
 
 from __future__ import annotations
 
-from rhubm_qp.closed_form.method import LN, WLN, WLNCWM
+from typing import Any
+
 from rhubm_qp.closed_form.solve import (
     DAMPING_MAX,
     DAMPING_THRESHOLD,
@@ -46,27 +49,44 @@ from rhubm_qp.closed_form.solve import (
     Damping,
     DampingSpec,
     StepSolution,
+    inverse_weights,
     ln_step,
     solve_step,
+    solve_unchecked,
     wln_step,
 )
-from rhubm_qp.steps import StepMethod, StepResult, StepState
 
 __all__ = [
     "DAMPING_MAX",
     "DAMPING_THRESHOLD",
-    "LN",
     "SINGULAR_RCOND",
     "VARIABLE_DAMPING",
-    "WLN",
-    "WLNCWM",
     "Damping",
     "DampingSpec",
-    "StepMethod",
-    "StepResult",
     "StepSolution",
-    "StepState",
+    "inverse_weights",
     "ln_step",
     "solve_step",
+    "solve_unchecked",
     "wln_step",
 ]
+
+_MOVED = {
+    "LN": "rhubm_qp.ik.closed_form",
+    "WLN": "rhubm_qp.ik.closed_form",
+    "WLNCWM": "rhubm_qp.ik.closed_form",
+    "StepMethod": "rhubm_qp.ik.state",
+    "StepResult": "rhubm_qp.ik.state",
+    "StepState": "rhubm_qp.ik.state",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """The step methods and the step protocol, moved to :mod:`rhubm_qp.ik` (deprecated)."""
+    if name in _MOVED:
+        from rhubm_qp._deprecation import moved
+        from rhubm_qp.ik import closed_form, state
+
+        module = closed_form if _MOVED[name].endswith("closed_form") else state
+        return moved(__name__, name, getattr(module, name), f"rhubm_qp.ik.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,160 +1,18 @@
-"""The closed-form step methods :class:`LN`, :class:`WLN` and :class:`WLNCWM` (see
-:mod:`rhubm_qp.closed_form`)."""
+"""Deprecated: the closed-form step methods live in :mod:`rhubm_qp.ik` (``rhubm_qp.ik.LN``,
+``rhubm_qp.ik.WLN``, ``rhubm_qp.ik.WLNCWM``; module ``rhubm_qp.ik.closed_form``)."""
 
 from __future__ import annotations
 
-import math
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
-from rhubm_qp.closed_form.solve import (
-    VARIABLE_DAMPING,
-    DampingSpec,
-    StepSolution,
-    _inverse,
-    _solve,
-    _weights,
-)
-from rhubm_qp.exceptions import TrackingError
-from rhubm_qp.steps import StepResult, StepState, jacobian_at
-from rhubm_qp.weights import CombinedWeights, WeightComponents
-
-if TYPE_CHECKING:
-    from rhubm_qp.model import UpperBodyModel
-
-Array = NDArray[np.float64]
+_NAMES = ("LN", "WLN", "WLNCWM")
+__all__ = list(_NAMES)
 
 
-def _result(solution: StepSolution, weights: WeightComponents | None) -> StepResult:
-    return StepResult(
-        solution.dq,
-        weights,
-        solution.damped,
-        "damped" if solution.damped else "ok",
-        solution.min_singular_value,
-    )
+def __getattr__(name: str) -> Any:
+    if name in _NAMES:
+        from rhubm_qp._deprecation import moved
+        from rhubm_qp.ik import closed_form
 
-
-class LN:
-    """Least norm, eq. 6.4 (unweighted), damped near singularities.
-
-    Args:
-        damping: See :func:`solve_step`.
-    """
-
-    name = "ln"
-    #: The tracker builds no criterion context for methods that ignore it.
-    uses_criterion = False
-
-    def __init__(self, damping: DampingSpec = VARIABLE_DAMPING) -> None:
-        self.damping = damping
-
-    def step(self, model: UpperBodyModel, q: Array, error6: Array, state: StepState) -> StepResult:
-        """One LN step removing ``error6`` [m; rad] to first order."""
-        return _result(_solve(jacobian_at(model, q, state), error6, None, self.damping), None)
-
-    def __repr__(self) -> str:
-        return f"LN(damping={self.damping!r})"
-
-
-class WLN:
-    """Weighted least norm with static weights, eq. 6.10 (link weights, section 6.1.2.1).
-
-    Args:
-        weights: ``"link"`` for the model's link weights [kg], or fixed weights (10,) > 0.
-        damping: See :func:`solve_step`.
-    """
-
-    name = "wln"
-    uses_criterion = False
-
-    def __init__(
-        self, weights: Literal["link"] | Any = "link", damping: DampingSpec = VARIABLE_DAMPING
-    ) -> None:
-        if isinstance(weights, str):
-            if weights != "link":
-                raise TrackingError(f"WLN weights: expected 'link' or 10 values, got {weights!r}")
-            self._fixed: Array | None = None
-        else:
-            self._fixed = _weights(weights, 10)
-        self.damping = damping
-        self._model: Any = None
-        self._inv_w = np.ones(10)
-        self._components: WeightComponents | None = None
-
-    def _prepare(self, model: Any) -> None:
-        w = self._fixed if self._fixed is not None else np.asarray(model.link_weights, float)
-        zeros = np.zeros(10)
-        self._components = WeightComponents(link=w, joint_limit=zeros, gradient=zeros, A=0.0, B=0.0)
-        self._inv_w = _inverse(w)
-        self._model = model
-
-    def step(self, model: UpperBodyModel, q: Array, error6: Array, state: StepState) -> StepResult:
-        """One WLN step with the static weights (computed once per model)."""
-        if model is not self._model:
-            self._prepare(model)
-        solution = _solve(jacobian_at(model, q, state), error6, self._inv_w, self.damping)
-        return _result(solution, self._components)
-
-    def __repr__(self) -> str:
-        kind = "'link'" if self._fixed is None else np.array2string(self._fixed, precision=3)
-        return f"WLN(weights={kind}, damping={self.damping!r})"
-
-
-class WLNCWM:
-    """WLN with the combined weights of eq. 6.20 (WLN_CWM, section 6.1.2.4)::
-
-        W = W_link + A W_joint_limit + B W_gradient
-
-    The joint-limit weights (eqs. 6.12-6.16, tuning factor ``k``) use ``state.q_prev``; the
-    gradient weights (eq. 6.19) the phase's dominant criterion ``state.criterion`` with
-    ``state.context`` (none in a phase without a criterion).
-
-    The weights come from :class:`~rhubm_qp.weights.CombinedWeights` (equal to
-    :func:`~rhubm_qp.weights.combined_weights` to rounding), reusing ``state.kinematics``.
-
-    Args:
-        A: Tuning factor of the joint-limit weights (1 in the study).
-        B: Tuning factor of the gradient weights (1 in the study).
-        k: Joint-limit weight factor of eq. 6.15.
-        damping: See :func:`solve_step`.
-        numeric: Central differences per joint (eq. 6.19, step 1e-6 rad) instead of the
-            analytic criterion gradient (for comparison: about 10x slower).
-    """
-
-    name = "wln_cwm"
-    uses_criterion = True
-
-    def __init__(
-        self,
-        A: float = 1.0,
-        B: float = 1.0,
-        k: float = 1.0,
-        damping: DampingSpec = VARIABLE_DAMPING,
-        numeric: bool = False,
-    ) -> None:
-        for label, value in (("A", A), ("B", B), ("k", k)):
-            if not (math.isfinite(float(value)) and float(value) >= 0.0):
-                raise TrackingError(f"WLNCWM {label}: expected a finite value >= 0, got {value!r}")
-        self.A, self.B, self.k = float(A), float(B), float(k)
-        self.damping = damping
-        self.numeric = bool(numeric)
-        self._weights: CombinedWeights | None = None  # bound to the model of the last step
-
-    def step(self, model: UpperBodyModel, q: Array, error6: Array, state: StepState) -> StepResult:
-        """One WLN step with the combined weights at ``q`` (``state.kinematics`` reused)."""
-        weights = self._weights
-        if weights is None or weights.model is not model:
-            weights = CombinedWeights(model, self.A, self.B, self.k, numeric=self.numeric)
-            self._weights = weights
-        components = weights(q, state.q_prev, state.criterion, state.context, state.kinematics)
-        # total >= the link weights > 0, so no division by zero (an inf weight gives 0: frozen)
-        inv_w = 1.0 / components.total
-        solution = _solve(jacobian_at(model, q, state), error6, inv_w, self.damping)
-        return _result(solution, components)
-
-    def __repr__(self) -> str:
-        numeric = ", numeric=True" if self.numeric else ""
-        return f"WLNCWM(A={self.A}, B={self.B}, k={self.k}, damping={self.damping!r}{numeric})"
+        return moved(__name__, name, getattr(closed_form, name), f"rhubm_qp.ik.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -65,8 +65,9 @@ class StepSolution(NamedTuple):
     lambda_squared: float
 
 
-def _solve(j: Array, dx: Array, inv_w: Array | None, damping: DampingSpec) -> StepSolution:
-    """The step for a validated Jacobian, error and inverse weights (None: all ones)."""
+def solve_unchecked(j: Array, dx: Array, inv_w: Array | None, damping: DampingSpec) -> StepSolution:
+    """:func:`solve_step` for a validated Jacobian (6, 10), error (6,) and inverse weights
+    ``W^-1`` (10,) (None: all ones): the step methods' hot path, no input checks."""
     jw = j if inv_w is None else j * inv_w  # J W^-1
     gram = jw @ j.T  # J W^-1 J^T = (J W^-1/2)(J W^-1/2)^T: eigenvalues s_i^2
     # numpy's public eigh, not its private LAPACK gufunc: about 3 us slower per step, but it
@@ -123,7 +124,7 @@ def _weights(w: Any, n: int) -> Array:
     return weights
 
 
-def _inverse(weights: Array) -> Array:
+def inverse_weights(weights: Array) -> Array:
     """``W^-1`` diagonal; an infinite weight gives 0 (a frozen joint)."""
     with np.errstate(divide="ignore"):
         return 1.0 / weights
@@ -146,8 +147,8 @@ def solve_step(
             Jacobian with ``damping=None``.
     """
     jac, err = _check(j, dx)
-    inv_w = None if w is None else _inverse(_weights(w, jac.shape[1]))
-    return _solve(jac, err, inv_w, damping)
+    inv_w = None if w is None else inverse_weights(_weights(w, jac.shape[1]))
+    return solve_unchecked(jac, err, inv_w, damping)
 
 
 def ln_step(j: Any, dx: Any, damping: DampingSpec = None) -> Array:

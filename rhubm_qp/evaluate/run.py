@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from rhubm_qp.evaluate.results import Evaluation, TrialKey, TrialOutcome
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
 from rhubm_qp.evaluate.trial import SUBJECT_LIMIT_MARGIN_DEG, evaluate_trial, subject_ranges
-from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.exceptions import MethodError, RhubmError
 
 Array = NDArray[np.float64]
 
@@ -153,7 +153,7 @@ def evaluate(
     ]
     t0 = time.perf_counter()
     outcomes = _run(job_list, len(keys), jobs, scheduler, progress)
-    from rhubm_qp.model import JOINT_NAMES
+    from rhubm_qp.joints import JOINT_NAMES
 
     return Evaluation(
         tuple(outcomes), specs, JOINT_NAMES, time.perf_counter() - t0, tol_mm, tol_deg, limits
@@ -166,7 +166,7 @@ def _check_run_arguments(
     """Fail once, before any trial, on what would fail every trial."""
     import math
 
-    from rhubm_qp.methods import get_method
+    from rhubm_qp.ik import get_method
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")
@@ -176,10 +176,12 @@ def _check_run_arguments(
     for spec in specs:
         try:
             get_method(spec.method, **dict(spec.options))
+        except MethodError:
+            raise  # it names the method, the option and what was expected
         except RhubmError as exc:
-            raise RhubmError(f"method {spec.label}: {exc}") from None
-        except TypeError as exc:  # an option the method's constructor does not take
-            raise RhubmError(f"method {spec.label}: {exc}") from None
+            raise MethodError(str(exc), method=spec.label) from None
+        except TypeError as exc:  # a recipe that does not take what its signature says
+            raise MethodError(str(exc), method=spec.label) from None
 
 
 def _run(

@@ -1,4 +1,4 @@
-"""Which methods to evaluate: names, options and labels."""
+"""Which methods to evaluate: names or ``module:recipe`` references, options and labels."""
 
 from __future__ import annotations
 
@@ -6,18 +6,31 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.exceptions import MethodError, RhubmError
 
 #: Methods compared by default (the dissertation's LN and WLN_CWM, and its QP twin).
 DEFAULT_METHODS: tuple[str, ...] = ("ln", "wln_cwm", "qp_cwm")
+#: The built-in method names (:data:`rhubm_qp.ik.METHOD_NAMES`); any registered name or
+#: ``module.path:recipe`` is accepted too.
 KNOWN_METHODS: tuple[str, ...] = ("ln", "wln", "wln_cwm", "qp", "qp_wln", "qp_cwm")
 
 
 @dataclass(frozen=True)
 class MethodSpec:
-    """A method to evaluate: a label for the tables, the method name and its options.
+    """A method to evaluate: a label for the tables, the method to build, its options.
 
-    ``MethodSpec.parse("qp_cwm:solver=osqp,A=2")`` gives label ``qp_cwm[solver=osqp,A=2]``.
+    ``MethodSpec.parse("qp_cwm:solver=osqp;A=2")`` gives label ``qp_cwm[solver=osqp,A=2]``,
+    method ``qp_cwm`` and options ``(("solver", "osqp"), ("A", 2.0))``: the text of
+    :mod:`rhubm_qp.ik.registry` (``name[:options]`` or ``module.path:recipe[:options]``), its
+    options converted to the types the recipe declares. Parsing resolves the recipe (importing
+    its module) and checks the options, so a bad method fails before any trial.
+
+    Attributes:
+        label: The name in the tables (``rms.csv`` ``method`` column, figures, summary).
+        method: What :func:`rhubm_qp.ik.get_method` builds: a name or ``module:recipe`` (for a
+            recipe registered at run time whose function is importable, its ``module:function``,
+            so worker processes find it too).
+        options: The recipe's options, ``(key, value)`` pairs.
     """
 
     label: str
@@ -26,34 +39,32 @@ class MethodSpec:
 
     @classmethod
     def parse(cls, text: str) -> MethodSpec:
-        name, _, opts = text.strip().partition(":")
-        name = name.strip()
-        if name not in KNOWN_METHODS:
-            raise RhubmError(f"unknown method {name!r}; expected one of {list(KNOWN_METHODS)}")
-        options: list[tuple[str, Any]] = []
-        for item in filter(None, (o.strip() for o in opts.split(";" if ";" in opts else ","))):
-            key, eq, value = item.partition("=")
-            if not eq:
-                raise RhubmError(f"method option {item!r} is not key=value (in {text!r})")
-            options.append((key.strip(), _parse_value(value.strip())))
-        label = name if not options else f"{name}[{','.join(f'{k}={v}' for k, v in options)}]"
-        return cls(label, name, tuple(options))
+        from rhubm_qp.ik.registry import (
+            parse_method_text,
+            portable_reference,
+            resolve_recipe,
+            typed_options,
+        )
 
-
-def _parse_value(value: str) -> Any:
-    for cast in (int, float):
-        try:
-            return cast(value)
-        except ValueError:
-            pass
-    return {"true": True, "false": False}.get(value.lower(), value)
+        parsed = parse_method_text(text)
+        name, recipe = resolve_recipe(parsed.method)
+        typed = typed_options(name, recipe, dict(parsed.options))
+        options = tuple((key, typed[key]) for key, _ in parsed.options)
+        shown = ",".join(f"{k}={v}" for k, v in parsed.options)
+        label = name if not options else f"{name}[{shown}]"
+        return cls(label, portable_reference(parsed.method), options)
 
 
 def parse_methods(methods: str | Sequence[str | MethodSpec] | None) -> list[MethodSpec]:
-    """Method specs from ``"ln,wln_cwm,qp_cwm"``, a list of names/specs, or None (defaults).
+    """Method specs from ``"ln,wln_cwm,qp_cwm"``, a list of texts/specs, or None (defaults).
 
     In a comma-separated string, options go after a colon and are separated by semicolons:
-    ``"ln,qp_cwm:solver=osqp;A=2"``.
+    ``"ln,qp_cwm:solver=osqp;A=2,mypkg.mod:recipe:clearance=0.1"``.
+
+    Raises:
+        MethodError: An unknown method or option, or an option value that does not convert
+            (a :class:`~rhubm_qp.exceptions.RhubmError`).
+        RhubmError: A method listed twice, or none.
     """
     if methods is None:
         items: Sequence[str | MethodSpec] = DEFAULT_METHODS
@@ -62,7 +73,17 @@ def parse_methods(methods: str | Sequence[str | MethodSpec] | None) -> list[Meth
         items = [m for m in methods.split(",") if m.strip()]
     else:
         items = methods
-    specs = [m if isinstance(m, MethodSpec) else MethodSpec.parse(m) for m in items]
+    specs = []
+    for item in items:
+        if isinstance(item, MethodSpec):
+            specs.append(item)
+        elif isinstance(item, str):
+            specs.append(MethodSpec.parse(item))
+        else:
+            raise MethodError(
+                f"method: expected a name, module:recipe text or a MethodSpec, got "
+                f"{type(item).__name__}"
+            )
     labels = [s.label for s in specs]
     if len(set(labels)) != len(labels):
         raise RhubmError(f"a method is listed twice: {labels}")

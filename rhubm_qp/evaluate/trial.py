@@ -43,7 +43,7 @@ def evaluate_trial(
             task when there is one).
         model: The model to track with (default ``trial.model``), e.g. with other limits.
     """
-    from rhubm_qp.track import track
+    from rhubm_qp.ik import get_method, track
 
     key = TrialKey(trial.participant, trial.task, int(trial.number), getattr(trial, "side", "R"))
     if isinstance(schedule, str) and schedule == "auto":
@@ -60,15 +60,17 @@ def evaluate_trial(
     n = q_meas.shape[0]
     for spec in methods:
         t0 = time.perf_counter()
+        # The method is built from its spec here, so its options never meet track's own
+        # arguments (a recipe option may be called "hand" or "schedule").
+        method = get_method(spec.method, **dict(spec.options))
         result = track(
             trial.model if model is None else model,
             trial.hand[start:],
             q_meas[start],
-            method=spec.method,
+            method=method,
             schedule=schedule,
             tol_mm=tol_mm,
             tol_deg=tol_deg,
-            **dict(spec.options),
         )
         seconds = time.perf_counter() - t0
         q_sim = np.full_like(q_meas, np.nan)

@@ -20,13 +20,19 @@ Array = NDArray[np.float64]
 class PostureKinematics:
     """The chain at one posture, every buffer preallocated: ``model.single_kinematics()``.
 
-    Call it with a posture; it returns the hand pose and Jacobian and keeps what the criteria
-    and weights reuse::
+    The one per-posture kinematics record: what the criteria (``value_at``, ``gradient_at``),
+    the weights (:class:`~rhubm_qp.weights.CombinedWeights`) and the QP tasks and limits
+    (:mod:`rhubm_qp.tasks`, :mod:`rhubm_qp.limits`) read. Call it with a posture; it returns
+    the hand pose and Jacobian and keeps what they reuse::
 
         kinematics = model.single_kinematics()
         hand, jacobian = kinematics(q)      # (4, 4) [m], (6, 10): new arrays every call
+        kinematics.q, kinematics.model      # the posture held [rad] (read-only), its model
+        kinematics.hand                     # (4, 4) hand (palm-centre) pose, base frame [m]
         kinematics.frames                   # (11, 4, 4) DH frames 0..10, base frame [m]
         kinematics.axes, kinematics.origins # (10, 3) signed joint axes, points on them [m]
+        kinematics.point(6)                 # (3,) a point fixed to DH frame 6 (the elbow) [m]
+        kinematics.point_jacobian(6)        # (3, 10) its linear Jacobian [m/rad]
         kinematics.hessian("linear")        # d Jv / d q (ChainHessian, on first use)
 
     The same numbers as ``model.hand_pose(q)``, ``model.jacobian(q)``, ``model.joint_axes(q)``
@@ -76,6 +82,7 @@ class PostureKinematics:
         self.jacobian: Array = np.full((6, NUM_JOINTS), np.nan)
         self._hessians: dict[str, ChainHessian] = {}
         self._stale = False  # frames and hand pose not computed for the posture held
+        self._q: Array | None = None  # the posture held, as a read-only array (on first read)
 
     def __call__(self, q: Array) -> tuple[Array, Array]:
         """Hand pose (4, 4) and Jacobian (6, 10) at ``q`` (float (10,) [rad]), new arrays."""
@@ -98,6 +105,7 @@ class PostureKinematics:
         self._hand, self.jacobian = hand, jac
         self._hessians = {}
         self._stale = False
+        self._q = None
         return hand, jac
 
     def adopt(self, q: Array, jacobian: Array) -> PostureKinematics:
@@ -112,6 +120,7 @@ class PostureKinematics:
         self.jacobian = jacobian
         self._hessians = {}
         self._stale = True
+        self._q = None
         return self
 
     @property
@@ -137,8 +146,33 @@ class PostureKinematics:
 
     @property
     def q(self) -> Array:
-        """The posture of the last call [rad] (10,) (a new array; NaN before the first call)."""
-        return np.frombuffer(self._key, dtype=float).copy()
+        """The posture held [rad] (10,), read-only (NaN before the first call)."""
+        q = self._q
+        if q is None:
+            q = self._q = np.frombuffer(self._key, dtype=float)  # read-only view of the bytes
+        return q
+
+    def point(self, frame: int, offset: Array | None = None) -> Array:
+        """Position [m] (3,) of the point fixed to DH frame ``frame`` (0..10) at ``offset``
+        (its coordinates in that frame [m], (3,); default the frame's origin), base frame.
+
+        The joint centres: ``point(rhubm_qp.joints.LANDMARK_FRAME["elbow"])`` and so on.
+        """
+        pose = self.frames[frame]
+        if offset is None:
+            return pose[:3, 3].copy()
+        return pose[:3, :3] @ np.asarray(offset, dtype=float) + pose[:3, 3]
+
+    def point_jacobian(self, frame: int, offset: Array | None = None) -> Array:
+        """Linear Jacobian [m/rad] (3, 10) of the point of :meth:`point`: column ``j`` is
+        ``z_j x (p - o_j)`` for the joints that move the frame (``j < frame``), else 0."""
+        p = self.point(frame, offset)
+        jac = np.zeros((3, NUM_JOINTS))
+        if frame > 0:
+            axes = self.axes[:frame]
+            lever = p - self.origins[:frame]
+            jac[:, :frame] = np.cross(axes, lever).T
+        return jac
 
     @property
     def axes(self) -> Array:

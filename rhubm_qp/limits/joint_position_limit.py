@@ -6,11 +6,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rhubm_qp._validation import nonnegative
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.limits.limit import Bounds, Constraint, Limit, box_constraint
-from rhubm_qp.tasks.task import Kinematics
+from rhubm_qp.limits.limit import Array, Bounds, Constraint, Limit, box_constraint
 
 if TYPE_CHECKING:
+    from rhubm_qp.ik import StepState
+    from rhubm_qp.joint_ranges import JointRanges
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 
@@ -26,38 +29,67 @@ class JointPositionLimit(Limit):
     exactly, since joint positions are linear in ``dq``). **A joint already outside** its range
     (a start pose outside the limits) gets the bound 0 on the outer side: it may stay where it is
     or move back toward the range, never further out, and the box always contains ``dq = 0``,
-    so the limit alone can never make the QP infeasible.
+    so the limit alone can never make the QP infeasible. The ranges are those of the step's
+    model (``kinematics.model``).
 
     Args:
-        model: The model (its ``lower``, ``upper`` [rad]).
+        model: The model, for :func:`mink.solve_ik` only (see :class:`~rhubm_qp.limits.Limit`).
         gain: Fraction of the distance to a limit one step may cover, in (0, 1].
-        margin: Distance [rad] >= 0 kept from each limit.
+        margin: Distance [rad] >= 0 kept from each limit (below half of every range).
     """
 
-    def __init__(self, model: UpperBodyModel, gain: float = 1.0, margin: float = 0.0) -> None:
+    keeps_joint_ranges = True
+
+    def __init__(
+        self, model: UpperBodyModel | None = None, gain: float = 1.0, margin: float = 0.0
+    ) -> None:
         super().__init__(model)
         if not 0.0 < gain <= 1.0:
             raise TaskDefinitionError(f"JointPositionLimit gain: expected in (0, 1], got {gain!r}")
-        lower, upper = model.lower + margin, model.upper - margin
-        if not (margin >= 0.0 and np.all(lower < upper)):
-            raise TaskDefinitionError(
-                f"JointPositionLimit margin: expected >= 0 and below half of every range, "
-                f"got {margin!r}"
-            )
         self.gain = float(gain)
-        self.margin = float(margin)
-        self.lower = lower
-        self.upper = upper
+        self.margin = nonnegative(margin, "JointPositionLimit margin", TaskDefinitionError)
+        self._ranges: JointRanges | None = None
+        self._box = (np.zeros(10), np.zeros(10))
+        if model is not None:
+            self.limits(model)  # check the margin against the ranges now
 
-    def bounds(self, kinematics: Kinematics, dt: float) -> Bounds:
+    def limits(self, model: UpperBodyModel) -> tuple[Array, Array]:
+        """``(qmin + margin, qmax - margin)`` [rad] of ``model``'s ranges (cached per ranges).
+
+        Raises:
+            TaskDefinitionError: The margin is not below half of every range.
+        """
+        if model.ranges is not self._ranges:
+            lower, upper = model.lower + self.margin, model.upper - self.margin
+            if not np.all(lower < upper):
+                raise TaskDefinitionError(
+                    f"JointPositionLimit margin: expected below half of every range, got "
+                    f"{self.margin!r}"
+                )
+            self._box, self._ranges = (lower, upper), model.ranges
+        return self._box
+
+    def bounds(
+        self, kinematics: PostureKinematics, dt: float, state: StepState | None = None
+    ) -> Bounds:
         q = kinematics.q
+        lower, upper = self.limits(kinematics.model)
         return Bounds(
-            np.minimum(0.0, self.gain * (self.lower - q)),
-            np.maximum(0.0, self.gain * (self.upper - q)),
+            np.minimum(0.0, self.gain * (lower - q)),
+            np.maximum(0.0, self.gain * (upper - q)),
         )
 
-    def inequalities(self, kinematics: Kinematics, dt: float) -> Constraint:
-        return box_constraint(self.bounds(kinematics, dt))
+    def inequalities(
+        self, kinematics: PostureKinematics, dt: float, state: StepState | None = None
+    ) -> Constraint:
+        return box_constraint(self.bounds(kinematics, dt, state))
+
+    def constraint_values(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> Array:
+        """``[q; -q]``: the rows ``[I; -I]`` are their derivatives."""
+        q = kinematics.q
+        return np.concatenate([q, -q])
 
     def __repr__(self) -> str:
         return f"JointPositionLimit(gain={self.gain}, margin={self.margin})"

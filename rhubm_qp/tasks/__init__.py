@@ -1,6 +1,9 @@
 """QP tasks (mink tasks of the 10-joint model): one module per task, on :class:`Task`.
 
-* :class:`HandPoseTask`: the hand's pose error (soft cost, or hard through ``constraints=``);
+The extension point for cost terms: subclass :class:`Task` in your own module (README, "Writing
+a task") and hand it to :class:`rhubm_qp.ik.QPMethod` in a recipe.
+
+* :class:`HandPoseTask`: the hand's pose error (soft cost, or ``hard=True``: an equality);
 * :class:`JointWeightTask`: ``1/2 dq^T W dq`` with link, joint-limit and gradient weights;
 * :class:`CriterionTask`: any criterion's gradient as a linear cost;
 * :class:`JointLimitPotentialTask`: the joint-limit potential of eq. 6.12 as a cost.
@@ -8,11 +11,19 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from rhubm_qp.tasks.criterion_task import CriterionTask
 from rhubm_qp.tasks.hand_pose_task import HandPoseTask
 from rhubm_qp.tasks.joint_limit_potential_task import JointLimitPotentialTask
 from rhubm_qp.tasks.joint_weight_task import JointWeightTask
-from rhubm_qp.tasks.task import HAND_SITE, Kinematics, Objective, Task, configuration_for
+from rhubm_qp.tasks.task import (
+    HAND_SITE,
+    Objective,
+    Task,
+    configuration_for,
+    least_squares,
+)
 
 __all__ = [
     "HAND_SITE",
@@ -24,4 +35,13 @@ __all__ = [
     "Objective",
     "Task",
     "configuration_for",
+    "least_squares",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "Kinematics":  # deprecated: merged into the one per-posture record
+        from rhubm_qp.tasks._deprecated import Kinematics
+
+        return Kinematics
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

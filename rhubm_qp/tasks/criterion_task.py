@@ -6,12 +6,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rhubm_qp._validation import nonnegative
 from rhubm_qp.criteria.criterion import Criterion, as_criterion
 from rhubm_qp.exceptions import CriterionError, QPError, TaskDefinitionError
-from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
+from rhubm_qp.tasks.task import Array, Objective, Task
 
 if TYPE_CHECKING:
     from rhubm_qp.criteria import CriterionContext
+    from rhubm_qp.ik import StepState
     from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
     from rhubm_qp.tasks.joint_weight_task import JointWeightTask
@@ -24,21 +26,24 @@ class CriterionTask(Task):
     velocity ratio, mechanical advantage) and ``s = -1`` for one to minimise (gravity load), so
     minimising ``c^T dq`` is a first-order step up (or down) ``f``. The criterion is a
     :class:`~rhubm_qp.criteria.Criterion` (or a name); its gradient is analytic where it has
-    one, else the base class's central differences [unit of f per rad].
+    one, else the base class's central differences [unit of f per rad], evaluated on the step's
+    kinematics (``value_at``, ``gradient_at``).
 
     **Null-space projection.** With ``null_space_of`` (the hand task), ``c`` is replaced by
     ``N_W^T c`` with the weighted null-space projector ``N_W = I - W^-1 J^T (J W^-1 J^T)^-1 J``
-    (``W`` from ``metric``, identity if None). Under a hard hand task this changes nothing (the
-    equality already projects); under a soft one with ``P = W + J^T C J`` it makes the
-    criterion's share of the step ``-N_W W^-1 c`` exactly a null-space motion (``J dq_c = 0``):
-    the criterion never pulls the hand off its target.
+    (``W`` from ``metric``, identity if None), unless the QP being built holds that task exactly
+    (it is in ``state.equalities``): then the equality already projects. Under a soft hand task
+    with ``P = W + J^T C J`` the projection makes the criterion's share of the step
+    ``-N_W W^-1 c`` exactly a null-space motion (``J dq_c = 0``): the criterion never pulls the
+    hand off its target.
 
     As a mink task it contributes only that linear cost (``compute_qp_residual`` is None);
     ``compute_error`` and ``compute_jacobian`` return ``[f(q)]`` and ``grad f`` for inspection.
 
     Args:
-        model: The model.
-        criterion: The criterion; None: the step state's dominant criterion (no cost without).
+        model: The model, for :func:`mink.solve_ik` only (see :class:`~rhubm_qp.tasks.Task`).
+        criterion: The criterion (or its name); None: the step state's dominant criterion (no
+            cost without one).
         weight: Weight of the term [cost per unit of f] >= 0.
         context: The criterion's context; None: the step state's.
         null_space_of: The hand task whose null space the gradient is projected into, or None.
@@ -46,10 +51,11 @@ class CriterionTask(Task):
     """
 
     k: int = 1
+    uses_criterion = True
 
     def __init__(
         self,
-        model: UpperBodyModel,
+        model: UpperBodyModel | None = None,
         criterion: Any = None,
         weight: float = 1.0,
         context: CriterionContext | None = None,
@@ -57,67 +63,63 @@ class CriterionTask(Task):
         metric: JointWeightTask | None = None,
     ) -> None:
         super().__init__(model, np.ones(1))
-        if not (np.isfinite(weight) and weight >= 0.0):
-            raise TaskDefinitionError(
-                f"CriterionTask weight: expected a finite value >= 0, got {weight!r}"
-            )
+        self.weight = nonnegative(weight, "CriterionTask weight", TaskDefinitionError)
         if criterion is not None:
             try:
                 criterion = as_criterion(criterion)
             except CriterionError as exc:
                 raise TaskDefinitionError(f"CriterionTask: {exc}") from None
         self.criterion: Criterion | None = criterion
-        self.weight = float(weight)
         self.context = context
         self.null_space_of = null_space_of
         self.metric = metric
 
     # -------------------------------------------------------------- helpers
-    def _resolve(self) -> tuple[Any, CriterionContext | None]:
+    def _resolve(self, state: StepState | None) -> tuple[Criterion | None, CriterionContext | None]:
         criterion, context = self.criterion, self.context
-        state = self.step_state
         if state is not None:
             criterion = criterion if criterion is not None else state.criterion
             context = context if context is not None else state.context
         return criterion, context
 
-    def gradient(self, q: Array, posture: PostureKinematics | None = None) -> Array:
-        """``grad f`` (10,) at ``q`` [unit of f per rad]; zeros without a criterion.
-
-        ``posture``: the model's single-posture kinematics at ``q``, if the caller has them.
-        """
-        criterion, context = self._resolve()
+    def gradient(self, kinematics: PostureKinematics, state: StepState | None = None) -> Array:
+        """``grad f`` (10,) at the posture ``kinematics`` holds [unit of f per rad]; zeros
+        without a criterion."""
+        criterion, context = self._resolve(state)
         if criterion is None:
             return np.zeros(10)
-        return criterion_gradient(criterion, self.model, q, context, posture)
+        return criterion_gradient(criterion, kinematics, context)
 
-    def linear_cost(self, kinematics: Kinematics) -> Array:
-        """``c`` (10,) of the cost ``c^T dq`` (projected if ``null_space_of`` is set)."""
-        criterion, _ = self._resolve()
+    def linear_cost(self, kinematics: PostureKinematics, state: StepState | None = None) -> Array:
+        """``c`` (10,) of the cost ``c^T dq`` (projected, see the class docstring)."""
+        criterion, _ = self._resolve(state)
         if criterion is None or self.weight == 0.0:
             return np.zeros(10)
-        sign = 1.0 if getattr(criterion, "maximize", True) else -1.0
-        c = -sign * self.weight * self.gradient(kinematics.q, kinematics.posture)
-        if self.null_space_of is not None:
-            _, jacobian = self.null_space_of.error_and_jacobian(kinematics)
-            inv_w = np.ones(10) if self.metric is None else 1.0 / self.metric.weights(kinematics.q)
+        sign = 1.0 if criterion.maximize else -1.0
+        c = -sign * self.weight * self.gradient(kinematics, state)
+        hand = self.null_space_of
+        if hand is not None and (state is None or hand not in state.equalities):
+            _, jacobian = hand.error_and_jacobian(kinematics, state)
+            metric = self.metric
+            inv_w = np.ones(10) if metric is None else 1.0 / metric.weights(kinematics, state)
             c = project_cost(c, jacobian, inv_w)
         return c
 
     # ------------------------------------------------------------ task API
-    def error_and_jacobian(self, kinematics: Kinematics) -> tuple[Array, Array]:
-        criterion, context = self._resolve()
+    def error_and_jacobian(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> tuple[Array, Array]:
+        criterion, context = self._resolve(state)
         if criterion is None:
             return np.zeros(1), np.zeros((1, 10))
-        value = criterion_value(criterion, self.model, kinematics.q, context, kinematics.posture)
-        gradient = self.gradient(kinematics.q, kinematics.posture)
-        return np.array([value]), gradient[None, :]
+        value = criterion.value_at(kinematics.model, kinematics, context)
+        return np.array([value]), criterion_gradient(criterion, kinematics, context)[None, :]
 
-    def objective(self, kinematics: Kinematics) -> Objective:
-        return Objective(np.zeros((10, 10)), self.linear_cost(kinematics))
+    def objective(self, kinematics: PostureKinematics, state: StepState | None = None) -> Objective:
+        return Objective(np.zeros((10, 10)), self.linear_cost(kinematics, state))
 
     def __repr__(self) -> str:
-        name = getattr(self.criterion, "name", None) or type(self.criterion).__name__
+        name = getattr(self.criterion, "name", None) or "the phase's criterion"
         return f"CriterionTask({name}, weight={self.weight})"
 
 
@@ -132,34 +134,12 @@ def project_cost(c: Array, jacobian: Array, inv_w: Array) -> Array:
     return c - jacobian.T @ y
 
 
-def criterion_value(
-    criterion: Criterion,
-    model: UpperBodyModel,
-    q: Array,
-    context: CriterionContext | None,
-    posture: PostureKinematics | None = None,
-) -> float:
-    """``f(q)``: :meth:`~rhubm_qp.criteria.Criterion.value_at` on ``posture`` (the
-    single-posture kinematics at ``q``), else the checked ``value``."""
-    if posture is not None:
-        return criterion.value_at(model, posture.at(q), context)
-    return float(criterion.value(model, q, context))
-
-
 def criterion_gradient(
-    criterion: Criterion,
-    model: UpperBodyModel,
-    q: Array,
-    context: CriterionContext | None,
-    posture: PostureKinematics | None = None,
+    criterion: Criterion, kinematics: PostureKinematics, context: CriterionContext | None
 ) -> Array:
-    """``grad f`` (10,): :meth:`~rhubm_qp.criteria.Criterion.gradient_at` on ``posture``, else
-    the checked ``gradient`` (analytic where the criterion has it, else the base class's
-    central differences)."""
-    if posture is not None:
-        out = criterion.gradient_at(model, posture.at(q), context)
-    else:
-        out = np.asarray(criterion.gradient(model, q, context), dtype=float)
+    """``grad f`` (10,) at the posture ``kinematics`` holds
+    (:meth:`~rhubm_qp.criteria.Criterion.gradient_at`), checked to be 10 finite values."""
+    out = criterion.gradient_at(kinematics.model, kinematics, context)
     if out.shape != (10,) or not np.all(np.isfinite(out)):
         raise QPError(
             f"criterion {criterion.name!r}: gradient must be 10 finite values, got "

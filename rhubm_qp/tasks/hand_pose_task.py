@@ -6,58 +6,66 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rhubm_qp._validation import as_vector
 from rhubm_qp.exceptions import QPError, TaskDefinitionError
 from rhubm_qp.rotations import pose_error
-from rhubm_qp.tasks.task import Array, Kinematics, Task, _as_vector
+from rhubm_qp.tasks.task import Array, Task
 
 if TYPE_CHECKING:
+    from rhubm_qp.ik import StepState
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 
 class HandPoseTask(Task):
-    r"""The hand's pose error, as a soft cost or (through ``constraints=``) a hard equality.
+    r"""The hand's pose error, as a soft cost or (``hard=True``) an equality the QP holds exactly.
 
     The error is the negative of the base-frame pose error that the step should remove,
     ``e = -[p_T - p_C; log(R_T R_C^T)]`` [m; rad] (:func:`rhubm_qp.rotations.pose_error`), and
     ``J`` is the hand's geometric Jacobian (6, 10) in the base frame, so that the first-order
     step ``J dq = -gain e`` moves the hand onto the target. Used
 
-    * **soft**, in ``tasks``: the cost ``1/2 |C (J dq - gain error6)|^2`` with
+    * **soft** (a cost): ``1/2 |C (J dq - gain error6)|^2`` with
       ``C = diag(position_cost [1/m] x3, orientation_cost [1/rad] x3)``;
-    * **hard**, in mink's ``constraints=`` (or ``QPMethod(hand="hard")``): ``J dq = gain error6``.
-      With the joint-weight cost ``1/2 dq^T W dq`` and no active inequality, that QP's solution
-      is the weighted least-norm step ``W^-1 J^T (J W^-1 J^T)^-1 error6`` (eqs. 6.9, 6.10).
+    * **hard** (``hard=True``; or in mink's ``constraints=``): ``J dq = gain error6``. With the
+      joint-weight cost ``1/2 dq^T W dq`` and no active inequality, that QP's solution is the
+      weighted least-norm step ``W^-1 J^T (J W^-1 J^T)^-1 error6`` (eqs. 6.9, 6.10). When the
+      QP has no solution, :class:`rhubm_qp.ik.QPMethod` relaxes it to the soft form, its costs
+      scaled (the soft fallback): so the costs of a hard task set that fallback's units.
 
-    The error comes from a target pose (:meth:`set_target`) or is given directly
-    (:meth:`set_error`, the tracker's subdivided step, which does not depend on ``q``).
+    The error is the step's (``state.error6``: the tracker's subdivided error, which does not
+    depend on ``q``) when the QP method passes one; else a fixed error (:meth:`set_error`) or
+    the error to a target pose (:meth:`set_target`), for use on its own or with mink.
 
     Args:
-        model: The model.
+        model: The model, for :func:`mink.solve_ik` only (see :class:`Task`).
         position_cost: Cost of the position error [1/m], scalar or (3,).
         orientation_cost: Cost of the orientation error [1/rad], scalar or (3,).
         gain: Fraction of the error removed per step, in [0, 1].
         lm_damping: Levenberg-Marquardt damping (mink's; soft use only).
+        hard: Held exactly by the QP (an equality) instead of a cost.
     """
 
     k: int = 6
 
     def __init__(
         self,
-        model: UpperBodyModel,
+        model: UpperBodyModel | None = None,
         position_cost: float | Array = 1.0,
         orientation_cost: float | Array = 1.0,
         gain: float = 1.0,
         lm_damping: float = 0.0,
+        *,
+        hard: bool = False,
     ) -> None:
         cost = np.concatenate(
             [
-                _as_vector(position_cost, 3, "position_cost"),
-                _as_vector(orientation_cost, 3, "orientation_cost"),
+                as_vector(position_cost, 3, "position_cost", TaskDefinitionError),
+                as_vector(orientation_cost, 3, "orientation_cost", TaskDefinitionError),
             ]
         )
-        if np.any(cost < 0.0):
-            raise TaskDefinitionError(f"HandPoseTask: costs must be >= 0, got {cost.tolist()}")
         super().__init__(model, cost, gain=gain, lm_damping=lm_damping)
+        self.hard = bool(hard)
         self.transform_target_to_base: Array | None = None
         self._error6: Array | None = None
 
@@ -72,27 +80,34 @@ class HandPoseTask(Task):
         self._error6 = None
 
     def set_error(self, error6: Array) -> None:
-        """A fixed pose error (6,) [m; rad] to remove (base frame), replacing any target."""
+        """A fixed pose error (6,) [m; rad] to remove (base frame), replacing any target (for
+        use on its own; in a QP method's step, the step's error comes with the state)."""
         self._error6 = np.asarray(error6, dtype=float).reshape(6)
 
-    def error6(self, kinematics: Kinematics) -> Array:
+    def error6(self, kinematics: PostureKinematics, state: StepState | None = None) -> Array:
         """The base-frame pose error [m; rad] (6,) the step should remove."""
+        if state is not None and state.error6 is not None:
+            return state.error6
         if self._error6 is not None:
             return self._error6
         if self.transform_target_to_base is None:
             raise QPError("HandPoseTask: no target; call set_target(pose) or set_error(error6)")
-        if kinematics.transform_hand_to_base is None:
-            raise QPError(
-                "HandPoseTask: the kinematics carry no hand pose to compare the target with"
-            )
-        return pose_error(kinematics.transform_hand_to_base, self.transform_target_to_base).error6
+        return pose_error(kinematics.hand, self.transform_target_to_base).error6
 
-    def error_and_jacobian(self, kinematics: Kinematics) -> tuple[Array, Array]:
-        return -self.error6(kinematics), kinematics.jacobian
+    def error_and_jacobian(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> tuple[Array, Array]:
+        return -self.error6(kinematics, state), kinematics.jacobian
 
-    def equality(self, kinematics: Kinematics) -> tuple[Array, Array]:
+    def is_equality(self) -> bool:
+        return self.hard
+
+    def equality(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> tuple[Array, Array]:
         """The hard form ``A dq = b``: ``A = J``, ``b = gain error6``."""
-        return kinematics.jacobian, self.gain * self.error6(kinematics)
+        return kinematics.jacobian, self.gain * self.error6(kinematics, state)
 
     def __repr__(self) -> str:
-        return f"HandPoseTask(cost={self.cost.tolist()}, gain={self.gain})"
+        kind = ", hard=True" if self.hard else ""
+        return f"HandPoseTask(cost={self.cost.tolist()}, gain={self.gain}{kind})"

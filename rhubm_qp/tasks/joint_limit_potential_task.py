@@ -6,10 +6,14 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from rhubm_qp._validation import nonnegative
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
+from rhubm_qp.tasks.task import Array, Objective, Task
 
 if TYPE_CHECKING:
+    from rhubm_qp.ik import StepState
+    from rhubm_qp.joint_ranges import JointRanges
+    from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
 
 
@@ -48,51 +52,65 @@ class JointLimitPotentialTask(Task):
     derivative is eq. 6.14; method.md section 5) is 1 per joint at mid-range and grows without
     bound at a limit, so this cost pushes joints away from their limits softly, as a term of the
     QP rather than as the joint-limit weights of eq. 6.15. ``H`` is convex on each range, so the
-    term is positive semi-definite.
+    term is positive semi-definite. The limits are those of the step's model
+    (``kinematics.model``).
 
     **At or outside a limit** ``H`` is undefined; ``q`` is first clamped to
     ``[qmin + margin r, qmax - margin r]``, so the term there is that of a posture just inside
     the range: a strong push back in.
 
     As a mink task its error and Jacobian are ``e = D^-1/2 H'`` and ``J = D^1/2`` with
-    ``D = weight diag H''``; it gives mink the dense objective above.
+    ``D = weight diag H''`` (a Taylor model, not ``d e / d q``: ``jacobian_is_derivative`` is
+    False); it gives mink the dense objective above.
 
     Args:
-        model: The model (its limits [rad]).
+        model: The model, for :func:`mink.solve_ik` only (see :class:`~rhubm_qp.tasks.Task`).
         weight: Weight of the potential >= 0.
         margin: Fraction of each range kept as the clamping margin, in (0, 0.5).
     """
 
     k: int = 10
+    jacobian_is_derivative = False
 
-    def __init__(self, model: UpperBodyModel, weight: float = 1.0, margin: float = 1e-3) -> None:
+    def __init__(
+        self, model: UpperBodyModel | None = None, weight: float = 1.0, margin: float = 1e-3
+    ) -> None:
         super().__init__(model, np.ones(10))
-        if not (np.isfinite(weight) and weight >= 0.0):
-            raise TaskDefinitionError(
-                f"JointLimitPotentialTask weight: expected >= 0, got {weight!r}"
-            )
+        self.weight = nonnegative(weight, "JointLimitPotentialTask weight", TaskDefinitionError)
         if not 0.0 < margin < 0.5:
             raise TaskDefinitionError(
                 f"JointLimitPotentialTask margin: expected in (0, 0.5), got {margin!r}"
             )
-        self.weight = float(weight)
         self.margin = float(margin)
-        self.lower = model.lower
-        self.upper = model.upper
-        span = self.upper - self.lower
-        self._low = self.lower + margin * span
-        self._high = self.upper - margin * span
+        self._ranges: JointRanges | None = None
+        self._bounds = (np.zeros(10), np.ones(10), np.zeros(10), np.ones(10))
 
-    def derivatives(self, q: Array) -> PotentialDerivatives:
-        """:func:`potential_derivatives` at ``q`` clamped into the range (see the class)."""
-        return potential_derivatives(np.clip(q, self._low, self._high), self.lower, self.upper)
+    def _limits(self, model: UpperBodyModel) -> tuple[Array, Array, Array, Array]:
+        """The model's limits and the clamping bounds (computed once per set of ranges)."""
+        if model.ranges is not self._ranges:
+            lower, upper = model.lower, model.upper
+            span = upper - lower
+            self._bounds = (lower, upper, lower + self.margin * span, upper - self.margin * span)
+            self._ranges = model.ranges
+        return self._bounds
 
-    def objective(self, kinematics: Kinematics) -> Objective:
-        d = self.derivatives(kinematics.q)
+    def derivatives(self, q: Array, model: UpperBodyModel | None = None) -> PotentialDerivatives:
+        """:func:`potential_derivatives` at ``q`` clamped into the range of ``model``'s limits
+        (default: the task's model)."""
+        chosen = self.model if model is None else model
+        if chosen is None:
+            raise TaskDefinitionError("JointLimitPotentialTask.derivatives: which model's limits?")
+        lower, upper, low, high = self._limits(chosen)
+        return potential_derivatives(np.clip(q, low, high), lower, upper)
+
+    def objective(self, kinematics: PostureKinematics, state: StepState | None = None) -> Objective:
+        d = self.derivatives(kinematics.q, kinematics.model)
         return Objective(np.diag(self.weight * d.curvature), self.weight * d.gradient)
 
-    def error_and_jacobian(self, kinematics: Kinematics) -> tuple[Array, Array]:
-        d = self.derivatives(kinematics.q)
+    def error_and_jacobian(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> tuple[Array, Array]:
+        d = self.derivatives(kinematics.q, kinematics.model)
         root = np.sqrt(self.weight * d.curvature)
         safe = np.where(root > 0.0, root, 1.0)
         return np.where(root > 0.0, self.weight * d.gradient / safe, 0.0), np.diag(root)

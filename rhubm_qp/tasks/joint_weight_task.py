@@ -7,11 +7,13 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from rhubm_qp._validation import joint_weights, nonnegative
 from rhubm_qp.exceptions import QPError, TaskDefinitionError
-from rhubm_qp.tasks.task import Array, Kinematics, Objective, Task
+from rhubm_qp.tasks.task import Array, Objective, Task
 
 if TYPE_CHECKING:
     from rhubm_qp.criteria import Criterion, CriterionContext
+    from rhubm_qp.ik import StepState
     from rhubm_qp.kinematics import PostureKinematics
     from rhubm_qp.model import UpperBodyModel
     from rhubm_qp.weights import CombinedWeights, WeightComponents
@@ -26,32 +28,34 @@ class JointWeightTask(Task):
     ``weights`` selects ``w``:
 
     * ``"identity"``: ``w = 1`` (the least-norm step, eq. 6.4);
-    * ``"link"``: the static link weights [kg] (section 6.1.2.1);
+    * ``"link"``: the static link weights [kg] of the model's subject (section 6.1.2.1);
     * ``"cwm"``: the combined weights of eq. 6.20, ``w = w_link + A w_joint_limit + B w_gradient``,
-      recomputed at every step from ``q``, the previous posture ``step_state.q_prev`` (joint-limit
-      weights, eqs. 6.12-6.16) and the phase's dominant criterion ``step_state.criterion`` with
-      ``step_state.context`` (gradient weights, eq. 6.19);
+      recomputed at every step from ``q``, the previous posture ``state.q_prev`` (joint-limit
+      weights, eqs. 6.12-6.16) and the phase's dominant criterion ``state.criterion`` with
+      ``state.context`` (gradient weights, eq. 6.19);
     * an array (10,) > 0: fixed weights.
 
     With a hard hand task and no active inequality, this cost gives exactly the closed-form
     WLN step with the same ``w`` (:mod:`rhubm_qp.closed_form`). As a mink task its error is
-    ``0`` and its Jacobian ``W^1/2`` (cost 1), so mink's ``1/2 |J dq|^2`` is the same term.
+    ``0`` and its Jacobian ``W^1/2`` (cost 1), so mink's ``1/2 |J dq|^2`` is the same term (a
+    metric, not the derivative of an error: ``jacobian_is_derivative`` is False).
 
     Args:
-        model: The model.
+        model: The model, for :func:`mink.solve_ik` only (see :class:`~rhubm_qp.tasks.Task`).
         weights: ``"identity"``, ``"link"``, ``"cwm"`` or fixed weights (10,).
-        A: Factor of the joint-limit weights (``"cwm"``).
-        B: Factor of the gradient weights (``"cwm"``).
-        k: Joint-limit weight factor of eq. 6.15 (``"cwm"``).
+        A: Factor of the joint-limit weights (``"cwm"``), >= 0.
+        B: Factor of the gradient weights (``"cwm"``), >= 0.
+        k: Joint-limit weight factor of eq. 6.15 (``"cwm"``), >= 0.
         criterion: Criterion of the gradient weights; None: the step state's dominant one.
         context: Its context; None: the step state's.
     """
 
     k: int = 10
+    jacobian_is_derivative = False
 
     def __init__(
         self,
-        model: UpperBodyModel,
+        model: UpperBodyModel | None = None,
         weights: WeightMode | Any = "link",
         A: float = 1.0,
         B: float = 1.0,
@@ -69,37 +73,35 @@ class JointWeightTask(Task):
                 )
             self.mode: str = weights
         else:
-            fixed = np.asarray(weights, dtype=float).reshape(-1)
-            if fixed.shape != (10,) or not np.all(np.isfinite(fixed)) or np.any(fixed <= 0.0):
+            fixed = joint_weights(weights, "JointWeightTask weights", TaskDefinitionError)
+            if not np.all(np.isfinite(fixed)):
                 raise TaskDefinitionError(
                     f"JointWeightTask weights: expected 10 finite values > 0, got {fixed}"
                 )
             self.mode, self._fixed = "fixed", fixed
-        for label, value in (("A", A), ("B", B), ("k", k)):
-            if not (np.isfinite(value) and value >= 0.0):
-                raise TaskDefinitionError(
-                    f"JointWeightTask {label}: expected a finite value >= 0, got {value!r}"
-                )
-        self.A, self.B, self.weight_factor = float(A), float(B), float(k)
+        self.A = nonnegative(A, "A", TaskDefinitionError)
+        self.B = nonnegative(B, "B", TaskDefinitionError)
+        self.weight_factor = nonnegative(k, "k", TaskDefinitionError)
         self.criterion = criterion
         self.context = context
-        self.components: WeightComponents | None = None
-        self._static: Array | None = None
-        self._cache_key: tuple[Any, ...] | None = None
-        self._cache: Array = np.ones(10)
+        self.uses_criterion = self.mode == "cwm"
+        # caches, per model: the static weights, the combined-weights evaluator, the last call
+        self._static: tuple[Any, Any, Array, WeightComponents | None] | None = None
         self._combined: CombinedWeights | None = None
+        self._cache_key: tuple[Any, ...] | None = None
+        self._cache: tuple[Array, WeightComponents | None] = (np.ones(10), None)
 
-    def weights(self, q: Array, posture: PostureKinematics | None = None) -> Array:
-        """The weights ``w`` (10,) at ``q`` [rad]; sets :attr:`components`.
-
-        ``posture``: the model's single-posture kinematics at ``q`` if the caller has them
-        (the gradient weights reuse its frames), else None.
-        """
+    def weights_and_components(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> tuple[Array, WeightComponents | None]:
+        """The weights ``w`` (10,) at the posture ``kinematics`` holds, and their components
+        (None for ``"identity"``). The gradient weights reuse the kinematics' frames."""
+        model = kinematics.model
         if self.mode != "cwm":
-            if self._static is None:
-                self._static = self._static_weights()
-            return self._static
-        state = self.step_state
+            static = self._static
+            if static is None or static[0] is not model or static[1] is not model.subject:
+                static = self._static = (model, model.subject, *self._static_weights(model))
+            return static[2], static[3]
         criterion = self.criterion
         context = self.context
         q_prev = None
@@ -107,46 +109,63 @@ class JointWeightTask(Task):
             q_prev = state.q_prev
             criterion = criterion if criterion is not None else state.criterion
             context = context if context is not None else state.context
-        # The tracker updates its state in place: key on the values, not the state object.
+        q = kinematics.q
+        # Key on the values (a tracker updates its state in place), not on the state object.
         key = (
-            np.asarray(q, dtype=float).tobytes(),
+            q.tobytes(),
             None if q_prev is None else np.asarray(q_prev, dtype=float).tobytes(),
             id(criterion),
             id(context),
+            id(model),
         )
         if key == self._cache_key:
             return self._cache
-        if self._combined is None:
+        combined = self._combined
+        if combined is None or combined.model is not model:
             from rhubm_qp.weights import CombinedWeights
 
-            self._combined = CombinedWeights(self.model, self.A, self.B, self.weight_factor)
-        components = self._combined(q, q_prev, criterion, context, posture)
+            combined = self._combined = CombinedWeights(model, self.A, self.B, self.weight_factor)
+        components = combined(q, q_prev, criterion, context, kinematics)
         w = np.asarray(components.total, dtype=float)
         if not (np.minimum.reduce(w) > 0.0 and math.isfinite(np.add.reduce(w))):
             raise QPError(f"JointWeightTask: combined weights must be finite and > 0, got {w}")
-        self.components = components
-        self._cache_key, self._cache = key, w
-        return w
+        self._cache_key, self._cache = key, (w, components)
+        return w, components
 
-    def _static_weights(self) -> Array:
+    def weights(self, kinematics: PostureKinematics, state: StepState | None = None) -> Array:
+        """The weights ``w`` (10,) at the posture ``kinematics`` holds (see
+        :meth:`weights_and_components`)."""
+        return self.weights_and_components(kinematics, state)[0]
+
+    def weight_components(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> WeightComponents | None:
+        return self.weights_and_components(kinematics, state)[1]
+
+    def _static_weights(self, model: UpperBodyModel) -> tuple[Array, WeightComponents | None]:
         from rhubm_qp.weights import WeightComponents
 
         if self.mode == "identity":
-            self.components = None
-            return np.ones(10)
-        w = self._fixed if self._fixed is not None else np.asarray(self.model.link_weights, float)
+            return np.ones(10), None
+        w = self._fixed if self._fixed is not None else np.asarray(model.link_weights, float)
         zeros = np.zeros(10)
-        self.components = WeightComponents(link=w, joint_limit=zeros, gradient=zeros, A=0.0, B=0.0)
-        return w
+        return w, WeightComponents(link=w, joint_limit=zeros, gradient=zeros, A=0.0, B=0.0)
 
-    def error_and_jacobian(self, kinematics: Kinematics) -> tuple[Array, Array]:
-        return np.zeros(10), np.diag(np.sqrt(self.weights(kinematics.q, kinematics.posture)))
+    def error_and_jacobian(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> tuple[Array, Array]:
+        return np.zeros(10), np.diag(np.sqrt(self.weights(kinematics, state)))
 
-    def objective(self, kinematics: Kinematics) -> Objective:
-        return Objective(np.diag(self.weights(kinematics.q, kinematics.posture)), np.zeros(10))
+    def objective(self, kinematics: PostureKinematics, state: StepState | None = None) -> Objective:
+        return Objective(np.diag(self.weights(kinematics, state)), np.zeros(10))
 
     def is_least_squares(self) -> bool:
         return True  # objective() is the least-squares form, written out for speed
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        state["_static"] = state["_combined"] = state["_cache_key"] = None  # per-model caches
+        return state
 
     def __repr__(self) -> str:
         return f"JointWeightTask(weights={self.mode!r})"

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import as_configuration
+from rhubm_qp._validation import as_configuration, nonnegative
 from rhubm_qp.exceptions import JointLimitError
 from rhubm_qp.joints import NUM_JOINTS
 
@@ -143,10 +142,6 @@ def _previous(q_prev: Any, n: int) -> Array | None:
 
 
 def _gain(value: Any, name: str, error: type[Exception] = JointLimitError) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise error(f"{name}: expected a number >= 0, got {value!r}") from None
-    if not (math.isfinite(number) and number >= 0.0):
-        raise error(f"{name}: expected a finite number >= 0, got {number!r}")
-    return number
+    """A factor >= 0 (``A``, ``B``, ``k``): the one rule of
+    :func:`rhubm_qp._validation.nonnegative`, raising ``error``."""
+    return nonnegative(value, name, error)

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 from rhubm_testing import random_q
 
+from rhubm_qp.criteria import Criterion
 from rhubm_qp.exceptions import QPError
+from rhubm_qp.ik import build_ik, solve_ik
 from rhubm_qp.limits import (
     CriterionFloorLimit,
     JointPositionLimit,
@@ -15,33 +17,34 @@ from rhubm_qp.limits import (
     Limit,
     empty_constraint,
 )
-from rhubm_qp.qp import build_ik, solve_ik
-from rhubm_qp.tasks import HandPoseTask, JointWeightTask, Kinematics, Task, configuration_for
+from rhubm_qp.tasks import HandPoseTask, JointWeightTask, Task, configuration_for
 
 
-class ElbowHeight:
+class ElbowHeight(Criterion):
     """A criterion defined only here: the elbow's height [m] (value only)."""
 
     name = "EH"
     maximize = False
 
-    def value(self, model, q, context=None):
-        return model.landmarks(q)["elbow"][..., 1]
+    def evaluate(self, model, q, context):
+        return model.landmarks(q)["elbow"][:, 1]
 
 
 class TowardStep(Task):
     """A task defined only here: 1/2 |dq - step|^2 (error -step, Jacobian I)."""
 
-    def __init__(self, model, step):
-        super().__init__(model, np.ones(10))
+    jacobian_is_derivative = False  # a regulariser toward a fixed step, not d e / d q
+
+    def __init__(self, step):
+        super().__init__(cost=np.ones(10))
         self.step = step
 
-    def error_and_jacobian(self, kinematics):
+    def error_and_jacobian(self, kinematics, state=None):
         return -self.step, np.eye(10)
 
 
 def kinematics(model, q):
-    return Kinematics.from_model(model, q)
+    return model.single_kinematics().at(q)
 
 
 def test_position_limit_inside(model, rng):
@@ -78,6 +81,9 @@ def test_position_limit_gain_and_margin(model):
         JointPositionLimit(model, gain=0.0)
     with pytest.raises(QPError, match="margin"):
         JointPositionLimit(model, margin=10.0)
+    unbound = JointPositionLimit(margin=10.0)  # no model yet: checked on the first step
+    with pytest.raises(QPError, match="margin"):
+        unbound.bounds(kinematics(model, q), 1.0)
 
 
 def test_velocity_limit(model):
@@ -129,7 +135,7 @@ def test_criterion_floor(model, rng):
     )
     np.testing.assert_allclose(-grad, fd, atol=1e-8)
     # A QP that would raise the elbow: pull dq toward a step up the gradient.
-    push = TowardStep(model, 0.02 * fd / np.linalg.norm(fd))
+    push = TowardStep(0.02 * fd / np.linalg.norm(fd))
     free = solve_ik(build_ik(kin, [push]), "daqp")
     assert fd @ free > 1e-3  # the unconstrained step raises the elbow by more than 1 mm
     capped = solve_ik(build_ik(kin, [push], limits=[limit]), "daqp")

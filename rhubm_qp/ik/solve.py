@@ -1,11 +1,24 @@
-"""Build and solve the step's QP: :func:`build_ik`, :func:`solve_ik` and the solver table."""
+"""Build and solve the step's QP: :func:`build_ik`, :func:`solve_ik` and the solver table.
+
+Each step solves, for the joint step ``dq`` [rad]::
+
+    minimise    1/2 dq^T P dq + q^T dq          P = sum of the cost terms
+    subject to  G dq <= h,  lb <= dq <= ub      the limits
+                A dq = b                        the equality tasks (the hard hand task)
+
+:func:`build_ik` assembles it from any :class:`~rhubm_qp.tasks.Task` and
+:class:`~rhubm_qp.limits.Limit` objects (an inspectable :class:`qpsolvers.Problem`), asking each
+task whether it is an equality (:meth:`~rhubm_qp.tasks.Task.is_equality`) and each limit whether
+it is a box (:meth:`~rhubm_qp.limits.Limit.bounds`); :func:`solve_ik` solves it with the backend
+named ``solver`` and its tolerances from :data:`SOLVER_TOLERANCES`.
+"""
 
 from __future__ import annotations
 
 import math
 import warnings
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import daqp
 import numpy as np
@@ -14,10 +27,25 @@ from numpy.typing import NDArray
 
 from rhubm_qp.exceptions import QPError
 from rhubm_qp.limits import Limit
-from rhubm_qp.tasks import HandPoseTask, Kinematics, Task
+from rhubm_qp.tasks import Task, least_squares
+
+if TYPE_CHECKING:
+    from rhubm_qp.ik.state import StepState
+    from rhubm_qp.kinematics import PostureKinematics
 
 Array = NDArray[np.float64]
 SolverName = Literal["daqp", "osqp", "proxqp", "quadprog"]
+
+__all__ = [
+    "FEASIBILITY_TOL",
+    "RELAXED_WEIGHT",
+    "SOLVER_TOLERANCES",
+    "SolverName",
+    "available_solvers",
+    "build_ik",
+    "check_solver",
+    "solve_ik",
+]
 
 #: Tolerances of every solve, per backend (keyword arguments of the solver).
 SOLVER_TOLERANCES: dict[str, dict[str, Any]] = {
@@ -56,31 +84,57 @@ def check_solver(solver: str) -> str:
 
 
 # ------------------------------------------------------------------- build and solve
+#: Weight of an equality task relaxed to a cost, relative to the mean diagonal of the costs'
+#: Hessian (for the built-in methods: the mean joint weight). See :func:`build_ik`.
+RELAXED_WEIGHT = 100.0
+
+
 def build_ik(
-    kinematics: Kinematics,
+    kinematics: PostureKinematics,
     tasks: Sequence[Task],
     constraints: Sequence[Task] = (),
     limits: Sequence[Limit] = (),
     dt: float = 1.0,
     damping: float = 0.0,
+    *,
+    state: StepState | None = None,
+    relaxed: Sequence[Task] = (),
+    relaxed_weight: float = RELAXED_WEIGHT,
 ) -> qpsolvers.Problem:
     """The step's QP ``(P, q, G, h, A, b, lb, ub)`` at ``kinematics``.
 
     Args:
-        kinematics: Posture, hand Jacobian (and pose) of the step.
-        tasks: Cost terms (their :meth:`~rhubm_qp.tasks.Task.objective`).
-        constraints: Tasks held exactly, ``J dq = -gain e`` (the hard hand task).
+        kinematics: The posture's kinematics (:class:`~rhubm_qp.kinematics.PostureKinematics`).
+        tasks: The terms: a task that is an equality (``task.is_equality()``) is held exactly,
+            the others are costs (their :meth:`~rhubm_qp.tasks.Task.objective`).
+        constraints: Tasks held exactly whatever they say (mink's ``constraints=``).
         limits: Box limits become ``lb, ub`` (intersected); the others ``G dq <= h``.
         dt: Step duration [s] (velocity limits).
         damping: Tikhonov term added to the diagonal of ``P``.
+        state: The step's state, handed to every task and limit (None outside a method).
+        relaxed: Equality tasks relaxed to least-squares costs (the soft fallback): the cost
+            ``1/2 |s C (J dq + gain e)|^2`` with the task's own cost vector ``C`` and
+            ``s = sqrt(relaxed_weight * mean(diag P))``, ``P`` the Hessian of the other costs.
+        relaxed_weight: See ``relaxed``.
     """
     n = kinematics.q.shape[0]
     P = np.zeros((n, n))
     c = np.zeros(n)
+    equalities = list(constraints)
     for task in tasks:
-        term = task.objective(kinematics)
+        if task.is_equality():
+            equalities.append(task)
+            continue
+        term = task.objective(kinematics, state)
         P += term.H
         c += term.c
+    if relaxed:
+        scale = math.sqrt(relaxed_weight * float(np.mean(np.diag(P))))
+        for task in relaxed:
+            error, jacobian = task.error_and_jacobian(kinematics, state)
+            term = least_squares(task.cost * scale, task.gain, task.lm_damping, error, jacobian)
+            P += term.H
+            c += term.c
     if damping:
         P.flat[:: n + 1] += damping
     A: Array | None = None
@@ -89,32 +143,25 @@ def build_ik(
     h: Array | None = None
     lb: Array | None = None
     ub: Array | None = None
-    if constraints:
-        rows = [_equality(task, kinematics) for task in constraints]
+    if equalities:
+        rows = [task.equality(kinematics, state) for task in equalities]
         A = rows[0][0] if len(rows) == 1 else np.vstack([r[0] for r in rows])
         b = rows[0][1] if len(rows) == 1 else np.concatenate([r[1] for r in rows])
     g_rows: list[Array] = []
     h_rows: list[Array] = []
     for limit in limits:
-        box = limit.bounds(kinematics, dt)
+        box = limit.bounds(kinematics, dt, state)
         if box is not None:
             lb = box.lower if lb is None else np.maximum(lb, box.lower)
             ub = box.upper if ub is None else np.minimum(ub, box.upper)
             continue
-        G_limit, h_limit = limit.inequalities(kinematics, dt)
+        G_limit, h_limit = limit.inequalities(kinematics, dt, state)
         if G_limit is not None and h_limit is not None and G_limit.shape[0] > 0:
             g_rows.append(G_limit)
             h_rows.append(h_limit)
     if g_rows:
         G, h = np.vstack(g_rows), np.concatenate(h_rows)
     return qpsolvers.Problem(P, c, G, h, A, b, lb, ub)
-
-
-def _equality(task: Task, kinematics: Kinematics) -> tuple[Array, Array]:
-    if isinstance(task, HandPoseTask):
-        return task.equality(kinematics)
-    error, jacobian = task.error_and_jacobian(kinematics)
-    return jacobian, -task.gain * error
 
 
 def solve_ik(problem: qpsolvers.Problem, solver: str = "daqp") -> Array:

@@ -1,0 +1,248 @@
+"""Drive an IK step method along a hand trajectory (dissertation sections 3.5 and 6.1.1).
+
+For each trajectory point k the tracker iterates (eq. 6.4 / 6.10)::
+
+    q <- q + step(e),    e = [p_k - p(q); log(R_k R(q)^T)]   (base frame, [m; rad])
+
+from the previous point's result until the pose is within ``tol_mm`` and ``tol_deg`` (the
+dissertation's 1 mm / 1 deg) or ``max_iter`` steps were taken. A large error is subdivided as in
+section 3.5 (eq. 3.8, ``omega = phi / n K``): each iteration commands ``e / n`` with
+``n = ceil(max(|e_p| / MAX_STEP_POSITION_M, |e_r| / MAX_STEP_ANGLE_RAD))``, so no single step
+is asked for more than 10 mm or 5 deg and a big jump takes several steps. A point that does not
+converge is flagged and the next point starts from where it stopped.
+
+The loop is the hot path of every evaluation (about 600 000 steps): one forward-kinematics and
+Jacobian evaluation per iteration (``model.single_kinematics()``, no validation; the step
+methods reuse it through ``StepState.kinematics`` and ``StepState.jacobian``), the rotation log
+in plain floats, and a 6 x 6 symmetric eigen-solve in the closed-form methods.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp._validation import as_configuration, check_hand_poses, positive
+from rhubm_qp.exceptions import RhubmError, TrackingError
+from rhubm_qp.ik.registry import get_method
+from rhubm_qp.ik.result import TrackResult, summary, weight_rows
+from rhubm_qp.ik.state import Status, StepState
+from rhubm_qp.joints import NUM_JOINTS
+from rhubm_qp.phases import Schedule, load_schedule
+from rhubm_qp.rotations import pose_error, pose_error_single
+
+Array = NDArray[np.float64]
+
+__all__ = ["MAX_STEP_ANGLE_RAD", "MAX_STEP_POSITION_M", "TrackResult", "track"]
+
+#: Largest position error one iteration is asked to remove [m] (section 3.5 subdivision).
+MAX_STEP_POSITION_M = 0.010
+#: Largest rotation one iteration is asked to remove [rad] (5 deg).
+MAX_STEP_ANGLE_RAD = math.radians(5.0)
+#: Step statuses that are not a fallback.
+_PLAIN = frozenset({Status.OK, Status.DAMPED})
+
+
+def _context_factory(schedule: Schedule | None, hand: Array) -> Any:
+    """Per-frame criterion contexts: the reference trajectory's twist and the payload."""
+    from rhubm_qp.criteria import CriterionContext
+
+    n = hand.shape[0]
+    if n > 1:
+        twist = pose_error(hand[:-1], hand[1:]).error6  # motion from point k-1 to k
+        directions = np.concatenate([twist[:1], twist], axis=0)  # point 0: toward point 1
+    else:
+        directions = np.zeros((1, 6))
+    payload = schedule.payload_kg if schedule is not None else 0.0
+
+    def context(k: int) -> Any:
+        return CriterionContext(direction=directions[k], payload=payload)
+
+    return context
+
+
+def track(
+    model: Any,
+    hand: Any,
+    q0: Any,
+    method: Any = "ln",
+    schedule: str | Schedule | None = None,
+    tol_mm: float = 1.0,
+    tol_deg: float = 1.0,
+    max_iter: int = 50,
+    solver: str | None = None,
+    **method_options: Any,
+) -> TrackResult:
+    """Track hand poses with an IK step method, point by point (module docstring).
+
+    Args:
+        model: The :class:`~rhubm_qp.model.UpperBodyModel`.
+        hand: Target hand (palm-centre) poses in the base frame, (N, 4, 4) [m].
+        q0: Start posture [rad], (10,). Outside the limits is allowed and reported
+            (``start_violations``). A method with hard joint limits (``hard_limits`` True, the
+            QP methods by default) starts from ``q0`` projected into the limits (clipped per
+            joint), so that no frame it returns lies outside them; the first point then
+            converges from there.
+        method: A registered name (``"ln"``, ``"qp_cwm"``, ...: :func:`rhubm_qp.ik.method_names`),
+            ``"module.path:recipe"``, either with ``":options"`` (see :mod:`rhubm_qp.ik.registry`),
+            or a method object (:class:`~rhubm_qp.ik.StepMethod`).
+        schedule: A phase schedule (name, path or :class:`~rhubm_qp.phases.Schedule`): the
+            dominant criterion per point for the gradient weights, and the payload.
+        tol_mm: Position tolerance [mm] (1 mm in the dissertation).
+        tol_deg: Orientation tolerance [deg] (1 deg in the dissertation).
+        max_iter: Most steps per trajectory point (>= 0).
+        solver: QP solver name (QP methods only).
+        **method_options: Options of the method's recipe (e.g. ``A``, ``B``, ``k``; text values
+            are converted to the recipe's declared types).
+
+    Returns:
+        A :class:`TrackResult`. Points that do not converge are flagged, never raised.
+
+    Raises:
+        TrackingError: Bad ``hand`` (shape, non-finite, not rigid; the message names the
+            frame), bad ``q0`` or bad tolerances.
+        MethodError: An unknown method, or an unknown or invalid option (a TrackingError).
+        ScheduleError: A schedule that cannot be read.
+    """
+    poses = check_hand_poses(hand)
+    try:
+        start, single = as_configuration(q0, "q0")
+    except RhubmError as exc:
+        raise TrackingError(str(exc)) from None
+    if not single:
+        raise TrackingError(f"q0: expected one posture of shape (10,), got {np.shape(q0)}")
+    tol_p = positive(tol_mm, "tol_mm", TrackingError) / 1000.0
+    tol_r = math.radians(positive(tol_deg, "tol_deg", TrackingError))
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 0:
+        raise TrackingError(f"max_iter: expected an integer >= 0, got {max_iter!r}")
+    stepper = get_method(method, solver=solver, **method_options)
+    sched = None if schedule is None else load_schedule(schedule)
+
+    n = poses.shape[0]
+    if sched is not None:
+        from rhubm_qp.criteria import get_criterion
+
+        table = sched.phase_at(n)
+        phase_names: tuple[str | None, ...] = table.names
+        criterion_names: tuple[str | None, ...] = table.criteria
+        criteria = {c: get_criterion(c) for c in set(criterion_names) if c is not None}
+    else:
+        phase_names = criterion_names = (None,) * n
+        criteria = {}
+    needs_context = bool(criteria) and stepper.uses_criterion
+    context_at = _context_factory(sched, poses) if needs_context else None
+
+    kinematics = model.single_kinematics()
+    q_out = np.empty((n, NUM_JOINTS))
+    pos_out = np.empty(n)
+    ang_out = np.empty(n)
+    iters_out = np.zeros(n, dtype=np.int64)
+    converged = np.zeros(n, dtype=bool)
+    damped = np.zeros(n, dtype=bool)
+    fallback = np.zeros(n, dtype=bool)
+    weights_out = np.full((n, 3, NUM_JOINTS), np.nan)
+    status: list[Status | str] = []
+    errors: list[str] = []
+    error = np.empty(6)
+    state = StepState(q_prev=None, kinematics=kinematics)
+    q = start[0].copy()
+    if stepper.hard_limits:
+        np.clip(q, model.lower, model.upper, out=q)
+    last_weights: Any = None
+    recorded: Any = None
+    weight_row = np.full((3, NUM_JOINTS), np.nan)
+
+    for k in range(n):
+        target = poses[k]
+        name = criterion_names[k]
+        state.phase = phase_names[k]
+        state.criterion = criteria.get(name) if name is not None else None
+        state.context = context_at(k) if (context_at is not None and name is not None) else None
+        frame_status: Status | str = ""
+        frame_error = ""
+        it = 0
+        while True:
+            pose, jac = kinematics(q)
+            pos, ang = pose_error_single(pose, target, error)
+            if pos <= tol_p and ang <= tol_r:
+                converged[k] = True
+                break
+            if it == max_iter:
+                break
+            sub = max(pos / MAX_STEP_POSITION_M, ang / MAX_STEP_ANGLE_RAD)
+            command = error / math.ceil(sub) if sub > 1.0 else error
+            state.jacobian = jac
+            try:
+                result = stepper.step(model, q, command, state)
+            except RhubmError as exc:
+                frame_status, frame_error = Status.STEP_FAILED, str(exc)
+                break
+            dq = result.dq
+            if not math.isfinite(float(dq.sum())):
+                frame_status = Status.STEP_FAILED
+                frame_error = "the method returned a non-finite step"
+                break
+            state.q_prev = q
+            q = q + dq
+            it += 1
+            if result.damped:
+                damped[k] = True
+            if result.status not in _PLAIN:
+                fallback[k] = True
+                frame_status = _status(result.status)
+            last_weights = result.weights
+        q_out[k] = q
+        pos_out[k] = pos
+        ang_out[k] = ang
+        iters_out[k] = it
+        if last_weights is not recorded:  # the weights in force changed: convert once
+            recorded = last_weights
+            weight_row = weight_rows(last_weights)
+        weights_out[k] = weight_row
+        errors.append(frame_error)
+        if frame_status:
+            status.append(frame_status)
+        elif not converged[k]:
+            status.append(Status.NOT_CONVERGED)
+        else:
+            status.append(Status.DAMPED if damped[k] else Status.OK)
+
+    failed = np.array([s == Status.STEP_FAILED for s in status], dtype=bool)
+    flags = ~converged | fallback | failed
+    # Not model.within_limits: an unconstrained method may wind a joint past 4 pi, which the
+    # model's input check would take for degrees.
+    outside = np.any((q_out < model.lower) | (q_out > model.upper), axis=1)
+    violations = tuple(model.check_start(start[0]))
+    if violations and stepper.hard_limits:
+        violations += ("start projected into the limits (hard-limit method)",)
+    messages = summary(violations, flags, converged, damped, outside, fallback, failed, n)
+    return TrackResult(
+        q=q_out,
+        converged=converged,
+        position_error=pos_out,
+        angle_error=ang_out,
+        iterations=iters_out,
+        weights=weights_out,
+        flags=flags,
+        damped=damped,
+        outside_limits=outside,
+        status=tuple(status),
+        phase=phase_names,
+        criterion=criterion_names,
+        method=str(stepper.name),
+        schedule=None if sched is None else sched.name,
+        start_violations=violations,
+        messages=messages,
+        errors=tuple(errors),
+    )
+
+
+def _status(value: Status | str) -> Status | str:
+    """A method's step status as a :class:`Status` where it is one (else its own string)."""
+    try:
+        return Status(value)
+    except ValueError:
+        return value
