@@ -1,0 +1,23 @@
+"""Deprecated: building and solving the QP live in :mod:`rhubm_qp.ik` (``rhubm_qp.ik.solve``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "FEASIBILITY_TOL",
+    "SOLVER_TOLERANCES",
+    "SolverName",
+    "available_solvers",
+    "build_ik",
+    "check_solver",
+    "solve_ik",
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name in __all__:
+        from rhubm_qp import qp
+
+        return getattr(qp, name)  # warns
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
