@@ -252,3 +252,9 @@ def to_matlab(q: Any) -> Array:
     for i, (offset, sign, name) in enumerate(MATLAB_MAP):
         out[..., i] = np.deg2rad(offset) + sign * j[..., OPENSIM_NAMES.index(name)]
     return out
+
+
+#: The Euler-angle helpers under public names (the marker pipeline, :mod:`rhubm_qp.mocap`,
+#: uses them): body-fixed Z-X-Y and X-Z-Y angles of stacks of rotations [rad].
+zxy_angles = _zxy_angles
+xzy_angles = _xzy_angles

@@ -113,7 +113,7 @@ class Criterion(ABC):
                     DeprecationWarning,
                     stacklevel=2,
                 )
-                setattr(cls, new, cls.__dict__[old])
+                setattr(cls, new, _with_default_context(cls.__dict__[old]))
 
     # ----------------------------------------------------------------- public
     def value(self, model: UpperBodyModel, q: Any, context: CriterionContext | None = None) -> Any:
@@ -187,6 +187,17 @@ def _repeat_rows(
             f"direction has {rows.shape[0]} rows for {n} posture(s); expected 1 or one per posture"
         )
     return context.replace(direction=np.repeat(rows, 2 * NUM_JOINTS, axis=0))
+
+
+def _with_default_context(method: Any) -> Any:
+    """``method(self, model, kinematics, context)`` with ``context=None`` by default."""
+
+    def adapted(
+        self: Any, model: Any, kinematics: Any, context: CriterionContext | None = None
+    ) -> Any:
+        return method(self, model, kinematics, context)
+
+    return adapted
 
 
 class _DuckCriterion(Criterion):

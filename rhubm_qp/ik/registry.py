@@ -168,6 +168,12 @@ def resolve_recipe(method: str) -> tuple[str, Recipe]:
             "function name)"
         )
     label = f"{module_name}:{function}"
+    if _key(module_name) in _REGISTRY:
+        raise MethodError(
+            f"{module_name!r} is a method name; its options are key=value "
+            f"(e.g. {module_name}:{function}=...)",
+            method=label,
+        )
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
@@ -449,4 +455,6 @@ def get_method(method: str | StepMethod, solver: str | None = None, **options: A
         raise exc.for_method(label) from None
     except RhubmError as exc:
         raise MethodError(str(exc), method=label) from None
+    except (ValueError, TypeError) as exc:  # a user's recipe refusing its options its own way
+        raise MethodError(f"{type(exc).__name__}: {exc}", method=label) from exc
     return as_method(built, label)

@@ -30,7 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.conventions import _xzy_angles, torso_rotation_matrix
+from rhubm_qp.conventions import torso_rotation_matrix
+from rhubm_qp.conventions import xzy_angles as _xzy_angles
 from rhubm_qp.exceptions import DataFormatError
 from rhubm_qp.model import UpperBodyModel
 

@@ -27,11 +27,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp.conventions import (
-    _zxy_angles,
     humerus_rotation_matrix,
     shoulder_angles,
     torso_rotation_matrix,
 )
+from rhubm_qp.conventions import zxy_angles as _zxy_angles
 
 from .frames import frame_from_y_and_z
 

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["SOFT_HAND_SCALE", "QPMethod"]
+_NAMES = ("SOFT_HAND_SCALE", "QPMethod")
+__all__ = list(_NAMES)
 
 
 def __getattr__(name: str) -> Any:
-    if name in __all__:
+    if name in _NAMES:
         from rhubm_qp import qp
 
         return getattr(qp, name)  # warns

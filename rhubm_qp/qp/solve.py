@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = [
+_NAMES = (
     "FEASIBILITY_TOL",
     "SOLVER_TOLERANCES",
     "SolverName",
@@ -12,11 +12,12 @@ __all__ = [
     "build_ik",
     "check_solver",
     "solve_ik",
-]
+)
+__all__ = list(_NAMES)
 
 
 def __getattr__(name: str) -> Any:
-    if name in __all__:
+    if name in _NAMES:
         from rhubm_qp import qp
 
         return getattr(qp, name)  # warns
