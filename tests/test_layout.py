@@ -172,3 +172,20 @@ def test_layers_contract_holds():
     )
     assert run.returncode == 0, run.stdout[-2000:]
     assert "2 kept, 0 broken" in run.stdout
+
+
+def test_every_exception_lives_in_exceptions_py():
+    """No exception class is defined outside rhubm_qp/exceptions.py."""
+    import rhubm_qp.exceptions as exceptions
+
+    ours = {n for n, v in vars(exceptions).items() if isinstance(v, type)}
+    defined_elsewhere = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name == "exceptions.py" and path.parent == PACKAGE:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef):
+                bases = {getattr(b, "id", getattr(b, "attr", "")) for b in node.bases}
+                if bases & (ours | {"Exception", "ValueError", "RuntimeError", "LookupError"}):
+                    defined_elsewhere.append(f"{path.relative_to(PACKAGE)}: {node.name}")
+    assert not defined_elsewhere, defined_elsewhere

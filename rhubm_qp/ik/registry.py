@@ -248,8 +248,13 @@ def recipe_options(recipe: Recipe) -> tuple[dict[str, inspect.Parameter], bool]:
     return named, any_more
 
 
-class _NoConversion(Exception):
-    """A text that does not convert; ``args[0]`` says what was expected."""
+class _Refused:
+    """What :func:`_convert` returns for a text that does not convert: what was expected."""
+
+    __slots__ = ("expected",)
+
+    def __init__(self, expected: str) -> None:
+        self.expected = expected
 
 
 def _describe(annotation: Any) -> str:
@@ -272,41 +277,28 @@ def _describe(annotation: Any) -> str:
 
 
 def _convert(text: str, annotation: Any) -> Any:
-    """``text`` as a value of ``annotation`` (the types of the module docstring)."""
+    """``text`` as a value of ``annotation`` (the types of the module docstring), or a
+    :class:`_Refused` saying what was expected."""
     word = text.strip().lower()
-    if annotation is Any or annotation is inspect.Parameter.empty:
+    if annotation is Any or annotation is inspect.Parameter.empty or annotation is str:
         return text
     if annotation is bool:
-        if word in _TRUE:
-            return True
-        if word in _FALSE:
-            return False
-        raise _NoConversion(_describe(bool))
-    if annotation is int:
+        if word in _TRUE or word in _FALSE:
+            return word in _TRUE
+        return _Refused(_describe(bool))
+    if annotation in (int, float):
         try:
-            return int(text)
+            return annotation(text)
         except ValueError:
-            raise _NoConversion(_describe(int)) from None
-    if annotation is float:
-        try:
-            return float(text)
-        except ValueError:
-            raise _NoConversion(_describe(float)) from None
-    if annotation is str:
-        return text
+            return _Refused(_describe(annotation))
     if annotation is type(None):
-        if word in _NONE:
-            return None
-        raise _NoConversion("none")
+        return None if word in _NONE else _Refused("none")
     origin = typing.get_origin(annotation)
     if origin is Literal:
         for choice in typing.get_args(annotation):
-            try:
-                if _convert(text, type(choice)) == choice:
-                    return choice
-            except _NoConversion:
-                continue
-        raise _NoConversion(_describe(annotation))
+            if _convert(text, type(choice)) == choice:
+                return choice
+        return _Refused(_describe(annotation))
     if origin in (Union, types.UnionType):
         members = list(typing.get_args(annotation))
         if type(None) in members and word in _NONE:
@@ -314,14 +306,12 @@ def _convert(text: str, annotation: Any) -> Any:
         order = (bool, int, float)  # the strictest first; text and classes after
         members.sort(key=lambda m: order.index(m) if m in order else len(order))
         for member in members:
-            if member is type(None):
-                continue
-            try:
-                return _convert(text, member)
-            except _NoConversion:
-                continue
-        raise _NoConversion(_describe(annotation))
-    raise _NoConversion(f"{_describe(annotation)} (cannot be given as text; set it from Python)")
+            if member is not type(None):
+                value = _convert(text, member)
+                if not isinstance(value, _Refused):
+                    return value
+        return _Refused(_describe(annotation))
+    return _Refused(f"{_describe(annotation)} (cannot be given as text; set it from Python)")
 
 
 def typed_options(label: str, recipe: Recipe, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -357,15 +347,15 @@ def typed_options(label: str, recipe: Recipe, options: Mapping[str, Any]) -> dic
         if isinstance(annotation, str) or annotation is inspect.Parameter.empty:
             default = parameter.default
             annotation = type(default) if isinstance(default, bool | int | float | str) else Any
-        try:
-            out[option] = _convert(value, annotation)
-        except _NoConversion as exc:
+        converted = _convert(value, annotation)
+        if isinstance(converted, _Refused):
             raise MethodError(
-                f"option {option!r}: expected {exc.args[0]}, got {value!r}",
+                f"option {option!r}: expected {converted.expected}, got {value!r}",
                 method=label,
                 option=option,
-                expected=str(exc.args[0]),
-            ) from None
+                expected=converted.expected,
+            )
+        out[option] = converted
     return out
 
 
