@@ -189,14 +189,15 @@ class QPMethod:
         """The step's QP (equality tasks held, or relaxed as in the fallback), to inspect."""
         q_arr = np.asarray(q, dtype=float)
         kinematics = self.kinematics(model, q_arr, state)
-        return self._build(kinematics, error6, state, hard and self.equalities == "hard")
+        return self._build(kinematics, error6, state, hard and self.equalities == "hard")[0]
 
     def _build(
         self, kinematics: PostureKinematics, error6: Array, state: StepState, hard: bool
-    ) -> qpsolvers.Problem:
+    ) -> tuple[qpsolvers.Problem, StepState]:
+        """The problem, and the record its terms were handed."""
         if hard:
             terms = state.for_terms(kinematics, error6, self._equality_tasks)
-            return build_ik(
+            problem = build_ik(
                 kinematics,
                 self._costs,
                 self._equality_tasks,
@@ -205,8 +206,9 @@ class QPMethod:
                 self.damping,
                 state=terms,
             )
+            return problem, terms
         terms = state.for_terms(kinematics, error6, ())
-        return build_ik(
+        problem = build_ik(
             kinematics,
             self._costs,
             (),
@@ -217,6 +219,7 @@ class QPMethod:
             relaxed=self._equality_tasks,
             relaxed_weight=self.soft_hand_weight,
         )
+        return problem, terms
 
     # ------------------------------------------------------------------ step
     def step(self, model: UpperBodyModel, q: Array, error6: Array, state: StepState) -> StepResult:
@@ -224,14 +227,14 @@ class QPMethod:
         q_arr = np.asarray(q, dtype=float)
         kinematics = self.kinematics(model, q_arr, state)
         hard = self.equalities == "hard"
-        problem = self._build(kinematics, error6, state, hard)
+        problem, terms = self._build(kinematics, error6, state, hard)
         try:
             dq = solve_ik(problem, self.solver)
             status = Status.OK
         except QPError as error:
             if not (self.fallback and hard and self._equality_tasks):
                 raise
-            soft = self._build(kinematics, error6, state, hard=False)
+            soft, terms = self._build(kinematics, error6, state, hard=False)
             try:
                 dq = solve_ik(soft, self.solver)
             except QPError as soft_error:
@@ -242,7 +245,7 @@ class QPMethod:
             status = Status.QP_FAILED_FALLBACK
         weights = None
         if self._weight_task is not None:
-            weights = self._weight_task.weight_components(kinematics, state)
+            weights = self._weight_task.weight_components(kinematics, terms)
         return StepResult(dq, weights, False, status)
 
     # ------------------------------------------------------------- pickling

@@ -437,6 +437,8 @@ def get_method(method: str | StepMethod, solver: str | None = None, **options: A
         raise MethodError(f"option {key!r} given twice", method=label, option=key)
     given.update(options)
     if solver is not None:
+        if "solver" in given:
+            raise MethodError("option 'solver' given twice", method=label, option="solver")
         given["solver"] = solver
     typed = typed_options(label, recipe, given)
     try:

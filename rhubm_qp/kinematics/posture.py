@@ -152,6 +152,12 @@ class PostureKinematics:
             q = self._q = np.frombuffer(self._key, dtype=float)  # read-only view of the bytes
         return q
 
+    @property
+    def key(self) -> bytes:
+        """The posture held as bytes (``q.tobytes()``): a new object whenever the record moves
+        to another posture, the same while it holds this one (what caches key on)."""
+        return self._key
+
     def point(self, frame: int, offset: Array | None = None) -> Array:
         """Position [m] (3,) of the point fixed to DH frame ``frame`` (0..10) at ``offset``
         (its coordinates in that frame [m], (3,); default the frame's origin), base frame.

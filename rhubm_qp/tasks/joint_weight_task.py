@@ -90,6 +90,8 @@ class JointWeightTask(Task):
         self._combined: CombinedWeights | None = None
         self._cache_key: tuple[Any, ...] | None = None
         self._cache: tuple[Array, WeightComponents | None] = (np.ones(10), None)
+        self._last_state: Any = None  # the step record and posture of the last call
+        self._last_posture: bytes | None = None
 
     def weights_and_components(
         self, kinematics: PostureKinematics, state: StepState | None = None
@@ -102,6 +104,11 @@ class JointWeightTask(Task):
             if static is None or static[0] is not model or static[1] is not model.subject:
                 static = self._static = (model, model.subject, *self._static_weights(model))
             return static[2], static[3]
+        posture = kinematics.key
+        if state is self._last_state and posture is self._last_posture and state is not None:
+            # The record a QP method built for this step's terms, asked again (for the weights
+            # it reports): the same posture object, the same record (never changed once built).
+            return self._cache
         criterion = self.criterion
         context = self.context
         q_prev = None
@@ -109,15 +116,17 @@ class JointWeightTask(Task):
             q_prev = state.q_prev
             criterion = criterion if criterion is not None else state.criterion
             context = context if context is not None else state.context
-        q = kinematics.q
         # Key on the values (a tracker updates its state in place), not on the state object.
         key = (
-            q.tobytes(),
+            posture,
             None if q_prev is None else np.asarray(q_prev, dtype=float).tobytes(),
             id(criterion),
             id(context),
             id(model),
         )
+        # Only the QP method's per-step records (with the step's error) take the fast path.
+        terms = state is not None and state.error6 is not None
+        self._last_state, self._last_posture = (state, posture) if terms else (None, None)
         if key == self._cache_key:
             return self._cache
         combined = self._combined
@@ -125,7 +134,7 @@ class JointWeightTask(Task):
             from rhubm_qp.weights import CombinedWeights
 
             combined = self._combined = CombinedWeights(model, self.A, self.B, self.weight_factor)
-        components = combined(q, q_prev, criterion, context, kinematics)
+        components = combined(kinematics.q, q_prev, criterion, context, kinematics)
         w = np.asarray(components.total, dtype=float)
         if not (np.minimum.reduce(w) > 0.0 and math.isfinite(np.add.reduce(w))):
             raise QPError(f"JointWeightTask: combined weights must be finite and > 0, got {w}")
@@ -165,6 +174,7 @@ class JointWeightTask(Task):
     def __getstate__(self) -> dict[str, Any]:
         state = super().__getstate__()
         state["_static"] = state["_combined"] = state["_cache_key"] = None  # per-model caches
+        state["_last_state"] = state["_last_posture"] = None
         return state
 
     def __repr__(self) -> str:
