@@ -56,6 +56,8 @@ Array = NDArray[np.float64]
 
 __all__ = ["QPMethod"]
 
+_OK = Status.OK
+
 
 class _ModelData:
     """What a method keeps per model: MuJoCo's data for the hand Jacobian and a kinematics
@@ -230,7 +232,7 @@ class QPMethod:
         problem, terms = self._build(kinematics, error6, state, hard)
         try:
             dq = solve_ik(problem, self.solver)
-            status = Status.OK
+            status = _OK
         except QPError as error:
             if not (self.fallback and hard and self._equality_tasks):
                 raise

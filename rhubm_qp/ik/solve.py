@@ -117,7 +117,7 @@ def build_ik(
             ``s = sqrt(relaxed_weight * mean(diag P))``, ``P`` the Hessian of the other costs.
         relaxed_weight: See ``relaxed``.
     """
-    n = kinematics.q.shape[0]
+    n = kinematics.jacobian.shape[1]
     P = np.zeros((n, n))
     c = np.zeros(n)
     equalities = list(constraints)

@@ -17,6 +17,16 @@ if TYPE_CHECKING:
 Array = NDArray[np.float64]
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _bytes(q: Any) -> bytes:
+    """``q`` as float64 bytes (no conversion for a float64 array, the usual case)."""
+    if q.__class__ is np.ndarray and q.dtype is _FLOAT64:
+        return q.tobytes()
+    return np.asarray(q, dtype=float).tobytes()
+
+
 class PostureKinematics:
     """The chain at one posture, every buffer preallocated: ``model.single_kinematics()``.
 
@@ -116,7 +126,7 @@ class PostureKinematics:
         ``model.mjcf()`` (the same chain, equal to rounding): the QP step. The criteria that
         need only the Jacobian (all but the gravity load) then cost no forward kinematics.
         """
-        self._key = np.asarray(q, dtype=float).tobytes()
+        self._key = _bytes(q)
         self.jacobian = jacobian
         self._hessians = {}
         self._stale = True
@@ -149,7 +159,7 @@ class PostureKinematics:
         """The posture held [rad] (10,), read-only (NaN before the first call)."""
         q = self._q
         if q is None:
-            q = self._q = np.frombuffer(self._key, dtype=float)  # read-only view of the bytes
+            q = self._q = np.frombuffer(self._key)  # float64, read-only: a view of the bytes
         return q
 
     @property
@@ -202,9 +212,8 @@ class PostureKinematics:
     def at(self, q: Any) -> PostureKinematics:
         """This object holding the kinematics at ``q``: computed unless the last call had
         exactly ``q`` (compared bit for bit)."""
-        arr = np.asarray(q, dtype=float)
-        if arr.tobytes() != self._key:
-            self(arr)
+        if _bytes(q) != self._key:
+            self(np.asarray(q, dtype=float))
         return self
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:

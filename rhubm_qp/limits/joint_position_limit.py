@@ -73,7 +73,8 @@ class JointPositionLimit(Limit):
         self, kinematics: PostureKinematics, dt: float, state: StepState | None = None
     ) -> Bounds:
         q = kinematics.q
-        lower, upper = self.limits(kinematics.model)
+        model = kinematics.model
+        lower, upper = self._box if model.ranges is self._ranges else self.limits(model)
         return Bounds(
             np.minimum(0.0, self.gain * (lower - q)),
             np.maximum(0.0, self.gain * (upper - q)),

@@ -86,7 +86,9 @@ class JointWeightTask(Task):
         self.context = context
         self.uses_criterion = self.mode == "cwm"
         # caches, per model: the static weights, the combined-weights evaluator, the last call
-        self._static: tuple[Any, Any, Array, WeightComponents | None] | None = None
+        self._static: tuple[Array, WeightComponents | None] = (np.ones(10), None)
+        self._static_for: Any = None  # the model of the static weights (never set for "cwm")
+        self._static_subject: Any = None
         self._combined: CombinedWeights | None = None
         self._cache_key: tuple[Any, ...] | None = None
         self._cache: tuple[Array, WeightComponents | None] = (np.ones(10), None)
@@ -99,11 +101,12 @@ class JointWeightTask(Task):
         """The weights ``w`` (10,) at the posture ``kinematics`` holds, and their components
         (None for ``"identity"``). The gradient weights reuse the kinematics' frames."""
         model = kinematics.model
+        if self._static_for is model and model.subject is self._static_subject:
+            return self._static  # "identity", "link" or fixed: computed once per model
         if self.mode != "cwm":
-            static = self._static
-            if static is None or static[0] is not model or static[1] is not model.subject:
-                static = self._static = (model, model.subject, *self._static_weights(model))
-            return static[2], static[3]
+            self._static = self._static_weights(model)
+            self._static_for, self._static_subject = model, model.subject
+            return self._static
         posture = kinematics.key
         if state is self._last_state and posture is self._last_posture and state is not None:
             # The record a QP method built for this step's terms, asked again (for the weights
@@ -173,7 +176,7 @@ class JointWeightTask(Task):
 
     def __getstate__(self) -> dict[str, Any]:
         state = super().__getstate__()
-        state["_static"] = state["_combined"] = state["_cache_key"] = None  # per-model caches
+        state["_static_for"] = state["_combined"] = state["_cache_key"] = None  # per-model caches
         state["_last_state"] = state["_last_posture"] = None
         return state
 
