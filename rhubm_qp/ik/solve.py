@@ -118,16 +118,21 @@ def build_ik(
         relaxed_weight: See ``relaxed``.
     """
     n = kinematics.jacobian.shape[1]
-    P = np.zeros((n, n))
-    c = np.zeros(n)
+    P: Array | None = None
+    c: Array | None = None
     equalities = list(constraints)
     for task in tasks:
         if task.is_equality():
             equalities.append(task)
             continue
         term = task.objective(kinematics, state)
-        P += term.H
-        c += term.c
+        if P is None or c is None:  # the first cost: a copy (what 0 + H would be)
+            P, c = np.array(term.H, dtype=float), np.array(term.c, dtype=float)
+        else:
+            P += term.H
+            c += term.c
+    if P is None or c is None:
+        P, c = np.zeros((n, n)), np.zeros(n)
     if relaxed:
         scale = math.sqrt(relaxed_weight * float(np.mean(np.diag(P))))
         for task in relaxed:

@@ -84,7 +84,7 @@ class JointWeightTask(Task):
         self.weight_factor = nonnegative(k, "k", TaskDefinitionError)
         self.criterion = criterion
         self.context = context
-        self.uses_criterion = self.mode == "cwm"
+        self._cwm = self.uses_criterion = self.mode == "cwm"
         # caches, per model: the static weights, the combined-weights evaluator, the last call
         self._static: tuple[Array, WeightComponents | None] = (np.ones(10), None)
         self._static_for: Any = None  # the model of the static weights (never set for "cwm")
@@ -92,26 +92,19 @@ class JointWeightTask(Task):
         self._combined: CombinedWeights | None = None
         self._cache_key: tuple[Any, ...] | None = None
         self._cache: tuple[Array, WeightComponents | None] = (np.ones(10), None)
-        self._last_state: Any = None  # the step record and posture of the last call
-        self._last_posture: bytes | None = None
+        self._seen: tuple[Any, Any, Any, Any] = (None, None, None, None)
 
     def weights_and_components(
         self, kinematics: PostureKinematics, state: StepState | None = None
     ) -> tuple[Array, WeightComponents | None]:
         """The weights ``w`` (10,) at the posture ``kinematics`` holds, and their components
         (None for ``"identity"``). The gradient weights reuse the kinematics' frames."""
-        model = kinematics.model
-        if self._static_for is model and model.subject is self._static_subject:
-            return self._static  # "identity", "link" or fixed: computed once per model
-        if self.mode != "cwm":
-            self._static = self._static_weights(model)
-            self._static_for, self._static_subject = model, model.subject
+        if not self._cwm:
+            model = kinematics.model
+            if self._static_for is not model or model.subject is not self._static_subject:
+                self._static = self._static_weights(model)  # once per model (and subject)
+                self._static_for, self._static_subject = model, model.subject
             return self._static
-        posture = kinematics.key
-        if state is self._last_state and posture is self._last_posture and state is not None:
-            # The record a QP method built for this step's terms, asked again (for the weights
-            # it reports): the same posture object, the same record (never changed once built).
-            return self._cache
         criterion = self.criterion
         context = self.context
         q_prev = None
@@ -119,19 +112,18 @@ class JointWeightTask(Task):
             q_prev = state.q_prev
             criterion = criterion if criterion is not None else state.criterion
             context = context if context is not None else state.context
+        posture = kinematics.key
         # Key on the values (a tracker updates its state in place), not on the state object.
         key = (
             posture,
             None if q_prev is None else np.asarray(q_prev, dtype=float).tobytes(),
             id(criterion),
             id(context),
-            id(model),
+            id(kinematics.model),
         )
-        # Only the QP method's per-step records (with the step's error) take the fast path.
-        terms = state is not None and state.error6 is not None
-        self._last_state, self._last_posture = (state, posture) if terms else (None, None)
         if key == self._cache_key:
             return self._cache
+        model = kinematics.model
         combined = self._combined
         if combined is None or combined.model is not model:
             from rhubm_qp.weights import CombinedWeights
@@ -142,6 +134,7 @@ class JointWeightTask(Task):
         if not (np.minimum.reduce(w) > 0.0 and math.isfinite(np.add.reduce(w))):
             raise QPError(f"JointWeightTask: combined weights must be finite and > 0, got {w}")
         self._cache_key, self._cache = key, (w, components)
+        self._seen = (posture, q_prev, criterion, context)  # the objects of this evaluation
         return w, components
 
     def weights(self, kinematics: PostureKinematics, state: StepState | None = None) -> Array:
@@ -152,6 +145,18 @@ class JointWeightTask(Task):
     def weight_components(
         self, kinematics: PostureKinematics, state: StepState | None = None
     ) -> WeightComponents | None:
+        """The components of :meth:`weights_and_components`. Asked right after an evaluation
+        with the same objects (the QP method reports the weights of the QP it just built),
+        they are that evaluation's, found by identity: no second key."""
+        if self._cwm and state is not None:
+            posture, q_prev, criterion, context = self._seen
+            if (
+                posture is kinematics.key
+                and q_prev is state.q_prev
+                and criterion is (self.criterion if self.criterion is not None else state.criterion)
+                and context is (self.context if self.context is not None else state.context)
+            ):
+                return self._cache[1]
         return self.weights_and_components(kinematics, state)[1]
 
     def _static_weights(self, model: UpperBodyModel) -> tuple[Array, WeightComponents | None]:
@@ -177,7 +182,7 @@ class JointWeightTask(Task):
     def __getstate__(self) -> dict[str, Any]:
         state = super().__getstate__()
         state["_static_for"] = state["_combined"] = state["_cache_key"] = None  # per-model caches
-        state["_last_state"] = state["_last_posture"] = None
+        state["_seen"] = (None, None, None, None)
         return state
 
     def __repr__(self) -> str:
