@@ -33,12 +33,15 @@ Array = NDArray[np.float64]
 __all__ = ["LN", "WLN", "WLNCWM"]
 
 
+_OK, _DAMPED = Status.OK, Status.DAMPED  # module constants: an enum lookup costs ~70 ns
+
+
 def _result(solution: StepSolution, weights: WeightComponents | None) -> StepResult:
     return StepResult(
         solution.dq,
         weights,
         solution.damped,
-        Status.DAMPED if solution.damped else Status.OK,
+        _DAMPED if solution.damped else _OK,
         solution.min_singular_value,
     )
 

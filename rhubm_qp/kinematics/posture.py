@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.kinematics.hessian import LEVI_CIVITA_9, ChainHessian, chain_hessian
 
@@ -222,3 +223,22 @@ class PostureKinematics:
 
     def __repr__(self) -> str:
         return f"PostureKinematics(q={np.array2string(self.q, precision=3)})"
+
+
+def configuration_kinematics(
+    owner: Any, cached: PostureKinematics | None, configuration: Any
+) -> PostureKinematics:
+    """The kinematics at a :class:`mink.Configuration`'s ``q`` for a task or limit ``owner``
+    used by :func:`mink.solve_ik` (``owner.model`` must be set; ``cached``: its record from a
+    previous call, or None). The same chain as MuJoCo's ``model.mjcf()``, equal to rounding.
+
+    Raises:
+        TaskDefinitionError: The owner was built without a model.
+    """
+    model = owner.model
+    if model is None:
+        raise TaskDefinitionError(
+            f"{type(owner).__name__}: build it with model=... to use it with mink.solve_ik"
+        )
+    kinematics = cached if cached is not None else model.single_kinematics()
+    return kinematics.at(np.array(configuration.q, dtype=float))

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from rhubm_qp._deprecation import drop_state
 from rhubm_qp.exceptions import TaskDefinitionError
+from rhubm_qp.kinematics.posture import configuration_kinematics
 
 if TYPE_CHECKING:
     from rhubm_qp.ik import StepState
@@ -111,13 +112,9 @@ class Limit(mink.Limit):
         return _WithState(self, state)
 
     def _kinematics_of(self, configuration: mink.Configuration) -> PostureKinematics:
-        if self.model is None:
-            raise TaskDefinitionError(
-                f"{type(self).__name__}: build it with model=... to use it with mink.solve_ik"
-            )
-        if self._mink_kinematics is None:
-            self._mink_kinematics = self.model.single_kinematics()
-        return self._mink_kinematics.at(np.array(configuration.q, dtype=float))
+        kinematics = configuration_kinematics(self, self._mink_kinematics, configuration)
+        self._mink_kinematics = kinematics
+        return kinematics
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Constraint:
         return self.inequalities(self._kinematics_of(configuration), dt)

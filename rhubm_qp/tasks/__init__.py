@@ -31,7 +31,6 @@ __all__ = [
     "HandPoseTask",
     "JointLimitPotentialTask",
     "JointWeightTask",
-    "Kinematics",
     "Objective",
     "Task",
     "configuration_for",

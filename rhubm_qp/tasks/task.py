@@ -39,6 +39,7 @@ from rhubm_qp._deprecation import drop_state
 from rhubm_qp._validation import as_vector
 from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.joints import NUM_JOINTS
+from rhubm_qp.kinematics.posture import configuration_kinematics
 
 if TYPE_CHECKING:
     from rhubm_qp.ik import StepState
@@ -206,15 +207,10 @@ class Task(mink.Task):
         return _WithState(self, state)
 
     def _kinematics_of(self, configuration: mink.Configuration) -> PostureKinematics:
-        """This task's kinematics at a mink configuration's ``q`` (the same chain as MuJoCo's
-        ``model.mjcf()``, equal to rounding)."""
-        if self.model is None:
-            raise TaskDefinitionError(
-                f"{type(self).__name__}: build it with model=... to use it with mink.solve_ik"
-            )
-        if self._mink_kinematics is None:
-            self._mink_kinematics = self.model.single_kinematics()
-        return self._mink_kinematics.at(np.array(configuration.q, dtype=float))
+        """This task's kinematics at a mink configuration's ``q``."""
+        kinematics = configuration_kinematics(self, self._mink_kinematics, configuration)
+        self._mink_kinematics = kinematics
+        return kinematics
 
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
         return self.error_and_jacobian(self._kinematics_of(configuration))[0]
