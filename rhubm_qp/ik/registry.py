@@ -248,6 +248,20 @@ def recipe_options(recipe: Recipe) -> tuple[dict[str, inspect.Parameter], bool]:
     return named, any_more
 
 
+_SIGNATURES: dict[Any, tuple[dict[str, inspect.Parameter], bool, dict[str, Any]]] = {}
+
+
+def _signature(recipe: Recipe) -> tuple[dict[str, inspect.Parameter], bool, dict[str, Any]]:
+    """:func:`recipe_options` and the resolved annotations of a recipe, read once per recipe."""
+    try:
+        cached = _SIGNATURES.get(recipe)
+    except TypeError:  # an unhashable callable: read every time
+        return (*recipe_options(recipe), _hints(recipe))
+    if cached is None:
+        cached = _SIGNATURES[recipe] = (*recipe_options(recipe), _hints(recipe))
+    return cached
+
+
 class _Refused:
     """What :func:`_convert` returns for a text that does not convert: what was expected."""
 
@@ -321,8 +335,9 @@ def typed_options(label: str, recipe: Recipe, options: Mapping[str, Any]) -> dic
     Raises:
         MethodError: An unknown option, or a text value that does not convert.
     """
-    named, any_more = recipe_options(recipe)
-    hints = _hints(recipe)
+    if not options:
+        return {}  # nothing to check or convert (the recipe's signature is not even read)
+    named, any_more, hints = _signature(recipe)
     out: dict[str, Any] = {}
     for option, value in options.items():
         parameter = named.get(option)
@@ -384,8 +399,9 @@ def as_method(method: Any, label: str = "method") -> StepMethod:
     Raises:
         MethodError: Not a step method.
     """
-    if isinstance(method, StepMethod):
-        return method
+    declared = ("name", "uses_criterion", "hard_limits", "step")
+    if all(hasattr(method, a) for a in declared) and callable(method.step):
+        return method  # a StepMethod (checked by attribute: faster than the protocol)
     if callable(getattr(method, "step", None)) and hasattr(method, "name"):
         missing = [a for a in ("uses_criterion", "hard_limits") if not hasattr(method, a)]
         warnings.warn(

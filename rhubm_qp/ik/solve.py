@@ -117,21 +117,21 @@ def build_ik(
             ``s = sqrt(relaxed_weight * mean(diag P))``, ``P`` the Hessian of the other costs.
         relaxed_weight: See ``relaxed``.
     """
-    n = kinematics.jacobian.shape[1]
     P: Array | None = None
     c: Array | None = None
-    equalities = list(constraints)
+    equalities: list[Task] = list(constraints) if constraints else []
     for task in tasks:
         if task.is_equality():
             equalities.append(task)
             continue
-        term = task.objective(kinematics, state)
+        H_task, c_task = task.objective(kinematics, state)
         if P is None or c is None:  # the first cost: a copy (what 0 + H would be)
-            P, c = np.array(term.H, dtype=float), np.array(term.c, dtype=float)
+            P, c = np.array(H_task, dtype=float), np.array(c_task, dtype=float)
         else:
-            P += term.H
-            c += term.c
+            P += H_task
+            c += c_task
     if P is None or c is None:
+        n = kinematics.jacobian.shape[1]
         P, c = np.zeros((n, n)), np.zeros(n)
     if relaxed:
         scale = math.sqrt(relaxed_weight * float(np.mean(np.diag(P))))
@@ -141,29 +141,32 @@ def build_ik(
             P += term.H
             c += term.c
     if damping:
-        P.flat[:: n + 1] += damping
+        P.flat[:: P.shape[0] + 1] += damping
     A: Array | None = None
     b: Array | None = None
-    G: Array | None = None
-    h: Array | None = None
+    if len(equalities) == 1:
+        A, b = equalities[0].equality(kinematics, state)
+    elif equalities:
+        rows = [task.equality(kinematics, state) for task in equalities]
+        A, b = np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows])
     lb: Array | None = None
     ub: Array | None = None
-    if equalities:
-        rows = [task.equality(kinematics, state) for task in equalities]
-        A = rows[0][0] if len(rows) == 1 else np.vstack([r[0] for r in rows])
-        b = rows[0][1] if len(rows) == 1 else np.concatenate([r[1] for r in rows])
     g_rows: list[Array] = []
     h_rows: list[Array] = []
     for limit in limits:
         box = limit.bounds(kinematics, dt, state)
         if box is not None:
-            lb = box.lower if lb is None else np.maximum(lb, box.lower)
-            ub = box.upper if ub is None else np.minimum(ub, box.upper)
+            if lb is None or ub is None:
+                lb, ub = box.lower, box.upper
+            else:
+                lb, ub = np.maximum(lb, box.lower), np.minimum(ub, box.upper)
             continue
         G_limit, h_limit = limit.inequalities(kinematics, dt, state)
         if G_limit is not None and h_limit is not None and G_limit.shape[0] > 0:
             g_rows.append(G_limit)
             h_rows.append(h_limit)
+    G: Array | None = None
+    h: Array | None = None
     if g_rows:
         G, h = np.vstack(g_rows), np.concatenate(h_rows)
     return qpsolvers.Problem(P, c, G, h, A, b, lb, ub)
