@@ -1,15 +1,18 @@
-"""MJCF generation for :class:`rhubm_qp.model.UpperBodyModel`."""
+"""MJCF generation for :class:`rhubm_qp.model.UpperBodyModel` (``model.mjcf()``), from the
+chain's geometry record, its joint ranges and its segment inertials."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp._validation import NUM_JOINTS
+from rhubm_qp.joints import JOINT_NAMES, LANDMARK_FRAME, NUM_JOINTS
 
 if TYPE_CHECKING:
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.geometry import ChainGeometry
+    from rhubm_qp.joint_ranges import JointRanges
 
 
 def _quat(rot: np.ndarray) -> np.ndarray:
@@ -35,21 +38,23 @@ CAPSULE_RADIUS = {
 _CAPSULE_RGBA = "0.8 0.7 0.55 1"
 
 
-def segment_capsules(model: UpperBodyModel) -> dict[int, list[str]]:
+def segment_capsules(
+    geometry: ChainGeometry,
+    segment_inertials: Sequence[tuple[int, float, np.ndarray, np.ndarray]],
+) -> dict[int, list[str]]:
     """Visual capsules per segment: DH body index -> ``<geom>`` lines in that body's frame.
 
     One capsule between the joint centres of each segment, at ``q = 0`` (base frame) moved into
-    the body that carries the segment's mass (``model.segment_inertials()``: torso, upper arm,
+    the body that carries the segment's mass (``segment_inertials``: torso, upper arm,
     forearm, hand): torso (lumbar base to the torso top above it at shoulder height, length D1),
     shoulder girdle (torso top to shoulder, A1), upper arm (shoulder to elbow, D2), forearm
     (elbow to wrist, D3), hand (wrist to palm centre, D4). Radius: :data:`CAPSULE_RADIUS` times
     the length. ``contype = conaffinity = 0``: seen in the viewer, never in contact; the bodies'
     explicit inertials keep the masses (the geoms add none).
     """
-    zero = np.zeros(NUM_JOINTS)
-    marks = {k: np.asarray(v, float) for k, v in model.landmarks(zero).items()}
-    frames = np.asarray(model.frames(zero), float)
-    torso, upper_arm, forearm, hand = (body for body, *_ in model.segment_inertials())
+    frames = geometry.neutral_frames
+    marks = _neutral_landmarks(geometry)
+    torso, upper_arm, forearm, hand = (body for body, *_ in segment_inertials)
     top = np.array([0.0, marks["shoulder"][1], 0.0])
     specs = (
         ("torso", torso, np.zeros(3), top),
@@ -70,12 +75,12 @@ def segment_capsules(model: UpperBodyModel) -> dict[int, list[str]]:
     return out
 
 
-def viewer_cameras(model: UpperBodyModel) -> list[str]:
+def viewer_cameras(geometry: ChainGeometry) -> list[str]:
     """Fixed cameras with the base frame's y up (MuJoCo's free camera keeps z up, which shows
     the person lying on their side): ``front`` faces the person (their right on the viewer's
     left), ``side`` looks from their right; in ``python -m mujoco.viewer`` cycle to them with
     ``]``."""
-    marks = model.landmarks(np.zeros(NUM_JOINTS))
+    marks = _neutral_landmarks(geometry)
     reach = float(sum(np.linalg.norm(marks[b] - marks[a]) for a, b in _ARM))
     height = float(marks["shoulder"][1])
     lateral = float(marks["shoulder"][2])
@@ -91,24 +96,42 @@ def viewer_cameras(model: UpperBodyModel) -> list[str]:
 _ARM = (("shoulder", "elbow"), ("elbow", "wrist"), ("wrist", "hand"))
 
 
-def build_mjcf(model: UpperBodyModel, name: str = "rhubm", payload_mass: float = 0.0) -> str:
+def _neutral_landmarks(geometry: ChainGeometry) -> dict[str, np.ndarray]:
+    """Joint centres and the palm centre at ``q = 0`` in the base frame [m]."""
+    frames = geometry.neutral_frames
+    marks = {name: frames[k, :3, 3].copy() for name, k in LANDMARK_FRAME.items()}
+    marks["hand"] = (frames[10] @ geometry.transform_10_to_hand)[:3, 3]
+    return marks
+
+
+def build_mjcf(
+    geometry: ChainGeometry,
+    ranges: JointRanges,
+    segment_inertials: Sequence[tuple[int, float, np.ndarray, np.ndarray]],
+    name: str = "rhubm",
+    payload_mass: float = 0.0,
+) -> str:
     """MJCF of the chain: body i = DH frame i at q = 0, hinge i about its local +-z axis, with
-    the visual capsules of :func:`segment_capsules`."""
-    inertials = {body: (m, com, inertia) for body, m, com, inertia in model.segment_inertials()}
-    capsules = segment_capsules(model)
+    the visual capsules of :func:`segment_capsules` and the cameras of :func:`viewer_cameras`.
+
+    ``segment_inertials``: (DH body, mass, COM, diag inertia) per segment
+    (:func:`rhubm_qp._inertials.segment_inertials`).
+    """
+    inertials = {body: (m, com, inertia) for body, m, com, inertia in segment_inertials}
+    capsules = segment_capsules(geometry, segment_inertials)
     lines = [
         f'<mujoco model="{name}">',
         '  <compiler angle="radian" autolimits="true"/>',
         '  <option gravity="0 -9.81 0" timestep="0.002"/>',
         "  <worldbody>",
-        *[f"    {camera}" for camera in viewer_cameras(model)],
+        *[f"    {camera}" for camera in viewer_cameras(geometry)],
     ]
-    base_rot = model.transform_base_to_dh0[:3, :3]
+    base_rot = geometry.transform_base_to_dh0[:3, :3]
     indent = "    "
     lines.append(f'{indent}<body name="dh0" pos="0 0 0" quat="{_fmt(_quat(base_rot))}">')
     depth = 1
     for i in range(NUM_JOINTS):
-        alpha, a, d, offset = model.alpha[i], model.a[i], model.d[i], model.offset[i]
+        alpha, a, d, offset = geometry.alpha[i], geometry.a[i], geometry.d[i], geometry.offset[i]
         ca, sa = np.cos(alpha), np.sin(alpha)
         rot_x = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
         co, so = np.cos(offset), np.sin(offset)
@@ -116,11 +139,11 @@ def build_mjcf(model: UpperBodyModel, name: str = "rhubm", payload_mass: float =
         pos = np.array([a, 0.0, 0.0]) + rot_x @ np.array([0.0, 0.0, d])
         quat = _quat(rot_x @ rot_z)
         pad = indent * (depth + 1)
-        joint = model.joint_names[i]
+        joint = JOINT_NAMES[i]
         lines.append(f'{pad}<body name="{joint}_link" pos="{_fmt(pos)}" quat="{_fmt(quat)}">')
-        lo, hi = model.lower[i], model.upper[i]
+        lo, hi = ranges.lower[i], ranges.upper[i]
         lines.append(
-            f'{pad}  <joint name="{joint}" type="hinge" axis="0 0 {model.sign[i]:g}" '
+            f'{pad}  <joint name="{joint}" type="hinge" axis="0 0 {geometry.sign[i]:g}" '
             f'range="{lo:.17g} {hi:.17g}" limited="true"/>'
         )
         body = i + 1
@@ -136,7 +159,7 @@ def build_mjcf(model: UpperBodyModel, name: str = "rhubm", payload_mass: float =
             )
         lines += [f"{pad}  {geom}" for geom in capsules.get(body, [])]
         if body == NUM_JOINTS:
-            hand = model.transform_10_to_hand
+            hand = geometry.transform_10_to_hand
             lines.append(
                 f'{pad}  <site name="hand" pos="{_fmt(hand[:3, 3])}" '
                 f'quat="{_fmt(_quat(hand[:3, :3]))}" size="0.01"/>'

@@ -12,22 +12,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from rhubm_qp.cli_common import check_writable as _check_writable
+from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
-
-
-def _csv_list(text: str | None) -> list[str] | None:
-    return None if text is None else [t.strip() for t in text.split(",") if t.strip()]
-
-
-def _check_writable(folder: Path) -> None:
-    """Fail before the work, not after it, when the report cannot be written."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / ".rhubm-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise RhubmError(f"--out {folder}: cannot write there ({exc.strerror or exc})") from None
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -164,8 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--methods",
         default="ln,wln_cwm,qp_cwm",
-        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm; options after "
-        "a colon, e.g. qp_cwm:solver=osqp;A=2 (default: %(default)s)",
+        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm, or a recipe of yours "
+        "as module.path:function (importable: on PYTHONPATH); options after a colon, "
+        "semicolon-separated, e.g. qp_cwm:solver=osqp;A=2 or mypkg.mod:recipe:clearance=0.1 "
+        "(default: %(default)s)",
     )
     ev.add_argument("--participants", help="comma-separated participant ids (default: all)")
     ev.add_argument(
@@ -223,7 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--task", required=True)
     tr.add_argument("--trial", type=int, default=1)
     tr.add_argument("--side", choices=("R", "L"), default="R", help="arm (default: %(default)s)")
-    tr.add_argument("--method", default="wln_cwm")
+    tr.add_argument(
+        "--method",
+        default="wln_cwm",
+        help="a method name or module.path:function, with options after a colon "
+        "(default: %(default)s)",
+    )
     tr.add_argument("--out", required=True, help="output file (.mot or .csv)")
     tr.add_argument("--tol-mm", type=float, default=1.0)
     tr.add_argument("--tol-deg", type=float, default=1.0)
@@ -253,8 +247,10 @@ def build_parser() -> argparse.ArgumentParser:
     an.set_defaults(func=_cmd_animate)
 
     from rhubm_qp.cli_analyses import add_analysis_commands
+    from rhubm_qp.cli_crossval import add_crossval_command
 
     add_analysis_commands(sub)
+    add_crossval_command(sub)
     return parser
 
 

@@ -1,6 +1,6 @@
-"""The ``rhubm-qp`` commands of the analyses: ``analyse dominance | nullspace | extrema`` and
-(from :mod:`rhubm_qp.cli_crossval`) ``crossval``; :func:`add_analysis_commands` adds them to
-the parser of :mod:`rhubm_qp.cli`."""
+"""The ``rhubm-qp`` commands of the analyses: ``analyse dominance | nullspace | extrema``;
+:func:`add_analysis_commands` adds them to the parser of :mod:`rhubm_qp.cli` (``crossval`` is
+:mod:`rhubm_qp.cli_crossval`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rhubm_qp.cli import _check_writable, _csv_list
+from rhubm_qp.cli_common import check_writable as _check_writable
+from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
 
 if TYPE_CHECKING:
@@ -17,13 +18,13 @@ if TYPE_CHECKING:
     from rhubm_qp.analysis.trial_phases import PhaseTrial
 
 
-def _settings(args: argparse.Namespace, rule: str) -> DominanceSettings:
+def settings_from_args(args: argparse.Namespace, rule: str) -> DominanceSettings:
     from rhubm_qp.analysis.schedule_learning import DominanceSettings
 
     return DominanceSettings(alpha=args.alpha, rule=rule)  # type: ignore[arg-type]
 
 
-def _rules(text: str) -> list[str]:
+def parse_rules(text: str) -> list[str]:
     rules = _csv_list(text) or []
     for rule in rules:
         if rule not in ("all_others", "mean_pairwise"):
@@ -33,7 +34,7 @@ def _rules(text: str) -> list[str]:
     return rules
 
 
-def _phase_trials(args: argparse.Namespace, cache: str | None = None) -> list[PhaseTrial]:
+def phase_trials_from_args(args: argparse.Namespace, cache: str | None = None) -> list[PhaseTrial]:
     from rhubm_qp.analysis.trial_phases import collect_phase_trials
 
     folder = Path(args.data_dir)
@@ -59,8 +60,10 @@ def _cmd_analyse_dominance(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     out = Path(args.out)
     _check_writable(out)
-    settings = _settings(args, _rules(args.rule)[0])  # bad options fail before the work
-    trials = _phase_trials(args)
+    settings = settings_from_args(
+        args, parse_rules(args.rule)[0]
+    )  # bad options fail before the work
+    trials = phase_trials_from_args(args)
     results, errors = {}, {}
     for task in dict.fromkeys(t.task for t in trials):
         try:
@@ -178,11 +181,7 @@ def _cmd_analyse_extrema(args: argparse.Namespace) -> int:
 
 
 def add_analysis_commands(sub: Any) -> None:
-    """Add ``crossval`` and ``analyse`` to the sub-command parsers ``sub``."""
-    from rhubm_qp.cli_crossval import add_crossval_command
-
-    add_crossval_command(sub)
-
+    """Add ``analyse`` to the sub-command parsers ``sub``."""
     an = sub.add_parser(
         "analyse",
         help="the dissertation's analyses on measured data (chapters 4 and 5)",

@@ -8,8 +8,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp.cli import _check_writable, _csv_list
-from rhubm_qp.cli_analyses import _phase_trials, _rules, _settings
+from rhubm_qp.cli_analyses import parse_rules, phase_trials_from_args, settings_from_args
+from rhubm_qp.cli_common import check_writable as _check_writable
+from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
 
 
@@ -37,12 +38,12 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
     learner = None
     train: Callable[[Any], Any]
     if args.learn == "schedules":
-        rules = _rules(args.rule)
+        rules = parse_rules(args.rule)
         learner = ScheduleLearner(
-            _phase_trials(args, cache),
+            phase_trials_from_args(args, cache),
             out / "folds",
             args.methods,
-            {rule: _settings(args, rule) for rule in rules},
+            {rule: settings_from_args(args, rule) for rule in rules},
         )
         train = learner
     else:

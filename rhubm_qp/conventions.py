@@ -41,8 +41,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp._validation import as_configuration
 from rhubm_qp.exceptions import ConventionError
+from rhubm_qp.joints import NUM_JOINTS
 
 Array = NDArray[np.float64]
 
@@ -268,3 +269,9 @@ def to_matlab(q: Any) -> Array:
     for i, (offset, sign, name) in enumerate(MATLAB_MAP):
         out[..., i] = np.deg2rad(offset) + sign * j[..., OPENSIM_NAMES.index(name)]
     return out
+
+
+#: The Euler-angle helpers under public names (the marker pipeline, :mod:`rhubm_qp.mocap`,
+#: uses them): body-fixed Z-X-Y and X-Z-Y angles of stacks of rotations [rad].
+zxy_angles = _zxy_angles
+xzy_angles = _xzy_angles

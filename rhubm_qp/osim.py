@@ -46,7 +46,7 @@ from xml.sax.saxutils import escape
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp import _osim_xml as elements
+from rhubm_qp import osim_xml as elements
 from rhubm_qp.exceptions import ConventionError
 
 if TYPE_CHECKING:

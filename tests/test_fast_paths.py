@@ -1,6 +1,6 @@
 """The single-posture fast paths equal the public, checked functions (to 1e-12, or bit for bit).
 
-Criteria (``_value_single``, ``_gradient_single``), weights (:class:`CombinedWeights` against
+Criteria (``value_at``, ``gradient_at``), weights (:class:`CombinedWeights` against
 :func:`combined_weights`), the WLN_CWM step with the tracker's kinematics, and the QP_CWM step
 with MuJoCo's Jacobian, at random postures inside, at and beyond the joint limits.
 """
@@ -12,11 +12,11 @@ import pytest
 from rhubm_testing import random_q
 
 import rhubm_qp
-from rhubm_qp.closed_form import VARIABLE_DAMPING, WLNCWM, wln_step
+from rhubm_qp.closed_form import VARIABLE_DAMPING, wln_step
 from rhubm_qp.criteria import AVR, CRITERIA, GL, LM, LVR, PAYLOADS, Criterion, CriterionContext
 from rhubm_qp.exceptions import CriterionError, InvalidConfigurationError, JointLimitError
-from rhubm_qp.qp import QPMethod
-from rhubm_qp.steps import StepState
+from rhubm_qp.ik import WLNCWM, StepState, qp_method
+from rhubm_qp.kinematics import dh_frames
 from rhubm_qp.weights import CombinedWeights, combined_weights
 
 ALL = tuple(CRITERIA.values())  # a new criterion in CRITERIA is tested automatically
@@ -29,7 +29,7 @@ class HandHeight(Criterion):
     name = "HH"
 
     def evaluate(self, model, q, context):
-        return (model._dh_frames(q)[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
+        return (dh_frames(model.geometry, q)[:, 10] @ model.transform_10_to_hand)[:, 1, 3]
 
 
 def random_error(rng):
@@ -58,9 +58,9 @@ def test_single_posture_paths_equal_the_public_ones(model, rng, criterion):
             value = criterion.value(model, q, context)
             gradient = criterion.gradient(model, q, context)
             scale = max(1.0, abs(value), float(np.abs(gradient).max()))
-            fast_value = criterion._value_single(model, kinematics, context)
+            fast_value = criterion.value_at(model, kinematics, context)
             assert fast_value == pytest.approx(value, rel=1e-12, abs=1e-12 * scale)
-            fast_gradient = criterion._gradient_single(model, kinematics, context)
+            fast_gradient = criterion.gradient_at(model, kinematics, context)
             assert fast_gradient.shape == (10,)
             np.testing.assert_allclose(fast_gradient, gradient, rtol=1e-12, atol=1e-12 * scale)
 
@@ -70,18 +70,18 @@ def test_single_posture_paths_raise_as_the_public_ones(model, rng, criterion):
     kinematics = model.single_kinematics()
     kinematics(random_q(model, rng, 1)[0])
     with pytest.raises(CriterionError, match="direction"):
-        criterion._gradient_single(model, kinematics, None)
+        criterion.gradient_at(model, kinematics, None)
     with pytest.raises(CriterionError, match="rows"):
-        criterion._value_single(model, kinematics, CriterionContext(direction=np.ones((2, 3))))
+        criterion.value_at(model, kinematics, CriterionContext(direction=np.ones((2, 3))))
 
 
 def test_a_value_only_criterion_falls_back_on_one_posture(model, rng):
     criterion, kinematics = HandHeight(), model.single_kinematics()
     for q in random_q(model, rng, 3):
         kinematics(q)
-        assert criterion._value_single(model, kinematics, None) == criterion.value(model, q)
+        assert criterion.value_at(model, kinematics, None) == criterion.value(model, q)
         np.testing.assert_array_equal(
-            criterion._gradient_single(model, kinematics, None), criterion.gradient(model, q)
+            criterion.gradient_at(model, kinematics, None), criterion.gradient(model, q)
         )
 
 
@@ -178,7 +178,7 @@ def test_wln_cwm_reuses_the_trackers_kinematics(model, rng):
 def test_cwm_kinematics_from_the_tracker_or_mujoco_agree(model, rng, criterion):
     """The cwm weights and terms from MuJoCo's Jacobian (frames computed only for GL) equal
     those from the tracker's kinematics and the public combined_weights."""
-    method = QPMethod("cwm", criteria=[(criterion, 0.5)], floors=[(criterion, -1.0)])
+    method = qp_method("cwm", criteria=[(criterion, 0.5)], floors=[(criterion, -1.0)])
     kinematics = model.single_kinematics()
     for q in random_q(model, rng, 4):
         error6 = random_error(rng)

@@ -23,11 +23,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS, as_configuration
+from rhubm_qp._validation import as_configuration
 from rhubm_qp.criteria._kinematics import axes_origins, contract_hessian, cross
 from rhubm_qp.criteria.context import CriterionContext
 from rhubm_qp.criteria.criterion import Criterion
-from rhubm_qp.kinematics import chain_hessian, cross_rows
+from rhubm_qp.joints import NUM_JOINTS
+from rhubm_qp.kinematics import chain_hessian, cross_rows, dh_frames
 
 if TYPE_CHECKING:
     from rhubm_qp.kinematics import PostureKinematics
@@ -65,7 +66,7 @@ def _weighted_columns(model: UpperBodyModel, q: Array, payload: float) -> tuple[
     bodies, masses, points = _mass_points(model)
     masses = masses.copy()
     masses[-1] = payload
-    frames = model._dh_frames(q)
+    frames = dh_frames(model.geometry, q)
     body_frames = frames[:, bodies]
     positions = np.einsum("npab,pb->npa", body_frames[..., :3, :3], points)
     positions += body_frames[..., :3, 3]
@@ -128,15 +129,21 @@ class GravityLoad(Criterion):
         k = (tau * -scale[:, None])[:, :, None] * _G
         return contract_hessian(axes, columns, k, "linear")
 
-    def _value_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def value_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> float:
         payload = 0.0 if context is None else context.payload
         tau = -(_weighted_columns_single(model, kinematics, payload) @ _G)
         return math.sqrt(float(tau @ tau))
 
-    def _gradient_single(
-        self, model: UpperBodyModel, kinematics: PostureKinematics, context: CriterionContext | None
+    def gradient_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
     ) -> Array:
         payload = 0.0 if context is None else context.payload
         columns = _weighted_columns_single(model, kinematics, payload)

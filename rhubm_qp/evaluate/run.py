@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from rhubm_qp.evaluate.results import MIN_RELIABLE_SHARE, Evaluation, TrialKey, TrialOutcome
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
 from rhubm_qp.evaluate.trial import SUBJECT_LIMIT_MARGIN_DEG, evaluate_trial, subject_ranges
-from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.exceptions import MethodError, RhubmError
 
 Array = NDArray[np.float64]
 
@@ -196,7 +196,7 @@ def evaluate(
     ]
     t0 = time.perf_counter()
     outcomes = _run(job_list, len(keys), jobs, scheduler, progress)
-    from rhubm_qp.model import JOINT_NAMES
+    from rhubm_qp.joints import JOINT_NAMES
 
     return Evaluation(
         tuple(outcomes),
@@ -238,7 +238,7 @@ def _check_run_arguments(
     import math
 
     from rhubm_qp.evaluate.schedules import check_schedules_folder, method_options
-    from rhubm_qp.methods import get_method
+    from rhubm_qp.ik import get_method
 
     if schedules is not None:
         check_schedules_folder(schedules)
@@ -257,10 +257,12 @@ def _check_run_arguments(
                 raise RhubmError(f"method {spec.label}: {exc}") from None
         try:
             get_method(spec.method, **options)
+        except MethodError:
+            raise  # it names the method, the option and what was expected
         except RhubmError as exc:
-            raise RhubmError(f"method {spec.label}: {exc}") from None
-        except TypeError as exc:  # an option the method's constructor does not take
-            raise RhubmError(f"method {spec.label}: {exc}") from None
+            raise MethodError(str(exc), method=spec.label) from None
+        except TypeError as exc:  # a recipe that does not take what its signature says
+            raise MethodError(str(exc), method=spec.label) from None
 
 
 def _run(

@@ -21,7 +21,7 @@ from rhubm_qp.exceptions import RhubmError, ScheduleError
 from rhubm_qp.phases import Schedule, Segmentation, schedule_for_trial
 
 #: The method option naming a schedules folder.
-SCHEDULES_OPTION = "schedules"
+SCHEDULES_OPTION = "schedules"  # one of rhubm_qp.evaluate.specs.EVALUATION_OPTIONS
 
 
 def method_options(spec: MethodSpec) -> tuple[dict[str, Any], str | None]:

@@ -51,7 +51,7 @@ def evaluate_trial(
             overrides it (:mod:`rhubm_qp.evaluate.schedules`). A schedule with a segmentation
             rule gets the trial's phases from its motion.
     """
-    from rhubm_qp.track import track
+    from rhubm_qp.ik import get_method, track
 
     key = TrialKey(trial.participant, trial.task, int(trial.number), getattr(trial, "side", "R"))
     if isinstance(schedule, str) and schedule == "auto":
@@ -81,15 +81,17 @@ def evaluate_trial(
             )
         chosen, tracked, segmentation = placed[folder]
         t0 = time.perf_counter()
+        # The method is built from its spec here, so its options never meet track's own
+        # arguments (a recipe option may be called "hand" or "schedule").
+        method = get_method(spec.method, **options)
         result = track(
             trial.model if model is None else model,
             trial.hand[start:],
             q_meas[start],
-            method=spec.method,
+            method=method,
             schedule=tracked,
             tol_mm=tol_mm,
             tol_deg=tol_deg,
-            **options,
         )
         seconds = time.perf_counter() - t0
         q_sim = np.full_like(q_meas, np.nan)

@@ -21,7 +21,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.exceptions import FitError
 from rhubm_qp.model import UpperBodyModel
 
 from .initial import fill_invalid, initial_angles, unwrap_columns
@@ -35,10 +35,6 @@ TorsoMode = Literal["prior", "fixed"]
 
 #: Largest Levenberg-Marquardt damping before a frame is given up as converged.
 _MAX_DAMPING = 1e6
-
-
-class FitError(RhubmError, ValueError):
-    """The fit cannot start: wrong shapes, or no frame with a measured humerus."""
 
 
 @dataclass(frozen=True)

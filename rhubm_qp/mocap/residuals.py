@@ -36,6 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.joints import LANDMARK_FRAME
+from rhubm_qp.joints import SEGMENT_FRAME as CHAIN_SEGMENT_FRAME
+from rhubm_qp.kinematics import dh_frames
 from rhubm_qp.model import UpperBodyModel
 
 from .targets import FitTargets
@@ -43,9 +46,10 @@ from .targets import FitTargets
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-#: DH frame index (0..10) of each fitted point and segment (see ``UpperBodyModel``).
-POINT_FRAME = {"shoulder": 4, "elbow": 6, "wrist": 8}
-SEGMENT_FRAME = {"humerus": 6, "forearm": 8, "hand": 10}
+#: DH frame index (0..10) of each fitted point and segment (the chain's facts in
+#: :mod:`rhubm_qp.joints`).
+POINT_FRAME = dict(LANDMARK_FRAME)
+SEGMENT_FRAME = {name: CHAIN_SEGMENT_FRAME[name] for name in ("humerus", "forearm", "hand")}
 #: Columns of each segment's rotation used: forearm only its long axis (module docstring).
 _COLUMNS = {"humerus": [0, 1, 2], "forearm": [1], "hand": [0, 1, 2]}
 
@@ -69,7 +73,7 @@ class FitResiduals:
     def __init__(self, model: UpperBodyModel, targets: FitTargets, w: FitWeights) -> None:
         self.model = model
         self.targets = targets
-        self.neutral = model._dh_frames(np.zeros((1, 10)))[0, :, :3, :3]
+        self.neutral = model.geometry.neutral_frames[:, :3, :3]
         self.w = w
         self.points = {"shoulder": targets.shoulder, "elbow": targets.elbow, "wrist": targets.wrist}
         self.point_weight = {"shoulder": w.shoulder, "elbow": w.position, "wrist": w.position}
@@ -103,7 +107,7 @@ class FitResiduals:
     def evaluate(self, q: Array, jacobian: bool) -> tuple[Array, Array | None]:
         """Residuals (N, R) at ``q`` (N, 10) and, if asked, their Jacobian (N, R, 10)."""
         n = q.shape[0]
-        frames = self.model._dh_frames(q)
+        frames = dh_frames(self.model.geometry, q)
         axes = frames[:, 1:, :3, 2] * self.model.sign[None, :, None]  # (N, 10, 3)
         origins = frames[:, 1:, :3, 3]
         res: list[Array] = []

@@ -23,7 +23,7 @@ This subpackage depends on the model and numpy/scipy only, not on the IK: a QP p
 from __future__ import annotations
 
 from rhubm_qp.prior.features import FEATURE_DEFINITION, PriorFeatures
-from rhubm_qp.prior.io import FORMAT, FORMAT_VERSION, load_prior, save_prior
+from rhubm_qp.prior.io import FORMAT, FORMAT_VERSION
 from rhubm_qp.prior.posture_prior import (
     ARM_COLUMNS,
     TARGETS,
@@ -31,6 +31,8 @@ from rhubm_qp.prior.posture_prior import (
     PosturePrior,
     PriorPrediction,
     TrainingTrial,
+    load_prior,
+    save_prior,
     train_prior,
     training_targets,
 )

@@ -32,68 +32,47 @@ from typing import Any
 import numpy as np
 
 from rhubm_qp.exceptions import PriorError
-from rhubm_qp.prior.features import PriorFeatures
-from rhubm_qp.prior.posture_prior import TARGETS, PosturePrior
-from rhubm_qp.prior.rbf_ridge import RBFRidge
 
 FORMAT = "rhubm-qp-posture-prior"
 FORMAT_VERSION = 1
+#: The array members every prior file has (besides ``meta``).
+ARRAYS = ("centres", "coef", "mean")
 
 
-def save_prior(prior: PosturePrior, path: Any) -> None:
-    """Write ``prior`` to ``path`` (``.npz``; the suffix is added by numpy if missing)."""
-    from rhubm_qp import __version__
-
-    meta = {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "package_version": __version__,
-        "participants": list(prior.participants),
-        "features": prior.features.to_dict(),
-        "targets": list(TARGETS),
-        "regressor": {
-            "kind": "rbf-ridge/1",
-            "gamma": float(prior.regressor.gamma),
-            "lam": float(prior.regressor.lam),
-        },
-        "metadata": _jsonable(dict(prior.metadata)),
-        "ik": _jsonable(dict(prior.ik)),
-    }
+def write_prior_file(path: Any, meta: dict[str, Any], arrays: dict[str, Any]) -> None:
+    """Write ``meta`` (JSON-able; ``format`` and ``format_version`` are set here) and the float
+    ``arrays`` to one ``.npz`` at ``path`` (the suffix is added by numpy if missing)."""
+    meta = {**_jsonable(meta), "format": FORMAT, "format_version": FORMAT_VERSION}
+    members: dict[str, Any] = {name: np.asarray(value, float) for name, value in arrays.items()}
+    members["meta"] = np.array(json.dumps(meta, sort_keys=True))
     try:
-        np.savez_compressed(
-            Path(path),
-            meta=np.array(json.dumps(meta, sort_keys=True)),
-            centres=np.asarray(prior.regressor.centres, float),
-            coef=np.asarray(prior.regressor.coef, float),
-            mean=np.asarray(prior.regressor.mean, float),
-        )
+        np.savez_compressed(Path(path), **members)
     except OSError as err:
         raise PriorError(f"cannot write the prior: {err}", path) from None
 
 
-def load_prior(path: Any) -> PosturePrior:
-    """Read a prior written by :func:`save_prior`.
+def read_prior_file(path: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """``(meta, arrays)`` of a prior file, its format and version checked.
 
     Raises:
-        PriorError: Missing file, not a prior file, a newer format, or inconsistent arrays.
+        PriorError: Missing file, not a prior file, or a newer format.
     """
     p = Path(path)
     try:
         with np.load(p, allow_pickle=False) as data:
             members = set(data.files)
-            missing = {"meta", "centres", "coef", "mean"} - members
+            missing = {"meta", *ARRAYS} - members
             if missing:
                 raise PriorError(f"not a posture-prior file: missing {sorted(missing)}", p)
             meta = json.loads(str(data["meta"][()]))
-            centres = np.array(data["centres"], dtype=float)
-            coef = np.array(data["coef"], dtype=float)
-            mean = np.array(data["mean"], dtype=float)
+            arrays = {name: np.array(data[name], dtype=float) for name in members - {"meta"}}
     except FileNotFoundError:
         raise PriorError("no such prior file", p) from None
     except (OSError, ValueError, zipfile.BadZipFile, json.JSONDecodeError) as err:
         raise PriorError(f"not a readable posture-prior file ({err})", p) from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise PriorError(f"not a posture-prior file (format {meta.get('format')!r})", p)
+        found = meta.get("format") if isinstance(meta, dict) else None
+        raise PriorError(f"not a posture-prior file (format {found!r})", p)
     version = meta.get("format_version")
     if not isinstance(version, int) or version > FORMAT_VERSION:
         raise PriorError(
@@ -101,22 +80,7 @@ def load_prior(path: Any) -> PosturePrior:
             "upgrade rhubm-qp",
             p,
         )
-    if list(meta.get("targets", [])) != list(TARGETS):
-        raise PriorError(f"targets {meta.get('targets')} differ from {list(TARGETS)}", p)
-    try:
-        reg = meta["regressor"]
-        regressor = RBFRidge(centres, float(reg["gamma"]), coef, mean, float(reg["lam"]))
-        return PosturePrior(
-            PriorFeatures.from_dict(meta["features"]),
-            regressor,
-            tuple(str(v) for v in meta["participants"]),
-            dict(meta.get("metadata", {})),
-            dict(meta.get("ik", {})),
-        )
-    except PriorError as err:
-        raise PriorError(str(err), p) from None
-    except (KeyError, TypeError, ValueError) as err:
-        raise PriorError(f"inconsistent posture-prior file ({err!r})", p) from None
+    return meta, arrays
 
 
 def _jsonable(value: Any) -> Any:

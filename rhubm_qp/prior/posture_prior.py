@@ -19,6 +19,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -26,6 +27,7 @@ from numpy.typing import NDArray
 
 from rhubm_qp.exceptions import PriorError
 from rhubm_qp.prior.features import PriorFeatures
+from rhubm_qp.prior.io import read_prior_file, write_prior_file
 from rhubm_qp.prior.rbf_ridge import CVResult, RBFRidge, fit_rbf_ridge
 
 Array = NDArray[np.float64]
@@ -133,8 +135,6 @@ class PosturePrior:
 
     def save(self, path: Any) -> None:
         """Write the prior to one ``.npz`` file (format: :mod:`rhubm_qp.prior.io`)."""
-        from rhubm_qp.prior.io import save_prior
-
         save_prior(self, path)
 
 
@@ -214,7 +214,7 @@ def train_prior(
         PriorError: No usable frame, a trial of the wrong shape, or a task the feature map
             does not know.
     """
-    from rhubm_qp import __version__
+    from rhubm_qp.version import __version__
 
     features = PriorFeatures() if features is None else features
     xs, ys, gs = [], [], []
@@ -272,3 +272,60 @@ def train_prior(
         "command": command,
     }
     return PosturePrior(features, regressor, participants, metadata), cv
+
+
+def save_prior(prior: PosturePrior, path: Any) -> None:
+    """Write ``prior`` to ``path`` (``.npz``; format: :mod:`rhubm_qp.prior.io`)."""
+    from rhubm_qp.version import __version__
+
+    meta = {
+        "package_version": __version__,
+        "participants": list(prior.participants),
+        "features": prior.features.to_dict(),
+        "targets": list(TARGETS),
+        "regressor": {
+            "kind": "rbf-ridge/1",
+            "gamma": float(prior.regressor.gamma),
+            "lam": float(prior.regressor.lam),
+        },
+        "metadata": dict(prior.metadata),
+        "ik": dict(prior.ik),
+    }
+    arrays = {
+        "centres": prior.regressor.centres,
+        "coef": prior.regressor.coef,
+        "mean": prior.regressor.mean,
+    }
+    write_prior_file(path, meta, arrays)
+
+
+def load_prior(path: Any) -> PosturePrior:
+    """Read a prior written by :func:`save_prior`.
+
+    Raises:
+        PriorError: Missing file, not a prior file, a newer format, or inconsistent arrays.
+    """
+    meta, arrays = read_prior_file(path)
+    p = Path(path)
+    if list(meta.get("targets", [])) != list(TARGETS):
+        raise PriorError(f"targets {meta.get('targets')} differ from {list(TARGETS)}", p)
+    try:
+        reg = meta["regressor"]
+        regressor = RBFRidge(
+            arrays["centres"],
+            float(reg["gamma"]),
+            arrays["coef"],
+            arrays["mean"],
+            float(reg["lam"]),
+        )
+        return PosturePrior(
+            PriorFeatures.from_dict(meta["features"]),
+            regressor,
+            tuple(str(v) for v in meta["participants"]),
+            dict(meta.get("metadata", {})),
+            dict(meta.get("ik", {})),
+        )
+    except PriorError as err:
+        raise PriorError(str(err), p) from None
+    except (KeyError, TypeError, ValueError) as err:
+        raise PriorError(f"inconsistent posture-prior file ({err!r})", p) from None

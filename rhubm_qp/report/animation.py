@@ -243,7 +243,7 @@ def write_animations(
 ) -> list[Path]:
     """One animation per task (``which="first"``: its first trial) or per trial (``"all"``),
     named ``<participant>_<task>_<n>.mp4`` (``.gif`` without imageio-ffmpeg)."""
-    from rhubm_qp.report.writers import outcome_stem
+    from rhubm_qp.report.names import outcome_stem
 
     if suffix is None:
         try:

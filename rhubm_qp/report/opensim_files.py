@@ -90,7 +90,8 @@ def write_opensim_files(
 ) -> OpenSimFiles:
     """``out/model_<participant>.osim`` per participant and, with a ``mot_folder``, both
     ``.mot`` files per trial and series there."""
-    from rhubm_qp.report.writers import _safe, outcome_stem
+    from rhubm_qp.report.names import outcome_stem
+    from rhubm_qp.report.names import safe_label as _safe
 
     files = OpenSimFiles()
     models: dict[str, list[Any]] = {}

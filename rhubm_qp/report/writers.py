@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from rhubm_qp.evaluate import Evaluation, TrialOutcome
+    from rhubm_qp.evaluate import Evaluation
 
 
 def _write_csv(path: Path, header: list[str], rows: Iterable[Iterable[Any]]) -> None:
@@ -124,10 +124,6 @@ def write_fit_csv(evaluation: Evaluation, path: Path) -> None:
     _write_csv(path, header, rows)
 
 
-def _safe(label: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in label).strip("_")
-
-
 def write_report(
     evaluation: Evaluation,
     out: str | Path,
@@ -175,8 +171,3 @@ def write_report(
     with summary.open("a") as handle:
         handle.write("\n" + "\n".join(summary_section(opensim_files, animation_paths, out)))
     return summary
-
-
-def outcome_stem(outcome: TrialOutcome) -> str:
-    """``<participant>_<task>_<n>_<side>``: the trial's part of its file names."""
-    return outcome.key.stem
