@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.joints import JOINT_NAMES, NUM_JOINTS
+from rhubm_qp.joints import JOINT_INDEX, JOINT_NAMES, NUM_JOINTS
 from rhubm_qp.limits.limit import Bounds, Constraint, Limit, box_constraint
 
 if TYPE_CHECKING:
@@ -42,7 +42,9 @@ class JointVelocityLimit(Limit):
                     f"JointVelocityLimit: unknown joints {unknown}; valid names are "
                     f"{list(JOINT_NAMES)}"
                 )
-            speed = np.array([float(max_velocity.get(name, np.inf)) for name in JOINT_NAMES])
+            speed = np.full(NUM_JOINTS, np.inf)
+            for name, value in max_velocity.items():
+                speed[JOINT_INDEX[name]] = float(value)
         else:
             try:
                 speed = np.broadcast_to(np.asarray(max_velocity, dtype=float), (NUM_JOINTS,))
