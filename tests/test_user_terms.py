@@ -176,3 +176,27 @@ def test_user_terms_through_the_cli(tmp_path, evaluation):
     run = subprocess.run(bad, cwd=tmp_path, env=env, capture_output=True, text=True)
     assert run.returncode == 2
     assert "user_terms:elbow_table" in run.stderr and "'table'" in run.stderr
+
+
+def test_recipes_reach_worker_processes():
+    """With jobs=2 (spawned workers) a module recipe and a name registered here both resolve
+    in the workers (a registered recipe travels as its module:function) and give the numbers
+    of the built-in twin they equal."""
+    from rhubm_testing import UE_ADL, require_data
+
+    require_data(UE_ADL)
+    register_method("user_baseline_test", user_terms.baseline, replace=True)
+    evaluation = evaluate(
+        UE_ADL,
+        "qp_wln,user_terms:baseline,user_baseline_test",
+        participants=["ADL001", "ADL002"],
+        tasks=["drink"],
+        jobs=2,
+    )
+    assert [s.method for s in evaluation.methods] == ["qp_wln", *["user_terms:baseline"] * 2]
+    assert len(evaluation.outcomes) >= 2
+    for outcome in evaluation.outcomes:
+        assert outcome.ok, outcome.error
+        twin, module, registered = (m.rms_deg for m in outcome.methods)
+        np.testing.assert_array_equal(module, twin)
+        np.testing.assert_array_equal(registered, twin)
