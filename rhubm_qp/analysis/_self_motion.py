@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import NUM_JOINTS
+from rhubm_qp.joints import LANDMARK_FRAME, NUM_JOINTS
 from rhubm_qp.exceptions import InvalidConfigurationError
 from rhubm_qp.rotations import pose_error
 
@@ -25,7 +25,8 @@ Array = NDArray[np.float64]
 
 #: Singular values below this fraction of the largest count as zero (null-space rank).
 _RANK_RTOL = 1e-10
-_ELBOW, _SHOULDER_FRAME, _WRIST_FRAME = 6, 4, 8  # DH frame indices of the joint centres
+# DH frame indices of the joint centres (the chain's facts: rhubm_qp.joints)
+_ELBOW, _SHOULDER_FRAME, _WRIST_FRAME = (LANDMARK_FRAME[k] for k in ("elbow", "shoulder", "wrist"))
 _ARM = slice(3, NUM_JOINTS)  # joints 4-10
 
 
