@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.joints import LANDMARK_FRAME, NUM_JOINTS
 from rhubm_qp.exceptions import InvalidConfigurationError
+from rhubm_qp.joints import LANDMARK_FRAME, NUM_JOINTS
 from rhubm_qp.rotations import pose_error
 
 if TYPE_CHECKING:
