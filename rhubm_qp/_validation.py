@@ -20,11 +20,17 @@ from rhubm_qp.exceptions import InvalidConfigurationError, MethodError, Tracking
 from rhubm_qp.joints import NUM_JOINTS
 
 __all__ = [
+    "MAX_RADIANS",
+    "MAX_TOL_DEG",
+    "MAX_TOL_MM",
     "NUM_JOINTS",
     "ORTHONORMAL_TOL",
     "as_configuration",
     "as_vector",
+    "check_degrees_free",
     "check_hand_poses",
+    "check_scheduler_address",
+    "check_tolerances",
     "damping_option",
     "joint_weights",
     "nonnegative",
@@ -44,6 +50,28 @@ def positive_finite(value: Any, field: str, error: type[Exception]) -> float:
     if number <= 0.0:
         raise error(field, f"expected a positive value, got {number!r}")
     return number
+
+
+#: The largest |angle| [rad] an entry point takes as radians. A value beyond it (two full turns)
+#: is no joint angle in radians; it can only be degrees. One rule for postures, Rajagopal
+#: coordinates and joint limits. (Degrees below it, such as a 10 deg elbow, cannot be told from
+#: radians by value: they are caught by the unit checks of the readers, :mod:`rhubm_qp.io.mot`.)
+MAX_RADIANS = 4.0 * math.pi
+
+
+def check_degrees_free(values: Any, name: str, error: Callable[[str], Exception]) -> None:
+    """Raise ``error(message)`` when finite ``values`` [rad] exceed :data:`MAX_RADIANS`.
+
+    The message names the field, the largest value and says they look like degrees.
+    """
+    arr = np.asarray(values, dtype=float)
+    finite = np.abs(arr[np.isfinite(arr)])
+    if finite.size and float(finite.max()) > MAX_RADIANS:
+        raise error(
+            f"{name}: |angle| up to {float(finite.max()):.1f} rad; angles are radians, "
+            f"these look like degrees (at most {MAX_RADIANS:.2f} rad = 4 pi is taken as "
+            "radians; use numpy.deg2rad)"
+        )
 
 
 def as_configuration(q: Any, name: str = "q") -> tuple[NDArray[np.float64], bool]:
@@ -80,11 +108,7 @@ def as_configuration(q: Any, name: str = "q") -> tuple[NDArray[np.float64], bool
             f"{name}: non-finite joint angles in {bad.size} configuration(s), first at index "
             f"{int(bad[0])}"
         )
-    if np.any(np.abs(arr) > 4.0 * np.pi):
-        raise InvalidConfigurationError(
-            f"{name}: |angle| up to {np.abs(arr).max():.1f} rad; angles are radians, "
-            "these look like degrees (use numpy.deg2rad)"
-        )
+    check_degrees_free(arr, name, InvalidConfigurationError)
     return arr, single
 
 
@@ -195,3 +219,59 @@ def joint_weights(value: Any, name: str, error: Callable[[str], Exception]) -> A
             f"{np.array2string(weights)}"
         )
     return weights
+
+
+# --------------------------------------------------------------------- tracking tolerances
+#: Largest position tolerance [mm]: beyond 50 mm (a third of a hand length) "converged" says
+#: nothing about tracking a hand.
+MAX_TOL_MM = 50.0
+#: Largest orientation tolerance [deg].
+MAX_TOL_DEG = 45.0
+
+
+def check_tolerances(tol_mm: Any, tol_deg: Any, error: Callable[[str], Exception]) -> None:
+    """``error(message)`` unless ``0 < tol_mm <= MAX_TOL_MM`` [mm] and
+    ``0 < tol_deg <= MAX_TOL_DEG`` [deg] (the one rule of ``track``, ``evaluate`` and the CLI)."""
+    for name, value, bound, unit in (
+        ("tol_mm", tol_mm, MAX_TOL_MM, "mm"),
+        ("tol_deg", tol_deg, MAX_TOL_DEG, "deg"),
+    ):
+        number = positive(value, name, error)
+        if number > bound:
+            raise error(
+                f"{name}: expected a tolerance in (0, {bound:g}] {unit}, got {number:g}; a "
+                f"tolerance above {bound:g} {unit} accepts any pose as tracked"
+            )
+
+
+# ---------------------------------------------------------------------- dask schedulers
+_ADDRESS_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+
+
+def check_scheduler_address(address: Any, error: Callable[[str], Exception]) -> None:
+    """``error(message)`` unless ``address`` is a dask scheduler address (``host:port`` or
+    ``scheme://host:port`` with a known scheme and a port 1-65535), checked without connecting.
+    A ``distributed.Client`` object is accepted as it is."""
+    if not isinstance(address, str):
+        if type(address).__name__ == "Client":
+            return
+        raise error(f"scheduler: expected an address 'host:port', got {type(address).__name__}")
+    text = address.strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme == "inproc":
+        return
+    host, colon, port = rest.rpartition(":")
+    if (
+        scheme not in _ADDRESS_SCHEMES
+        or not colon
+        or not host
+        or not port.isdigit()
+        or not 0 < int(port) < 65536
+    ):
+        raise error(
+            f"scheduler: {address!r} is not a dask scheduler address; expected host:port or "
+            f"scheme://host:port (scheme one of {', '.join(_ADDRESS_SCHEMES)}), e.g. "
+            "tcp://127.0.0.1:8786"
+        )

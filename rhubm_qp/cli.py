@@ -1,8 +1,10 @@
 """The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``, ``crossval``,
 ``analyse``.
 
-Exit status: 0 on success, 2 on bad input (a clear message on stderr), 1 when some trials of
-an evaluation failed (they are listed in the summary; the others still ran).
+Exit status: 0 on success; 1 when some trials of an evaluation failed (they are listed in the
+summary and on stderr; the others still ran and the report is written); 2 on bad input (a
+clear message on stderr, and nothing written: every option, method and the report folder are
+checked before any work).
 """
 
 from __future__ import annotations
@@ -19,21 +21,33 @@ from rhubm_qp.exceptions import RhubmError
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from rhubm_qp.demo import run_demo
+    from rhubm_qp.evaluate import parse_methods
+    from rhubm_qp.evaluate.run import check_methods
+    from rhubm_qp.report import check_report_target
 
-    _check_writable(Path(args.out))
-    run_demo(Path(args.out), methods=args.methods)
+    check_methods(parse_methods(args.methods))  # before the sample is loaded
+    check_report_target(Path(args.out), overwrite=args.overwrite)
+    run_demo(Path(args.out), methods=args.methods, overwrite=args.overwrite)
     return 0
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    """Validate everything, then evaluate, then write the report atomically.
+
+    Exit status: 0 every trial evaluated; 1 some trials failed (the report is written and lists
+    them); 2 bad input (nothing written: the message says what is wrong).
+    """
     from rhubm_qp.evaluate import evaluate
-    from rhubm_qp.report import write_report
+    from rhubm_qp.report import check_report_target, write_report_atomically
 
     folder = Path(args.data_dir)
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
-    _check_writable(Path(args.out))
-    evaluation = evaluate(
+    out = Path(args.out)
+    if out.resolve() == folder.resolve() or folder.resolve().is_relative_to(out.resolve()):
+        raise RhubmError(f"--out {out}: is DATA_DIR or holds it; choose a folder of its own")
+    check_report_target(out, overwrite=args.overwrite)  # before any work; creates nothing
+    evaluation = evaluate(  # checks methods, tolerances, scheduler... before any trial
         folder,
         args.methods,
         participants=_csv_list(args.participants),
@@ -48,9 +62,23 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         min_reliable=args.min_reliable,
         schedules=args.schedules,
     )
-    summary = write_report(
+    for outcome in evaluation.outcomes:
+        for note in outcome.notes:
+            print(f"rhubm-qp: warning: trial {outcome.key}: {note}", file=sys.stderr)
+    for outcome in evaluation.failed:
+        first = (outcome.error or "").splitlines()[0]
+        print(f"rhubm-qp: trial {outcome.key} failed: {first}", file=sys.stderr)
+    if evaluation.failed and len(evaluation.failed) == len(evaluation.outcomes) and out.exists():
+        if any(out.iterdir()):
+            print(
+                f"rhubm-qp: every trial failed; the previous report in {out} is kept unchanged",
+                file=sys.stderr,
+            )
+            return 1
+    summary = write_report_atomically(
         evaluation,
-        Path(args.out),
+        out,
+        overwrite=args.overwrite,
         figures=not args.no_figures,
         trajectory_figures=args.trajectory_figures,
         title=f"rhubm-qp evaluation of {folder.name} (limits: {args.limits})",
@@ -60,9 +88,6 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         f"({','.join(evaluation.sides)}) in {evaluation.seconds:.1f} s, "
         f"{len(evaluation.excluded)} left out of the means; summary: {summary}"
     )
-    for outcome in evaluation.failed:
-        first = (outcome.error or "").splitlines()[0]
-        print(f"rhubm-qp: trial {outcome.key} failed: {first}", file=sys.stderr)
     return 1 if evaluation.failed else 0
 
 
@@ -71,29 +96,51 @@ def _cmd_track(args: argparse.Namespace) -> int:
 
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate import MethodSpec, evaluate_trial
+    from rhubm_qp.evaluate.run import check_methods
 
+    out = Path(args.out)  # checked before any work
+    if out.is_dir():
+        raise RhubmError(f"--out {out}: is a folder; expected a .mot or .csv file name")
+    if out.exists() and not args.overwrite:
+        raise RhubmError(f"--out {out}: the file exists; pass --overwrite to replace it")
+    if out.suffix.lower() not in (".mot", ".csv"):
+        raise RhubmError(f"--out {out}: expected a .mot or .csv file name")
+    _check_writable_parent(out)
+    spec = MethodSpec.parse(args.method)
+    check_methods([spec], args.tol_mm, args.tol_deg)
     dataset = open_dataset(Path(args.data_dir))
     trial = dataset.load(args.participant, args.task, args.trial, side=args.side)
-    spec = MethodSpec.parse(args.method)
     outcome = evaluate_trial(trial, [spec], tol_mm=args.tol_mm, tol_deg=args.tol_deg)
     result = outcome.methods[0]
-    out = Path(args.out)
-    _check_writable(out.parent)
+    for note in outcome.notes:
+        print(f"rhubm-qp: warning: {note}", file=sys.stderr)
     ok = np.all(np.isfinite(result.q), axis=1)
-    if out.suffix == ".mot":  # Rajagopal coordinates, what they cannot show in the header
+    partial = out.with_name(f".{out.name}.partial")
+    if out.suffix.lower() == ".mot":  # Rajagopal coordinates, what they cannot show in the header
         from rhubm_qp.report.opensim_files import write_rajagopal_mot
 
-        write_rajagopal_mot(out, outcome.time[ok], result.q[ok], out.stem)
+        write_rajagopal_mot(partial, outcome.time[ok], result.q[ok], out.stem)
+        unit = "Rajagopal coordinates [deg] (.mot, inDegrees=yes)"
     else:
         header = "time," + ",".join(trial.model.joint_names)
         data = np.column_stack([outcome.time[ok], result.q[ok]])
-        np.savetxt(out, data, delimiter=",", header=header, comments="", fmt="%.9g")
+        np.savetxt(partial, data, delimiter=",", header=header, comments="", fmt="%.9g")
+        unit = "model angles [rad] (.csv)"
+    partial.replace(out)
     print(
         f"{trial.participant} {trial.task} #{trial.number} ({trial.side}) with {spec.label}: "
         f"{int(np.count_nonzero(~result.converged))} frames not converged; "
-        f"mean RMS {np.nanmean(result.rms_deg):.2f} deg; angles [rad] written to {out}"
+        f"mean RMS {np.nanmean(result.rms_deg):.2f} deg; {unit} written to {out}"
     )
     return 0
+
+
+def _check_writable_parent(out: Path) -> None:
+    import os
+
+    parent = out.absolute().parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise RhubmError(f"--out {out}: cannot write there ({parent} is not a writable folder)")
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
@@ -137,6 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--out", default="rhubm_report", help="report folder (default: %(default)s)")
     demo.add_argument("--methods", default="ln,wln_cwm,qp_cwm", help="default: %(default)s")
+    demo.add_argument("--overwrite", action="store_true", help="replace a previous report in --out")
     demo.set_defaults(func=_cmd_demo)
 
     ev = sub.add_parser(
@@ -147,7 +195,13 @@ def build_parser() -> argparse.ArgumentParser:
         "and write rms.csv, frames.csv, fit.csv, summary.md, .mot files and figures to OUT.",
     )
     ev.add_argument("data_dir", metavar="DATA_DIR")
-    ev.add_argument("--out", required=True, help="report folder")
+    ev.add_argument(
+        "--out",
+        required=True,
+        help="report folder: new or empty, or a previous report with --overwrite (written "
+        "into a temporary folder beside it, then moved into place)",
+    )
+    ev.add_argument("--overwrite", action="store_true", help="replace a previous report in --out")
     ev.add_argument(
         "--methods",
         default="ln,wln_cwm,qp_cwm",
@@ -175,8 +229,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     ev.add_argument("--scheduler", help="dask.distributed scheduler address (overrides --jobs)")
-    ev.add_argument("--tol-mm", type=float, default=1.0, help="position tolerance [mm]")
-    ev.add_argument("--tol-deg", type=float, default=1.0, help="orientation tolerance [deg]")
+    ev.add_argument("--tol-mm", type=float, default=1.0, help="position tolerance [mm], in (0, 50]")
+    ev.add_argument(
+        "--tol-deg", type=float, default=1.0, help="orientation tolerance [deg], in (0, 45]"
+    )
     ev.add_argument(
         "--limits",
         choices=("table", "subject"),
@@ -219,6 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: %(default)s)",
     )
     tr.add_argument("--out", required=True, help="output file (.mot or .csv)")
+    tr.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     tr.add_argument("--tol-mm", type=float, default=1.0)
     tr.add_argument("--tol-deg", type=float, default=1.0)
     tr.set_defaults(func=_cmd_track)

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import as_configuration
+from rhubm_qp._validation import as_configuration, check_degrees_free
 from rhubm_qp.exceptions import ConventionError
 from rhubm_qp.joints import NUM_JOINTS
 
@@ -178,6 +178,7 @@ def _opensim_array(angles: Any) -> tuple[Array, bool]:
             raise ConventionError(str(exc)) from None
     if not np.all(np.isfinite(arr)):
         raise ConventionError("OpenSim angles must be finite")
+    check_degrees_free(arr, "OpenSim angles", ConventionError)
     return arr, single
 
 

@@ -28,13 +28,33 @@ def _print_model(model: rhubm_qp.UpperBodyModel) -> None:
         print(f"{name:30s} {lo:8.1f} {hi:8.1f} {weights[i]:9.3f} kg")
 
 
-def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm") -> None:
-    """Run the bundled sample end to end and write the report to ``out``."""
+def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm", overwrite: bool = False) -> None:
+    """Run the bundled sample end to end and write the report to ``out``.
+
+    The methods are checked before the sample is loaded; the report folder (the model files
+    included) is written atomically (:mod:`rhubm_qp.report.atomic`): a new or empty folder, or
+    a previous report with ``overwrite``.
+
+    Raises:
+        MethodError: A bad method, before any work.
+        RhubmError: ``out`` cannot take the report (:func:`~rhubm_qp.report.check_report_target`).
+    """
+    from rhubm_qp.evaluate import parse_methods
+    from rhubm_qp.evaluate.run import check_methods
+    from rhubm_qp.report.atomic import atomic_folder, check_report_target
+
+    check_methods(parse_methods(methods))
+    check_report_target(out, overwrite=overwrite)
+    with atomic_folder(out, overwrite=overwrite) as staging:
+        _run_demo(staging, Path(out), methods)
+
+
+def _run_demo(out: Path, shown: Path, methods: str) -> None:
+    """The demo, written into ``out`` (a staging folder) and reported as ``shown``."""
     from rhubm_qp.datasets import UEADL
     from rhubm_qp.evaluate import evaluate
     from rhubm_qp.report import write_report
 
-    out.mkdir(parents=True, exist_ok=True)
     folder = sample_folder()
     dataset = UEADL(folder)
     trials = list(dataset.trials(participants=[SAMPLE_PARTICIPANT]))
@@ -42,7 +62,7 @@ def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm") -> None:
     _print_model(model)
     (out / "model.xml").write_text(model.mjcf(name=f"rhubm_{model.subject.name}"))
     (out / "model.osim").write_text(model.osim(name=f"rhubm_{model.subject.name}"))
-    print(f"\nThe model for MuJoCo: {out / 'model.xml'}; for OpenSim: {out / 'model.osim'}")
+    print(f"\nThe model for MuJoCo: {shown / 'model.xml'}; for OpenSim: {shown / 'model.osim'}")
 
     print("\nMeasured angles from the markers (range over the trial, deg) and marker fit:")
     for trial in trials:
@@ -79,6 +99,6 @@ def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm") -> None:
         evaluation, out, trajectory_figures="all", title="rhubm-qp demo: ADL003 (bundled sample)"
     )
     print(
-        f"\nReport: {summary} (figures in {out / 'figures'}, animations in "
-        f"{out / 'animations'}, OpenSim motions in {out / 'mot'})"
+        f"\nReport: {shown / summary.name} (figures in {shown / 'figures'}, animations in "
+        f"{shown / 'animations'}, OpenSim motions in {shown / 'mot'})"
     )

@@ -14,6 +14,16 @@ class RhubmError(Exception):
     """Base class of every rhubm-qp error."""
 
 
+class RhubmWarning(UserWarning):
+    """Base class of every rhubm-qp warning: something was estimated, repaired or replaced and
+    the result should be read knowing it (an evaluation lists them per trial in its summary)."""
+
+
+class DataWarning(RhubmWarning):
+    """A file was read with a repair (duplicated or out-of-order rows, missing frames inserted as
+    gaps), or a value was estimated because the data lack it."""
+
+
 class InvalidSubjectError(RhubmError, ValueError):
     """A body measurement is missing, not finite, non-positive or inconsistent."""
 

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp._validation import check_degrees_free
 from rhubm_qp.exceptions import JointLimitError
 from rhubm_qp.joints import JOINT_NAMES, NUM_JOINTS
 
@@ -98,6 +99,7 @@ class JointRanges:
             )
         if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
             raise JointLimitError("limits must be finite")
+        check_degrees_free(np.concatenate([lower, upper]), "limits", JointLimitError)
         bad = np.nonzero(lower >= upper)[0]
         if bad.size:
             names = ", ".join(

@@ -56,6 +56,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp._validation import as_configuration
+from rhubm_qp.exceptions import InvalidSubjectError
 from rhubm_qp.geometry import (
     DH_ALPHA_DEG,
     DH_OFFSET_DEG,
@@ -101,6 +102,12 @@ class UpperBodyModel:
     def __init__(
         self, subject: Subject, limits: JointRanges | tuple[Any, Any] | None = None
     ) -> None:
+        if not isinstance(subject, Subject):
+            raise InvalidSubjectError(
+                "subject",
+                f"expected a rhubm_qp.Subject (e.g. Subject(height=1.75, mass=70)), got "
+                f"{type(subject).__name__}",
+            )
         self.subject = subject
         if limits is None:
             limits = default_ranges()

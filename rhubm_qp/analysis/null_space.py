@@ -38,6 +38,7 @@ configurations beyond it are left out; ``messages`` names the joint.
 
 from __future__ import annotations
 
+import math
 import string
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -120,6 +121,14 @@ class NullSpaceConfigurations:
         return "\n".join(lines)
 
 
+#: Most predictor steps of one call, both branches together (``(before + after) *
+#: ceil(spacing / substep)``; the defaults need 75, at about 0.5 ms each): a bound on the work
+#: a call can ask for (about 10 s).
+MAX_PREDICTOR_STEPS = 20_000
+#: Most Newton iterations per predictor step.
+MAX_NEWTON = 1000
+
+
 def null_space_configurations(
     model: UpperBodyModel,
     q_natural: Any,
@@ -146,12 +155,13 @@ def null_space_configurations(
         before: Configurations on the A, B side (default 2).
         after: Configurations on the C, D, E side (default 3).
         spacing: Joint-space path length between neighbouring configurations [rad] > 0.
-        substep: Longest predictor step [rad] > 0.
+        substep: Longest predictor step [rad] > 0; the call may take at most
+            :data:`MAX_PREDICTOR_STEPS` steps.
         criteria: Criteria to tabulate (names or objects); default all seven.
         respect_limits: End a branch where it would leave the joint limits.
         tol: Newton tolerance on the hand's position [m] and rotation [rad].
-        max_newton: Newton iterations allowed per step; a step that does not converge ends
-            its branch (with a message).
+        max_newton: Newton iterations allowed per step (1 to :data:`MAX_NEWTON`); a step that
+            does not converge ends its branch (with a message).
 
     Raises:
         InvalidConfigurationError: Bad ``q_natural``, counts, step sizes or direction, or a
@@ -169,6 +179,20 @@ def null_space_configurations(
     for value, field in ((spacing, "spacing"), (substep, "substep"), (tol, "tol")):
         if not float(value) > 0.0:
             raise InvalidConfigurationError(f"{field}: expected a value > 0, got {value!r}")
+    if isinstance(max_newton, bool) or not isinstance(max_newton, int | np.integer):
+        raise InvalidConfigurationError(f"max_newton: expected an integer, got {max_newton!r}")
+    if not 1 <= max_newton <= MAX_NEWTON:
+        raise InvalidConfigurationError(
+            f"max_newton: expected an integer in [1, {MAX_NEWTON}], got {max_newton}"
+        )
+    steps = (int(before) + int(after)) * math.ceil(float(spacing) / float(substep))
+    if steps > MAX_PREDICTOR_STEPS:
+        raise InvalidConfigurationError(
+            f"substep = {float(substep):g} rad with spacing = {float(spacing):g} rad and "
+            f"{int(before) + int(after)} configurations needs {steps} predictor steps; at most "
+            f"{MAX_PREDICTOR_STEPS} are allowed (a bound on the work): use substep >= "
+            f"{(int(before) + int(after)) * float(spacing) / MAX_PREDICTOR_STEPS:.3g} rad"
+        )
     kinematics = model.single_kinematics()
     target, _ = kinematics(q_n)
     start = initial_direction(kinematics, q_n, direction)

@@ -9,26 +9,32 @@ Layout (``folder``)::
 Each ``.mot`` holds either the model's joint names (``torso_lateral_flexion`` ...) or OpenSim
 Rajagopal coordinates (``lumbar_extension``, ``arm_flex_r`` ...; converted through segment
 orientations, :mod:`rhubm_qp.conventions`). Angles are read as the file declares
-(``inDegrees``). A row with a non-finite angle is flagged. There is no marker fit, so the
-trial's ``fit`` residuals are NaN.
+(``inDegrees``), and checked (:func:`~rhubm_qp.io.mot.check_angle_units`): a file without an
+``inDegrees`` line is refused, since the values cannot tell degrees from radians. A row with a
+non-finite angle is flagged; frames missing from the time grid are inserted as flagged rows
+(:func:`_regular_frames`); duplicated and swapped rows are repaired on reading
+(:func:`~rhubm_qp.io.read_mot`). Every repair is a note in ``trial.metadata["notes"]``. There
+is no marker fit, so the trial's ``fit`` residuals are NaN.
 """
 
 from __future__ import annotations
 
 import csv
 import re
-from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp.conventions import OPENSIM_NAMES, from_opensim
-from rhubm_qp.exceptions import DataFormatError
-from rhubm_qp.io import read_mot
+from rhubm_qp.exceptions import DataFormatError, DataWarning
+from rhubm_qp.io import check_angle_units, read_mot
 from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
 from rhubm_qp.subject import LENGTH_FIELDS, Subject
 
@@ -61,6 +67,8 @@ class MotTrial:
     q: Array
     flags: NDArray[np.bool_]
     path: Path
+    #: ``notes``: what reading repaired or inserted (duplicated rows, missing frames).
+    metadata: Mapping[str, Any] = field(default_factory=dict)
 
     @cached_property
     def hand(self) -> Array:
@@ -72,6 +80,65 @@ class MotTrial:
     def fit(self) -> NoFit:
         nan = np.full(self.q.shape[0], np.nan)
         return NoFit(nan, nan, nan)
+
+
+#: A time step within this share of a whole number of frame steps counts as that many frames.
+STEP_TOLERANCE = 0.05
+
+
+def _regular_frames(
+    time: Array, q: Array, path: Path, header_lines: Mapping[str, int]
+) -> tuple[Array, Array, list[str]]:
+    """Frames missing from a trial's time grid inserted as flagged rows (NaN angles).
+
+    The frame step is the median time step. A step of k frame steps (within
+    :data:`STEP_TOLERANCE`) inserts k - 1 rows, with a :class:`DataWarning` and a note; they
+    are flagged frames like any unmeasured row. A step that is no whole number of frames, or
+    more missing frames than frames present, is refused.
+
+    Raises:
+        DataFormatError: Naming the line of the step.
+    """
+    n = time.shape[0]
+    if n < 3:
+        return time, q, []
+    steps = np.diff(time)
+    dt = float(np.median(steps))
+    ratio = steps / dt
+    whole = np.rint(ratio)
+    first_row = header_lines.get("endheader", 0) + 2  # the line of row 0 (labels in between)
+    bad = np.flatnonzero((whole < 1) | (np.abs(ratio - whole) > STEP_TOLERANCE))
+    if bad.size:
+        k = int(bad[0])
+        raise DataFormatError(
+            path,
+            f"time step {steps[k]:.6g} s after t = {time[k]:.6g} s is not a whole number of "
+            f"frames of {dt:.6g} s (the median step); expected a constant frame rate",
+            line=first_row + k + 1,
+        )
+    if bool(np.all(whole == 1)):
+        return time, q, []
+    missing = int(np.sum(whole - 1))
+    if missing > n:
+        raise DataFormatError(
+            path,
+            f"{missing} frames would be missing, more than the {n} present (time jumps by "
+            f"{float(steps.max()):.6g} s); expected a constant frame rate",
+            line=first_row + int(np.argmax(steps)) + 1,
+        )
+    at = np.concatenate([[0], np.cumsum(whole).astype(np.intp)])
+    full_q = np.full((int(at[-1]) + 1, q.shape[1]), np.nan)
+    full_q[at] = q
+    full_t = time[0] + dt * np.arange(full_q.shape[0])
+    full_t[at] = time
+    holes = np.flatnonzero(whole > 1)
+    note = (
+        f"{missing} missing frame(s) inserted as flagged frames (time skips after line "
+        f"{', '.join(str(first_row + int(h)) for h in holes[:3])}"
+        f"{' ...' if holes.size > 3 else ''})"
+    )
+    warnings.warn(f"{path}: {note}", DataWarning, stacklevel=3)
+    return full_t, full_q, [note]
 
 
 def _bridge(q: Array, flags: NDArray[np.bool_]) -> Array:
@@ -157,6 +224,7 @@ class MotFolder:
         path = files[0].path
         table = read_mot(path)
         names = list(table.names)
+        check_angle_units(table, [*JOINT_NAMES, *OPENSIM_NAMES])
         if set(JOINT_NAMES) <= set(names):
             q = table.values[:, [names.index(n) for n in JOINT_NAMES]]
         elif set(OPENSIM_NAMES) & set(names):
@@ -175,6 +243,7 @@ class MotFolder:
             raise DataFormatError(
                 path, f"no model joint names nor OpenSim coordinates among columns {names}"
             )
+        time, q, inserted = _regular_frames(table.time, q, path, table.header_lines)
         flags = ~np.all(np.isfinite(q), axis=1)
         subject = self.subjects[participant]
         return MotTrial(
@@ -184,10 +253,11 @@ class MotFolder:
             "R",
             subject,
             UpperBodyModel(subject),
-            table.time,
+            time,
             q,
             flags,
             path,
+            MappingProxyType({"notes": (*table.notes, *inserted)}),
         )
 
     def trials(

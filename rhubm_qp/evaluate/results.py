@@ -114,6 +114,10 @@ class TrialOutcome:
     model: Any = None
     scored_frames: int = 0
     flag_reasons: tuple[str, ...] = ()
+    #: What the pipeline estimated, repaired or replaced for this trial (anthropometrics,
+    #: bridged gaps, repaired rows, start postures moved into the limits, warnings), one
+    #: sentence each; listed per trial in the summary and on stderr by the CLI.
+    notes: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:

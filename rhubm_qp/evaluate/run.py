@@ -4,18 +4,20 @@ from __future__ import annotations
 
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp._validation import check_scheduler_address, check_tolerances
 from rhubm_qp.evaluate.results import MIN_RELIABLE_SHARE, Evaluation, TrialKey, TrialOutcome
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
 from rhubm_qp.evaluate.trial import SUBJECT_LIMIT_MARGIN_DEG, evaluate_trial, subject_ranges
-from rhubm_qp.exceptions import MethodError, RhubmError
+from rhubm_qp.exceptions import MethodError, RhubmError, RhubmWarning
 
 Array = NDArray[np.float64]
 
@@ -79,6 +81,25 @@ def _load(job: TrialJob, dataset: Any, participant: str, task: str, number: int,
 
 
 def _run_one(
+    job: TrialJob,
+    key: TrialKey,
+    observed: dict[tuple[str, int], Array],
+    loaded: dict[tuple[str, int], Any],
+) -> TrialOutcome:
+    """One trial's outcome; the project's warnings raised on the way become its notes (they
+    reach the summary and, through the CLI, stderr, whichever process ran the trial)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RhubmWarning)
+        outcome = _run_one_unwarned(job, key, observed, loaded)
+    extra = [str(w.message) for w in caught if issubclass(w.category, RhubmWarning)]
+    for w in caught:  # the others as they would have been shown
+        if not issubclass(w.category, RhubmWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    fresh = [n for n in extra if not any(n.endswith(o) or o in n for o in outcome.notes)]
+    return replace(outcome, notes=(*outcome.notes, *fresh)) if fresh else outcome
+
+
+def _run_one_unwarned(
     job: TrialJob,
     key: TrialKey,
     observed: dict[tuple[str, int], Array],
@@ -158,7 +179,9 @@ def evaluate(
             own ``schedules`` option overrides it (:mod:`rhubm_qp.evaluate.schedules`).
 
     Raises:
-        RhubmError: Bad methods, tolerances, jobs, sides or share; no trial matches.
+        RhubmError: Bad methods, tolerances (bounds of
+            :func:`~rhubm_qp._validation.check_tolerances`), jobs, scheduler address, sides or
+            share; no trial matches; the scheduler cannot be reached.
     """
     from rhubm_qp.datasets import open_dataset
 
@@ -167,6 +190,8 @@ def evaluate(
 
     specs = tuple(parse_methods(methods))
     _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
+    if scheduler is not None:
+        check_scheduler_address(scheduler, RhubmError)
     if not (isinstance(min_reliable, int | float) and 0.0 <= min_reliable <= 1.0):
         raise RhubmError(f"min_reliable: expected a share in [0, 1], got {min_reliable!r}")
     dataset = open_dataset(folder)
@@ -227,6 +252,17 @@ def _sides(sides: str | Iterable[str] | None, present: Sequence[str]) -> list[st
     return list(dict.fromkeys(out))
 
 
+def check_methods(specs: Sequence[MethodSpec], tol_mm: float = 1.0, tol_deg: float = 1.0) -> None:
+    """Build each method once and check the tolerances, before any data is loaded (the CLI's
+    ``demo`` and ``track`` call it first).
+
+    Raises:
+        MethodError: An unknown method, or an unknown or invalid option.
+        RhubmError: A tolerance out of its bounds.
+    """
+    _check_run_arguments(specs, 1, tol_mm, tol_deg)
+
+
 def _check_run_arguments(
     specs: Sequence[MethodSpec],
     jobs: int,
@@ -235,8 +271,6 @@ def _check_run_arguments(
     schedules: str | Path | None = None,
 ) -> None:
     """Fail once, before any trial, on what would fail every trial."""
-    import math
-
     from rhubm_qp.evaluate.schedules import check_schedules_folder, method_options
     from rhubm_qp.ik import get_method
 
@@ -245,9 +279,7 @@ def _check_run_arguments(
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")
-    for name, tol in (("tol_mm", tol_mm), ("tol_deg", tol_deg)):
-        if not (isinstance(tol, int | float) and math.isfinite(tol) and tol > 0):
-            raise RhubmError(f"{name}: expected a positive number, got {tol!r}")
+    check_tolerances(tol_mm, tol_deg, RhubmError)
     for spec in specs:
         options, own = method_options(spec)
         if own is not None:
@@ -274,4 +306,12 @@ def _run(
 ) -> list[TrialOutcome]:
     from rhubm_qp._parallel import run_in_parallel
 
-    return run_in_parallel(run_job, jobs_list, total, jobs, scheduler, progress)
+    try:
+        return run_in_parallel(run_job, jobs_list, total, jobs, scheduler, progress)
+    except (OSError, TimeoutError) as exc:  # the trials' own faults are caught per trial
+        if scheduler is None:
+            raise
+        raise RhubmError(
+            f"scheduler {scheduler!r}: cannot run on it ({type(exc).__name__}: {exc}); is a "
+            "dask scheduler listening there?"
+        ) from None

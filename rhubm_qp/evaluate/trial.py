@@ -123,7 +123,15 @@ def evaluate_trial(
         frames=int(q_meas.shape[0]),
         shoulder_median_mm=_median(getattr(fit, "shoulder_error", np.nan)) * 1e3,
     )
-    reasons = getattr(trial, "metadata", {}).get("flag_reasons", ())
+    metadata = getattr(trial, "metadata", {})
+    reasons = metadata.get("flag_reasons", ())
+    notes = [str(n) for n in metadata.get("notes", ())]
+    for m in outcomes:  # the start posture: reported, and moved for methods with hard limits
+        if m.start_violations:
+            notes.append(
+                f"{m.label}: start posture (frame {start}) outside the joint limits: "
+                + "; ".join(m.start_violations)
+            )
     return TrialOutcome(
         key=key,
         time=np.asarray(trial.time, float),
@@ -134,6 +142,7 @@ def evaluate_trial(
         model=trial.model if model is None else model,
         scored_frames=int(np.count_nonzero(valid[start:])),
         flag_reasons=tuple(reasons),
+        notes=tuple(dict.fromkeys(notes)),
     )
 
 

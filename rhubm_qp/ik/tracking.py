@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import as_configuration, check_hand_poses, positive
+from rhubm_qp._validation import as_configuration, check_hand_poses, check_tolerances
 from rhubm_qp.exceptions import RhubmError, TrackingError
 from rhubm_qp.ik.registry import get_method
 from rhubm_qp.ik.result import TrackResult, summary, weight_rows
@@ -36,12 +36,14 @@ from rhubm_qp.rotations import pose_error, pose_error_single
 
 Array = NDArray[np.float64]
 
-__all__ = ["MAX_STEP_ANGLE_RAD", "MAX_STEP_POSITION_M", "TrackResult", "track"]
+__all__ = ["MAX_ITERATIONS", "MAX_STEP_ANGLE_RAD", "MAX_STEP_POSITION_M", "TrackResult", "track"]
 
 #: Largest position error one iteration is asked to remove [m] (section 3.5 subdivision).
 MAX_STEP_POSITION_M = 0.010
 #: Largest rotation one iteration is asked to remove [rad] (5 deg).
 MAX_STEP_ANGLE_RAD = math.radians(5.0)
+#: Most steps per trajectory point ``max_iter`` may ask for (a bound on the work per frame).
+MAX_ITERATIONS = 10_000
 #: Step statuses that are not a fallback.
 _PLAIN = frozenset({Status.OK, Status.DAMPED})
 
@@ -91,9 +93,10 @@ def track(
             or a method object (:class:`~rhubm_qp.ik.StepMethod`).
         schedule: A phase schedule (name, path or :class:`~rhubm_qp.phases.Schedule`): the
             dominant criterion per point for the gradient weights, and the payload.
-        tol_mm: Position tolerance [mm] (1 mm in the dissertation).
-        tol_deg: Orientation tolerance [deg] (1 deg in the dissertation).
-        max_iter: Most steps per trajectory point (>= 0).
+        tol_mm: Position tolerance [mm] (1 mm in the dissertation), in (0, 50]
+            (:data:`rhubm_qp._validation.MAX_TOL_MM`).
+        tol_deg: Orientation tolerance [deg] (1 deg in the dissertation), in (0, 45].
+        max_iter: Most steps per trajectory point, in [0, :data:`MAX_ITERATIONS`].
         solver: QP solver name (QP methods only).
         **method_options: Options of the method's recipe (e.g. ``A``, ``B``, ``k``; text values
             are converted to the recipe's declared types).
@@ -107,6 +110,11 @@ def track(
         MethodError: An unknown method, or an unknown or invalid option (a TrackingError).
         ScheduleError: A schedule that cannot be read.
     """
+    if not (hasattr(model, "single_kinematics") and hasattr(model, "lower")):
+        raise TrackingError(
+            f"model: expected an UpperBodyModel (rhubm_qp.UpperBodyModel(subject)), got "
+            f"{type(model).__name__}"
+        )
     poses = check_hand_poses(hand)
     try:
         start, single = as_configuration(q0, "q0")
@@ -114,10 +122,17 @@ def track(
         raise TrackingError(str(exc)) from None
     if not single:
         raise TrackingError(f"q0: expected one posture of shape (10,), got {np.shape(q0)}")
-    tol_p = positive(tol_mm, "tol_mm", TrackingError) / 1000.0
-    tol_r = math.radians(positive(tol_deg, "tol_deg", TrackingError))
-    if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 0:
-        raise TrackingError(f"max_iter: expected an integer >= 0, got {max_iter!r}")
+    check_tolerances(tol_mm, tol_deg, TrackingError)
+    tol_p = float(tol_mm) / 1000.0
+    tol_r = math.radians(float(tol_deg))
+    if (
+        isinstance(max_iter, bool)
+        or not isinstance(max_iter, int | np.integer)
+        or not 0 <= max_iter <= MAX_ITERATIONS
+    ):
+        raise TrackingError(
+            f"max_iter: expected an integer in [0, {MAX_ITERATIONS}], got {max_iter!r}"
+        )
     stepper = get_method(method, solver=solver, **method_options)
     sched = None if schedule is None else load_schedule(schedule)
 

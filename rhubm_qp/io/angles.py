@@ -51,6 +51,9 @@ class AngleTable:
         header: Header fields as read (``{"version": "1", "nRows": "250", ...}``).
         source: The file read.
         rotational: K flags, True for the columns treated as angles.
+        notes: What the reader repaired (duplicated rows dropped, rows put in time order), one
+            sentence each (:mod:`rhubm_qp.io._time`).
+        header_lines: The 1-based line of each header field (``{"inDegrees": 5, ...}``).
     """
 
     time: FloatArray
@@ -60,6 +63,8 @@ class AngleTable:
     header: Mapping[str, str] = field(default_factory=dict)
     source: str = ""
     rotational: tuple[bool, ...] = ()
+    notes: tuple[str, ...] = ()
+    header_lines: Mapping[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         time = np.array(self.time, dtype=np.float64)
@@ -88,6 +93,8 @@ class AngleTable:
         object.__setattr__(self, "rotational", rotational)
         object.__setattr__(self, "source", str(self.source))
         object.__setattr__(self, "header", MappingProxyType(dict(self.header)))
+        object.__setattr__(self, "header_lines", MappingProxyType(dict(self.header_lines)))
+        object.__setattr__(self, "notes", tuple(str(n) for n in self.notes))
 
     @property
     def n_rows(self) -> int:
@@ -129,6 +136,8 @@ def make_angle_table(
     in_degrees: bool | None,
     source: PathLike,
     header: Mapping[str, str] | None = None,
+    notes: Sequence[str] = (),
+    header_lines: Mapping[str, int] | None = None,
 ) -> AngleTable:
     """Build a table from values as written: rotational columns converted to [rad] if degrees."""
     rotational = tuple(is_rotational(n) for n in names)
@@ -144,4 +153,6 @@ def make_angle_table(
         header=dict(header or {}),
         source=str(source),
         rotational=rotational,
+        notes=tuple(notes),
+        header_lines=dict(header_lines or {}),
     )

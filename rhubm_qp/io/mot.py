@@ -17,15 +17,17 @@ Which columns are converted from degrees is decided by :func:`rhubm_qp.io.angles
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rhubm_qp.exceptions import DataFormatError, InvalidConfigurationError
+from rhubm_qp.exceptions import DataFormatError, InvalidConfigurationError, UnitError
 
 from ._text import PathLike, data_block, is_blank, parse_block, read_lines
+from ._time import order_rows
 from .angles import AngleTable, is_rotational, make_angle_table
 
 _YES_NO = {"yes": True, "true": True, "no": False, "false": False}
@@ -38,6 +40,10 @@ def read_mot(path: PathLike) -> AngleTable:
     ``thorax_tx`` or ``box_transX`` stay in metres); ``inDegrees=no`` converts nothing; a file
     without ``inDegrees`` is taken as not in degrees and ``in_degrees`` is None. The header's
     ``nRows``/``nColumns`` are kept as declared in ``header``; the rows present are read.
+    Time is checked (:mod:`rhubm_qp.io._time`): duplicated rows are dropped and rows out of
+    order put in order (each with a :class:`~rhubm_qp.exceptions.DataWarning` and a note in
+    ``notes``); the same time with other values is refused. Whether joint angles are in the
+    declared unit is checked by :func:`check_angle_units` (the data sets call it).
 
     Args:
         path: The file (gzip detected by its magic bytes).
@@ -47,8 +53,9 @@ def read_mot(path: PathLike) -> AngleTable:
         ``comment`` (other free-text lines) when present.
 
     Raises:
-        DataFormatError: No ``endheader``, no ``time`` column, a bad ``inDegrees`` value, or a
-            row cut short or holding garbage (the message names the line).
+        DataFormatError: No ``endheader``, no ``time`` column, a bad ``inDegrees`` value, a
+            row cut short or holding garbage, or one time on two rows with different values
+            (the message names the line).
         OSError: The file cannot be opened.
     """
     lines = read_lines(path)
@@ -58,12 +65,14 @@ def read_mot(path: PathLike) -> AngleTable:
             path, "no 'endheader' line; expected an OpenSim .mot/.sto header", line=None
         )
     header: dict[str, str] = {}
+    header_lines: dict[str, int] = {}
     comments: list[str] = []
     for i, line in enumerate(lines[:end]):
         text = line.strip().rstrip(",\t ").strip()
         if "=" in text:
             key, _, value = text.partition("=")
             header[key.strip()] = value.strip()
+            header_lines[key.strip()] = i + 1
         elif i == 0 and text:
             header["name"] = text
         elif text:
@@ -106,11 +115,83 @@ def read_mot(path: PathLike) -> AngleTable:
 
     flag = header.get("inDegrees")
     if flag is not None and flag.lower() not in _YES_NO:
-        raise DataFormatError(path, f"inDegrees is {flag!r}, expected 'yes' or 'no'")
+        raise DataFormatError(
+            path,
+            f"inDegrees is {flag!r}, expected 'yes' or 'no'",
+            line=header_lines.get("inDegrees"),
+        )
     in_degrees = None if flag is None else _YES_NO[flag.lower()]
+    rows_kept, notes = order_rows(table[:, 0], table[:, 1:], path, start + 1)
+    if notes:
+        table = table[rows_kept]
     return make_angle_table(
-        table[:, 0], labels[1:], table[:, 1:], in_degrees=in_degrees, source=path, header=header
+        table[:, 0],
+        labels[1:],
+        table[:, 1:],
+        in_degrees=in_degrees,
+        source=path,
+        header=header,
+        notes=notes,
+        header_lines={**header_lines, "endheader": end + 1},
     )
+
+
+#: A joint-angle file declared in degrees whose every angle stays within this [deg] holds
+#: radians: no arm motion keeps all its joints within +-pi degrees (the elbow's range alone
+#: starts at 15 deg).
+RADIANS_AS_DEGREES_MAX_DEG = math.pi
+
+
+def check_angle_units(table: AngleTable, columns: Sequence[str]) -> None:
+    """Refuse a table whose joint angles cannot be in the unit its header declares.
+
+    The rule (``columns``: the names that are joint angles, e.g. a model's joint names or the
+    Rajagopal coordinates; moments or other columns are not judged):
+
+    - ``inDegrees=no``: an angle beyond :data:`~rhubm_qp._validation.MAX_RADIANS` (4 pi) can
+      only be degrees: refused;
+    - ``inDegrees=yes``: every angle within :data:`RADIANS_AS_DEGREES_MAX_DEG` (+-3.14 deg),
+      some non-zero: radians declared as degrees: refused;
+    - **no inDegrees line**: refused whatever the values. The values cannot tell the unit
+      (an elbow at 10 deg reads as 10 rad = 573 deg: inside 4 pi, so no value check can catch
+      it), OpenSim's readers and writers differ on the default, and a silent guess changes every
+      angle. The message says to add ``inDegrees=yes`` or ``inDegrees=no`` to the header.
+
+    Raises:
+        UnitError: Naming the file and the header line (``inDegrees``, or ``endheader`` where
+            the line is missing).
+    """
+    from rhubm_qp._validation import MAX_RADIANS
+
+    cols = [table.names.index(c) for c in columns if c in table.names]
+    if not cols:
+        return
+    values = table.values[:, cols]
+    finite = np.abs(values[np.isfinite(values)])
+    largest = float(finite.max()) if finite.size else 0.0
+    line = table.header_lines.get("inDegrees")
+    if table.in_degrees is None:
+        raise UnitError(
+            table.source,
+            "the header has no inDegrees line, so the unit of the angles is unknown (values "
+            f"up to {largest:.4g}); add 'inDegrees=yes' (degrees) or 'inDegrees=no' (radians) "
+            "before endheader",
+            line=table.header_lines.get("endheader"),
+        )
+    if table.in_degrees is False and largest > MAX_RADIANS:
+        raise UnitError(
+            table.source,
+            f"inDegrees=no but angles reach {largest:.4g}, beyond {MAX_RADIANS:.2f} rad (4 pi): "
+            "the values look like degrees; expected 'inDegrees=yes'",
+            line=line,
+        )
+    if table.in_degrees is True and 0.0 < np.degrees(largest) <= RADIANS_AS_DEGREES_MAX_DEG:
+        raise UnitError(
+            table.source,
+            f"inDegrees=yes but every angle stays within +-{np.degrees(largest):.3g} deg: the "
+            "values look like radians; expected 'inDegrees=no'",
+            line=line,
+        )
 
 
 def write_mot(

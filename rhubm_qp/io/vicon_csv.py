@@ -21,6 +21,7 @@ import numpy as np
 from rhubm_qp.exceptions import DataFormatError
 
 from ._text import PathLike, data_block, fields, is_blank, parse_block, read_lines
+from ._time import fill_missing_frames, order_rows
 from .trial import MarkerTrial, make_trial
 
 SECTION = "Trajectories"
@@ -34,7 +35,11 @@ def read_vicon_csv(
     """Read a Vicon Nexus "Trajectories" CSV export (gzip detected by its magic bytes).
 
     ``time = (frame - 1) / rate`` [s], so frame 1 of the capture is t = 0 whatever frame
-    the export starts at (static trials often start later).
+    the export starts at (static trials often start later). Frame numbers are checked
+    (:mod:`rhubm_qp.io._time`): duplicated rows dropped, rows out of order put in order,
+    missing frames inserted as gaps, each with a :class:`~rhubm_qp.exceptions.DataWarning`
+    and a line in ``metadata["repairs"]``; a frame number on two rows with different values
+    is refused.
 
     Args:
         path: The ``.csv`` or ``.csv.gz`` file.
@@ -119,8 +124,18 @@ def read_vicon_csv(
         raise DataFormatError(
             path, "the Frame cell must hold an integer frame number", line=start + 1 + int(bad[0])
         )
-    frames = frame_col.astype(np.int64)
-    positions = table[:, lead:].reshape(len(rows), n_markers, 3)
+    kept, notes = order_rows(frame_col, table[:, 1:], path, start + 1, what="frame")
+    if notes:
+        table = table[kept]
+    frames, at, missing = fill_missing_frames(table[:, 0].astype(np.int64), path, start + 1)
+    positions = table[:, lead:].reshape(table.shape[0], n_markers, 3)
+    if missing:  # the frames that are not in the file: gaps of every marker
+        holes = np.full((frames.size, n_markers, 3), np.nan)
+        holes[at] = positions
+        positions = holes
+    metadata = {"format": "vicon_csv", "section_line": str(top + 1)}
+    if notes or missing:
+        metadata["repairs"] = "\n".join([*notes, *missing])
     return make_trial(
         positions,
         full_names,
@@ -129,7 +144,7 @@ def read_vicon_csv(
         frames=frames,
         time=(frames - 1) / rate,
         source=path,
-        metadata={"format": "vicon_csv", "section_line": str(top + 1)},
+        metadata=metadata,
         expected_units=expected_units,
         check_units=check_units,
     )

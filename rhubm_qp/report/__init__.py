@@ -6,6 +6,7 @@ pulls in no plotting.
 
 from __future__ import annotations
 
+from rhubm_qp.report.atomic import check_report_target, write_report_atomically
 from rhubm_qp.report.writers import write_report
 
-__all__ = ["write_report"]
+__all__ = ["check_report_target", "write_report", "write_report_atomically"]

@@ -315,6 +315,26 @@ def _fit_section(evaluation: Evaluation) -> list[str]:
     return lines
 
 
+def notes_section(evaluation: Evaluation) -> list[str]:
+    """ "What the pipeline estimated or replaced", per trial (:attr:`TrialOutcome.notes`):
+    anthropometrics estimated, gaps bridged, rows repaired, start postures moved into the
+    limits, warnings. Empty when no trial has a note."""
+    noted = [o for o in evaluation.outcomes if o.notes]
+    if not noted:
+        return []
+    lines = [
+        "## What the pipeline estimated or replaced",
+        "",
+        "Read these numbers knowing that, per trial:",
+        "",
+    ]
+    for o in noted:
+        lines.append(f"- {o.key}:")
+        lines += [f"  - {note}" for note in o.notes]
+    lines.append("")
+    return lines
+
+
 def write_summary(
     evaluation: Evaluation, path: Path, figures: list[Path], title: str = "rhubm-qp evaluation"
 ) -> Path:
@@ -330,6 +350,7 @@ def write_summary(
             lines.append(f"- {o.key}: {evaluation.exclusion_reason(o)}")
         lines.append("")
     lines += _fit_section(evaluation)
+    lines += notes_section(evaluation)
     if evaluation.failed:
         lines += ["## Failed trials", ""]
         for o in evaluation.failed:

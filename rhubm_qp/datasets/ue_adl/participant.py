@@ -16,12 +16,13 @@ lengths win, tapes and defaults reported).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp.exceptions import DataFormatError
+from rhubm_qp.exceptions import DataFormatError, DataWarning, RhubmError
 from rhubm_qp.io import MarkerTrial, read_vicon_csv
 from rhubm_qp.mocap import calibrate, cluster_fits, functional_shoulder, ue_adl_markerset
 from rhubm_qp.model import UpperBodyModel
@@ -35,8 +36,16 @@ _SCORE_CLUSTERS = ("acromion", "humerus")
 
 
 def read_trial(path: Path, side: str) -> MarkerTrial:
-    """A Vicon CSV as a right arm: x negated for ``side="L"`` (module docstring)."""
-    trial = read_vicon_csv(path, expected_units=None)
+    """A Vicon CSV as a right arm: x negated for ``side="L"`` (module docstring).
+
+    Raises:
+        DataFormatError: The file cannot be read as a Vicon CSV, or cannot be opened at all (a
+            folder, no permission: the OS's reason, naming the file).
+    """
+    try:
+        trial = read_vicon_csv(path, expected_units=None)
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot be read ({exc.strerror or exc})") from None
     if side == "L":
         pos = trial.positions.copy()
         pos[..., 0] *= -1.0
@@ -72,20 +81,31 @@ def build_setup(
     notes: list[str] = []
     fits = []
     for tf in files:
+        # One bad trial file must not stop the participant's other trials, whatever its fault
+        # (unreadable, a marker missing, a folder in its place): SCoRE pools the trials that
+        # read and fit, and the note says which were left out. That trial itself still fails,
+        # alone, when it is loaded (with the reader's error naming its file).
         try:
-            trial = read_trial(tf.path, side)
-        except DataFormatError as exc:
-            # One unreadable trial must not stop the participant's other trials: SCoRE
-            # pools the ones that read (that trial itself still fails when loaded).
-            notes.append(f"{tf.path.name} left out of SCoRE: {exc}")
+            with warnings.catch_warnings():  # a repair is that trial's note, told at its load
+                warnings.simplefilter("ignore", DataWarning)
+                trial = read_trial(tf.path, side)
+            fit = cluster_fits(trial.positions, trial.names, cal, _SCORE_CLUSTERS)
+        except Exception as exc:  # any fault of one file stays with that file
+            notes.append(f"{tf.path.name} left out of SCoRE: {type(exc).__name__}: {exc}")
             continue
         if cache is not None:
             cache[tf.path] = trial
-        fits.append(cluster_fits(trial.positions, trial.names, cal, _SCORE_CLUSTERS))
-    try:
-        cal = cal.with_score(functional_shoulder(cal, fits))
-    except DataFormatError as exc:
-        notes.append(f"SCoRE not possible ({exc}); GH centre from the tubercle prior")
+        fits.append(fit)
+    if not fits:
+        notes.append(
+            "SCoRE not possible (no movement trial could be read); GH centre from the "
+            "tubercle prior"
+        )
+    else:
+        try:
+            cal = cal.with_score(functional_shoulder(cal, fits))
+        except (RhubmError, ValueError) as exc:
+            notes.append(f"SCoRE not possible ({exc}); GH centre from the tubercle prior")
     row = dict(anthropometrics)
     info = subject_from_static(
         cal.static_lengths,
@@ -96,7 +116,10 @@ def build_setup(
         name=participant,
     )
     if not row:
-        notes.append(f"{participant} not in ADLinfo.xlsx: height and mass are defaults")
+        notes.append(
+            f"{participant} has no row in ADLinfo.xlsx (or the file is absent): height, mass "
+            "and arm tapes are estimated (below)"
+        )
     notes.extend(info.warnings)
     return ParticipantSetup(cal, info, UpperBodyModel(info.subject), tuple(notes))
 

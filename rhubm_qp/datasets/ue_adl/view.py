@@ -193,17 +193,25 @@ class UEADL:
         )
         cal = setup.calibration
         info = setup.subject_info
+        filled = int(motion.kinematics.filled.sum())
+        own = [line for line in raw.metadata.get("repairs", "").split("\n") if line]
+        if filled:
+            own.append(
+                f"{filled} marker samples bridged by gap filling (gaps up to "
+                f"{motion.kinematics.max_gap} frames)"
+            )
         metadata = {
             "subject_sources": dict(info.sources),
             "tape_m": dict(info.tape),
             "tape_minus_static_m": dict(info.tape_minus_static),
-            "notes": setup.notes,
+            # the participant's (calibration, anthropometrics), then this trial's own
+            "notes": (*setup.notes, *own),
             "gh_method": cal.gh_method,
             "gh_score_rms_m": cal.score.rms if cal.score else None,
             "up_source": cal.up_source,
             "max_gap_frames": motion.kinematics.max_gap,
             "lowpass_hz": self.lowpass_hz,
-            "filled_samples": int(motion.kinematics.filled.sum()),
+            "filled_samples": filled,
             "thorax_shape": self.thorax,
             "flag_reasons": tuple(motion.flag_reasons()),
             "torso": "fitted with a prior toward the thorax cluster's rotation since the start",
