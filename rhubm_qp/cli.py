@@ -37,7 +37,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     Exit status: 0 every trial evaluated; 1 some trials failed (the report is written and lists
     them); 2 bad input (nothing written: the message says what is wrong).
     """
-    from rhubm_qp.evaluate import evaluate
+    from rhubm_qp._validation import check_scheduler_address
+    from rhubm_qp.evaluate import evaluate, parse_methods
+    from rhubm_qp.evaluate.run import check_methods
     from rhubm_qp.report import check_report_target, write_report_atomically
 
     folder = Path(args.data_dir)
@@ -46,6 +48,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.resolve() == folder.resolve() or folder.resolve().is_relative_to(out.resolve()):
         raise RhubmError(f"--out {out}: is DATA_DIR or holds it; choose a folder of its own")
+    specs = parse_methods(args.methods)  # the options first, then the folder: nothing
+    check_methods(specs, args.tol_mm, args.tol_deg)  # is written for a refused option
+    if args.scheduler is not None:
+        check_scheduler_address(args.scheduler, RhubmError)
     check_report_target(out, overwrite=args.overwrite)  # before any work; creates nothing
     evaluation = evaluate(  # checks methods, tolerances, scheduler... before any trial
         folder,
@@ -105,9 +111,9 @@ def _cmd_track(args: argparse.Namespace) -> int:
         raise RhubmError(f"--out {out}: the file exists; pass --overwrite to replace it")
     if out.suffix.lower() not in (".mot", ".csv"):
         raise RhubmError(f"--out {out}: expected a .mot or .csv file name")
-    _check_writable_parent(out)
     spec = MethodSpec.parse(args.method)
     check_methods([spec], args.tol_mm, args.tol_deg)
+    _check_writable_parent(out)
     dataset = open_dataset(Path(args.data_dir))
     trial = dataset.load(args.participant, args.task, args.trial, side=args.side)
     outcome = evaluate_trial(trial, [spec], tol_mm=args.tol_mm, tol_deg=args.tol_deg)
@@ -136,11 +142,16 @@ def _cmd_track(args: argparse.Namespace) -> int:
 
 
 def _check_writable_parent(out: Path) -> None:
-    import os
+    import tempfile
 
     parent = out.absolute().parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise RhubmError(f"--out {out}: cannot write there ({parent} is not a writable folder)")
+    try:
+        if not parent.is_dir():
+            raise NotADirectoryError(0, "not a folder")
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise RhubmError(f"--out {out}: cannot write there ({parent}: {exc.strerror})") from None
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:

@@ -16,7 +16,7 @@ The rule (``rhubm-qp evaluate``, ``demo``; :func:`write_report_atomically`):
 from __future__ import annotations
 
 import contextlib
-import os
+import secrets
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -61,8 +61,16 @@ def check_report_target(out: str | Path, *, overwrite: bool = False, what: str =
                 "choose an empty or new folder"
             )
     parent = _nearest_existing(out.absolute().parent)
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise RhubmError(f"{what} {out}: cannot write there ({parent} is not a writable folder)")
+    problem = None if parent.is_dir() else "not a folder"
+    if problem is None:
+        try:  # the only sure test (permissions, read-only or special file systems): a
+            # nameless file made and gone at once; nothing is left in the folder
+            with tempfile.TemporaryFile(dir=parent):
+                pass
+        except OSError as exc:
+            problem = exc.strerror or str(exc)
+    if problem is not None:
+        raise RhubmError(f"{what} {out}: cannot write there ({parent}: {problem})")
     return out
 
 
@@ -77,7 +85,8 @@ def atomic_folder(out: str | Path, *, overwrite: bool = False) -> Iterator[Path]
     """
     out = check_report_target(out, overwrite=overwrite)
     out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    staging = _fresh(out, "tmp")
+    staging.mkdir()  # (not mkdtemp: its mode 0700 would become the report's)
     try:
         yield staging
     except BaseException:
@@ -86,12 +95,19 @@ def atomic_folder(out: str | Path, *, overwrite: bool = False) -> Iterator[Path]
     _move_into_place(staging, out)
 
 
+def _fresh(out: Path, suffix: str) -> Path:
+    """A name beside ``out`` that does not exist: ``.NAME.<random>.<suffix>``."""
+    while True:
+        path = out.parent / f".{out.name}.{secrets.token_hex(4)}.{suffix}"
+        if not path.exists():
+            return path
+
+
 def _move_into_place(staging: Path, out: Path) -> None:
     aside: Path | None = None
     try:
         if out.exists():
-            aside = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-            aside.rmdir()
+            aside = _fresh(out, "old")
             out.rename(aside)
         staging.rename(out)
     except OSError as exc:
