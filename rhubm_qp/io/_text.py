@@ -56,11 +56,13 @@ def read_lines(path: PathLike) -> list[str]:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         text = raw.decode("latin-1")
+    del raw  # one copy of the file at a time (long trials)
     if "\x00" in text:
         raise DataFormatError(path, "binary content, expected a text file")
     if "\r" in text:
         text = text.replace("\r\n", "\n").replace("\r", "\n")
     lines = text.split("\n")
+    del text
     if lines and lines[-1] == "":
         lines.pop()
     return lines
@@ -162,6 +164,29 @@ def parse_block(
         rows[i] = delimiter.join(cells[:n_cols])
     if not rows:
         return np.empty((0, n_cols))
+    out = np.empty((len(rows), n_cols))
+    # In chunks of rows: the text handed to np.loadtxt (a StringIO holds 4 bytes a character)
+    # stays O(chunk), whatever the file's length (a 100k-frame Vicon file took 1 GB at once).
+    for first in range(0, len(rows), PARSE_CHUNK_ROWS):
+        part = rows[first : first + PARSE_CHUNK_ROWS]
+        out[first : first + len(part)] = _parse_chunk(
+            part, first_line + first, n_cols, delimiter, path, expected
+        )
+    return out
+
+
+#: Rows parsed together by :func:`parse_block` (its memory is O(chunk)).
+PARSE_CHUNK_ROWS = 8192
+
+
+def _parse_chunk(
+    rows: Sequence[str],
+    first_line: int,
+    n_cols: int,
+    delimiter: str,
+    path: PathLike,
+    expected: str,
+) -> FloatArray:
     d = delimiter
     # Wrap every row in delimiters so that leading/trailing empty cells become ",," as well;
     # two passes fill any run of empty cells (a replacement cannot create a new ",,").

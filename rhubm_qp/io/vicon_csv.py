@@ -118,6 +118,7 @@ def read_vicon_csv(
         raise DataFormatError(path, "no data rows after the 5 header lines", line=start + 1)
     expected = f"Frame, Sub Frame and X/Y/Z of {n_markers} markers"
     table = parse_block(rows, start + 1, n_cols, ",", path, expected)
+    del lines, rows  # the text, once parsed (long trials: O(chunk) beyond the numbers)
     frame_col = table[:, 0]
     bad = np.flatnonzero(~np.isfinite(frame_col) | (frame_col != np.round(frame_col)))
     if bad.size:

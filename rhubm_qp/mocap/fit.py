@@ -70,6 +70,11 @@ class ModelFit:
     weights: FitWeights
 
 
+#: Frames fitted together (the Levenberg-Marquardt arrays are O(chunk); results do not depend
+#: on it: frames are independent).
+FIT_CHUNK_FRAMES = 4096
+
+
 def rotation_angle(ra: Array, rb: Array) -> Array:
     """Angle [rad] of ``ra^T rb`` for stacks of rotations (N, 3, 3); NaN propagates."""
     cos = (np.einsum("nij,nij->n", ra, rb) - 1.0) / 2.0
@@ -123,6 +128,31 @@ def fit_model(
     problem = FitResiduals(model, targets, w)
     free = np.ones(10, dtype=bool)
     free[:3] = torso == "prior"
+    cost = np.empty(n)
+    converged = np.zeros(n, dtype=bool)
+    iterations = 0
+    # Frames are independent: the Levenberg-Marquardt iterations run on chunks of frames, so
+    # that the Jacobians (FIT_CHUNK_FRAMES x R x 10) and their products stay O(chunk) in
+    # memory whatever the trial's length (a 100k-frame trial held them all: 2.8 GB).
+    for first in range(0, n, FIT_CHUNK_FRAMES):
+        rows = np.arange(first, min(n, first + FIT_CHUNK_FRAMES))
+        sub = problem.subset(rows) if rows.size < n else problem
+        q[rows], cost[rows], converged[rows], used = _levenberg_marquardt(
+            sub, q[rows], free, max_iter, tol
+        )
+        iterations = max(iterations, used)
+    centre = 0.5 * (model.lower + model.upper)
+    q = unwrap_columns(q, centre)
+    return _result(model, q, problem, cost, measured, flags, converged, iterations, torso, w)
+
+
+def _levenberg_marquardt(
+    problem: FitResiduals, q: Array, free: BoolArray, max_iter: int, tol: float
+) -> tuple[Array, Array, BoolArray, int]:
+    """Damped Gauss-Newton per frame on ``problem``'s frames from ``q`` (N, 10): the fitted
+    q, the cost per frame, which frames converged, and the iterations run."""
+    n = q.shape[0]
+    q = q.copy()
     k = int(free.sum())
     lam = np.full(n, 1e-3)
     converged = np.zeros(n, dtype=bool)
@@ -166,9 +196,7 @@ def fit_model(
             assert jac_rows is not None
             jac[rows] = jac_rows
         active = active[~done]
-    centre = 0.5 * (model.lower + model.upper)
-    q = unwrap_columns(q, centre)
-    return _result(model, q, problem, cost, measured, flags, converged, iterations, torso, w)
+    return q, cost, converged, iterations
 
 
 def _result(
