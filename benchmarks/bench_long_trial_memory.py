@@ -4,8 +4,9 @@ A UE ADL trial is made long by repeating ADL003's forward reach (frame numbers c
 it is one recording of N frames), beside the participant's real static trial. The steps run
 in a fresh child process that prints its peak RSS after the imports, after
 reading the file, after the marker pipeline (the load) and after tracking with LN, so that the
-step holding the peak is seen (``VmHWM`` of ``/proc/self/status``: Linux). Also printed: the ratio of each peak to that of a short trial
-run the same way (machine load changes times, not these).
+step holding the peak is seen (``VmHWM`` of ``/proc/self/status``: Linux). Also printed: the
+ratio of each peak to that of a short trial run the same way (machine load changes times, not
+these).
 
 Goal (issue 14): a 100k-frame trial within 1 GB RSS.
 
