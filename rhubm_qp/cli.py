@@ -68,9 +68,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         min_reliable=args.min_reliable,
         schedules=args.schedules,
     )
-    for outcome in evaluation.outcomes:
-        for note in outcome.notes:
-            print(f"rhubm-qp: warning: trial {outcome.key}: {note}", file=sys.stderr)
+    _print_notes(evaluation.outcomes)
     for outcome in evaluation.failed:
         first = (outcome.error or "").splitlines()[0]
         print(f"rhubm-qp: trial {outcome.key} failed: {first}", file=sys.stderr)
@@ -95,6 +93,17 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         f"{len(evaluation.excluded)} left out of the means; summary: {summary}"
     )
     return 1 if evaluation.failed else 0
+
+
+def _print_notes(outcomes: Sequence[object]) -> None:
+    """Each trial's notes on stderr, a note shared by several trials (a participant's) once."""
+    trials: dict[str, list[str]] = {}
+    for outcome in outcomes:
+        for note in getattr(outcome, "notes", ()):
+            trials.setdefault(note, []).append(str(getattr(outcome, "key", "")))
+    for note, keys in trials.items():
+        more = f" and {len(keys) - 1} more" if len(keys) > 1 else ""
+        print(f"rhubm-qp: warning: trial {keys[0]}{more}: {note}", file=sys.stderr)
 
 
 def _cmd_track(args: argparse.Namespace) -> int:

@@ -84,6 +84,9 @@ class MotTrial:
 
 #: A time step within this share of a whole number of frame steps counts as that many frames.
 STEP_TOLERANCE = 0.05
+#: Most missing frames inserted, as a multiple of the frames present (a file that leaves its
+#: flagged frames out may miss more than it holds; a typo in a time must not allocate millions).
+MAX_MISSING_SHARE = 10
 
 
 def _regular_frames(
@@ -94,7 +97,7 @@ def _regular_frames(
     The frame step is the median time step. A step of k frame steps (within
     :data:`STEP_TOLERANCE`) inserts k - 1 rows, with a :class:`DataWarning` and a note; they
     are flagged frames like any unmeasured row. A step that is no whole number of frames, or
-    more missing frames than frames present, is refused.
+    more than :data:`MAX_MISSING_SHARE` times as many missing frames as present, is refused.
 
     Raises:
         DataFormatError: Naming the line of the step.
@@ -119,10 +122,11 @@ def _regular_frames(
     if bool(np.all(whole == 1)):
         return time, q, []
     missing = int(np.sum(whole - 1))
-    if missing > n:
+    if missing > MAX_MISSING_SHARE * n:
         raise DataFormatError(
             path,
-            f"{missing} frames would be missing, more than the {n} present (time jumps by "
+            f"{missing} frames would be missing, more than {MAX_MISSING_SHARE} times the {n} "
+            f"present (time jumps by "
             f"{float(steps.max()):.6g} s); expected a constant frame rate",
             line=first_row + int(np.argmax(steps)) + 1,
         )

@@ -18,6 +18,7 @@ import numpy as np
 from rhubm_qp.exceptions import DataFormatError
 
 from ._text import PathLike, data_block, fields, is_blank, parse_block, read_lines
+from ._time import fill_missing_frames, order_rows
 from .trial import MarkerTrial, make_trial
 
 
@@ -96,13 +97,27 @@ def read_trc(
             path, "expected an integer Frame# and a Time [s]", line=start + 1 + int(bad[0])
         )
     metadata = {"format": "trc", **header, "frames_read": str(len(rows))}
+    kept, notes = order_rows(table[:, 0], table[:, 1:], path, start + 1, what="frame")
+    if notes:
+        table = table[kept]
+    frames, at, missing = fill_missing_frames(table[:, 0].astype(np.int64), path, start + 1)
+    positions = table[:, 2:].reshape(table.shape[0], n_markers, 3)
+    time = table[:, 1]
+    if missing:  # the frames that are not in the file: gaps of every marker, time on the grid
+        holes = np.full((frames.size, n_markers, 3), np.nan)
+        holes[at] = positions
+        positions = holes
+        time = time[0] + (frames - frames[0]) / rate
+        time[at] = table[:, 1]
+    if notes or missing:
+        metadata["repairs"] = "\n".join([*notes, *missing])
     return make_trial(
-        table[:, 2:].reshape(len(rows), n_markers, 3),
+        positions,
         full_names,
         rate=rate,
         units=units,
-        frames=table[:, 0].astype(np.int64),
-        time=table[:, 1],
+        frames=frames,
+        time=time,
         source=path,
         metadata=metadata,
         expected_units=expected_units,

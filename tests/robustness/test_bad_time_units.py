@@ -139,3 +139,31 @@ def test_vicon_frame_number_on_two_rows_with_other_values_is_refused(
     path = _vicon(tmp_path, ue_adl, edit)
     with pytest.raises(DataFormatError, match=r"line 21: frame 15 appears on lines 20 and 21"):
         read_vicon_csv(path)
+
+
+TRC_HEAD = (
+    "PathFileType\t4\t(X/Y/Z)\tsmall.trc\n"
+    "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\t"
+    "OrigNumFrames\n100\t100\t6\t2\tmm\t100\t1\t6\n"
+    "Frame#\tTime\tA\t\t\tB\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n"
+)
+
+
+def test_trc_duplicated_swapped_and_missing_frames_are_repaired(tmp_path: Path) -> None:
+    from rhubm_qp.io import read_trc
+
+    def row(k: int) -> str:
+        return f"{k}\t{(k - 1) / 100:g}\t{k}\t0\t0\t{k}\t100\t0"
+
+    rows = [row(1), row(3), row(2), row(3), row(6)]  # 2/3 swapped, 3 twice, 4-5 missing
+    path = tmp_path / "t.trc"
+    path.write_text(TRC_HEAD + "\n".join(rows) + "\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        trial = read_trc(path)
+    assert len([w for w in caught if issubclass(w.category, DataWarning)]) == 3  # one a repair
+    np.testing.assert_array_equal(trial.frames, [1, 2, 3, 4, 5, 6])
+    np.testing.assert_allclose(trial.time, np.arange(6) / 100.0)
+    assert trial.gaps[3:5].all() and not trial.gaps[[0, 1, 2, 5]].any()
+    np.testing.assert_allclose(trial.positions[[0, 1, 2, 5], 0, 0], [1e-3, 2e-3, 3e-3, 6e-3])
+    assert "2 missing frame(s) inserted as gaps" in trial.metadata["repairs"]
