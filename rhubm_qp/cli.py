@@ -177,6 +177,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     specs = parse_methods(args.methods)
     trial = open_dataset(Path(args.data_dir)).load(args.participant, args.task, args.trial)
     outcome = evaluate_trial(trial, specs, tol_mm=args.tol_mm, tol_deg=args.tol_deg)
+    out.parent.mkdir(parents=True, exist_ok=True)
     render_animation(
         outcome, out, fps=args.fps, dpi=args.dpi, views=tuple(_csv_list(args.views) or ())
     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 from rhubm_qp.exceptions import RhubmError
@@ -13,11 +14,21 @@ def csv_list(text: str | None) -> list[str] | None:
 
 
 def check_writable(folder: Path) -> None:
-    """Fail before the work, not after it, when the report cannot be written."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / ".rhubm-write-test"
-        probe.write_text("")
-        probe.unlink()
+    """Fail before the work, not after it, when the output cannot be written there; creates
+    nothing (the writers make their folders once the work is done).
+
+    Raises:
+        RhubmError: ``folder`` is a file, or it cannot be created or written in.
+    """
+    from rhubm_qp.report.atomic import check_can_create
+
+    if folder.exists() and not folder.is_dir():
+        raise RhubmError(f"--out {folder}: is a file; expected a folder")
+    if not folder.is_dir():
+        check_can_create(folder)
+        return
+    try:  # an existing folder: a nameless file made and gone at once
+        with tempfile.TemporaryFile(dir=folder):
+            pass
     except OSError as exc:
         raise RhubmError(f"--out {folder}: cannot write there ({exc.strerror or exc})") from None

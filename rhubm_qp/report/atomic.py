@@ -60,7 +60,19 @@ def check_report_target(out: str | Path, *, overwrite: bool = False, what: str =
                 f"{', '.join(REPORT_MARKERS)}); it is not replaced even with --overwrite: "
                 "choose an empty or new folder"
             )
-    parent = _nearest_existing(out.absolute().parent)
+    check_can_create(out, what)
+    return out
+
+
+def check_can_create(path: str | Path, what: str = "--out") -> None:
+    """Check, leaving nothing behind, that ``path`` (a file or folder, existing or not) can be
+    created: its nearest existing parent is a folder this process can write in.
+
+    Raises:
+        RhubmError: Naming ``what``, the path and the reason.
+    """
+    path = Path(path)
+    parent = _nearest_existing(path.absolute().parent)
     problem = None if parent.is_dir() else "not a folder"
     if problem is None:
         try:  # the only sure test (permissions, read-only or special file systems): a
@@ -70,8 +82,7 @@ def check_report_target(out: str | Path, *, overwrite: bool = False, what: str =
         except OSError as exc:
             problem = exc.strerror or str(exc)
     if problem is not None:
-        raise RhubmError(f"{what} {out}: cannot write there ({parent}: {problem})")
-    return out
+        raise RhubmError(f"{what} {path}: cannot write there ({parent}: {problem})")
 
 
 @contextlib.contextmanager

@@ -181,3 +181,12 @@ def test_track_checks_out_before_computing_and_names_the_unit(
     assert code == 0
     assert "Rajagopal coordinates [deg] (.mot, inDegrees=yes) written to" in stdout
     assert "angles [rad]" not in stdout and "inDegrees=yes" in out.read_text()
+
+
+def test_crossval_refuses_a_bad_method_without_creating_out(
+    data: Path, tmp_path: Path, cli: Cli
+) -> None:
+    out = tmp_path / "sub" / "cv"
+    code, _, err = cli("crossval", data, "--out", out, "--methods", "wln_cwm:A=abc")
+    assert code == 2 and "method 'wln_cwm': option 'A': expected a number" in err
+    assert not (tmp_path / "sub").exists()
