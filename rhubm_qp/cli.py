@@ -168,13 +168,14 @@ def _cmd_animate(args: argparse.Namespace) -> int:
 
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate import evaluate_trial, parse_methods
-    from rhubm_qp.report.animation import render_animation
+    from rhubm_qp.report.animation import check_video_options, render_animation
 
     out = Path(args.out)
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise RhubmError(f"--out {out}: expected a .mp4 or .gif file name")
     _check_writable(out.parent)
     specs = parse_methods(args.methods)
+    check_video_options(args.fps, args.dpi)  # before the work
     trial = open_dataset(Path(args.data_dir)).load(args.participant, args.task, args.trial)
     outcome = evaluate_trial(trial, specs, tol_mm=args.tol_mm, tol_deg=args.tol_deg)
     out.parent.mkdir(parents=True, exist_ok=True)

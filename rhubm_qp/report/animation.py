@@ -51,6 +51,22 @@ def frame_errors_deg(q_method: Array, q_measured: Array) -> tuple[Array, Array]:
     return rms, worst
 
 
+#: Largest ``dpi`` of a video (600: 5760 x 3264 pixels; the canvas grows with its square).
+MAX_DPI = 600.0
+
+
+def check_video_options(fps: float, dpi: float) -> None:
+    """Refuse a frame rate that is not a positive number and a ``dpi`` outside (0, 600].
+
+    Raises:
+        RhubmError: Naming the option and its bounds.
+    """
+    if not (isinstance(fps, int | float) and np.isfinite(fps) and fps > 0):
+        raise RhubmError(f"fps: expected a positive number, got {fps!r}")
+    if not (isinstance(dpi, int | float) and np.isfinite(dpi) and 0 < dpi <= MAX_DPI):
+        raise RhubmError(f"dpi: expected a number in (0, {MAX_DPI:g}], got {dpi!r}")
+
+
 def render_animation(
     outcome: TrialOutcome,
     path: str | Path,
@@ -93,8 +109,7 @@ def render_animation(
     time = np.asarray(outcome.time, float)
     if model is None or time.size == 0 or not outcome.ok:
         raise RhubmError(f"{outcome.key}: nothing to animate (failed trial or no model)")
-    if not (np.isfinite(fps) and fps > 0):
-        raise RhubmError(f"fps: expected a positive number, got {fps!r}")
+    check_video_options(fps, dpi)
     rate = 1.0 / float(np.median(np.diff(time))) if time.size > 1 else fps
     stride = max(1, round(rate / fps))
     frames = np.arange(0, time.size, stride)

@@ -190,3 +190,18 @@ def test_crossval_refuses_a_bad_method_without_creating_out(
     code, _, err = cli("crossval", data, "--out", out, "--methods", "wln_cwm:A=abc")
     assert code == 2 and "method 'wln_cwm': option 'A': expected a number" in err
     assert not (tmp_path / "sub").exists()
+
+
+@pytest.mark.parametrize(("option", "value"), [("--dpi", "100000"), ("--fps", "-5")])
+def test_animate_refuses_unbounded_video_options_before_computing(
+    data: Path, tmp_path: Path, cli: Cli, monkeypatch: pytest.MonkeyPatch, option: str, value: str
+) -> None:
+    import rhubm_qp.datasets
+
+    def no_loading(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the data were loaded before the options were checked")
+
+    monkeypatch.setattr(rhubm_qp.datasets, "open_dataset", no_loading)
+    code, _, err = cli("animate", data, "--participant", "P01", "--task", "reach",
+                       "--out", tmp_path / "a.gif", option, value)  # fmt: skip
+    assert code == 2 and f"{option[2:]}: expected" in err
