@@ -56,7 +56,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp._validation import as_configuration
-from rhubm_qp.exceptions import InvalidSubjectError
+from rhubm_qp.exceptions import InvalidSubjectError, JointLimitError
 from rhubm_qp.geometry import (
     DH_ALPHA_DEG,
     DH_OFFSET_DEG,
@@ -112,7 +112,14 @@ class UpperBodyModel:
         if limits is None:
             limits = default_ranges()
         elif not isinstance(limits, JointRanges):
-            limits = JointRanges(np.asarray(limits[0], float), np.asarray(limits[1], float))
+            try:
+                lower, upper = (np.asarray(v, float) for v in limits)
+            except (TypeError, ValueError):
+                raise JointLimitError(
+                    f"limits: expected a JointRanges or a pair (lower, upper) of 10 angles "
+                    f"[rad] each, got {type(limits).__name__}"
+                ) from None
+            limits = JointRanges(lower, upper)
         self.ranges: JointRanges = limits
         self._link_weights: tuple[Subject, Array] | None = None
         #: The chain's constant geometry (:class:`~rhubm_qp.geometry.ChainGeometry`), read by

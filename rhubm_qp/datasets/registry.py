@@ -21,8 +21,10 @@ def open_dataset(folder: str | Path) -> Any:
     their own).
 
     Raises:
-        DatasetError: Not a folder, or no known layout.
+        DatasetError: Not a path, not a folder, or no known layout.
     """
+    if not isinstance(folder, str | Path):
+        raise DatasetError(f"folder: expected a path (str or Path), got {type(folder).__name__}")
     return _open(str(Path(folder).resolve()))
 
 

@@ -78,8 +78,15 @@ def parse_methods(methods: str | Sequence[str | MethodSpec] | None) -> list[Meth
     elif isinstance(methods, str):
         # commas separate methods; options after a colon use semicolons (MethodSpec.parse)
         items = [m for m in methods.split(",") if m.strip()]
-    else:
+    elif isinstance(methods, MethodSpec):
+        items = [methods]
+    elif isinstance(methods, Sequence):
         items = methods
+    else:
+        raise MethodError(
+            f"methods: expected names ('ln,qp_cwm'), a list of names or MethodSpecs, got "
+            f"{type(methods).__name__}"
+        )
     specs = []
     for item in items:
         if isinstance(item, MethodSpec):

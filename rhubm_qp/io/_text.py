@@ -33,6 +33,10 @@ def read_bytes(path: PathLike) -> bytes:
         OSError: The file cannot be opened (missing, a directory, no permission).
         DataFormatError: The gzip stream is corrupt or truncated.
     """
+    if not isinstance(path, str | Path):
+        raise DataFormatError(
+            path, f"expected a file path (str or Path), got {type(path).__name__}"
+        )
     raw = Path(path).read_bytes()
     if raw[:2] == GZIP_MAGIC:
         try:

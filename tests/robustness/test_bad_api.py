@@ -103,3 +103,22 @@ def test_null_space_walk_is_bounded() -> None:
         null_space_configurations(model, q, substep=1e-7, criteria=["LM"])
     with pytest.raises(InvalidConfigurationError, match=r"max_newton: expected an integer in"):
         null_space_configurations(model, q, max_newton=10**9, criteria=["LM"])
+
+
+def test_paths_methods_and_limits_of_the_wrong_type_are_project_errors() -> None:
+    from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.evaluate import evaluate
+    from rhubm_qp.exceptions import DataFormatError, DatasetError
+    from rhubm_qp.io import read_mot
+
+    with pytest.raises(DatasetError, match="folder: expected a path"):
+        evaluate(None)  # type: ignore[arg-type]
+    with pytest.raises(DatasetError, match="folder: expected a path"):
+        open_dataset(123)  # type: ignore[arg-type]
+    with pytest.raises(MethodError, match="methods: expected names"):
+        evaluate("/nowhere", methods=123)  # type: ignore[arg-type]
+    with pytest.raises(DataFormatError, match="expected a file path"):
+        read_mot(None)  # type: ignore[arg-type]
+    subject = rhubm_qp.Subject(height=1.75, mass=70.0)
+    with pytest.raises(JointLimitError, match="limits: expected a JointRanges or a pair"):
+        rhubm_qp.UpperBodyModel(subject, limits="abc")  # type: ignore[arg-type]
