@@ -1,5 +1,5 @@
-"""The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``, ``crossval``,
-``analyse``.
+"""The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``, ``measure``,
+``crossval``, ``analyse``.
 
 Exit status: 0 on success, 2 on bad input (a clear message on stderr), 1 when some trials of
 an evaluation failed (they are listed in the summary; the others still ran).
@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from rhubm_qp.cli_common import add_cache_options, cache_from_args
 from rhubm_qp.cli_common import check_writable as _check_writable
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
@@ -26,39 +27,59 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    import time
+
+    from rhubm_qp._parallel import Workers
     from rhubm_qp.evaluate import evaluate
     from rhubm_qp.report import write_report
+    from rhubm_qp.report.writers import figure_policy
 
     folder = Path(args.data_dir)
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
+    figures: str | bool = args.figures
+    if args.no_figures:  # the former flag keeps its meaning: no PNG figures, the rest as before
+        print(
+            "rhubm-qp: --no-figures is deprecated (it skips the PNG figures only); --figures "
+            "none skips the figures, animations and OpenSim files",
+            file=sys.stderr,
+        )
+        figures = False
+    policy = dict(trajectory_figures=args.trajectory_figures, animations=args.animations)
+    figure_policy(figures, **policy)  # a bad choice fails before the work
     _check_writable(Path(args.out))
-    evaluation = evaluate(
-        folder,
-        args.methods,
-        participants=_csv_list(args.participants),
-        tasks=_csv_list(args.tasks),
-        sides=args.sides,
-        jobs=args.jobs,
-        scheduler=args.scheduler,
-        progress=not args.quiet,
-        tol_mm=args.tol_mm,
-        tol_deg=args.tol_deg,
-        limits=args.limits,
-        min_reliable=args.min_reliable,
-        schedules=args.schedules,
-    )
-    summary = write_report(
-        evaluation,
-        Path(args.out),
-        figures=not args.no_figures,
-        trajectory_figures=args.trajectory_figures,
-        title=f"rhubm-qp evaluation of {folder.name} (limits: {args.limits})",
-    )
+    with Workers(args.jobs, args.scheduler) as workers:  # one start of the workers for both
+        evaluation = evaluate(
+            folder,
+            args.methods,
+            participants=_csv_list(args.participants),
+            tasks=_csv_list(args.tasks),
+            sides=args.sides,
+            workers=workers,
+            jobs=args.jobs,
+            progress=not args.quiet,
+            tol_mm=args.tol_mm,
+            tol_deg=args.tol_deg,
+            limits=args.limits,
+            min_reliable=args.min_reliable,
+            schedules=args.schedules,
+            cache=cache_from_args(args),
+        )
+        t0 = time.perf_counter()
+        summary = write_report(
+            evaluation,
+            Path(args.out),
+            figures=figures,
+            title=f"rhubm-qp evaluation of {folder.name} (limits: {args.limits})",
+            workers=workers,
+            progress=not args.quiet,
+            **policy,
+        )
     print(
         f"{len(evaluation.outcomes) - len(evaluation.failed)} trials evaluated "
-        f"({','.join(evaluation.sides)}) in {evaluation.seconds:.1f} s, "
-        f"{len(evaluation.excluded)} left out of the means; summary: {summary}"
+        f"({','.join(evaluation.sides)}) in {evaluation.seconds:.1f} s, report in "
+        f"{time.perf_counter() - t0:.1f} s, {len(evaluation.excluded)} left out of the means; "
+        f"summary: {summary}"
     )
     for outcome in evaluation.failed:
         first = (outcome.error or "").splitlines()[0]
@@ -191,13 +212,34 @@ def build_parser() -> argparse.ArgumentParser:
         "the learned OUT/schedules of 'analyse dominance' (a method's own schedules=DIR "
         "option overrides it)",
     )
-    ev.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ev.add_argument(
+        "--figures",
+        choices=("none", "summary", "all"),
+        default="summary",
+        help="what the report draws besides its tables: none; summary (default): the RMS "
+        "figure of each task, the measured-vs-predicted figure and the animation of its first "
+        "trial, and the OpenSim files (model_*.osim, mot/) of every trial; all: the figure and "
+        "the animation of every trial too (about 2 s per trial)",
+    )
+    ev.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="deprecated: skip the PNG figures only (use --figures none)",
+    )
     ev.add_argument(
         "--trajectory-figures",
         choices=("first", "all", "none"),
-        default="first",
-        help="measured-vs-predicted figures: first trial per task, all, none",
+        default=None,
+        help="measured-vs-predicted figures: first trial per task, all, none (default: as "
+        "--figures says)",
     )
+    ev.add_argument(
+        "--animations",
+        choices=("first", "all", "none"),
+        default=None,
+        help="stick-figure videos: first trial per task, all, none (default: as --figures says)",
+    )
+    add_cache_options(ev)
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=_cmd_evaluate)
 
@@ -248,7 +290,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     from rhubm_qp.cli_analyses import add_analysis_commands
     from rhubm_qp.cli_crossval import add_crossval_command
+    from rhubm_qp.cli_measure import add_measure_command
 
+    add_measure_command(sub)
     add_analysis_commands(sub)
     add_crossval_command(sub)
     return parser

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from rhubm_qp.exceptions import RhubmError
@@ -21,3 +22,28 @@ def check_writable(folder: Path) -> None:
         probe.unlink()
     except OSError as exc:
         raise RhubmError(f"--out {folder}: cannot write there ({exc.strerror or exc})") from None
+
+
+def add_cache_options(parser: argparse.ArgumentParser) -> None:
+    """``--cache DIR`` and ``--no-cache``: the measured-trial cache
+    (:mod:`rhubm_qp._trial_cache`)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--cache",
+        metavar="DIR",
+        help="measured trials kept between runs, keyed by the raw files' content, the "
+        "pipeline's code and options (default: $RHUBM_QP_CACHE, else ~/.cache/rhubm-qp/measured)",
+    )
+    group.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="measure every trial from its markers, and keep nothing (RHUBM_QP_CACHE=off does "
+        "the same for every run)",
+    )
+
+
+def cache_from_args(args: argparse.Namespace) -> bool | str:
+    """The ``cache`` argument of :func:`rhubm_qp.evaluate.evaluate` from the options."""
+    if getattr(args, "no_cache", False):
+        return False
+    return str(args.cache) if getattr(args, "cache", None) else True

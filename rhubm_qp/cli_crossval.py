@@ -17,8 +17,13 @@ from rhubm_qp.exceptions import RhubmError
 def _cmd_crossval(args: argparse.Namespace) -> int:
     import tempfile
 
-    with tempfile.TemporaryDirectory(prefix="rhubm-trials-") as cache:
+    from rhubm_qp._trial_cache import resolve_cache
+
+    cache = resolve_cache(None)  # the user's measured-trial cache, unless it is off
+    if cache is not None:
         return _crossval(args, cache)
+    with tempfile.TemporaryDirectory(prefix="rhubm-trials-") as folder:  # both passes share it
+        return _crossval(args, folder)
 
 
 def _crossval(args: argparse.Namespace, cache: str) -> int:

@@ -95,6 +95,13 @@ def in_range_zxy(angles: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> Array
     single = arr.ndim == 1
     abc = np.atleast_2d(arr)
     lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+    # the principal branch wins every tie, so frames already inside keep it: search the others
+    outside = ~(_excess(abc, lo, hi) == 0.0)
+    if not outside.all():
+        out = abc.copy()
+        if outside.any():
+            out[outside] = in_range_zxy(abc[outside], lo, hi)
+        return out[0] if single else out
     a, b, c = abc[:, 0], abc[:, 1], abc[:, 2]
     branches = [np.stack([a, b, c], -1), np.stack([a + np.pi, np.pi - b, c + np.pi], -1)]
     # gimbal lock: b = +pi/2 fixes a + c, b = -pi/2 fixes a - c; split it evenly

@@ -119,7 +119,7 @@ class PhaseJob:
     participant: str
     tasks: tuple[str, ...] | None
     side: str = "R"
-    cache: str | None = None  # keep each loaded trial there (rhubm_qp._trial_cache)
+    cache: str | None = None  # the measured-trial cache folder (rhubm_qp._trial_cache)
 
 
 def run_phase_job(job: PhaseJob) -> list[PhaseTrial]:
@@ -130,11 +130,9 @@ def run_phase_job(job: PhaseJob) -> list[PhaseTrial]:
     out = []
     for f in dataset.trial_files([job.participant], job.tasks, side=job.side):
         try:
-            trial = dataset.load(f.participant, f.task, f.number, side=job.side)
-            if job.cache is not None:
-                from rhubm_qp._trial_cache import TrialCache
+            from rhubm_qp._trial_cache import load_trial
 
-                TrialCache(job.cache).put(trial)
+            trial = load_trial(dataset, f.participant, f.task, f.number, job.side, job.cache)
             out.append(phase_trial(trial))
         except RhubmError as exc:
             out.append(_failed(f, job.side, f"{type(exc).__name__}: {exc}"))
@@ -156,12 +154,14 @@ def collect_phase_trials(
     side: str = "R",
     jobs: int = 1,
     progress: bool | Callable[[int, int, Any], None] = False,
-    cache: str | Path | None = None,
+    cache: bool | str | Path | None = None,
 ) -> list[PhaseTrial]:
     """:func:`phase_trial` of every trial of a data-set folder, in the data set's trial order.
 
-    ``cache``: a folder where each loaded trial is also kept (:mod:`rhubm_qp._trial_cache`), so
-    that a later pass (cross-validation's tracking) need not read the markers again.
+    ``cache``: the measured-trial cache (:mod:`rhubm_qp._trial_cache`; None the default folder,
+    False none, or a folder): trials found there are not measured again, and those measured
+    are kept there, so that a later pass (cross-validation's tracking) need not read the
+    markers again.
 
     Raises:
         DatasetError: Unknown participants or tasks, or no trial matches.
@@ -180,7 +180,9 @@ def collect_phase_trials(
     if not files:
         raise RhubmError(f"no trial in {folder} matches participants={participants} tasks={tasks}")
     order = list(dict.fromkeys(f.participant for f in files))
-    keep = None if cache is None else str(cache)
+    from rhubm_qp._trial_cache import resolve_cache
+
+    keep = resolve_cache(cache)
     job_list = [PhaseJob(str(folder), p, wanted, side, keep) for p in order]
     return run_in_parallel(run_phase_job, job_list, len(files), jobs, None, progress, "phases")
 

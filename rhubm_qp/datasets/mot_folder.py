@@ -2,25 +2,33 @@
 
 Layout (``folder``)::
 
-    subjects.csv                       participant,height,mass[,torso_height,shoulder_offset,
-                                       upper_arm,forearm,hand]   (m, kg)
-    <participant>_<task>_<n>.mot       one trial each, e.g. P01_drink_1.mot
+    subjects.csv                       participant[,side],height,mass[,torso_height,
+                                       shoulder_offset,upper_arm,forearm,hand]   (m, kg)
+    <participant>_<task>_<n>[_<side>].mot  one trial each, e.g. P01_drink_1.mot or
+                                       ADL003_drink_1_L.mot (side R or L; R if absent)
+    trials.csv, fit.csv                optional: the list and order of the trials, the flags
+                                       and the marker-fit residuals per frame
+                                       (:mod:`~.measured`)
 
 Each ``.mot`` holds either the model's joint names (``torso_lateral_flexion`` ...) or OpenSim
 Rajagopal coordinates (``lumbar_extension``, ``arm_flex_r`` ...; converted through segment
 orientations, :mod:`rhubm_qp.conventions`). Angles are read as the file declares
-(``inDegrees``). A row with a non-finite angle is flagged. There is no marker fit, so the
-trial's ``fit`` residuals are NaN.
+(``inDegrees``). A row with a non-finite angle is flagged, and so is a frame ``fit.csv`` flags.
+Without ``fit.csv`` the trial's ``fit`` residuals are NaN.
+
+``rhubm-qp measure`` writes such a folder from raw markers (:mod:`~.measured`: every number
+exact, so that evaluating it gives the numbers of evaluating the markers); a ``subjects.csv``
+with a ``side`` column gives each arm its own subject.
 """
 
 from __future__ import annotations
 
-import csv
 import re
-from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -30,12 +38,13 @@ from rhubm_qp.conventions import OPENSIM_NAMES, from_opensim
 from rhubm_qp.exceptions import DataFormatError
 from rhubm_qp.io import read_mot
 from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
-from rhubm_qp.subject import LENGTH_FIELDS, Subject
+from rhubm_qp.subject import Subject
 
+from .measured import FrameFit, FrameRecord, read_fit, read_subjects, read_trials, subject_for
 from .trials import DatasetError, TrialFile
 
 Array = NDArray[np.float64]
-_NAME = re.compile(r"^(?P<pid>[^_]+)_(?P<task>.+)_(?P<n>\d+)\.(mot|sto)$")
+_NAME = re.compile(r"^(?P<pid>[^_]+)_(?P<task>.+)_(?P<n>\d+)(?:_(?P<side>[RL]))?\.(mot|sto)$")
 
 
 @dataclass(frozen=True)
@@ -61,15 +70,22 @@ class MotTrial:
     q: Array
     flags: NDArray[np.bool_]
     path: Path
+    frame_fit: FrameFit | None = None
+    metadata: Mapping[str, Any] = field(default_factory=dict)
 
     @cached_property
     def hand(self) -> Array:
-        """(N, 4, 4) hand pose from the forward kinematics of ``q``; over flagged rows ``q`` is
-        interpolated linearly per joint (held at the ends), so a gap is no jump of the target."""
-        return self.model.hand_pose(_bridge(self.q, self.flags))
+        """(N, 4, 4) hand pose from the forward kinematics of ``q``; over rows with a
+        non-finite angle ``q`` is interpolated linearly per joint (held at the ends), so a gap
+        is no jump of the target (a frame flagged with finite angles keeps them, as in a
+        trial measured from markers)."""
+        return self.model.hand_pose(_bridge(self.q, ~np.all(np.isfinite(self.q), axis=1)))
 
     @property
-    def fit(self) -> NoFit:
+    def fit(self) -> NoFit | FrameFit:
+        """The marker-fit residuals per frame (from ``fit.csv``), or NaN."""
+        if self.frame_fit is not None:
+            return self.frame_fit
         nan = np.full(self.q.shape[0], np.nan)
         return NoFit(nan, nan, nan)
 
@@ -93,38 +109,48 @@ class MotFolder:
         path = self.folder / "subjects.csv"
         if not path.is_file():
             raise DatasetError(f"{self.folder}: no subjects.csv beside the .mot files")
-        self.subjects = self._read_subjects(path)
+        self._subjects = read_subjects(path)
+        index = self.folder / "trials.csv"
+        self._index = read_trials(index) if index.is_file() else None
+        self._fit: dict[Any, FrameRecord] | None = None
 
-    @staticmethod
-    def _read_subjects(path: Path) -> dict[str, Subject]:
-        with path.open(newline="") as handle:
-            rows = list(csv.DictReader(handle))
-        if not rows or not {"participant", "height", "mass"} <= set(rows[0]):
-            raise DataFormatError(path, "expected columns participant,height,mass[,lengths]", 1)
-        out = {}
-        for line, row in enumerate(rows, start=2):
-            try:
-                lengths: dict[str, Any] = {
-                    k: float(row[k]) for k in LENGTH_FIELDS if row.get(k) not in (None, "")
-                }
-                out[row["participant"]] = Subject(
-                    height=float(row["height"]),
-                    mass=float(row["mass"]),
-                    name=row["participant"],
-                    **lengths,
-                )
-            except ValueError as exc:
-                raise DataFormatError(path, str(exc), line) from None
+    @property
+    def subjects(self) -> dict[str, Subject]:
+        """Participant -> subject (the first arm's, when subjects.csv has a side column)."""
+        out: dict[str, Subject] = {}
+        for (pid, _), subject in self._subjects.items():
+            out.setdefault(pid, subject)
         return out
 
     @property
     def participants(self) -> tuple[str, ...]:
-        return tuple(sorted({f.participant for f in self.trial_files()}))
+        return tuple(sorted({f.participant for f in self._files()}))
 
     @property
     def sides(self) -> tuple[str, ...]:
-        """``("R",)``: the angles are those of the model's (right) arm."""
-        return ("R",)
+        """The arms with at least one trial (file names ending ``_R``/``_L``; R if none), right
+        first."""
+        found = {f.side for f in self._files()}
+        return tuple(s for s in ("R", "L") if s in found)
+
+    def _files(self) -> list[TrialFile]:
+        """Every trial file, sorted by name; with ``trials.csv``, those it lists in its order
+        (it is the folder's list of trials: a stray ``.mot`` beside them is not one)."""
+        on_disk: dict[str, TrialFile] = {}
+        for path in sorted(self.folder.iterdir()):
+            m = _NAME.match(path.name)
+            if m is not None:
+                side = m["side"] or "R"
+                on_disk[path.name] = TrialFile(m["pid"], m["task"], side, int(m["n"]), path, None)
+        if self._index is None:
+            return list(on_disk.values())
+        missing = [row.file for row in self._index if row.file not in on_disk]
+        if missing:
+            raise DatasetError(
+                f"{self.folder / 'trials.csv'} lists {len(missing)} file(s) that are not in the "
+                f"folder: {missing[:3]}"
+            )
+        return [on_disk[row.file] for row in self._index]
 
     def trial_files(
         self,
@@ -132,28 +158,33 @@ class MotFolder:
         tasks: Iterable[str] | None = None,
         side: str | None = None,
     ) -> list[TrialFile]:
+        """The trial files (of one arm, or all when ``side`` is None), in the folder's order."""
         wanted_p = None if participants is None else set(participants)
         wanted_t = None if tasks is None else set(tasks)
-        out: list[TrialFile] = []
-        if side not in (None, "R"):
-            return out
-        for path in sorted(self.folder.iterdir()):
-            m = _NAME.match(path.name)
-            if m is None:
-                continue
-            if wanted_p is not None and m["pid"] not in wanted_p:
-                continue
-            if wanted_t is not None and m["task"] not in wanted_t:
-                continue
-            out.append(TrialFile(m["pid"], m["task"], "R", int(m["n"]), path, None))
-        return out
+        return [
+            f
+            for f in self._files()
+            if (wanted_p is None or f.participant in wanted_p)
+            and (wanted_t is None or f.task in wanted_t)
+            and (side is None or f.side == side)
+        ]
+
+    def _frame_record(self, participant: str, side: str, task: str, number: int) -> Any:
+        if self._fit is None:
+            path = self.folder / "fit.csv"
+            self._fit = read_fit(path) if path.is_file() else {}
+        return self._fit.get((participant, side, task, int(number)))
 
     def load(self, participant: str, task: str, number: int, side: str | None = None) -> MotTrial:
-        files = [f for f in self.trial_files([participant], [task]) if f.number == number]
+        side = side or "R"
+        files = [f for f in self.trial_files([participant], [task], side) if f.number == number]
         if not files:
-            raise DatasetError(f"no trial {participant}_{task}_{number}.mot in {self.folder}")
-        if participant not in self.subjects:
-            raise DatasetError(f"{participant} is not in {self.folder / 'subjects.csv'}")
+            raise DatasetError(
+                f"no trial {participant}_{task}_{number} ({side}) .mot in {self.folder}"
+            )
+        subject = subject_for(self._subjects, participant, side)
+        if subject is None:
+            raise DatasetError(f"{participant} ({side}) is not in {self.folder / 'subjects.csv'}")
         path = files[0].path
         table = read_mot(path)
         names = list(table.names)
@@ -176,22 +207,38 @@ class MotFolder:
                 path, f"no model joint names nor OpenSim coordinates among columns {names}"
             )
         flags = ~np.all(np.isfinite(q), axis=1)
-        subject = self.subjects[participant]
+        record = self._frame_record(participant, side, task, number)
+        frame_fit = None
+        if record is not None:
+            if record.flags.shape != flags.shape:
+                raise DataFormatError(
+                    self.folder / "fit.csv",
+                    f"{participant} {side} {task} {number}: {record.flags.size} frames, the "
+                    f".mot has {flags.size}",
+                )
+            flags = flags | record.flags
+            frame_fit = record.fit
+        reasons = next(
+            (row.flag_reasons for row in self._index or () if row.file == path.name),
+            (),
+        )
         return MotTrial(
             participant,
             task,
             number,
-            "R",
+            side,
             subject,
             UpperBodyModel(subject),
             table.time,
             q,
             flags,
             path,
+            frame_fit,
+            MappingProxyType({"flag_reasons": reasons}),
         )
 
     def trials(
         self, participants: Iterable[str] | None = None, tasks: Iterable[str] | None = None
     ) -> Iterator[MotTrial]:
         for f in self.trial_files(participants, tasks):
-            yield self.load(f.participant, f.task, f.number)
+            yield self.load(f.participant, f.task, f.number, f.side)

@@ -16,18 +16,38 @@ def open_dataset(folder: str | Path) -> Any:
 
     A folder with ``subjects.csv`` and ``.mot`` (or ``.sto``) files is a :class:`MotFolder`;
     otherwise a folder of participant folders (``ADLinfo.xlsx`` optional) is a
-    :class:`UEADL`. The view is cached per resolved path in this process, so its
-    per-participant calibrations are computed once per process (worker processes each keep
-    their own).
+    :class:`UEADL`. The view is cached per resolved path in this process (until one of the
+    folder's own files changes), so its per-participant calibrations are computed once per
+    process (worker processes each keep their own).
 
     Raises:
         DatasetError: Not a folder, or no known layout.
     """
-    return _open(str(Path(folder).resolve()))
+    path = Path(folder).resolve()
+    return _open(str(path), _stamp(path))
+
+
+def _stamp(path: Path) -> tuple[tuple[str, int, int], ...]:
+    """Name, modification time [ns] and size of the folder's own files (``subjects.csv``,
+    ``trials.csv``, ``ADLinfo.xlsx`` ...): a view is opened again when one of them changed
+    (the UE ADL view also keys its calibrations by the content of the files they read)."""
+    try:
+        entries = sorted(path.iterdir())
+    except OSError:
+        return ()
+    out = []
+    for entry in entries:
+        try:
+            st = entry.stat()
+        except OSError:
+            continue
+        if not entry.is_dir():
+            out.append((entry.name, st.st_mtime_ns, st.st_size))
+    return tuple(out)
 
 
 @lru_cache(maxsize=8)
-def _open(folder: str) -> Any:
+def _open(folder: str, stamp: tuple[tuple[str, int, int], ...] = ()) -> Any:
     path = Path(folder)
     if not path.is_dir():
         raise DatasetError(f"{path}: not a folder")

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from rhubm_qp.evaluate.results import Evaluation, TrialKey
-from rhubm_qp.evaluate.run import TrialJob, _check_run_arguments, _run
+from rhubm_qp.evaluate.run import _check_run_arguments, run_trials
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
 from rhubm_qp.exceptions import RhubmError
 
@@ -100,7 +100,7 @@ def crossval(
     tol_deg: float = 1.0,
     limits: str = "table",
     schedules: str | Path | None = None,
-    cache: str | Path | None = None,
+    cache: bool | str | Path | None = None,
 ) -> CrossValidation:
     """Leave-one-participant-out cross-validation (module docstring).
 
@@ -110,9 +110,10 @@ def crossval(
         participants: The participants (folds); default all of the data set.
         tasks, side, jobs, scheduler, progress, tol_mm, tol_deg, limits, schedules: As
             :func:`~rhubm_qp.evaluate.evaluate`.
-        cache: A folder of trials already read (:mod:`rhubm_qp._trial_cache`, e.g. filled
-            while collecting what the callback learns from); trials found there are not read
-            again.
+        cache: The measured-trial cache (:mod:`rhubm_qp._trial_cache`; as
+            :func:`~rhubm_qp.evaluate.evaluate`: None the default folder, False none, or a
+            folder, e.g. the one filled while collecting what the callback learns from); trials
+            found there are not read again.
 
     Raises:
         RhubmError: Fewer than 2 participants, no trial, bad arguments, or a callback whose
@@ -147,23 +148,26 @@ def crossval(
     keys: dict[str, list[TrialKey]] = {}
     for f in files:
         keys.setdefault(f.participant, []).append(TrialKey(f.participant, f.task, f.number, f.side))
-    folder_of_schedules = None if schedules is None else str(schedules)
-    job_list = [
-        TrialJob(
-            str(folder),
-            tuple(keys[fold.held_out]),
-            methods[fold.number],
-            tol_mm,
-            tol_deg,
-            limits,
-            folder_of_schedules,
-            None if cache is None else str(cache),
-        )
+    plan = [
+        (key, methods[fold.number])
         for fold in folds
         if fold.held_out in keys
+        for key in keys[fold.held_out]
     ]
     t1 = time.perf_counter()
-    outcomes = _run(job_list, len(files), jobs, scheduler, progress)
+    outcomes = run_trials(
+        str(folder),
+        plan,
+        tol_mm=tol_mm,
+        tol_deg=tol_deg,
+        limits=limits,
+        schedules=schedules,
+        cache=cache,
+        workers=None,
+        jobs=jobs,
+        scheduler=scheduler,
+        progress=progress,
+    )
     evaluation = Evaluation(
         tuple(outcomes),
         methods[1],

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import tempfile
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -22,10 +24,21 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class TrialJob:
-    """A picklable unit of work for processes and dask workers: one participant's arm's trials.
+    """A picklable unit of work for processes and dask workers: trials of one participant's arm.
 
-    Grouping by participant and side lets a worker calibrate each arm once (the data set view
-    is cached per process); the results do not depend on the grouping.
+    :func:`evaluate` gives each job one trial, so that the trials are scheduled one by one
+    (the progress moves per trial, and the workers stay busy to the end); a worker still
+    calibrates each arm once, as the data set view and its calibrations are cached per
+    process. The results do not depend on the grouping or on which worker runs a trial.
+
+    Attributes:
+        folder: The data set folder.
+        keys: The trials (all of one participant and side).
+        methods: What to run.
+        tol_mm, tol_deg, limits, schedules: As :func:`evaluate`.
+        cache: A measured-trial cache folder (:mod:`rhubm_qp._trial_cache`), or None.
+        others: With ``limits="subject"``: the reliable measured angles of the participant's
+            other trials of that arm, by (task, number); None: read them here.
     """
 
     folder: str
@@ -35,13 +48,45 @@ class TrialJob:
     tol_deg: float = 1.0
     limits: str = "table"
     schedules: str | None = None
-    cache: str | None = None  # a rhubm_qp._trial_cache folder to read trials from first
+    cache: str | None = None
+    others: tuple[tuple[tuple[str, int], Array], ...] | None = None
+
+
+@dataclass(frozen=True)
+class Observed:
+    """The reliable measured angles of one trial (``q`` None: it could not be read)."""
+
+    key: TrialKey
+    q: Array | None
+
+
+@dataclass(frozen=True)
+class ObserveJob:
+    """Read one trial (into the cache) and return its reliable measured angles."""
+
+    folder: str
+    key: TrialKey
+    cache: str | None = None
+
+
+def run_observe_job(job: ObserveJob) -> list[Observed]:
+    """:class:`Observed` of the job's trial; a trial that cannot be read gives ``q = None``
+    (it fails again, with its message, when it is evaluated)."""
+    from rhubm_qp.datasets import open_dataset
+
+    try:
+        trial = _load(job.folder, job.key, job.cache, open_dataset(job.folder))
+    except RhubmError:
+        return [Observed(job.key, None)]
+    return [Observed(job.key, np.asarray(trial.q)[~np.asarray(trial.flags, bool)])]
 
 
 def run_job(job: TrialJob) -> list[TrialOutcome]:
     """Load and evaluate each trial of a job; any failure becomes that outcome's ``error``."""
     loaded: dict[tuple[str, int], Any] = {}
-    observed = _observed_ranges(job, loaded) if job.limits == "subject" else {}
+    observed: dict[tuple[str, int], Array] = {}
+    if job.limits == "subject":
+        observed = dict(job.others) if job.others is not None else _observed_ranges(job, loaded)
     return [_run_one(job, key, observed, loaded) for key in job.keys]
 
 
@@ -58,8 +103,9 @@ def _observed_ranges(job: TrialJob, loaded: dict[tuple[str, int], Any]) -> dict[
     except RhubmError:
         return out  # the trials themselves will report the problem
     for f in files:
+        key = TrialKey(f.participant, f.task, f.number, side)
         try:
-            trial = _load(job, dataset, f.participant, f.task, f.number, side)
+            trial = _load(job.folder, key, job.cache, dataset)
         except RhubmError:
             continue
         loaded[(f.task, f.number)] = trial
@@ -67,15 +113,11 @@ def _observed_ranges(job: TrialJob, loaded: dict[tuple[str, int], Any]) -> dict[
     return out
 
 
-def _load(job: TrialJob, dataset: Any, participant: str, task: str, number: int, side: str) -> Any:
-    """The trial from the job's cache folder if it is there, else from the data set."""
-    if job.cache is not None:
-        from rhubm_qp._trial_cache import TrialCache
+def _load(folder: str, key: TrialKey, cache: str | None, dataset: Any) -> Any:
+    """The trial, from the measured-trial cache when it holds it (:mod:`rhubm_qp._trial_cache`)."""
+    from rhubm_qp._trial_cache import load_trial
 
-        cached = TrialCache(job.cache).get(participant, task, number, side)
-        if cached is not None:
-            return cached
-    return dataset.load(participant, task, number, side=side)
+    return load_trial(dataset, key.participant, key.task, key.number, key.side, cache)
 
 
 def _run_one(
@@ -90,8 +132,7 @@ def _run_one(
 
         trial = loaded.pop((key.task, key.number), None)
         if trial is None:
-            dataset = open_dataset(job.folder)
-            trial = _load(job, dataset, key.participant, key.task, key.number, key.side)
+            trial = _load(job.folder, key, job.cache, open_dataset(job.folder))
         model = None
         if job.limits == "subject":
             others = [q for k, q in observed.items() if k != (key.task, key.number)]
@@ -129,6 +170,8 @@ def evaluate(
     min_reliable: float = MIN_RELIABLE_SHARE,
     side: str | None = None,
     schedules: str | Path | None = None,
+    cache: bool | str | Path | None = None,
+    workers: Any = None,
 ) -> Evaluation:
     """Evaluate methods on every trial of a data set folder.
 
@@ -156,6 +199,15 @@ def evaluate(
         schedules: A folder of ``<task>.toml`` phase schedules used instead of the shipped
             ones (e.g. the learned schedules of ``rhubm-qp analyse dominance``); a method's
             own ``schedules`` option overrides it (:mod:`rhubm_qp.evaluate.schedules`).
+        cache: Measured trials kept between runs (:mod:`rhubm_qp._trial_cache`): None or
+            True the default folder (``$RHUBM_QP_CACHE``, else ``~/.cache/rhubm-qp/measured``),
+            False none, or a folder. A trial is read from there only when its raw files, the
+            pipeline's code and the options are those it was measured with.
+        workers: A :class:`rhubm_qp._parallel.Workers` to run on (kept for the report after);
+            overrides ``jobs`` and ``scheduler``.
+
+    Each trial is one job (:class:`TrialJob`): the progress moves per trial, and which worker
+    runs which trial changes no number.
 
     Raises:
         RhubmError: Bad methods, tolerances, jobs, sides or share; no trial matches.
@@ -186,16 +238,20 @@ def evaluate(
             f"no trial in {folder} matches participants={participants} tasks={tasks} "
             f"sides={','.join(chosen)}"
         )
-    groups: dict[tuple[str, str], list[TrialKey]] = {}
-    for key in keys:
-        groups.setdefault((key.participant, key.side), []).append(key)
-    folder_of_schedules = None if schedules is None else str(schedules)
-    job_list = [
-        TrialJob(str(folder), tuple(g), specs, tol_mm, tol_deg, limits, folder_of_schedules)
-        for g in groups.values()
-    ]
     t0 = time.perf_counter()
-    outcomes = _run(job_list, len(keys), jobs, scheduler, progress)
+    outcomes = run_trials(
+        str(folder),
+        [(key, specs) for key in keys],
+        tol_mm=tol_mm,
+        tol_deg=tol_deg,
+        limits=limits,
+        schedules=schedules,
+        cache=cache,
+        workers=workers,
+        jobs=jobs,
+        scheduler=scheduler,
+        progress=progress,
+    )
     from rhubm_qp.joints import JOINT_NAMES
 
     return Evaluation(
@@ -208,6 +264,76 @@ def evaluate(
         limits,
         float(min_reliable),
     )
+
+
+def run_trials(
+    folder: str,
+    plan: Sequence[tuple[TrialKey, tuple[MethodSpec, ...]]],
+    *,
+    tol_mm: float,
+    tol_deg: float,
+    limits: str,
+    schedules: str | Path | None,
+    cache: bool | str | Path | None,
+    workers: Any,
+    jobs: int = 1,
+    scheduler: str | Any | None = None,
+    progress: bool | Callable[[int, int, TrialOutcome], None] = False,
+) -> list[TrialOutcome]:
+    """Each trial of ``plan`` with its methods, one :class:`TrialJob` per trial, on
+    ``workers`` (or on new ones from ``jobs``/``scheduler``); outcomes in plan order."""
+    from rhubm_qp._parallel import Workers
+    from rhubm_qp._trial_cache import resolve_cache
+
+    store = resolve_cache(cache)
+    folder_of_schedules = None if schedules is None else str(schedules)
+    with contextlib.ExitStack() as stack:
+        if workers is None:
+            workers = stack.enter_context(Workers(jobs, scheduler))
+        others: dict[TrialKey, tuple[tuple[tuple[str, int], Array], ...]] = {}
+        if limits == "subject":
+            if store is None:  # every trial is read twice: keep them for this run only
+                store = stack.enter_context(tempfile.TemporaryDirectory(prefix="rhubm-trials-"))
+            others = _others(folder, [key for key, _ in plan], store, workers)
+        job_list = [
+            TrialJob(
+                folder,
+                (key,),
+                specs,
+                tol_mm,
+                tol_deg,
+                limits,
+                folder_of_schedules,
+                store,
+                others.get(key),
+            )
+            for key, specs in plan
+        ]
+        return list(workers.run(run_job, job_list, len(job_list), progress))
+
+
+def _others(
+    folder: str, keys: Sequence[TrialKey], cache: str, workers: Any
+) -> dict[TrialKey, tuple[tuple[tuple[str, int], Array], ...]]:
+    """For ``limits="subject"``: per trial, the reliable measured angles of the participant's
+    other trials of that arm (every trial of the arm is read, once, into ``cache``)."""
+    from rhubm_qp.datasets import open_dataset
+
+    dataset = open_dataset(folder)
+    arms = list(dict.fromkeys((k.participant, k.side) for k in keys))
+    every = [
+        TrialKey(f.participant, f.task, f.number, side)
+        for participant, side in arms
+        for f in dataset.trial_files([participant], side=side)
+    ]
+    jobs = [ObserveJob(folder, key, cache) for key in every]
+    seen = workers.run(run_observe_job, jobs, len(jobs), False)
+    by_arm: dict[tuple[str, str], list[tuple[tuple[str, int], Array]]] = {}
+    for item in seen:
+        if item.q is not None:
+            arm = by_arm.setdefault((item.key.participant, item.key.side), [])
+            arm.append(((item.key.task, item.key.number), item.q))
+    return {key: tuple(by_arm.get((key.participant, key.side), [])) for key in keys}
 
 
 def _sides(sides: str | Iterable[str] | None, present: Sequence[str]) -> list[str]:
@@ -263,15 +389,3 @@ def _check_run_arguments(
             raise MethodError(str(exc), method=spec.label) from None
         except TypeError as exc:  # a recipe that does not take what its signature says
             raise MethodError(str(exc), method=spec.label) from None
-
-
-def _run(
-    jobs_list: list[TrialJob],
-    total: int,
-    jobs: int,
-    scheduler: str | Any | None,
-    progress: bool | Callable[[int, int, TrialOutcome], None],
-) -> list[TrialOutcome]:
-    from rhubm_qp._parallel import run_in_parallel
-
-    return run_in_parallel(run_job, jobs_list, total, jobs, scheduler, progress)

@@ -121,6 +121,7 @@ def write_mot(
     in_degrees: bool = True,
     name: str = "rhubm_qp",
     comments: Sequence[str] = (),
+    digits: int | None = 12,
 ) -> Path:
     """Write a tab-separated ``.mot`` file that OpenSim reads (e.g. ``TimeSeriesTable``).
 
@@ -135,6 +136,9 @@ def write_mot(
         name: The name written on line 1.
         comments: Free-text header lines written before ``endheader`` (OpenSim's readers and
             :func:`read_mot` skip them; :func:`read_mot` keeps them as ``header["comment"]``).
+        digits: Significant digits of every value (``%.<digits>g``); None: the shortest text
+            that reads back as the same float64, bit for bit (``repr``), e.g. for a table that
+            is computed on (``rhubm-qp measure``).
 
     Returns:
         The path written.
@@ -182,10 +186,21 @@ def write_mot(
         + "\n"
     )
     body = np.column_stack([t, values])
-    text = "\n".join("\t".join(f"{v:.12g}" for v in row) for row in body)
+    text = _format_rows(body, digits)
     out = Path(path)
     out.write_text(head + text + ("\n" if text else ""), encoding="utf-8")
     return out
+
+
+def _format_rows(body: np.ndarray, digits: int | None) -> str:
+    """Tab-separated rows of ``body``: one ``%`` formatting of the whole table (the same text
+    as formatting each value, and many times faster), or ``repr`` of each value."""
+    if body.size == 0:
+        return ""
+    if digits is None:
+        return "\n".join("\t".join(map(repr, row)) for row in body.tolist())
+    row = "\t".join([f"%.{int(digits)}g"] * body.shape[1])
+    return "\n".join([row] * body.shape[0]) % tuple(body.ravel().tolist())
 
 
 def _cell(line: str) -> str:

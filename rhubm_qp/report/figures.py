@@ -45,13 +45,32 @@ def _pyplot() -> Any:
 
 
 def rms_figure(evaluation: Evaluation, task: str, path: Path) -> Path:
+    """``rms_<task>.png`` of an evaluation: RMS error per joint, one bar per method."""
+    return rms_table_figure(
+        evaluation.table(task), evaluation.joint_names, task, "+".join(evaluation.sides), path
+    )
+
+
+def rms_table_figure(
+    table: dict[str, Any], joint_names: tuple[str, ...], task: str, sides: str, path: Path
+) -> Path:
+    """RMS error per joint of one task, one bar per method (mean ± st.d. over trials).
+
+    Args:
+        table: Method label -> :class:`~rhubm_qp.evaluate.results.MeanRMS`
+            (:meth:`Evaluation.table <rhubm_qp.evaluate.Evaluation.table>`).
+        joint_names: The joints, in the table's order.
+        task, sides: For the title (``"R+L"``).
+        path: The PNG to write.
+    """
     plt = _pyplot()
-    table = evaluation.table(task)
     labels = list(table)
-    joints = [SHORT_NAMES.get(j, j) for j in evaluation.joint_names]
+    joints = [SHORT_NAMES.get(j, j) for j in joint_names]
     y = np.arange(len(joints))
     height = 0.8 / max(len(labels), 1)
-    fig, ax = plt.subplots(figsize=(8, 6), constrained_layout=True)
+    # a fixed layout: constrained layout measures every text once more (most of the cost)
+    fig, ax = plt.subplots(figsize=(8, 6))
+    fig.subplots_adjust(left=0.22, right=0.97, top=0.93, bottom=0.09)
     for k, label in enumerate(labels):
         mean, std, n, _ = table[label]
         ax.barh(
@@ -68,8 +87,7 @@ def rms_figure(evaluation: Evaluation, task: str, path: Path) -> Path:
     ax.invert_yaxis()
     ax.set_xlabel("RMS error vs measured angles [deg]")
     n_trials = max((v.trials for v in table.values()), default=0)
-    sides = "+".join(evaluation.sides)
-    ax.set_title(f"{task}: RMS error per joint ({n_trials} trials, {sides})")
+    ax.set_title(f"{task}: RMS error per joint ({n_trials} trials, {sides})", y=1.0)
     ax.grid(axis="x", alpha=0.3)
     ax.legend(loc="lower right")
     fig.savefig(path, dpi=110)
@@ -79,7 +97,9 @@ def rms_figure(evaluation: Evaluation, task: str, path: Path) -> Path:
 
 def trajectory_figure(outcome: TrialOutcome, joint_names: tuple[str, ...], path: Path) -> Path:
     plt = _pyplot()
-    fig, axes = plt.subplots(5, 2, figsize=(11, 12), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(5, 2, figsize=(11, 12), sharex=True)
+    # a fixed layout (constrained layout cost most of the figure's time, for the same look)
+    fig.subplots_adjust(left=0.06, right=0.985, top=0.935, bottom=0.075, hspace=0.3, wspace=0.14)
     t = outcome.time - outcome.time[0]
     measured = np.rad2deg(outcome.q_measured)
     for j, ax in enumerate(axes.T.ravel()):
@@ -96,11 +116,12 @@ def trajectory_figure(outcome: TrialOutcome, joint_names: tuple[str, ...], path:
             )
             rms.append(f"{m.label} {m.rms_deg[j]:.1f}°")
         name = SHORT_NAMES.get(joint_names[j], joint_names[j])
-        ax.set_title(f"{name}   (RMS: {', '.join(rms)})", fontsize=9)
+        # y given: the title is not re-placed above the tick labels (a layout pass per draw)
+        ax.set_title(f"{name}   (RMS: {', '.join(rms)})", fontsize=9, y=1.0)
         ax.set_ylabel("deg")
         ax.grid(alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
+    fig.legend(handles, labels, loc="lower center", ncols=len(labels), frameon=False)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     key = outcome.key

@@ -84,53 +84,87 @@ class OpenSimFiles:
     rajagopal: dict[tuple[str, str], list[int]] = field(default_factory=dict)
     series: list[str] = field(default_factory=list)
 
+    def add(self, trial: TrialMot) -> None:
+        """Count one trial's files in (trials added in the report's order)."""
+        self.mot += trial.paths
+        self.series += [label for label in trial.series if label not in self.series]
+        for label, coordinate, outside, written in trial.counts:
+            cell = self.rajagopal.setdefault((label, coordinate), [0, 0])
+            cell[0] += outside
+            cell[1] += written
+
 
 def write_opensim_files(
     evaluation: Evaluation, out: Path, mot_folder: Path | None = None
 ) -> OpenSimFiles:
     """``out/model_<participant>.osim`` per participant and, with a ``mot_folder``, both
     ``.mot`` files per trial and series there."""
-    from rhubm_qp.report.names import outcome_stem
-    from rhubm_qp.report.names import safe_label as _safe
+    files = OpenSimFiles(models=write_models(evaluation, out))
+    if mot_folder is None:
+        return files
+    for o in evaluation.outcomes:
+        if o.ok:
+            files.add(write_trial_mot(o, mot_folder))
+    return files
 
-    files = OpenSimFiles()
+
+def write_models(evaluation: Evaluation, out: Path) -> list[Path]:
+    """``out/model_<participant>.osim`` per participant with a trial that ran."""
     models: dict[str, list[Any]] = {}
     for o in evaluation.outcomes:
         if o.ok and o.model is not None:
             models.setdefault(o.key.participant, []).append(o.model)
+    paths = []
     for participant, tracked in models.items():
         path = out / f"model_{participant}.osim"
         path.write_text(_widest(tracked).osim(name=f"rhubm_{participant}"))
-        files.models.append(path)
-    if mot_folder is None:
-        return files
-    folder = mot_folder
+        paths.append(path)
+    return paths
+
+
+@dataclass(frozen=True)
+class TrialMot:
+    """The ``.mot`` files of one trial and its Rajagopal excursions.
+
+    Attributes:
+        paths: The files written, in order.
+        series: The series written (``measured``, then each method's label).
+        counts: Per series and coordinate: (frames outside, frames written).
+    """
+
+    paths: tuple[Path, ...]
+    series: tuple[str, ...]
+    counts: tuple[tuple[str, str, int, int], ...]
+
+
+def write_trial_mot(o: Any, folder: Path) -> TrialMot:
+    """Both ``.mot`` files of each series (measured, each method) of one trial in ``folder``;
+    a series without a finite frame is skipped."""
+    from rhubm_qp.report.names import outcome_stem
+    from rhubm_qp.report.names import safe_label as _safe
+
     folder.mkdir(parents=True, exist_ok=True)
-    for o in evaluation.outcomes:
-        if not o.ok:
+    stem = outcome_stem(o)
+    osim_file = f"model_{o.key.participant}.osim"
+    paths: list[Path] = []
+    series: list[str] = []
+    counts: list[tuple[str, str, int, int]] = []
+    for label, q in [("measured", o.q_measured)] + [(m.label, m.q) for m in o.methods]:
+        ok = np.all(np.isfinite(q), axis=1)
+        if not ok.any():
             continue
-        stem = outcome_stem(o)
-        osim_file = f"model_{o.key.participant}.osim"
-        for label, q in [("measured", o.q_measured)] + [(m.label, m.q) for m in o.methods]:
-            ok = np.all(np.isfinite(q), axis=1)
-            if not ok.any():
-                continue
-            if label not in files.series:
-                files.series.append(label)
-            base = folder / f"{stem}_{_safe(label)}"
-            path = base.with_name(base.name + ".mot")
-            excursions = write_rajagopal_mot(path, o.time[ok], q[ok], f"{stem}_{label}")
-            files.mot.append(path)
-            counts = {e.coordinate: e.frames for e in excursions}
-            for coordinate in OPENSIM_NAMES:
-                cell = files.rajagopal.setdefault((label, coordinate), [0, 0])
-                cell[0] += counts.get(coordinate, 0)
-                cell[1] += int(ok.sum())
-            if o.model is not None:
-                own = base.with_name(base.name + "_rhubm.mot")
-                write_model_mot(own, o.time[ok], q[ok], o.model, f"{stem}_{label}", osim_file)
-                files.mot.append(own)
-    return files
+        series.append(label)
+        base = folder / f"{stem}_{_safe(label)}"
+        path = base.with_name(base.name + ".mot")
+        excursions = write_rajagopal_mot(path, o.time[ok], q[ok], f"{stem}_{label}")
+        paths.append(path)
+        outside = {e.coordinate: e.frames for e in excursions}
+        counts += [(label, c, outside.get(c, 0), int(ok.sum())) for c in OPENSIM_NAMES]
+        if o.model is not None:
+            own = base.with_name(base.name + "_rhubm.mot")
+            write_model_mot(own, o.time[ok], q[ok], o.model, f"{stem}_{label}", osim_file)
+            paths.append(own)
+    return TrialMot(tuple(paths), tuple(series), tuple(counts))
 
 
 def _widest(models: Sequence[Any]) -> Any:

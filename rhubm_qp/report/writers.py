@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import csv
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -124,50 +126,209 @@ def write_fit_csv(evaluation: Evaluation, path: Path) -> None:
     _write_csv(path, header, rows)
 
 
+@dataclass(frozen=True)
+class FigurePolicy:
+    """What one ``figures`` level writes besides the tables and ``summary.md``.
+
+    Attributes:
+        rms: ``figures/rms_<task>.png`` per task.
+        trajectories: ``figures/trajectories_<trial>.png``: ``"first"`` trial per task,
+            ``"all"`` or ``"none"``.
+        animations: ``animations/<trial>.mp4``: ``"first"``, ``"all"`` or ``"none"``.
+        mot: ``model_<participant>.osim`` and ``mot/*.mot`` for every trial.
+    """
+
+    rms: bool
+    trajectories: str
+    animations: str
+    mot: bool
+
+
+#: The ``figures`` levels (``rhubm-qp evaluate --figures``): ``summary`` is the default, what
+#: a first look wants, at a few seconds' cost; ``none`` leaves only the tables (for sweeps);
+#: ``all`` draws every trial (about 2 s per trial, on the workers).
+FIGURE_LEVELS: Mapping[str, FigurePolicy] = MappingProxyType(
+    {
+        "none": FigurePolicy(False, "none", "none", False),
+        "summary": FigurePolicy(True, "first", "first", True),
+        "all": FigurePolicy(True, "all", "all", True),
+    }
+)
+_WHICH = ("first", "all", "none")
+
+
+def figure_policy(
+    figures: str | bool = "summary",
+    *,
+    trajectory_figures: str | None = None,
+    animations: str | None = None,
+    mot: bool | None = None,
+) -> FigurePolicy:
+    """The policy of a ``figures`` level, with any of its parts given explicitly.
+
+    ``figures=True``/``False`` (the former flag) mean ``"summary"`` with or without the PNG
+    figures.
+
+    Raises:
+        RhubmError: An unknown level or choice.
+    """
+    from dataclasses import replace
+
+    from rhubm_qp.exceptions import RhubmError
+
+    level, pngs = ("summary", figures) if isinstance(figures, bool) else (figures, True)
+    if level not in FIGURE_LEVELS:
+        raise RhubmError(f"figures: expected one of {list(FIGURE_LEVELS)}, got {figures!r}")
+    policy = FIGURE_LEVELS[level]
+    for name, value in (("trajectory_figures", trajectory_figures), ("animations", animations)):
+        if value is not None and value not in _WHICH:
+            raise RhubmError(f"{name}: expected one of {list(_WHICH)}, got {value!r}")
+    policy = replace(
+        policy,
+        trajectories=policy.trajectories if trajectory_figures is None else trajectory_figures,
+        animations=policy.animations if animations is None else animations,
+        mot=policy.mot if mot is None else bool(mot),
+    )
+    return policy if pngs else replace(policy, rms=False, trajectories="none")
+
+
 def write_report(
     evaluation: Evaluation,
     out: str | Path,
     *,
-    figures: bool = True,
-    mot: bool = True,
-    trajectory_figures: str = "first",
+    figures: str | bool = "summary",
+    mot: bool | None = None,
+    trajectory_figures: str | None = None,
     title: str = "rhubm-qp evaluation",
-    animations: str = "first",
+    animations: str | None = None,
     animation_options: Mapping[str, Any] | None = None,
+    jobs: int = 1,
+    scheduler: str | Any | None = None,
+    workers: Any = None,
+    progress: bool = False,
 ) -> Path:
     """Write the whole report folder; returns the path of ``summary.md``.
 
+    The tables (``rms.csv``, ``frames.csv``, ``fit.csv``) and ``summary.md`` are always
+    written; the figures, animations and OpenSim files as ``figures`` says
+    (:data:`FIGURE_LEVELS`). They are rendered on the workers (:mod:`rhubm_qp.report.render`)
+    while this process writes the tables; every file lands in ``out``.
+
     Args:
+        figures: ``"none"``, ``"summary"`` (default) or ``"all"`` (or True/False: the former
+            flag, ``"summary"`` with or without the PNG figures).
+        mot: The OpenSim files (``model_*.osim``, ``mot/``); None: as the level says.
         trajectory_figures: ``"first"`` (one measured-vs-predicted figure per task), ``"all"``
-            (one per trial) or ``"none"``.
+            (one per trial) or ``"none"``; None: as the level says.
         animations: Stick-figure videos in ``animations/``: ``"first"`` (the first trial of
-            each task), ``"all"`` or ``"none"``.
+            each task), ``"all"`` or ``"none"``; None: as the level says.
         animation_options: Passed to :func:`rhubm_qp.report.animation.render_animation`
             (``fps``, ``dpi``, ``max_frames``, ``views``).
+        jobs, scheduler: Where to render (as :func:`rhubm_qp.evaluate.evaluate`).
+        workers: A :class:`rhubm_qp._parallel.Workers` (e.g. the evaluation's); overrides
+            ``jobs`` and ``scheduler``.
+        progress: A progress bar of the rendering.
+
+    Raises:
+        RhubmError: An unknown ``figures`` level or choice.
     """
+    import contextlib
+
+    from rhubm_qp._parallel import Workers
+    from rhubm_qp.report.opensim_files import OpenSimFiles, summary_section, write_models
+    from rhubm_qp.report.render import run_render_job
     from rhubm_qp.report.summary import write_summary
 
+    policy = figure_policy(
+        figures, trajectory_figures=trajectory_figures, animations=animations, mot=mot
+    )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    write_rms_csv(evaluation, out / "rms.csv")
-    write_frames_csv(evaluation, out / "frames.csv")
-    write_fit_csv(evaluation, out / "fit.csv")
-    from rhubm_qp.report.opensim_files import summary_section, write_opensim_files
+    with contextlib.ExitStack() as stack:
+        if workers is None:
+            workers = stack.enter_context(Workers(jobs, scheduler))
+        local = not workers.remote
+        plan = _render_plan(evaluation, out, policy, dict(animation_options or {}), local)
+        running = workers.start(run_render_job, plan)
+        write_rms_csv(evaluation, out / "rms.csv")
+        write_frames_csv(evaluation, out / "frames.csv")
+        write_fit_csv(evaluation, out / "fit.csv")
+        opensim_files = OpenSimFiles(models=write_models(evaluation, out) if policy.mot else [])
+        rendered = running.collect(len(plan), progress, "report", "file group")
+    written: dict[str, list[Path]] = {"rms": [], "trajectory": [], "animation": [], "mot": []}
+    for item in rendered:  # in plan order: each kind's files in the report's order
+        for k, rel in enumerate(item.paths):
+            if item.data is not None:
+                (out / rel).parent.mkdir(parents=True, exist_ok=True)
+                (out / rel).write_bytes(item.data[k])
+        written[item.kind] += [out / rel for rel in item.paths]
+        if item.kind == "mot":
+            from rhubm_qp.report.opensim_files import TrialMot
 
-    opensim_files = write_opensim_files(evaluation, out, mot_folder=out / "mot" if mot else None)
-    figure_paths: list[Path] = []
-    if figures:
-        from rhubm_qp.report.figures import write_figures
-
-        figure_paths = write_figures(evaluation, out / "figures", trajectories=trajectory_figures)
-    animation_paths: list[Path] = []
-    if animations != "none":
-        from rhubm_qp.report.animation import write_animations
-
-        animation_paths = write_animations(
-            evaluation, out / "animations", which=animations, **dict(animation_options or {})
-        )
+            paths = tuple(out / rel for rel in item.paths)
+            opensim_files.add(TrialMot(paths, item.series, item.counts))
+    figure_paths = written["rms"] + written["trajectory"]
     summary = write_summary(evaluation, out / "summary.md", figure_paths, title=title)
     with summary.open("a") as handle:
-        handle.write("\n" + "\n".join(summary_section(opensim_files, animation_paths, out)))
+        lines = summary_section(opensim_files, written["animation"], out)
+        handle.write("\n" + "\n".join(lines))
     return summary
+
+
+def _render_plan(
+    evaluation: Evaluation,
+    out: Path,
+    policy: FigurePolicy,
+    animation_options: dict[str, Any],
+    local: bool,
+) -> list[Any]:
+    """The render jobs of a report, in the order their files are listed, longest kind first
+    (:data:`~rhubm_qp.report.render.COST_ORDER`; the order of the report is restored when
+    the files are listed)."""
+    from rhubm_qp.report.names import outcome_stem
+    from rhubm_qp.report.render import COST_ORDER, RenderJob, slim
+
+    folder = str(out.resolve()) if local else None
+    names = tuple(evaluation.joint_names)
+    jobs: list[RenderJob] = []
+    if policy.rms:
+        sides = "+".join(evaluation.sides)
+        for task in evaluation.tasks:
+            table = evaluation.table(task)
+            if table:  # tasks with a successful trial
+                path = f"figures/rms_{task}.png"
+                jobs.append(RenderJob("rms", task, path, folder, None, table, task, sides, names))
+
+    def trials(which: str, included_only: bool) -> list[Any]:
+        seen: set[str] = set()
+        chosen = []
+        for o in evaluation.outcomes:
+            wanted = evaluation.included(o) if included_only else o.ok and o.model is not None
+            if which == "none" or not wanted or (which == "first" and o.key.task in seen):
+                continue
+            seen.add(o.key.task)
+            chosen.append(o)
+        return chosen
+
+    for o in trials(policy.trajectories, True):
+        path = f"figures/trajectories_{o.key.stem}.png"
+        jobs.append(RenderJob("trajectory", str(o.key), path, folder, slim(o), joint_names=names))
+    suffix = _video_suffix()
+    options = tuple(sorted(animation_options.items()))
+    for o in trials(policy.animations, False):
+        path = f"animations/{outcome_stem(o)}{suffix}"
+        jobs.append(RenderJob("animation", str(o.key), path, folder, slim(o), options=options))
+    if policy.mot:
+        for o in evaluation.outcomes:
+            if o.ok:
+                jobs.append(RenderJob("mot", str(o.key), "mot", folder, slim(o)))
+    return sorted(jobs, key=lambda j: COST_ORDER.index(j.kind))
+
+
+def _video_suffix() -> str:
+    """``.mp4`` with the imageio-ffmpeg package, else ``.gif``."""
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        return ".gif"
+    return ".mp4"

@@ -41,6 +41,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from rhubm_qp.exceptions import RhubmError
 from rhubm_qp.io import MarkerTrial
 from rhubm_qp.mocap import FitWeights, measure_motion
 from rhubm_qp.mocap.gaps import MAX_GAP_FRAMES
@@ -89,9 +90,9 @@ class UEADL:
         self.max_gap = max_gap
         self.lowpass_hz = lowpass_hz
         self.thorax: ThoraxShape = thorax
-        self._setups: dict[tuple[str, str], ParticipantSetup] = {}
+        self._setups: dict[tuple[str, str, str | None], ParticipantSetup] = {}
         self._read_ahead: dict[Path, MarkerTrial] = {}
-        self._info: dict[str, dict[str, Any]] | None = None
+        self._info: tuple[str | None, dict[str, dict[str, Any]]] | None = None
 
     # ---------------------------------------------------------------- the layout
     @property
@@ -125,27 +126,77 @@ class UEADL:
     # ------------------------------------------------------------ participants
     def anthropometrics(self, participant: str) -> dict[str, Any]:
         """The participant's ``ADLinfo.xlsx`` row ({} if the file or the row is absent)."""
-        if self._info is None:
+        from rhubm_qp._fingerprint import file_digest
+
+        path = self.folder / "ADLinfo.xlsx"
+        stamp = file_digest(path) if path.is_file() else None  # read again when it changed
+        if self._info is None or self._info[0] != stamp:
             from rhubm_qp._adlinfo import read_adlinfo
 
-            path = self.folder / "ADLinfo.xlsx"
-            self._info = read_adlinfo(path) if path.is_file() else {}
-        return dict(self._info.get(participant, {}))
+            self._info = (stamp, read_adlinfo(path) if path.is_file() else {})
+        return dict(self._info[1].get(participant, {}))
 
     def setup(self, participant: str, side: Side | None = None) -> ParticipantSetup:
-        """The cached calibration, subject and model of a participant's arm."""
+        """The calibration, subject and model of a participant's arm, cached in this view by
+        the content of the files it reads (:func:`~.keys.arm_key`): an edited file gives a new
+        setup, never the old one."""
         side = check_side(side or self.side)
-        key = (participant, side)
+        files = self.trial_files([participant], side=side)
+        key = (participant, side, self._arm_key(participant, side, files))
         if key not in self._setups:
+            # the files read ahead for another arm's setup and not loaded here: let them go,
+            # so that a worker holds the raw trials of one arm at most
+            self._read_ahead.clear()
             self._setups[key] = build_setup(
                 participant,
                 side,
                 self.static_path(participant),
-                self.trial_files([participant], side=side),
+                files,
                 self.anthropometrics(participant),
                 cache=self._read_ahead,
             )
         return self._setups[key]
+
+    def _options(self) -> dict[str, Any]:
+        return {
+            "weights": self.weights,
+            "max_gap": self.max_gap,
+            "lowpass_hz": self.lowpass_hz,
+            "thorax": self.thorax,
+        }
+
+    def _arm_key(self, participant: str, side: Side, files: list[TrialFile]) -> str | None:
+        """:func:`~.keys.arm_key` of the arm, or None when a file cannot be read (the setup
+        then fails with the reason, and nothing is cached)."""
+        from .keys import arm_key
+
+        try:
+            static = self.static_path(participant)
+            return arm_key(files, static, self.folder / "ADLinfo.xlsx", self._options())
+        except (OSError, RhubmError):  # no static trial, an unreadable file
+            return None
+
+    def measure_key(
+        self, participant: str, task: str, number: int, side: Side | None = None
+    ) -> str | None:
+        """The key of a trial's measurement in the measured-trial cache (:mod:`~.keys`): a
+        hash of the files it reads (by content), the options and the code. None when a file
+        cannot be read (loading the trial then says why).
+
+        Raises:
+            DatasetError: The trial is not in the folder.
+        """
+        from .keys import measure_key
+
+        side = check_side(side or self.side)
+        arm = self.trial_files([participant], side=side)
+        found = [t for t in arm if t.task == task and t.number == number]
+        if not found:
+            raise DatasetError(
+                f"no trial {participant} {task} {side}{number} in {self.folder / participant}"
+            )
+        key = self._arm_key(participant, side, arm)
+        return None if key is None else measure_key(found[0], key)
 
     # ------------------------------------------------------------------ trials
     def load(

@@ -1,0 +1,326 @@
+"""The files of a measured data set: what ``rhubm-qp measure`` writes and
+:class:`~rhubm_qp.datasets.MotFolder` reads back.
+
+Layout (``folder``)::
+
+    subjects.csv                        participant,side,height,mass,torso_height,
+                                        shoulder_offset,upper_arm,forearm,hand   (m, kg)
+    trials.csv                          participant,side,task,trial,file,frames,
+                                        flagged_frames,flag_reasons,source
+    fit.csv                             participant,side,task,trial,frame,flagged,
+                                        elbow_error_m,wrist_error_m,shoulder_error_m,
+                                        hand_angle_error_rad       (one row per frame)
+    <participant>_<task>_<n>_<side>.mot measured joint angles [rad] (inDegrees=no), the
+                                        model's joint names
+
+Every number is written as the shortest text that reads back as the same float64 (``repr``),
+so that evaluating the folder gives the numbers of evaluating the raw markers, bit for bit:
+the measured angles, the subject (hence the model and the hand trajectory), the flags (a
+flagged frame keeps its measured angles, as in the raw-marker trial) and the fit residuals.
+``trials.csv`` also orders the trials (as the raw data set lists them) and keeps the pipeline's
+reasons for flagging frames (``flag_reasons``, `` | ``-separated).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp.exceptions import DataFormatError
+from rhubm_qp.subject import LENGTH_FIELDS, Subject
+
+Array = NDArray[np.float64]
+
+SUBJECT_COLUMNS = ("participant", "side", "height", "mass", *LENGTH_FIELDS)
+TRIAL_COLUMNS = (
+    "participant",
+    "side",
+    "task",
+    "trial",
+    "file",
+    "frames",
+    "flagged_frames",
+    "flag_reasons",
+    "source",
+)
+FIT_COLUMNS = (
+    "participant",
+    "side",
+    "task",
+    "trial",
+    "frame",
+    "flagged",
+    "elbow_error_m",
+    "wrist_error_m",
+    "shoulder_error_m",
+    "hand_angle_error_rad",
+)
+#: fit.csv column -> the residual's name on a trial's ``fit``.
+FIT_FIELDS = {
+    "elbow_error_m": "elbow_error",
+    "wrist_error_m": "wrist_error",
+    "shoulder_error_m": "shoulder_error",
+    "hand_angle_error_rad": "hand_angle_error",
+}
+REASON_SEPARATOR = " | "
+
+TrialId = tuple[str, str, str, int]  # participant, side, task, trial
+
+
+@dataclass(frozen=True)
+class FrameFit:
+    """Marker-fit residuals per frame, as read from ``fit.csv`` (the names of a trial's ``fit``).
+
+    Attributes:
+        elbow_error, wrist_error, shoulder_error: (N,) [m]; hand_angle_error: (N,) [rad].
+    """
+
+    elbow_error: Array
+    wrist_error: Array
+    shoulder_error: Array
+    hand_angle_error: Array
+
+
+@dataclass(frozen=True)
+class TrialRow:
+    """One row of ``trials.csv``."""
+
+    participant: str
+    side: str
+    task: str
+    number: int
+    file: str
+    flag_reasons: tuple[str, ...] = ()
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class FrameRecord:
+    """One trial's rows of ``fit.csv``: the flags and the residuals per frame."""
+
+    flags: NDArray[np.bool_]
+    fit: FrameFit
+
+
+def trial_file_name(participant: str, task: str, number: int, side: str) -> str:
+    """``<participant>_<task>_<n>_<side>.mot``."""
+    return f"{participant}_{task}_{int(number)}_{side}.mot"
+
+
+def _text(value: Any) -> str:
+    return repr(float(value))
+
+
+# ------------------------------------------------------------------------------- writing
+@dataclass
+class MeasuredWriter:
+    """Writes a measured data set trial by trial (:meth:`add`), the tables at :meth:`close`."""
+
+    folder: Path
+    subjects: dict[tuple[str, str], Subject] = field(default_factory=dict)
+    trials: list[list[str]] = field(default_factory=list)
+    fit_rows: list[list[str]] = field(default_factory=list)
+
+    def add(self, trial: Any, source: str = "") -> Path:
+        """Write one trial's ``.mot`` and keep its rows; returns the ``.mot`` path.
+
+        ``trial``: a measured trial (``participant``, ``task``, ``number``, ``side``,
+        ``subject``, ``time``, ``q``, ``flags``, ``fit``, ``metadata``).
+        """
+        from rhubm_qp.io import write_mot
+        from rhubm_qp.model import JOINT_NAMES
+
+        side = str(getattr(trial, "side", "R"))
+        ident = (str(trial.participant), side, str(trial.task), int(trial.number))
+        name = trial_file_name(ident[0], ident[2], ident[3], side)
+        self.subjects[(ident[0], side)] = trial.subject
+        flags = np.asarray(trial.flags, bool)
+        reasons = tuple(getattr(trial, "metadata", {}).get("flag_reasons", ()) or ())
+        bad = [r for r in reasons if "\n" in r]
+        if bad:
+            raise DataFormatError(Path(name), f"a flag reason holds a line break: {bad[0]!r}")
+        self.trials.append(
+            [
+                *ident[:3],
+                str(ident[3]),
+                name,
+                str(flags.size),
+                str(int(flags.sum())),
+                REASON_SEPARATOR.join(reasons),
+                source,
+            ]
+        )
+        fit = trial.fit
+        columns = [
+            np.broadcast_to(np.asarray(getattr(fit, FIT_FIELDS[c], math.nan), float), flags.shape)
+            for c in FIT_COLUMNS[6:]
+        ]
+        head = [ident[0], side, ident[2], str(ident[3])]
+        for k in range(flags.size):
+            self.fit_rows.append(
+                [*head, str(k), str(int(flags[k])), *(_text(col[k]) for col in columns)]
+            )
+        self.folder.mkdir(parents=True, exist_ok=True)
+        return write_mot(
+            self.folder / name,
+            trial.time,
+            trial.q,
+            list(JOINT_NAMES),
+            in_degrees=False,
+            name=name[:-4],
+            comments=[
+                "rhubm-qp measured joint angles [rad] from the markers"
+                + (f" of {source}" if source else ""),
+                "flags and marker-fit residuals per frame: fit.csv; subject: subjects.csv",
+            ],
+            digits=None,
+        )
+
+    def close(self) -> None:
+        """Write ``subjects.csv``, ``trials.csv`` and ``fit.csv``."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        _write(
+            self.folder / "subjects.csv",
+            SUBJECT_COLUMNS,
+            (
+                [pid, side, *(_text(getattr(s, n)) for n in SUBJECT_COLUMNS[2:])]
+                for (pid, side), s in self.subjects.items()
+            ),
+        )
+        _write(self.folder / "trials.csv", TRIAL_COLUMNS, self.trials)
+        _write(self.folder / "fit.csv", FIT_COLUMNS, self.fit_rows)
+
+
+def _write(path: Path, header: Iterable[str], rows: Iterable[Iterable[str]]) -> None:
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(list(header))
+        writer.writerows(rows)
+
+
+# ------------------------------------------------------------------------------- reading
+def _rows(path: Path, required: Iterable[str]) -> list[dict[str, str]]:
+    with path.open(newline="") as handle:
+        reader = csv.DictReader(handle)
+        missing = [c for c in required if c not in (reader.fieldnames or [])]
+        if missing:
+            raise DataFormatError(path, f"missing column(s) {missing}", 1)
+        return list(reader)
+
+
+def read_subjects(path: Path) -> dict[tuple[str, str | None], Subject]:
+    """``subjects.csv``: (participant, side or None when the file has no side column) ->
+    Subject.
+
+    Raises:
+        DataFormatError: A missing column or a bad number (names the line).
+    """
+    rows = _rows(path, ("participant", "height", "mass"))
+    out: dict[tuple[str, str | None], Subject] = {}
+    for line, row in enumerate(rows, start=2):
+        try:
+            lengths: dict[str, Any] = {
+                k: float(row[k]) for k in LENGTH_FIELDS if row.get(k) not in (None, "")
+            }
+            subject = Subject(
+                height=float(row["height"]),
+                mass=float(row["mass"]),
+                name=row["participant"],
+                **lengths,
+            )
+        except ValueError as exc:
+            raise DataFormatError(path, str(exc), line) from None
+        side = (row.get("side") or "").strip().upper() or None
+        out[(row["participant"], side)] = subject
+    return out
+
+
+def read_trials(path: Path) -> list[TrialRow]:
+    """``trials.csv`` in its order.
+
+    Raises:
+        DataFormatError: A missing column or a bad trial number (names the line).
+    """
+    out = []
+    for line, row in enumerate(_rows(path, ("participant", "side", "task", "trial", "file")), 2):
+        try:
+            number = int(row["trial"])
+        except ValueError:
+            raise DataFormatError(path, f"trial {row['trial']!r} is not a number", line) from None
+        reasons = tuple(r for r in (row.get("flag_reasons") or "").split(REASON_SEPARATOR) if r)
+        out.append(
+            TrialRow(
+                row["participant"],
+                row["side"].strip().upper() or "R",
+                row["task"],
+                number,
+                row["file"],
+                reasons,
+                row.get("source") or "",
+            )
+        )
+    return out
+
+
+def read_fit(path: Path) -> dict[TrialId, FrameRecord]:
+    """``fit.csv``: per trial, the flags and residuals of its frames (in frame order).
+
+    Raises:
+        DataFormatError: A missing column, a bad number, or frames out of order (names the
+            line).
+    """
+    rows = _rows(path, FIT_COLUMNS)
+    grouped: dict[TrialId, list[tuple[int, dict[str, str]]]] = {}
+    for line, row in enumerate(rows, start=2):
+        try:
+            ident = (row["participant"], row["side"], row["task"], int(row["trial"]))
+        except ValueError:
+            raise DataFormatError(path, f"trial {row['trial']!r} is not a number", line) from None
+        grouped.setdefault(ident, []).append((line, row))
+    out = {}
+    for ident, items in grouped.items():
+        try:
+            frames = [int(r["frame"]) for _, r in items]
+            flags = np.array([r["flagged"] not in ("0", "") for _, r in items], bool)
+            values = {
+                name: np.array([float(r[column]) for _, r in items])
+                for column, name in FIT_FIELDS.items()
+            }
+        except ValueError as exc:
+            raise DataFormatError(path, f"{ident}: {exc}", items[0][0]) from None
+        if frames != list(range(len(frames))):
+            raise DataFormatError(
+                path, f"{ident}: frames are not 0, 1, 2, ... in order", items[0][0]
+            )
+        out[ident] = FrameRecord(flags, FrameFit(**values))
+    return out
+
+
+def subject_for(
+    subjects: Mapping[tuple[str, str | None], Subject], participant: str, side: str
+) -> Subject | None:
+    """The participant's subject for that arm (or for any arm when the file has no side)."""
+    return subjects.get((participant, side)) or subjects.get((participant, None))
+
+
+__all__ = [
+    "FIT_COLUMNS",
+    "SUBJECT_COLUMNS",
+    "TRIAL_COLUMNS",
+    "FrameFit",
+    "FrameRecord",
+    "MeasuredWriter",
+    "TrialRow",
+    "read_fit",
+    "read_subjects",
+    "read_trials",
+    "subject_for",
+    "trial_file_name",
+]
