@@ -115,23 +115,84 @@ def test_report_files(evaluation, tmp_path):
     assert "## Files to open" in text and "| pro_sup_r | 0..90 |" in text
 
 
-def test_parallel_and_dask_give_identical_rms_csv(tmp_path):
+def test_figure_levels(evaluation, tmp_path):
+    from rhubm_qp.report.writers import figure_policy
+
+    write_report(evaluation, tmp_path / "none", figures="none")
+    assert sorted(p.name for p in (tmp_path / "none").iterdir()) == [
+        "fit.csv",
+        "frames.csv",
+        "rms.csv",
+        "summary.md",
+    ]
+    assert "## Files to open" not in (tmp_path / "none" / "summary.md").read_text()
+    small = {"dpi": 40, "max_frames": 2}
+    write_report(evaluation, tmp_path / "all", figures="all", animation_options=small)
+    assert sorted(p.name for p in (tmp_path / "all" / "figures").iterdir()) == [
+        "rms_forward_reach.png",
+        "trajectories_ADL003_forward_reach_1_R.png",
+    ]
+    assert len(list((tmp_path / "all" / "mot").glob("*.mot"))) == 10
+    assert figure_policy(False).rms is False and figure_policy(False).mot is True  # the old flag
+    assert figure_policy("summary", animations="none").animations == "none"
+    with pytest.raises(RhubmError, match="figures"):
+        figure_policy("some")
+    with pytest.raises(RhubmError, match="animations"):
+        figure_policy("all", animations="many")
+
+
+def test_parallel_and_dask_give_identical_results_and_reports(tmp_path):
+    """Trials scheduled one by one on 2 processes or on dask, measured afresh, from a cold or
+    a warm cache: the same tables byte for byte, and the report files rendered on the workers
+    (written there, or sent back as bytes by dask) are those rendered in this process."""
     distributed = pytest.importorskip("distributed")
+    from rhubm_qp._parallel import Workers
+
+    cache = tmp_path / "cache"
     kwargs = dict(participants=["ADL003"], methods="ln,qp_cwm")
-    serial = evaluate(sample_folder(), jobs=1, **kwargs)
-    parallel = evaluate(sample_folder(), jobs=2, **kwargs)
+    report = dict(figures="summary", animations="none")
+    serial = evaluate(sample_folder(), jobs=1, cache=False, **kwargs)
+    with Workers(2) as workers:
+        parallel = evaluate(sample_folder(), workers=workers, cache=cache, **kwargs)  # cold
+        write_report(parallel, tmp_path / "parallel", workers=workers, **report)
+    assert len(list(cache.glob("*.pkl"))) == 2
     with (
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        on_dask = evaluate(sample_folder(), scheduler=client, **kwargs)
-    texts = []
-    for name, ev in (("serial", serial), ("parallel", parallel), ("dask", on_dask)):
-        write_report(ev, tmp_path / name, figures=False, mot=False)
-        texts.append((tmp_path / name / "rms.csv").read_bytes())
-    assert texts[0] == texts[1] == texts[2]
+        on_dask = evaluate(sample_folder(), scheduler=client, cache=cache, **kwargs)  # warm
+        write_report(on_dask, tmp_path / "dask", scheduler=client, **report)
+    write_report(serial, tmp_path / "serial", **report)
+    names = sorted(
+        p.relative_to(tmp_path / "serial").as_posix()
+        for p in (tmp_path / "serial").rglob("*")
+        if p.is_file() and p.name != "summary.md"
+    )
+    assert (
+        "figures/trajectories_ADL003_drink_1_R.png" in names
+        and "mot/ADL003_drink_1_R_ln.mot" in names
+    )
+    for name in names:
+        texts = [(tmp_path / run / name).read_bytes() for run in ("serial", "parallel", "dask")]
+        assert texts[0] == texts[1] == texts[2], name
+
+
+def test_progress_moves_per_trial(monkeypatch):
+    from rhubm_qp._parallel import Workers
+
+    handed: list[int] = []
+    start = Workers.start
+
+    def spy(self, worker, jobs_list):
+        handed.append(len(list(jobs_list)))
+        return start(self, worker, jobs_list)
+
+    monkeypatch.setattr(Workers, "start", spy)
+    seen = []
+    ev = evaluate(sample_folder(), "ln", progress=lambda done, total, o: seen.append((done, total)))
+    assert handed == [2] and seen == [(1, 2), (2, 2)] and len(ev.outcomes) == 2
 
 
 def test_a_failing_trial_is_reported_and_the_others_run(tmp_path):

@@ -179,7 +179,10 @@ def _widest(models: Sequence[Any]) -> Any:
 
 
 def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) -> list[str]:
-    """Markdown lines: what to open and how, and the frames outside the Rajagopal ranges."""
+    """Markdown lines: what to open and how, and the frames outside the Rajagopal ranges (none
+    when the report has no such file: ``--figures none``)."""
+    if not (files.models or files.mot or animations):
+        return []
     lines = ["## Files to open", ""]
     if files.models:
         names = ", ".join(f"`{p.name}`" for p in files.models)

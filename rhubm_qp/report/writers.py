@@ -269,9 +269,10 @@ def write_report(
             opensim_files.add(TrialMot(paths, item.series, item.counts))
     figure_paths = written["rms"] + written["trajectory"]
     summary = write_summary(evaluation, out / "summary.md", figure_paths, title=title)
-    with summary.open("a") as handle:
-        lines = summary_section(opensim_files, written["animation"], out)
-        handle.write("\n" + "\n".join(lines))
+    lines = summary_section(opensim_files, written["animation"], out)
+    if lines:
+        with summary.open("a") as handle:
+            handle.write("\n" + "\n".join(lines))
     return summary
 
 
