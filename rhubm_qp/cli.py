@@ -217,9 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("none", "summary", "all"),
         default="summary",
         help="what the report draws besides its tables: none; summary (default): the RMS "
-        "figure of each task, the measured-vs-predicted figure and the animation of its first "
-        "trial, and the OpenSim files (model_*.osim, mot/) of every trial; all: the figure and "
-        "the animation of every trial too (about 2 s per trial)",
+        "figure of each task, the measured-vs-predicted figure of its first trial and the "
+        "OpenSim files (model_*.osim, mot/) of every trial; all: also the figure and the "
+        "stick-figure animation of every trial (about 2 s per trial)",
     )
     ev.add_argument(
         "--no-figures",
@@ -237,7 +237,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--animations",
         choices=("first", "all", "none"),
         default=None,
-        help="stick-figure videos: first trial per task, all, none (default: as --figures says)",
+        help="stick-figure videos: first trial per task, all, none (default: as --figures "
+        "says: none at summary, all at all)",
     )
     add_cache_options(ev)
     ev.add_argument("--quiet", action="store_true", help="no progress bar")

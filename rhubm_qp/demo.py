@@ -76,7 +76,11 @@ def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm") -> None:
         )
         print(f"      {'frames not converged':30s} {conv}")
     summary = write_report(
-        evaluation, out, trajectory_figures="all", title="rhubm-qp demo: ADL003 (bundled sample)"
+        evaluation,
+        out,
+        trajectory_figures="all",
+        animations="first",
+        title="rhubm-qp demo: ADL003 (bundled sample)",
     )
     print(
         f"\nReport: {summary} (figures in {out / 'figures'}, animations in "

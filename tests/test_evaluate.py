@@ -58,7 +58,9 @@ def test_evaluation_of_the_bundled_trial(evaluation):
 
 
 def test_report_files(evaluation, tmp_path):
-    summary = write_report(evaluation, tmp_path, animation_options={"dpi": 40, "max_frames": 3})
+    summary = write_report(
+        evaluation, tmp_path, animations="first", animation_options={"dpi": 40, "max_frames": 3}
+    )
     text = summary.read_text()
     assert "Does wln_cwm beat ln?" in text and "Does qp_cwm beat wln_cwm?" in text
     with (tmp_path / "rms.csv").open() as f:
@@ -134,7 +136,8 @@ def test_figure_levels(evaluation, tmp_path):
     ]
     assert len(list((tmp_path / "all" / "mot").glob("*.mot"))) == 10
     assert figure_policy(False).rms is False and figure_policy(False).mot is True  # the old flag
-    assert figure_policy("summary", animations="none").animations == "none"
+    assert figure_policy("summary").animations == "none"
+    assert figure_policy("summary", animations="first").animations == "first"
     with pytest.raises(RhubmError, match="figures"):
         figure_policy("some")
     with pytest.raises(RhubmError, match="animations"):
@@ -150,7 +153,7 @@ def test_parallel_and_dask_give_identical_results_and_reports(tmp_path):
 
     cache = tmp_path / "cache"
     kwargs = dict(participants=["ADL003"], methods="ln,qp_cwm")
-    report = dict(figures="summary", animations="none")
+    report = dict(figures="summary")
     serial = evaluate(sample_folder(), jobs=1, cache=False, **kwargs)
     with Workers(2) as workers:
         parallel = evaluate(sample_folder(), workers=workers, cache=cache, **kwargs)  # cold

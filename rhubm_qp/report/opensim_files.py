@@ -206,6 +206,12 @@ def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) 
             f"- Animations (measured arm black, each method in colour; front and side views): "
             f"{listed}. Open them in a browser or any video player."
         )
+    else:
+        lines.append(
+            "- No animations in this report (each costs about as much as tracking 10 trials): "
+            "`--animations first` draws one per task, `--figures all` one per trial, "
+            "`rhubm-qp animate DATA --participant P --task T` any one trial."
+        )
     lines.append("")
     if files.rajagopal:
         lines += [

@@ -144,13 +144,17 @@ class FigurePolicy:
     mot: bool
 
 
-#: The ``figures`` levels (``rhubm-qp evaluate --figures``): ``summary`` is the default, what
-#: a first look wants, at a few seconds' cost; ``none`` leaves only the tables (for sweeps);
-#: ``all`` draws every trial (about 2 s per trial, on the workers).
+#: The ``figures`` levels (``rhubm-qp evaluate --figures``). ``summary``, the default, is what
+#: a first look wants: the RMS figure of each task, the measured-vs-predicted figure of its first
+#: trial, and the OpenSim files of every trial (64 trials: about 3.5 s of CPU, on the workers).
+#: It draws no animation: one costs about 1.5 s of CPU plus ffmpeg's, about what tracking 10
+#: trials with three methods costs, so one per task would double the cost of a cached run
+#: (``animations="first"`` asks for them). ``none`` leaves only the tables and the summary (for
+#: sweeps); ``all`` draws every trial's figure and animation (about 2 s per trial).
 FIGURE_LEVELS: Mapping[str, FigurePolicy] = MappingProxyType(
     {
         "none": FigurePolicy(False, "none", "none", False),
-        "summary": FigurePolicy(True, "first", "first", True),
+        "summary": FigurePolicy(True, "first", "none", True),
         "all": FigurePolicy(True, "all", "all", True),
     }
 )
