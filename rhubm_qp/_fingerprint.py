@@ -29,6 +29,13 @@ from pathlib import Path
 PIPELINE_VERSION = 1
 
 _PACKAGE = "rhubm_qp"
+
+
+def pipeline_version() -> int:
+    """:data:`PIPELINE_VERSION`, read when called."""
+    return PIPELINE_VERSION
+
+
 _ROOT = Path(__file__).resolve().parent
 
 
@@ -146,6 +153,7 @@ __all__ = [
     "digest",
     "file_digest",
     "library_versions",
+    "pipeline_version",
     "source_fingerprint",
     "source_modules",
 ]

@@ -134,8 +134,10 @@ def measure(
     if not keys:
         raise RhubmError(f"no trial in {folder} matches participants={participants} tasks={tasks}")
     store = resolve_cache(cache)
+    store = None if store is None else str(Path(store).absolute())
     t0 = time.perf_counter()
-    jobs_list = [MeasureJob(str(folder), key, store) for key in keys]
+    # absolute paths: a dask worker runs elsewhere, in a folder of its own
+    jobs_list = [MeasureJob(str(Path(folder).absolute()), key, store) for key in keys]
     with Workers(jobs, scheduler) if workers is None else contextlib.nullcontext(workers) as pool:
         results = pool.run(run_measure_job, jobs_list, len(jobs_list), progress, "measure")
     done = [r for r in results if r.error is None]

@@ -285,8 +285,11 @@ def run_trials(
     from rhubm_qp._parallel import Workers
     from rhubm_qp._trial_cache import resolve_cache
 
+    # absolute paths: a dask worker runs elsewhere, in a folder of its own
+    folder = str(Path(folder).absolute())
     store = resolve_cache(cache)
-    folder_of_schedules = None if schedules is None else str(schedules)
+    store = None if store is None else str(Path(store).absolute())
+    folder_of_schedules = None if schedules is None else str(Path(schedules).absolute())
     with contextlib.ExitStack() as stack:
         if workers is None:
             workers = stack.enter_context(Workers(jobs, scheduler))

@@ -16,8 +16,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp import _fingerprint
-from rhubm_qp._fingerprint import digest, file_digest, library_versions, source_fingerprint
+from rhubm_qp._fingerprint import (
+    digest,
+    file_digest,
+    library_versions,
+    pipeline_version,
+    source_fingerprint,
+)
 
 from ..trials import TrialFile
 
@@ -45,7 +50,7 @@ def arm_key(
     """
     parts = [
         "rhubm-qp measured arm",
-        f"pipeline {_fingerprint.PIPELINE_VERSION}",  # read at call time (a test changes it)
+        f"pipeline {pipeline_version()}",
         f"code {source_fingerprint(_PIPELINE_MODULE)}",
         library_versions(),
         "options " + ";".join(f"{k}={options[k]!r}" for k in sorted(options)),
