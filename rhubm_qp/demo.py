@@ -96,7 +96,11 @@ def _run_demo(out: Path, shown: Path, methods: str) -> None:
         )
         print(f"      {'frames not converged':30s} {conv}")
     summary = write_report(
-        evaluation, out, trajectory_figures="all", title="rhubm-qp demo: ADL003 (bundled sample)"
+        evaluation,
+        out,
+        trajectory_figures="all",
+        animations="first",
+        title="rhubm-qp demo: ADL003 (bundled sample)",
     )
     print(
         f"\nReport: {shown / summary.name} (figures in {shown / 'figures'}, animations in "
