@@ -30,51 +30,65 @@ class JointPositionLimit(Limit):
     (a start pose outside the limits) gets the bound 0 on the outer side: it may stay where it is
     or move back toward the range, never further out, and the box always contains ``dq = 0``,
     so the limit alone can never make the QP infeasible. The ranges are those of the step's
-    model (``kinematics.model``).
+    model (``kinematics.model``), or the limit's own (``ranges=``, e.g.
+    :func:`rhubm_qp.anatomical_ranges.anatomical_ranges` for ``qp_human``).
 
     Args:
         model: The model, for :func:`mink.solve_ik` only (see :class:`~rhubm_qp.limits.Limit`).
         gain: Fraction of the distance to a limit one step may cover, in (0, 1].
         margin: Distance [rad] >= 0 kept from each limit (below half of every range).
+        ranges: The limit's own joint ranges (a :class:`~rhubm_qp.joint_ranges.JointRanges`),
+            or None: the model's.
     """
 
     keeps_joint_ranges = True
 
     def __init__(
-        self, model: UpperBodyModel | None = None, gain: float = 1.0, margin: float = 0.0
+        self,
+        model: UpperBodyModel | None = None,
+        gain: float = 1.0,
+        margin: float = 0.0,
+        ranges: JointRanges | None = None,
     ) -> None:
         super().__init__(model)
         if not 0.0 < gain <= 1.0:
             raise TaskDefinitionError(f"JointPositionLimit gain: expected in (0, 1], got {gain!r}")
+        if ranges is not None and not hasattr(ranges, "lower"):
+            raise TaskDefinitionError(
+                f"JointPositionLimit ranges: expected a JointRanges or None, got {ranges!r}"
+            )
         self.gain = float(gain)
         self.margin = nonnegative(margin, "JointPositionLimit margin", TaskDefinitionError)
+        self.ranges = ranges
         self._ranges: JointRanges | None = None
         self._box = (np.zeros(10), np.zeros(10))
-        if model is not None:
+        if model is not None or ranges is not None:
             self.limits(model)  # check the margin against the ranges now
 
-    def limits(self, model: UpperBodyModel) -> tuple[Array, Array]:
-        """``(qmin + margin, qmax - margin)`` [rad] of ``model``'s ranges (cached per ranges).
+    def limits(self, model: UpperBodyModel | None) -> tuple[Array, Array]:
+        """``(qmin + margin, qmax - margin)`` [rad] of the limit's ranges, else ``model``'s
+        (cached per ranges).
 
         Raises:
             TaskDefinitionError: The margin is not below half of every range.
         """
-        if model.ranges is not self._ranges:
-            lower, upper = model.lower + self.margin, model.upper - self.margin
+        ranges = self.ranges if self.ranges is not None else model.ranges  # type: ignore[union-attr]
+        if ranges is not self._ranges:
+            lower, upper = ranges.lower + self.margin, ranges.upper - self.margin
             if not np.all(lower < upper):
                 raise TaskDefinitionError(
                     f"JointPositionLimit margin: expected below half of every range, got "
                     f"{self.margin!r}"
                 )
-            self._box, self._ranges = (lower, upper), model.ranges
+            self._box, self._ranges = (lower, upper), ranges
         return self._box
 
     def bounds(
         self, kinematics: PostureKinematics, dt: float, state: StepState | None = None
     ) -> Bounds:
         q = kinematics.q
-        model = kinematics.model
-        lower, upper = self._box if model.ranges is self._ranges else self.limits(model)
+        ranges = self.ranges if self.ranges is not None else kinematics.model.ranges
+        lower, upper = self._box if ranges is self._ranges else self.limits(kinematics.model)
         return Bounds(
             np.minimum(0.0, self.gain * (lower - q)),
             np.maximum(0.0, self.gain * (upper - q)),
@@ -93,4 +107,5 @@ class JointPositionLimit(Limit):
         return np.concatenate([q, -q])
 
     def __repr__(self) -> str:
-        return f"JointPositionLimit(gain={self.gain}, margin={self.margin})"
+        own = "" if self.ranges is None else f", ranges={self.ranges.source!r}"
+        return f"JointPositionLimit(gain={self.gain}, margin={self.margin}{own})"

@@ -6,7 +6,11 @@ a task") and hand it to :class:`rhubm_qp.ik.QPMethod` in a recipe.
 * :class:`HandPoseTask`: the hand's pose error (soft cost, or ``hard=True``: an equality);
 * :class:`JointWeightTask`: ``1/2 dq^T W dq`` with link, joint-limit and gradient weights;
 * :class:`CriterionTask`: any criterion's gradient as a linear cost;
-* :class:`JointLimitPotentialTask`: the joint-limit potential of eq. 6.12 as a cost.
+* :class:`JointLimitPotentialTask`: the joint-limit potential of eq. 6.12 as a cost;
+* :class:`PostureTask`: a cost toward a target posture;
+* :class:`PosturePriorTask`: toward the posture a learned prior predicts for the point's hand
+  pose (:mod:`rhubm_qp.prior`), blended per point; :class:`ElbowPriorTask`: the elbow centre
+  toward the prior's; both read one :class:`FramePrior` per point.
 """
 
 from __future__ import annotations
@@ -14,9 +18,13 @@ from __future__ import annotations
 from typing import Any
 
 from rhubm_qp.tasks.criterion_task import CriterionTask
+from rhubm_qp.tasks.elbow_prior_task import ElbowPriorTask
+from rhubm_qp.tasks.frame_prior import FramePrior
 from rhubm_qp.tasks.hand_pose_task import HandPoseTask
 from rhubm_qp.tasks.joint_limit_potential_task import JointLimitPotentialTask
 from rhubm_qp.tasks.joint_weight_task import JointWeightTask
+from rhubm_qp.tasks.posture_prior_task import PosturePriorTask
+from rhubm_qp.tasks.posture_task import PostureTask
 from rhubm_qp.tasks.task import (
     HAND_SITE,
     Objective,
@@ -28,10 +36,14 @@ from rhubm_qp.tasks.task import (
 __all__ = [
     "HAND_SITE",
     "CriterionTask",
+    "ElbowPriorTask",
+    "FramePrior",
     "HandPoseTask",
     "JointLimitPotentialTask",
     "JointWeightTask",
     "Objective",
+    "PosturePriorTask",
+    "PostureTask",
     "Task",
     "configuration_for",
     "least_squares",

@@ -1,0 +1,114 @@
+"""A linear limit on the joint angles: ``lower <= c . q <= upper`` (the shoulder's axial
+rotation ``q4 + q6``)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rhubm_qp.anatomical_ranges import AXIAL_ROTATION_DEG, AXIAL_ROTATION_JOINTS
+from rhubm_qp.exceptions import TaskDefinitionError
+from rhubm_qp.joints import NUM_JOINTS
+from rhubm_qp.limits.limit import Array, Constraint, Limit
+
+if TYPE_CHECKING:
+    from rhubm_qp.ik import StepState
+    from rhubm_qp.kinematics import PostureKinematics
+    from rhubm_qp.model import UpperBodyModel
+
+#: Slack [rad] on the linear limit when counting postures outside it (the solver's tolerance).
+LINEAR_LIMIT_TOL = 1e-9
+
+
+class LinearJointLimit(Limit):
+    r"""Keep a linear combination of the joints in a range: ``lower <= c . (q + dq) <= upper``.
+
+    Two rows ``[c; -c] dq <= [upper - c.q; c.q - lower]``; as for
+    :class:`~rhubm_qp.limits.JointPositionLimit`, a posture already outside may stay or move
+    back, never further out (the right-hand side is at least 0), so the limit alone never makes
+    the QP infeasible. :func:`axial_rotation_limit` is the shoulder's axial rotation.
+
+    Args:
+        model: The model, for :func:`mink.solve_ik` only (see :class:`~rhubm_qp.limits.Limit`).
+        coefficients: ``c`` (10,), finite, not all zero.
+        lower, upper: The range of ``c . q`` [rad], ``lower < upper`` (either may be infinite).
+        name: What the combination is (messages).
+    """
+
+    def __init__(
+        self,
+        model: UpperBodyModel | None = None,
+        coefficients: Any = None,
+        lower: float = -math.inf,
+        upper: float = math.inf,
+        name: str = "linear",
+    ) -> None:
+        super().__init__(model)
+        try:
+            c = np.asarray(coefficients, dtype=float).reshape(NUM_JOINTS)
+        except (TypeError, ValueError):
+            raise TaskDefinitionError(
+                f"LinearJointLimit coefficients: expected 10 numbers, got {coefficients!r}"
+            ) from None
+        if not np.all(np.isfinite(c)) or not np.any(c):
+            raise TaskDefinitionError(
+                f"LinearJointLimit coefficients: expected finite, not all zero, got {c}"
+            )
+        lo, hi = float(lower), float(upper)
+        if math.isnan(lo) or math.isnan(hi) or not lo < hi:
+            raise TaskDefinitionError(
+                f"LinearJointLimit: expected lower < upper, got {lower!r}, {upper!r}"
+            )
+        self.coefficients = c
+        self.lower, self.upper = lo, hi
+        self.name = str(name)
+        self._rows = np.vstack([c, -c])
+
+    def value(self, q: Any) -> Array:
+        """``c . q`` [rad] of postures (..., 10)."""
+        return np.asarray(q, dtype=float) @ self.coefficients
+
+    def outside(self, q: Any, tol: float = LINEAR_LIMIT_TOL) -> Any:
+        """True for the postures (..., 10) outside the range (beyond ``tol``)."""
+        v = self.value(q)
+        return (v < self.lower - tol) | (v > self.upper + tol)
+
+    def inequalities(
+        self, kinematics: PostureKinematics, dt: float, state: StepState | None = None
+    ) -> Constraint:
+        v = float(self.coefficients @ kinematics.q)
+        h = np.array([max(0.0, self.upper - v), max(0.0, v - self.lower)])
+        return Constraint(G=self._rows.copy(), h=h)
+
+    def constraint_values(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> Array:
+        """``[c.q; -c.q]``: the rows ``[c; -c]`` are their derivatives."""
+        v = float(self.coefficients @ kinematics.q)
+        return np.array([v, -v])
+
+    def __repr__(self) -> str:
+        return (
+            f"LinearJointLimit({self.name}: {math.degrees(self.lower):.1f} <= c.q <= "
+            f"{math.degrees(self.upper):.1f} deg)"
+        )
+
+
+def axial_rotation_limit(
+    lower_deg: float = AXIAL_ROTATION_DEG[0], upper_deg: float = AXIAL_ROTATION_DEG[1]
+) -> LinearJointLimit:
+    """The humeral axial rotation ``q4 + q6`` kept in [lower, upper] [deg] (default: AAOS
+    external 90, internal 70; :mod:`rhubm_qp.anatomical_ranges`)."""
+    c = np.zeros(NUM_JOINTS)
+    c[list(AXIAL_ROTATION_JOINTS)] = 1.0
+    return LinearJointLimit(
+        coefficients=c,
+        lower=math.radians(lower_deg),
+        upper=math.radians(upper_deg),
+        name="shoulder axial rotation q4 + q6",
+    )
+
+
+__all__ = ["LINEAR_LIMIT_TOL", "LinearJointLimit", "axial_rotation_limit"]

@@ -1,0 +1,121 @@
+"""The posture prior's prediction for the trajectory point being tracked, shared by the prior
+tasks of one method and computed once per point."""
+
+from __future__ import annotations
+
+import weakref
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rhubm_qp.exceptions import TaskDefinitionError
+from rhubm_qp.joints import LANDMARK_FRAME
+
+if TYPE_CHECKING:
+    from rhubm_qp.ik import StepState
+    from rhubm_qp.kinematics import PostureKinematics
+    from rhubm_qp.prior import ModelPrior, PosturePrior
+
+Array = np.ndarray
+
+_SHOULDER, _ELBOW = LANDMARK_FRAME["shoulder"], LANDMARK_FRAME["elbow"]
+
+
+class FramePrior:
+    """A :class:`~rhubm_qp.prior.PosturePrior` queried at each trajectory point's target.
+
+    In a tracker's step (``state.frame_target`` set) the prior sees the point's *target* hand
+    pose and the point's start posture ``state.frame_start``: both fixed over the point's
+    iterations, so the targets built from them do not depend on the iteration count. Outside a
+    tracker it sees the current hand pose and posture. The prediction is kept for the last
+    point (one per model), so the tasks sharing this object pay for one prediction per point.
+
+    Args:
+        prior: The trained prior.
+    """
+
+    def __init__(self, prior: PosturePrior) -> None:
+        if not hasattr(prior, "for_model"):
+            raise TaskDefinitionError(f"FramePrior: expected a PosturePrior, got {prior!r}")
+        self.prior = prior
+        self._bound: weakref.WeakKeyDictionary[Any, ModelPrior] = weakref.WeakKeyDictionary()
+        self._key: tuple[Any, ...] | None = None
+        self._value: tuple[Array, Array, Array, Array] | None = None
+        self._kinematics: Any = None
+
+    def start(self, kinematics: PostureKinematics, state: StepState | None) -> Array:
+        """The posture [rad] (10,) the point started from (the current one outside a tracker)."""
+        if state is not None and state.frame_start is not None:
+            return np.asarray(state.frame_start, dtype=float)
+        return kinematics.q
+
+    def at(
+        self, kinematics: PostureKinematics, state: StepState | None
+    ) -> tuple[Array, Array, Array, Array]:
+        """``(q* [rad] (10,), elbow* [m] (3,), shoulder, elbow [m] (3,) at the start posture)``:
+        the prior's posture and elbow centre (its scaled elbow offset placed at the start
+        posture's shoulder) for the point."""
+        model = kinematics.model
+        in_tracker = state is not None and state.frame_target is not None
+        hand = state.frame_target if in_tracker else kinematics.hand  # type: ignore[union-attr]
+        q0 = self.start(kinematics, state)
+        key = (
+            id(model),
+            None if not in_tracker else state.frame,  # type: ignore[union-attr]
+            np.asarray(hand, dtype=float).tobytes(),
+            q0.tobytes(),
+        )
+        if key == self._key and self._value is not None:
+            return self._value
+        bound = self._bound.get(model)
+        if bound is None:
+            bound = self._bound[model] = self.prior.for_model(model)
+        task = None if state is None else state.task
+        features = self.prior.features
+        q_star, elbow_scaled = bound.predict_one(
+            np.ascontiguousarray(hand, dtype=float), task=task if features.w_task > 0 else None
+        )
+        kin = self._kinematics
+        if kin is None or kin.model is not model:
+            kin = self._kinematics = model.single_kinematics()
+        kin.at(q0)
+        shoulder, elbow = kin.point(_SHOULDER), kin.point(_ELBOW)
+        arm = self._arm(model)
+        value = (np.array(q_star), shoulder + arm * np.asarray(elbow_scaled), shoulder, elbow)
+        self._key, self._value = key, value
+        return value
+
+    @staticmethod
+    def _arm(model: Any) -> float:
+        """The arm length D2 + D3 [m] of a model."""
+        subject: Any = model.subject
+        return float(subject.upper_arm + subject.forearm)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_bound"] = None
+        state["_key"] = state["_value"] = state["_kinematics"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bound = weakref.WeakKeyDictionary()
+
+    def __repr__(self) -> str:
+        return f"FramePrior(participants={list(self.prior.participants)})"
+
+
+def as_frame_prior(prior: Any) -> FramePrior:
+    """A :class:`FramePrior` from one, a :class:`~rhubm_qp.prior.PosturePrior` or a prior file."""
+    if isinstance(prior, FramePrior):
+        return prior
+    if prior is None:
+        raise TaskDefinitionError("a posture prior is required (a PosturePrior or its file)")
+    if isinstance(prior, str) or hasattr(prior, "__fspath__"):
+        from rhubm_qp.prior import load_prior
+
+        prior = load_prior(prior)
+    return FramePrior(prior)
+
+
+__all__ = ["FramePrior", "as_frame_prior"]
