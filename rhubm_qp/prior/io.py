@@ -15,6 +15,8 @@ member          content
 ``centres``     (M, F) float64: RBF centres
 ``coef``        (M + F + 1, T) float64: coefficients
 ``mean``        (T,) float64: target mean
+``lookup_*``    optional: the nearest-neighbour lookup table (:mod:`rhubm_qp.prior.lookup`;
+                int16 members, described by ``meta["lookup"]``)
 ==============  ============================================================================
 
 A file is loaded with ``numpy.load(path, allow_pickle=False)``: nothing in it can run code.
@@ -40,10 +42,14 @@ ARRAYS = ("centres", "coef", "mean")
 
 
 def write_prior_file(path: Any, meta: dict[str, Any], arrays: dict[str, Any]) -> None:
-    """Write ``meta`` (JSON-able; ``format`` and ``format_version`` are set here) and the float
-    ``arrays`` to one ``.npz`` at ``path`` (the suffix is added by numpy if missing)."""
+    """Write ``meta`` (JSON-able; ``format`` and ``format_version`` are set here) and the
+    ``arrays`` (integer arrays kept as they are, the others as float64) to one ``.npz`` at
+    ``path`` (the suffix is added by numpy if missing)."""
     meta = {**_jsonable(meta), "format": FORMAT, "format_version": FORMAT_VERSION}
-    members: dict[str, Any] = {name: np.asarray(value, float) for name, value in arrays.items()}
+    members: dict[str, Any] = {
+        name: value if _is_integer(value) else np.asarray(value, float)
+        for name, value in arrays.items()
+    }
     members["meta"] = np.array(json.dumps(meta, sort_keys=True))
     try:
         np.savez_compressed(Path(path), **members)
@@ -81,6 +87,10 @@ def read_prior_file(path: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
             p,
         )
     return meta, arrays
+
+
+def _is_integer(value: Any) -> bool:
+    return isinstance(value, np.ndarray) and np.issubdtype(value.dtype, np.integer)
 
 
 def _jsonable(value: Any) -> Any:

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from rhubm_qp.exceptions import PriorError
 from rhubm_qp.prior.features import PriorFeatures
 from rhubm_qp.prior.io import read_prior_file, write_prior_file
+from rhubm_qp.prior.lookup import LookupTable
 from rhubm_qp.prior.rbf_ridge import CVResult, RBFRidge, fit_rbf_ridge
 
 Array = NDArray[np.float64]
@@ -72,8 +73,12 @@ class TrainingTrial:
         participant: Who (the cross-validation group).
         model: That person's model (lengths for the features and the elbow target).
         q: (N, 10) measured joint angles [rad]; the hand poses are their forward kinematics.
-        task: Task name (used only by a prior with a task feature).
+        task: Task name (used only by a prior with a task feature, and the lookup table).
         valid: (N,) frames to use (None: all).
+        time: (N,) frame times [s] (the velocity limits of ``rhubm-qp fit``), or None.
+        side: The arm (``"R"``, ``"L"``: a left arm mirrored, as the data sets read it), or
+            None.
+        number: The trial number, or None.
     """
 
     participant: str
@@ -81,6 +86,9 @@ class TrainingTrial:
     q: Array
     task: str | None = None
     valid: NDArray[np.bool_] | None = None
+    time: Array | None = None
+    side: str | None = None
+    number: int | None = None
 
 
 @dataclass(frozen=True)
@@ -95,6 +103,8 @@ class PosturePrior:
             ``cv`` (the inner CV grid and scores), ``frames``, ``stride``, ``command``.
         ik: Parameters for the IK that uses the prior (gains, weights), as fitted by the
             caller; stored in the same file. Empty until set with :meth:`with_ik`.
+        lookup: The nearest-neighbour lookup table of the same training frames
+            (:mod:`rhubm_qp.prior.lookup`), or None; set with :meth:`with_lookup`.
     """
 
     features: PriorFeatures
@@ -102,6 +112,7 @@ class PosturePrior:
     participants: tuple[str, ...]
     metadata: Mapping[str, Any] = field(default_factory=dict)
     ik: Mapping[str, Any] = field(default_factory=dict)
+    lookup: LookupTable | None = None
 
     def __post_init__(self) -> None:
         if self.regressor.n_features != self.features.size:
@@ -131,7 +142,22 @@ class PosturePrior:
     def with_ik(self, **parameters: Any) -> PosturePrior:
         """A copy holding IK parameters (JSON-able values: numbers, lists, strings)."""
         merged = {**dict(self.ik), **parameters}
-        return PosturePrior(self.features, self.regressor, self.participants, self.metadata, merged)
+        return PosturePrior(
+            self.features, self.regressor, self.participants, self.metadata, merged, self.lookup
+        )
+
+    def with_lookup(self, table: LookupTable | None) -> PosturePrior:
+        """A copy holding a lookup table (None: without one)."""
+        return PosturePrior(
+            self.features, self.regressor, self.participants, self.metadata, self.ik, table
+        )
+
+    def with_metadata(self, **entries: Any) -> PosturePrior:
+        """A copy with entries added to :attr:`metadata` (JSON-able values)."""
+        merged = {**dict(self.metadata), **entries}
+        return PosturePrior(
+            self.features, self.regressor, self.participants, merged, self.ik, self.lookup
+        )
 
     def save(self, path: Any) -> None:
         """Write the prior to one ``.npz`` file (format: :mod:`rhubm_qp.prior.io`)."""
@@ -296,6 +322,9 @@ def save_prior(prior: PosturePrior, path: Any) -> None:
         "coef": prior.regressor.coef,
         "mean": prior.regressor.mean,
     }
+    if prior.lookup is not None:
+        meta["lookup"] = prior.lookup.meta()
+        arrays.update(prior.lookup.arrays())
     write_prior_file(path, meta, arrays)
 
 
@@ -318,12 +347,16 @@ def load_prior(path: Any) -> PosturePrior:
             arrays["mean"],
             float(reg["lam"]),
         )
+        lookup = None
+        if "lookup" in meta and "lookup_q" in arrays and "lookup_subjects" in arrays:
+            lookup = LookupTable.from_file(meta["lookup"], arrays)
         return PosturePrior(
             PriorFeatures.from_dict(meta["features"]),
             regressor,
             tuple(str(v) for v in meta["participants"]),
             dict(meta.get("metadata", {})),
             dict(meta.get("ik", {})),
+            lookup,
         )
     except PriorError as err:
         raise PriorError(str(err), p) from None

@@ -1,0 +1,170 @@
+"""A fast stand-in for ``qp_human`` when fitting its gains: the same step in closed form,
+every trial of every person as one batch.
+
+Per trajectory point ``k`` (from the measured start posture at ``k = 0``) and iteration, with
+the hand task hard and no inequality active, ``qp_human``'s QP (:mod:`rhubm_qp.ik.human`) is
+the equality-constrained least-squares step
+
+.. math::
+
+    \\min_{dq}\\ \\tfrac12 \\sum_j w_j (q_j + dq_j - q_{t,j})^2
+        + \\tfrac12 c_E |E(q) + J_E dq - E_t|^2 \\quad \\text{s.t.}\\quad J dq = e
+
+solved here through its KKT system for all rows at once (:class:`~rhubm_qp.kinematics.multi.
+MultiChain`), with the tracker's rules: the error subdivided to 10 mm / 5 deg per iteration,
+at least one step per point (the prior moves the posture even where the hand is already on
+target), iterations until 1 mm / 1 deg or ``max_iter``. What it leaves out are the velocity
+and anatomical limits, which on the shipped data change the mean arm RMS by less than 0.01
+deg (issue-11 research); it is a surrogate for choosing gains, not a method.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp.joints import LANDMARK_FRAME, NUM_JOINTS
+from rhubm_qp.kinematics.multi import MultiChain
+from rhubm_qp.prior.gains import IKGains
+from rhubm_qp.rotations import log_so3
+
+Array = NDArray[np.float64]
+
+#: The tracker's subdivision (rhubm_qp.ik.tracking): largest error per iteration [m], [rad].
+STEP_POSITION_M = 0.010
+STEP_ANGLE_RAD = math.radians(5.0)
+#: Regularisation of the KKT system's lower block (the hand task stays hard to ~1e-12).
+KKT_DAMPING = 1e-12
+
+_ELBOW, _SHOULDER = LANDMARK_FRAME["elbow"], LANDMARK_FRAME["shoulder"]
+
+
+@dataclass(frozen=True)
+class SurrogateTrial:
+    """One trial for the surrogate.
+
+    Attributes:
+        model: The person's model.
+        hand: Target hand poses (N, 4, 4) [m].
+        q0: Start posture [rad] (10,).
+        q_star: The prior's postures (N, 10) [rad].
+        elbow: The prior's scaled elbow offsets (N, 3) (elbow - shoulder) / L.
+        q_measured: Measured postures (N, 10) [rad] (scoring), or None.
+        valid: Frames to score (N,), or None (all).
+    """
+
+    model: Any
+    hand: Array
+    q0: Array
+    q_star: Array
+    elbow: Array
+    q_measured: Array | None = None
+    valid: NDArray[np.bool_] | None = None
+
+
+def _wrap(a: Array) -> Array:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _pad(arrays: Sequence[Array], length: int) -> Array:
+    out = np.empty((len(arrays), length, *arrays[0].shape[1:]))
+    for b, a in enumerate(arrays):
+        out[b, : a.shape[0]] = a
+        out[b, a.shape[0] :] = a[-1]
+    return out
+
+
+def track_surrogate(
+    trials: Sequence[SurrogateTrial],
+    gains: IKGains,
+    *,
+    tol_mm: float = 1.0,
+    tol_deg: float = 1.0,
+    max_iter: int = 8,
+) -> list[Array]:
+    """The postures (N, 10) [rad] of every trial (module docstring)."""
+    chain = MultiChain([t.model for t in trials])
+    lengths = np.array([t.hand.shape[0] for t in trials])
+    steps = int(lengths.max())
+    target = _pad([t.hand for t in trials], steps)
+    q_star = _pad([t.q_star for t in trials], steps)
+    elbow_rel = _pad([t.elbow for t in trials], steps)
+    arm = np.array([float(t.model.subject.upper_arm + t.model.subject.forearm) for t in trials])
+    rows = len(trials)
+    w = np.asarray(gains.weights, dtype=float)
+    c_e = float(gains.elbow_cost)
+    alpha = float(gains.alpha)
+    q = np.stack([np.asarray(t.q0, dtype=float) for t in trials])
+    out = np.empty((rows, steps, NUM_JOINTS))
+    out[:, 0] = q
+    tol_p, tol_r = tol_mm * 1e-3, math.radians(tol_deg)
+    kkt = np.zeros((rows, 16, 16))
+    kkt[:, 10:, 10:] = -KKT_DAMPING * np.eye(6)
+    diag = np.arange(NUM_JOINTS)
+    error = np.empty((rows, 6))
+    for k in range(1, steps):
+        start = q.copy()
+        qt = start + alpha * _wrap(q_star[:, k] - start)
+        if c_e > 0.0:
+            f0 = chain.frames(start)
+            e_start, s_start = f0[:, _ELBOW, :3, 3], f0[:, _SHOULDER, :3, 3]
+            e_target = e_start + alpha * (s_start + arm[:, None] * elbow_rel[:, k] - e_start)
+        active = lengths > k  # rows past their trial's end stop moving
+        for it in range(max_iter):
+            hand, jac, frames = chain.hand_and_jacobian(q)
+            error[:, :3] = target[:, k, :3, 3] - hand[:, :3, 3]
+            error[:, 3:] = log_so3(target[:, k, :3, :3] @ np.swapaxes(hand[:, :3, :3], 1, 2))
+            pe = np.linalg.norm(error[:, :3], axis=1)
+            ae = np.linalg.norm(error[:, 3:], axis=1)
+            done = (pe <= tol_p) & (ae <= tol_r)
+            moving = active & ~done if it > 0 else active
+            if not moving.any():
+                break
+            sub = np.maximum(pe / STEP_POSITION_M, ae / STEP_ANGLE_RAD)
+            command = error / np.where(sub > 1.0, np.ceil(sub), 1.0)[:, None]
+            hess = np.zeros((rows, NUM_JOINTS, NUM_JOINTS))
+            hess[:, diag, diag] = w
+            grad = w * (qt - q)
+            if c_e > 0.0:
+                je = chain.point_jacobian(frames, _ELBOW)
+                hess += c_e * np.swapaxes(je, 1, 2) @ je
+                grad += c_e * np.einsum("bji,bj->bi", je, e_target - frames[:, _ELBOW, :3, 3])
+            hess[:, diag, diag] += 1e-12  # a zero weight must not make the system singular
+            kkt[:, :10, :10] = hess
+            kkt[:, :10, 10:] = np.swapaxes(jac, 1, 2)
+            kkt[:, 10:, :10] = jac
+            rhs = np.concatenate([grad, command], axis=1)
+            dq = np.linalg.solve(kkt, rhs[..., None])[:, :10, 0]
+            dq[~moving] = 0.0
+            q = q + dq
+        out[:, k] = q
+    return [out[b, : lengths[b]] for b in range(rows)]
+
+
+def arm_rms_deg(trial: SurrogateTrial, q: Array) -> float:
+    """Mean over the 7 arm joints of the RMS [deg] against the measured angles (valid frames)."""
+    if trial.q_measured is None:
+        raise ValueError("arm_rms_deg: the trial has no measured angles")
+    keep = np.ones(q.shape[0], bool) if trial.valid is None else np.asarray(trial.valid, bool)
+    diff = q[keep] - trial.q_measured[keep]
+    return float(np.rad2deg(np.sqrt(np.mean(diff**2, axis=0))[3:]).mean())
+
+
+def surrogate_score(trials: Sequence[SurrogateTrial], gains: IKGains, **options: Any) -> float:
+    """Mean over the trials of :func:`arm_rms_deg` of :func:`track_surrogate`'s postures."""
+    tracked = track_surrogate(trials, gains, **options)
+    return float(np.mean([arm_rms_deg(t, q) for t, q in zip(trials, tracked, strict=True)]))
+
+
+__all__ = [
+    "KKT_DAMPING",
+    "SurrogateTrial",
+    "arm_rms_deg",
+    "surrogate_score",
+    "track_surrogate",
+]
