@@ -102,11 +102,18 @@ class QPMethod:
         fallback: Relax the equality tasks when the QP is infeasible (module docstring).
         soft_hand_weight: Weight of a relaxed equality task relative to the mean diagonal of
             ``P`` (the mean joint weight), > 0.
+        step_every_frame: Take at least one step at every trajectory point, even one whose
+            hand pose is already within the tolerances (for tasks whose targets move with the
+            point: the posture prior).
 
     Attributes:
         uses_criterion: Some task or limit reads the phase's criterion or context.
         hard_limits: Some limit keeps ``q`` inside the joint ranges
             (:class:`~rhubm_qp.limits.JointPositionLimit`).
+        joint_ranges: The ranges of a position limit with its own (``ranges=``), else None
+            (the model's): what the tracker clips the start to and checks the result against.
+        velocity_limits: The joint speeds [rad/s] (10,) of a
+            :class:`~rhubm_qp.limits.FrameVelocityLimit`, else None.
 
     Raises:
         TaskDefinitionError: A task or limit that is not one.
@@ -126,6 +133,7 @@ class QPMethod:
         damping: float = 0.0,
         fallback: bool = True,
         soft_hand_weight: float = RELAXED_WEIGHT,
+        step_every_frame: bool = False,
     ) -> None:
         self.tasks = tuple(tasks)
         self.limits = tuple(limits)
@@ -160,6 +168,21 @@ class QPMethod:
             limit.uses_criterion for limit in self.limits
         )
         self.hard_limits = any(limit.keeps_joint_ranges for limit in self.limits)
+        self.step_every_frame = bool(step_every_frame)
+        self.joint_ranges = next(
+            (r for r in (getattr(limit, "ranges", None) for limit in self.limits) if r is not None),
+            None,
+        )
+        speeds = [getattr(limit, "max_velocity", None) for limit in self.limits]
+        self.velocity_limits = next(
+            (
+                np.asarray(v, dtype=float)
+                for v, limit in zip(speeds, self.limits, strict=True)
+                if v is not None and hasattr(limit, "frame_bound")
+            ),
+            None,
+        )
+        self._linear = tuple(limit for limit in self.limits if hasattr(limit, "outside"))
         self._models: weakref.WeakKeyDictionary[Any, _ModelData] = weakref.WeakKeyDictionary()
 
     # ------------------------------------------------------------ kinematics
@@ -183,6 +206,15 @@ class QPMethod:
         if jacobian is None:
             jacobian = data.mujoco_jacobian(q)
         return data.kinematics.adopt(q, jacobian)
+
+    def outside_limits(self, model: UpperBodyModel, q: Array) -> Array:
+        """True for the postures (N, 10) outside the method's joint ranges (its own, else the
+        model's) or any of its linear joint limits."""
+        ranges = self.joint_ranges if self.joint_ranges is not None else model.ranges
+        out = np.any((q < ranges.lower) | (q > ranges.upper), axis=1)
+        for limit in self._linear:
+            out |= limit.outside(q)
+        return out
 
     # ----------------------------------------------------------------- build
     def build(

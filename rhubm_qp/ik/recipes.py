@@ -210,7 +210,8 @@ qp_cwm = _twin(
     "cwm", "qp_cwm", True, "``qp_cwm``: WLN_CWM as a QP (:func:`qp_method`, eq. 6.20 weights)."
 )
 
-#: The built-in recipes by name (registered by :mod:`rhubm_qp.ik.registry`).
+#: The built-in recipes by name (registered by :mod:`rhubm_qp.ik.registry`, with the methods of
+#: the learned posture prior: :data:`rhubm_qp.ik.human.HUMAN`).
 BUILTIN: dict[str, Callable[..., Any]] = {
     "ln": ln,
     "wln": wln,

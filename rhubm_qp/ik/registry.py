@@ -3,7 +3,8 @@
 A **recipe** is a plain function ``recipe(**options) -> StepMethod`` (a closed-form method, a
 :class:`~rhubm_qp.ik.QPMethod` of any tasks and limits, or your own object with ``name``,
 ``uses_criterion``, ``hard_limits`` and ``step``). The built-in names (``ln``, ``wln``,
-``wln_cwm``, ``qp``, ``qp_wln``, ``qp_cwm``; :mod:`rhubm_qp.ik.recipes`) are registered here;
+``wln_cwm``, ``qp``, ``qp_wln``, ``qp_cwm``: :mod:`rhubm_qp.ik.recipes`; ``qp_human``,
+``wln_human``, ``lookup``: :mod:`rhubm_qp.ik.human`) are registered here;
 :func:`register_method` adds yours, and any recipe importable as ``module.path:function``
 needs no registration at all.
 
@@ -42,6 +43,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, Union
 
 from rhubm_qp.exceptions import MethodError, RhubmError
+from rhubm_qp.ik.human import HUMAN
 from rhubm_qp.ik.recipes import BUILTIN
 from rhubm_qp.ik.state import StepMethod
 
@@ -58,9 +60,9 @@ __all__ = [
 
 Recipe = Callable[..., Any]
 
-_REGISTRY: dict[str, Recipe] = dict(BUILTIN)
+_REGISTRY: dict[str, Recipe] = {**BUILTIN, **HUMAN}
 #: The built-in method names (``method_names()`` lists those registered since too).
-METHOD_NAMES: tuple[str, ...] = tuple(BUILTIN)
+METHOD_NAMES: tuple[str, ...] = tuple(_REGISTRY)
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")

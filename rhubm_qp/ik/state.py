@@ -90,6 +90,14 @@ class StepState:
             hands its tasks (:meth:`for_terms`); None in the tracker's.
         equalities: The tasks the QP being built holds exactly (empty in the tracker's record
             and when the QP relaxes them to costs: its soft fallback).
+        frame: Index of the trajectory point being tracked (-1 outside the tracker).
+        frame_target: That point's target hand pose (4, 4) [m] in the base frame, or None.
+        frame_start: The posture [rad] (10,) the point started from (the previous point's
+            result; ``q0`` at the first), or None: what per-frame terms (the posture prior's
+            blended target, the velocity limits on the frame's total change) are relative to.
+        frame_dt: Time [s] from the previous point to this one (from the trajectory's times
+            when the tracker has them), or None.
+        task: The trial's task name when the caller knows it, or None.
     """
 
     q_prev: Array | None = None
@@ -100,6 +108,11 @@ class StepState:
     kinematics: PostureKinematics | None = None
     error6: Array | None = None
     equalities: tuple[Any, ...] = ()
+    frame: int = -1
+    frame_target: Array | None = None
+    frame_start: Array | None = None
+    frame_dt: float | None = None
+    task: str | None = None
 
     def for_terms(
         self, kinematics: PostureKinematics, error6: Array, equalities: tuple[Any, ...]
@@ -115,6 +128,11 @@ class StepState:
             kinematics,
             error6,
             equalities,
+            self.frame,
+            self.frame_target,
+            self.frame_start,
+            self.frame_dt,
+            self.task,
         )
 
 

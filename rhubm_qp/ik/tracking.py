@@ -74,6 +74,9 @@ def track(
     tol_deg: float = 1.0,
     max_iter: int = 50,
     solver: str | None = None,
+    *,
+    time: Any = None,
+    task: str | None = None,
     **method_options: Any,
 ) -> TrackResult:
     """Track hand poses with an IK step method, point by point (module docstring).
@@ -95,6 +98,11 @@ def track(
         tol_deg: Orientation tolerance [deg] (1 deg in the dissertation).
         max_iter: Most steps per trajectory point (>= 0).
         solver: QP solver name (QP methods only).
+        time: The trajectory's times [s] (N,), increasing, or None: the methods' steps see the
+            time from the previous point (``StepState.frame_dt``; velocity limits on a frame's
+            total change use it, else their own default frame rate).
+        task: The task's name, or None: handed to the steps (``StepState.task``) and to a
+            method that predicts postures directly (``lookup``).
         **method_options: Options of the method's recipe (e.g. ``A``, ``B``, ``k``; text values
             are converted to the recipe's declared types).
 
@@ -122,6 +130,10 @@ def track(
     sched = None if schedule is None else load_schedule(schedule)
 
     n = poses.shape[0]
+    frame_dt = _frame_times(time, n)
+    predict = getattr(stepper, "predict_trajectory", None)
+    if predict is not None:  # a method without IK steps (the lookup): postures directly
+        return predict(model, poses, start[0], tol_p, tol_r, time=time, task=task)
     if sched is not None:
         from rhubm_qp.criteria import get_criterion
 
@@ -147,10 +159,15 @@ def track(
     status: list[Status | str] = []
     errors: list[str] = []
     error = np.empty(6)
-    state = StepState(q_prev=None, kinematics=kinematics)
+    state = StepState(q_prev=None, kinematics=kinematics, task=task)
     q = start[0].copy()
+    # the joint ranges the method holds: its own (qp_human's anatomical ones), else the model's
+    ranges = getattr(stepper, "joint_ranges", None)
+    lower, upper = (model.lower, model.upper) if ranges is None else (ranges.lower, ranges.upper)
     if stepper.hard_limits:
-        np.clip(q, model.lower, model.upper, out=q)
+        np.clip(q, lower, upper, out=q)
+    # a method whose targets move with the point (the posture prior) steps at every point
+    every = bool(getattr(stepper, "step_every_frame", False))
     last_weights: Any = None
     recorded: Any = None
     weight_row = np.full((3, NUM_JOINTS), np.nan)
@@ -161,13 +178,17 @@ def track(
         state.phase = phase_names[k]
         state.criterion = criteria.get(name) if name is not None else None
         state.context = context_at(k) if (context_at is not None and name is not None) else None
+        state.frame = k
+        state.frame_target = target
+        state.frame_start = q
+        state.frame_dt = None if frame_dt is None else frame_dt[k]
         frame_status: Status | str = ""
         frame_error = ""
         it = 0
         while True:
             pose, jac = kinematics(q)
             pos, ang = pose_error_single(pose, target, error)
-            if pos <= tol_p and ang <= tol_r:
+            if pos <= tol_p and ang <= tol_r and not (every and it == 0 and k > 0):
                 converged[k] = True
                 break
             if it == max_iter:
@@ -213,9 +234,15 @@ def track(
     failed = np.array([s == Status.STEP_FAILED for s in status], dtype=bool)
     flags = ~converged | fallback | failed
     # Not model.within_limits: an unconstrained method may wind a joint past 4 pi, which the
-    # model's input check would take for degrees.
-    outside = np.any((q_out < model.lower) | (q_out > model.upper), axis=1)
-    violations = tuple(model.check_start(start[0]))
+    # model's input check would take for degrees. A method with limits of its own says itself.
+    check = getattr(stepper, "outside_limits", None)
+    if check is not None:
+        outside = np.asarray(check(model, q_out), dtype=bool)
+    else:
+        outside = np.any((q_out < lower) | (q_out > upper), axis=1)
+    violations = tuple(
+        model.check_start(start[0]) if ranges is None else _violations(ranges, start[0])
+    )
     if violations and stepper.hard_limits:
         violations += ("start projected into the limits (hard-limit method)",)
     messages = summary(violations, flags, converged, damped, outside, fallback, failed, n)
@@ -238,6 +265,35 @@ def track(
         messages=messages,
         errors=tuple(errors),
     )
+
+
+def _frame_times(time: Any, n: int) -> Array | None:
+    """Time [s] from the previous point to each point (N,) (the first: the next interval), or
+    None without times.
+
+    Raises:
+        TrackingError: Times that are not N finite, increasing numbers.
+    """
+    if time is None:
+        return None
+    t = np.asarray(time, dtype=float).reshape(-1)
+    if t.shape != (n,) or not np.all(np.isfinite(t)) or (n > 1 and not np.all(np.diff(t) > 0)):
+        raise TrackingError(
+            f"time: expected {n} finite, increasing times [s] (one per hand pose), got shape "
+            f"{np.shape(time)}"
+        )
+    if n == 1:
+        return None
+    dt = np.empty(n)
+    dt[1:] = np.diff(t)
+    dt[0] = dt[1]
+    return dt
+
+
+def _violations(ranges: Any, q0: Array) -> list[str]:
+    from rhubm_qp.joints import JOINT_NAMES
+
+    return list(ranges.violations(q0, JOINT_NAMES))
 
 
 def _status(value: Status | str) -> Status | str:
