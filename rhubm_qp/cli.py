@@ -1,5 +1,5 @@
 """The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``, ``crossval``,
-``analyse``.
+``analyse``, ``fit``.
 
 Exit status: 0 on success, 2 on bad input (a clear message on stderr), 1 when some trials of
 an evaluation failed (they are listed in the summary; the others still ran).
@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from rhubm_qp.cli_common import PRIOR_HELP
 from rhubm_qp.cli_common import check_writable as _check_writable
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
@@ -33,9 +34,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
     _check_writable(Path(args.out))
+    from rhubm_qp.evaluate.priors import with_prior
+
     evaluation = evaluate(
         folder,
-        args.methods,
+        with_prior(args.methods, args.prior),
         participants=_csv_list(args.participants),
         tasks=_csv_list(args.tasks),
         sides=args.sides,
@@ -71,10 +74,11 @@ def _cmd_track(args: argparse.Namespace) -> int:
 
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate import MethodSpec, evaluate_trial
+    from rhubm_qp.evaluate.priors import with_prior
 
+    spec = with_prior([MethodSpec.parse(args.method)], args.prior)[0]
     dataset = open_dataset(Path(args.data_dir))
     trial = dataset.load(args.participant, args.task, args.trial, side=args.side)
-    spec = MethodSpec.parse(args.method)
     outcome = evaluate_trial(trial, [spec], tol_mm=args.tol_mm, tol_deg=args.tol_deg)
     result = outcome.methods[0]
     out = Path(args.out)
@@ -100,14 +104,15 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from rhubm_qp.datasets import open_dataset
-    from rhubm_qp.evaluate import evaluate_trial, parse_methods
+    from rhubm_qp.evaluate import evaluate_trial
+    from rhubm_qp.evaluate.priors import with_prior
     from rhubm_qp.report.animation import render_animation
 
     out = Path(args.out)
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise RhubmError(f"--out {out}: expected a .mp4 or .gif file name")
     _check_writable(out.parent)
-    specs = parse_methods(args.methods)
+    specs = with_prior(args.methods, args.prior)
     trial = open_dataset(Path(args.data_dir)).load(args.participant, args.task, args.trial)
     outcome = evaluate_trial(trial, specs, tol_mm=args.tol_mm, tol_deg=args.tol_deg)
     render_animation(
@@ -151,11 +156,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--methods",
         default="ln,wln_cwm,qp_cwm",
-        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm, or a recipe of yours "
-        "as module.path:function (importable: on PYTHONPATH); options after a colon, "
-        "semicolon-separated, e.g. qp_cwm:solver=osqp;A=2 or mypkg.mod:recipe:clearance=0.1 "
-        "(default: %(default)s)",
+        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm, qp_human, wln_human, "
+        "lookup, or a recipe of yours as module.path:function (importable: on PYTHONPATH); "
+        "options after a colon, semicolon-separated, e.g. qp_cwm:solver=osqp;A=2 or "
+        "mypkg.mod:recipe:clearance=0.1 (default: %(default)s)",
     )
+    ev.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
     ev.add_argument("--participants", help="comma-separated participant ids (default: all)")
     ev.add_argument(
         "--tasks",
@@ -219,6 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: %(default)s)",
     )
     tr.add_argument("--out", required=True, help="output file (.mot or .csv)")
+    tr.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
     tr.add_argument("--tol-mm", type=float, default=1.0)
     tr.add_argument("--tol-deg", type=float, default=1.0)
     tr.set_defaults(func=_cmd_track)
@@ -237,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--trial", type=int, default=1)
     an.add_argument("--methods", default="ln,wln_cwm,qp_cwm", help="default: %(default)s")
     an.add_argument("--out", required=True, help="output file (.mp4 or .gif)")
+    an.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
     an.add_argument("--fps", type=float, default=20.0, help="video frame rate (default 20)")
     an.add_argument("--dpi", type=float, default=100.0, help="100: 960x544 pixels (default)")
     an.add_argument(
@@ -248,9 +256,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from rhubm_qp.cli_analyses import add_analysis_commands
     from rhubm_qp.cli_crossval import add_crossval_command
+    from rhubm_qp.cli_fit import add_fit_command
 
     add_analysis_commands(sub)
     add_crossval_command(sub)
+    add_fit_command(sub)
     return parser
 
 
@@ -258,6 +268,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rhubm-qp`` command."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded by fit in its file
     try:
         return int(args.func(args))
     except RhubmError as exc:

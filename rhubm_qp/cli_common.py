@@ -6,6 +6,13 @@ from pathlib import Path
 
 from rhubm_qp.exceptions import RhubmError
 
+#: Help of every ``--prior`` option.
+PRIOR_HELP = (
+    "posture-prior file of rhubm-qp fit for the methods that read one (qp_human, wln_human, "
+    "lookup) and name none themselves (default: the shipped prior, trained on the 8 shipped "
+    "UE ADL participants)"
+)
+
 
 def csv_list(text: str | None) -> list[str] | None:
     """``"a, b,,c"`` -> ``["a", "b", "c"]``; None stays None."""

@@ -30,12 +30,16 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
     out = Path(args.out)
     _check_writable(out)
-    from rhubm_qp.evaluate import parse_methods
+    from rhubm_qp.evaluate.learned_priors import DEFAULT_METHODS
+    from rhubm_qp.evaluate.priors import with_prior
 
-    parse_methods(args.methods)  # fail on a bad method before collecting anything
+    if args.methods is None:
+        args.methods = "wln_cwm" if args.learn == "schedules" else DEFAULT_METHODS
+    # fail on a bad method or prior file before collecting anything
+    checked = with_prior(args.methods, args.prior if args.learn == "none" else None)
     from rhubm_qp.evaluate.learned_schedules import ScheduleLearner
 
-    learner = None
+    learner: Any = None
     train: Callable[[Any], Any]
     if args.learn == "schedules":
         rules = parse_rules(args.rule)
@@ -46,17 +50,44 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
             {rule: settings_from_args(args, rule) for rule in rules},
         )
         train = learner
-    else:
-        methods = str(args.methods)
+    elif args.learn == "prior":
+        import sys
 
-        def train(fold: Any) -> str:
-            return methods
+        from rhubm_qp.cli_fit import fit_settings_from_args
+        from rhubm_qp.evaluate.learned_priors import PriorLearner
+        from rhubm_qp.evaluate.training_data import collect_training_trials
+
+        trials, errors = collect_training_trials(
+            folder,
+            participants=_csv_list(args.participants),
+            tasks=_csv_list(args.tasks),
+            sides=args.sides,
+            jobs=args.jobs,
+            progress=not args.quiet,
+            cache=cache,
+        )
+        for message in errors:
+            print(f"rhubm-qp: not trained on {message}", file=sys.stderr)
+
+        def say(message: str) -> None:
+            if not args.quiet:
+                print(message, file=sys.stderr)
+
+        learner = PriorLearner(
+            trials, out / "folds", args.methods, fit_settings_from_args(args), progress=say
+        )
+        train = learner
+    else:
+
+        def train(fold: Any) -> list[Any]:
+            return checked
 
     result = crossval(
         folder,
         train,
         participants=_csv_list(args.participants),
         tasks=_csv_list(args.tasks),
+        sides=args.sides,
         jobs=args.jobs,
         progress=not args.quiet,
         tol_mm=args.tol_mm,
@@ -66,6 +97,8 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
         cache=cache,
     )
     notes = [n for fold in (learner.notes.values() if learner else []) for n in fold]
+    if args.learn == "prior":
+        (out / "folds.json").write_text(_folds_json(learner, result), encoding="utf-8")
     path = write_crossval_report(
         result, out, f"rhubm-qp cross-validation of {folder.name} (learn: {args.learn})", notes
     )
@@ -78,27 +111,68 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
     return 1 if ev.failed else 0
 
 
+def _folds_json(learner: Any, result: Any) -> str:
+    """What each fold fitted (its prior file's IK section and hyper-parameters), as JSON."""
+    import json
+
+    from rhubm_qp.prior import load_prior
+
+    folds = {}
+    for fold in result.folds:
+        path = Path(learner.out) / f"{fold.number}_{fold.held_out}" / "prior.npz"
+        if not path.is_file():
+            continue
+        prior = load_prior(path)
+        folds[fold.held_out] = {
+            "fold": fold.number,
+            "training": list(fold.training),
+            "file": str(path),
+            "hyperparameters": prior.metadata.get("hyperparameters", {}),
+            "ik": dict(prior.ik),
+        }
+    return json.dumps(folds, indent=1, sort_keys=True)
+
+
 def add_crossval_command(sub: Any) -> None:
     """Add ``crossval`` to the sub-command parsers ``sub``."""
     cv = sub.add_parser(
         "crossval",
         help="leave-one-participant-out cross-validation of what is learned from data",
         description="Leave-one-participant-out: for each participant, learn on the others "
-        "(--learn schedules: the chapter-5 analysis gives each fold its phase schedules), "
-        "track the held-out participant, and write OUT/rms.csv (the evaluate columns plus "
-        "fold) and OUT/crossval.md (per task: 7-arm-joint mean RMS per method, paired "
-        "differences over participants, the winner).",
+        "(--learn prior: rhubm-qp fit on the others' trials, both arms, gives qp_human, "
+        "wln_human and lookup the fold's prior; --learn schedules: the chapter-5 analysis "
+        "gives each fold its phase schedules), track the held-out participant, and write "
+        "OUT/rms.csv (the evaluate columns plus fold), OUT/measures.csv (elbow and swivel "
+        "errors, largest per-frame joint change, per trial, plus fold) and OUT/crossval.md "
+        "(per task, both arms and each arm: 7-arm-joint mean RMS per method, paired "
+        "differences over participants, elbow and swivel errors, the winner).",
     )
     cv.add_argument("data_dir", metavar="DATA_DIR")
     cv.add_argument("--out", required=True, help="report folder")
-    cv.add_argument("--methods", default="wln_cwm", help="as evaluate (default: %(default)s)")
+    cv.add_argument(
+        "--methods",
+        help="as evaluate (default: ln,wln_cwm,qp_human,wln_human,lookup; with --learn "
+        "schedules: wln_cwm)",
+    )
     cv.add_argument(
         "--learn",
-        choices=("none", "schedules"),
-        default="schedules",
-        help="what each fold learns: schedules (each method also runs as <method>+learned "
-        "with the fold's learned schedules) or none (default: %(default)s)",
+        choices=("prior", "schedules", "none"),
+        default="prior",
+        help="what each fold learns: prior (the methods that read a prior get the fold's, "
+        "fitted on the training participants: prior, gains, velocity limits, lookup table), "
+        "schedules (each method also runs as <method>+learned with the fold's learned "
+        "schedules, learned from the right arms) or none (default: %(default)s)",
     )
+    cv.add_argument("--sides", help="arms: R, L or R,L (default: every side present)")
+    cv.add_argument(
+        "--prior",
+        metavar="PRIOR",
+        help="with --learn none: a prior file for the methods that read one (refused when it "
+        "was trained on a held-out participant)",
+    )
+    from rhubm_qp.cli_fit import add_fit_options
+
+    add_fit_options(cv)
     cv.add_argument(
         "--rule",
         default="mean_pairwise",

@@ -79,10 +79,17 @@ class CrossValidation:
         raise KeyError(participant)
 
     def rms_rows(self) -> list[dict[str, Any]]:
-        """The evaluation's rows (``participant, task, trial, method, joint, rms_deg``) with
-        the ``fold`` of each."""
+        """The evaluation's rows (the columns of ``evaluate``'s ``rms.csv``) with the ``fold``
+        of each."""
         return [
             {**row, "fold": self.fold_of(row["participant"])} for row in self.evaluation.rms_rows()
+        ]
+
+    def measure_rows(self) -> list[dict[str, Any]]:
+        """The evaluation's per-trial measures (``measures.csv``) with the ``fold`` of each."""
+        return [
+            {**row, "fold": self.fold_of(row["participant"])}
+            for row in self.evaluation.measure_rows()
         ]
 
 
@@ -92,7 +99,8 @@ def crossval(
     *,
     participants: Iterable[str] | None = None,
     tasks: Iterable[str] | None = None,
-    side: str = "R",
+    side: str | None = None,
+    sides: str | Iterable[str] | None = None,
     jobs: int = 1,
     scheduler: str | Any | None = None,
     progress: bool | Callable[[int, int, Any], None] = False,
@@ -108,17 +116,20 @@ def crossval(
         folder: A data-set folder (as :func:`~rhubm_qp.evaluate.evaluate`).
         train: The training callback: fold -> methods for its held-out participant.
         participants: The participants (folds); default all of the data set.
-        tasks, side, jobs, scheduler, progress, tol_mm, tol_deg, limits, schedules: As
-            :func:`~rhubm_qp.evaluate.evaluate`.
+        tasks, sides, jobs, scheduler, progress, tol_mm, tol_deg, limits, schedules: As
+            :func:`~rhubm_qp.evaluate.evaluate` (``sides`` None: every side present; a
+            person's two arms are in the same fold). ``side``: one side (the former argument).
         cache: A folder of trials already read (:mod:`rhubm_qp._trial_cache`, e.g. filled
             while collecting what the callback learns from); trials found there are not read
             again.
 
     Raises:
-        RhubmError: Fewer than 2 participants, no trial, bad arguments, or a callback whose
-            labels differ between folds.
+        RhubmError: Fewer than 2 participants, no trial, bad arguments, a callback whose
+            labels differ between folds, or a method that learned from the participant it is
+            evaluated on (a leak).
     """
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.evaluate.run import _sides
     from rhubm_qp.model import JOINT_NAMES
 
     if limits not in ("table", "subject"):
@@ -127,7 +138,8 @@ def crossval(
     people = list(dataset.participants if participants is None else participants)
     folds = lopo_folds(people)
     wanted = None if tasks is None else list(tasks)
-    files = dataset.trial_files(people, wanted, side=side)
+    chosen = _sides(sides if sides is not None or side is None else [side], dataset.sides)
+    files = [f for s in chosen for f in dataset.trial_files(people, wanted, side=s)]
     if not files:
         raise RhubmError(f"no trial in {folder} matches participants={people} tasks={tasks}")
     t0 = time.perf_counter()
@@ -144,26 +156,29 @@ def crossval(
             )
         methods[fold.number] = specs
     trained = time.perf_counter() - t0
-    keys: dict[str, list[TrialKey]] = {}
+    keys: dict[tuple[str, str], list[TrialKey]] = {}  # one job per participant and arm
     for f in files:
-        keys.setdefault(f.participant, []).append(TrialKey(f.participant, f.task, f.number, f.side))
+        keys.setdefault((f.participant, f.side), []).append(
+            TrialKey(f.participant, f.task, f.number, f.side)
+        )
+    fold_of = {fold.held_out: fold for fold in folds}
     folder_of_schedules = None if schedules is None else str(schedules)
     job_list = [
         TrialJob(
             str(folder),
-            tuple(keys[fold.held_out]),
-            methods[fold.number],
+            tuple(group),
+            methods[fold_of[person].number],
             tol_mm,
             tol_deg,
             limits,
             folder_of_schedules,
             None if cache is None else str(cache),
         )
-        for fold in folds
-        if fold.held_out in keys
+        for (person, _), group in keys.items()
     ]
     t1 = time.perf_counter()
     outcomes = _run(job_list, len(files), jobs, scheduler, progress)
+    _check_no_leak(outcomes)
     evaluation = Evaluation(
         tuple(outcomes),
         methods[1],
@@ -174,6 +189,18 @@ def crossval(
         limits,
     )
     return CrossValidation(evaluation, folds, methods, trained)
+
+
+def _check_no_leak(outcomes: Sequence[Any]) -> None:
+    """Refuse results of a method that learned from the participant it was evaluated on."""
+    for outcome in outcomes:
+        for m in getattr(outcome, "methods", ()):
+            if outcome.key.participant in m.training_participants:
+                raise RhubmError(
+                    f"cross-validation leak: {m.label} on {outcome.key} learned from "
+                    f"{outcome.key.participant} (its training participants: "
+                    f"{', '.join(m.training_participants)})"
+                )
 
 
 __all__ = ["CrossValidation", "Fold", "Train", "crossval", "lopo_folds"]

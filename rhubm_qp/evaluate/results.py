@@ -60,6 +60,19 @@ class MethodOutcome:
         schedule: The phase schedule tracked with (its file, or its name; "" for none).
         segmentation: The trial's phases from its motion when the schedule has a
             segmentation rule (trial frame numbers), else None.
+        elbow_rms_mm: Elbow-position RMS error [mm] over the reliable frames
+            (:mod:`rhubm_qp.evaluate.measures`).
+        swivel_rms_deg: Swivel-angle RMS error [deg] over the reliable frames.
+        joint_change_deg: Per frame (N,), the largest joint change from the previous frame
+            [deg] (NaN where not tracked), or None.
+        speed_ratio: Per frame (N,), the largest joint speed over its velocity limit, or None.
+        velocity_limits_deg_s: The velocity limits of ``speed_ratio`` (10,) [deg/s]: the
+            method's own, else the human limits.
+        outside_limits: Per frame (N,), the posture is outside the method's joint limits (its
+            own, else the model's), or None.
+        training_participants: The people the method learned from (a posture prior), () for
+            methods that learn nothing.
+        tracks_hand: False for a method that does not track the hand (``lookup``).
     """
 
     label: str
@@ -75,6 +88,19 @@ class MethodOutcome:
     start_violations: tuple[str, ...] = ()
     schedule: str = ""
     segmentation: Any = None
+    elbow_rms_mm: float = math.nan
+    swivel_rms_deg: float = math.nan
+    joint_change_deg: Array | None = None
+    speed_ratio: Array | None = None
+    velocity_limits_deg_s: tuple[float, ...] = ()
+    outside_limits: NDArray[np.bool_] | None = None
+    training_participants: tuple[str, ...] = ()
+    tracks_hand: bool = True
+
+    @property
+    def arm_rms_deg(self) -> float:
+        """Mean over the 7 arm joints of :attr:`rms_deg`."""
+        return float(np.nanmean(self.rms_deg[3:]))
 
 
 @dataclass(frozen=True)
@@ -199,6 +225,58 @@ class Evaluation:
                         }
                     )
         return rows
+
+    def measure_rows(self) -> list[dict[str, Any]]:
+        """Per trial and method (``measures.csv``): ``participant, side, task, trial, method,
+        arm_rms_deg, elbow_rms_mm, swivel_rms_deg, largest_joint_change_deg,
+        largest_change_joint, largest_change_frame, frames_over_speed, frames_outside_limits,
+        frames_not_converged, frames, training_data, included`` (frames: those tracked;
+        ``training_data`` 1 when the participant is one the method learned from)."""
+        from rhubm_qp.evaluate.measures import largest_change, over_speed
+
+        rows = []
+        for o in self.outcomes:
+            included = int(self.included(o))
+            for m in o.methods:
+                tracked = np.isfinite(m.position_error)
+                change, joint, frame = largest_change(m.q)
+                outside = m.outside_limits
+                rows.append(
+                    {
+                        "participant": o.key.participant,
+                        "side": o.key.side,
+                        "task": o.key.task,
+                        "trial": o.key.number,
+                        "method": m.label,
+                        "arm_rms_deg": m.arm_rms_deg,
+                        "elbow_rms_mm": m.elbow_rms_mm,
+                        "swivel_rms_deg": m.swivel_rms_deg,
+                        "largest_joint_change_deg": change,
+                        "largest_change_joint": self.joint_names[joint] if joint >= 0 else "",
+                        "largest_change_frame": frame,
+                        "frames_over_speed": (
+                            over_speed(m.speed_ratio) if m.speed_ratio is not None else -1
+                        ),
+                        "frames_outside_limits": (
+                            int(np.count_nonzero(outside[tracked])) if outside is not None else -1
+                        ),
+                        "frames_not_converged": int(np.count_nonzero(~m.converged[tracked])),
+                        "frames": int(np.count_nonzero(tracked)),
+                        "training_data": int(o.key.participant in m.training_participants),
+                        "included": included,
+                    }
+                )
+        return rows
+
+    def trained_on(self, label: str) -> tuple[str, ...]:
+        """The participants of this evaluation that the method ``label`` learned from."""
+        seen: set[str] = set()
+        for o in self.outcomes:
+            if o.ok:
+                m = o.method(label)
+                if o.key.participant in m.training_participants:
+                    seen.add(o.key.participant)
+        return tuple(sorted(seen))
 
     def table(self, task: str | None = None, side: str | None = None) -> dict[str, MeanRMS]:
         """Mean and st.d. over the included trials (of a task, a side; None: all) of the RMS

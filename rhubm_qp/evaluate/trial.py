@@ -92,11 +92,14 @@ def evaluate_trial(
             schedule=tracked,
             tol_mm=tol_mm,
             tol_deg=tol_deg,
+            time=np.asarray(trial.time, float)[start:],
+            task=trial.task,
         )
         seconds = time.perf_counter() - t0
         q_sim = np.full_like(q_meas, np.nan)
         q_sim[start:] = result.q
         rms = np.rad2deg(rms_per_joint(q_sim[start:], q_meas[start:], valid[start:]))
+        extra = _measures(trial, method, result, q_sim, q_meas, valid, start, n)
         outcomes.append(
             MethodOutcome(
                 label=spec.label,
@@ -112,6 +115,7 @@ def evaluate_trial(
                 start_violations=tuple(getattr(result, "start_violations", ()) or ()),
                 schedule="" if chosen is None else (chosen.source or chosen.name),
                 segmentation=_shift(segmentation, start),
+                **extra,
             )
         )
     fit = trial.fit
@@ -135,6 +139,36 @@ def evaluate_trial(
         scored_frames=int(np.count_nonzero(valid[start:])),
         flag_reasons=tuple(reasons),
     )
+
+
+def _measures(
+    trial: Any,
+    method: Any,
+    result: Any,
+    q_sim: Array,
+    q_meas: Array,
+    valid: NDArray[np.bool_],
+    start: int,
+    n: int,
+) -> dict[str, Any]:
+    """The :class:`MethodOutcome` fields of :mod:`rhubm_qp.evaluate.measures`."""
+    from rhubm_qp.evaluate.measures import joint_changes, posture_errors
+    from rhubm_qp.joint_speeds import human_speed_limits
+
+    elbow_mm, swivel_deg = posture_errors(trial.model, q_sim, q_meas, valid)
+    own = getattr(method, "velocity_limits", None)
+    limits = human_speed_limits() if own is None else np.asarray(own, dtype=float)
+    change, ratio = joint_changes(q_sim, np.asarray(trial.time, float), limits)
+    return {
+        "elbow_rms_mm": elbow_mm,
+        "swivel_rms_deg": swivel_deg,
+        "joint_change_deg": change,
+        "speed_ratio": ratio,
+        "velocity_limits_deg_s": tuple(np.round(np.rad2deg(limits), 6).tolist()),
+        "outside_limits": _pad(result.outside_limits, n, start, False, bool),
+        "training_participants": tuple(getattr(method, "training_participants", ()) or ()),
+        "tracks_hand": bool(getattr(method, "tracks_hand", True)),
+    }
 
 
 def _shift(segmentation: Any, start: int) -> Any:

@@ -1,22 +1,31 @@
 """Writing a cross-validation (``rhubm-qp crossval``) to a folder.
 
-Files: ``rms.csv`` (the evaluation's columns ``participant,task,trial,method,joint,rms_deg``
-plus ``fold``) and ``crossval.md``: per task and method the mean RMS over the 7 arm joints
-(joints 4-10; the torso is not measured in the UE ADL data, only fitted with a prior), mean
-and st.d. over the held-out participants (each participant's trials averaged first), the
-paired difference to the first method (mean and median over participants: one participant's
-tracking failure can move the mean alone), on how many participants it is lower, the Wilcoxon
-signed-rank p over participants, and the RMS per joint; then which method wins per task.
+Files: ``rms.csv`` (the columns of ``evaluate``'s ``rms.csv`` plus ``fold``), ``measures.csv``
+(``evaluate``'s per-trial measures plus ``fold``: elbow-position and swivel-angle RMS, the
+largest per-frame joint change, frames over the speed limits or outside the limits) and
+``crossval.md``: per task, both arms pooled and then each arm, per method the mean RMS over the
+7 arm joints (joints 4-10; the torso is not measured in the UE ADL data, only fitted with a
+prior), mean and st.d. over the held-out participants (each participant's trials averaged
+first), the paired difference to the first method (mean and median over participants: one
+participant's tracking failure can move the mean alone), on how many participants it is lower,
+the Wilcoxon signed-rank p over participants, the elbow-position [mm] and swivel-angle [deg]
+RMS, and the RMS per joint; then which method wins per task.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp.report.writers import _fmt, _write_csv
+from rhubm_qp.report.writers import (
+    MEASURE_COLUMNS,
+    RMS_COLUMNS,
+    _fmt,
+    _write_csv,
+    measure_cells,
+)
 
 if TYPE_CHECKING:
     from rhubm_qp.evaluate.crossval import CrossValidation
@@ -26,29 +35,51 @@ ARM = slice(3, 10)
 
 
 def write_crossval_csv(result: CrossValidation, path: Path) -> None:
-    header = ["participant", "task", "trial", "method", "joint", "rms_deg", "fold"]
+    header = [*RMS_COLUMNS, "fold"]
     rows = (
-        [
-            r["participant"],
-            r["task"],
-            r["trial"],
-            r["method"],
-            r["joint"],
-            _fmt(r["rms_deg"]),
-            r["fold"],
-        ]
+        [*(r[c] for c in RMS_COLUMNS[:6]), _fmt(r["rms_deg"]), r["included"], r["fold"]]
         for r in result.rms_rows()
     )
     _write_csv(path, header, rows)
 
 
-def per_participant(result: CrossValidation, task: str, label: str) -> dict[str, np.ndarray]:
-    """Held-out participant -> RMS per joint [deg] (10,), the mean over their trials."""
+def write_crossval_measures(result: CrossValidation, path: Path) -> None:
+    header = [*MEASURE_COLUMNS, "fold"]
+    _write_csv(path, header, (measure_cells(r, header) for r in result.measure_rows()))
+
+
+def per_participant(
+    result: CrossValidation, task: str, label: str, side: str | None = None
+) -> dict[str, np.ndarray]:
+    """Held-out participant -> RMS per joint [deg] (10,), the mean over their trials (of one
+    side; None: both)."""
     rows: dict[str, list[np.ndarray]] = {}
-    for o in result.evaluation.outcomes:
-        if o.ok and o.key.task == task:
-            rows.setdefault(o.key.participant, []).append(o.method(label).rms_deg)
+    for o in _held_out(result, task, side):
+        rows.setdefault(o.key.participant, []).append(o.method(label).rms_deg)
     return {p: np.nanmean(np.vstack(v), axis=0) for p, v in rows.items()}
+
+
+def _held_out(result: CrossValidation, task: str, side: str | None) -> list[Any]:
+    ev = result.evaluation
+    return [
+        o
+        for o in ev.outcomes
+        if o.ok and o.key.task == task and (side is None or o.key.side == side) and ev.included(o)
+    ]
+
+
+def _posture(
+    result: CrossValidation, task: str, label: str, side: str | None
+) -> tuple[float, float]:
+    """Mean over participants (each their trials' mean) of the elbow [mm] and swivel [deg] RMS."""
+    by: dict[str, list[tuple[float, float]]] = {}
+    for o in _held_out(result, task, side):
+        m = o.method(label)
+        by.setdefault(o.key.participant, []).append((m.elbow_rms_mm, m.swivel_rms_deg))
+    if not by:
+        return float("nan"), float("nan")
+    means = np.array([np.nanmean(np.array(v), axis=0) for v in by.values()])
+    return float(np.nanmean(means[:, 0])), float(np.nanmean(means[:, 1]))
 
 
 def _wilcoxon(diff: np.ndarray) -> float:
@@ -59,37 +90,48 @@ def _wilcoxon(diff: np.ndarray) -> float:
     return float(wilcoxon(diff).pvalue)
 
 
-def task_comparison(result: CrossValidation, task: str) -> list[str]:
-    """The Markdown lines of one task (module docstring)."""
+SIDE_NAMES = {"R": "right arm", "L": "left arm", None: "both arms"}
+
+
+def task_comparison(result: CrossValidation, task: str, side: str | None = None) -> list[str]:
+    """The Markdown lines of one task, one side (None: both arms pooled; module docstring)."""
     labels = [s.label for s in result.evaluation.methods]
-    per = {label: per_participant(result, task, label) for label in labels}
+    per = {label: per_participant(result, task, label, side) for label in labels}
     people = sorted(per[labels[0]])
+    heading = f"## {task}" if side is None else f"### {task}: {SIDE_NAMES[side]}"
     if not people:
-        return [f"## {task}", "", "No successful held-out trial.", ""]
+        return [heading, "", "No successful held-out trial.", ""]
     arm = {lab: np.array([np.nanmean(per[lab][p][ARM]) for p in people]) for lab in labels}
     base = labels[0]
     lines = [
-        f"## {task}",
+        heading,
         "",
-        f"{len(people)} held-out participants. Mean RMS over the 7 arm joints [deg], per "
-        f"participant averaged over their trials; differences paired against `{base}`.",
+        f"{SIDE_NAMES[side]}, {len(people)} held-out participants. Mean RMS over the 7 arm "
+        f"joints [deg], per participant averaged over their trials; differences paired against "
+        f"`{base}`. Elbow-position RMS [mm] and swivel-angle RMS [deg] likewise.",
         "",
-        "| method | 7-arm-joint mean RMS | difference: mean (median) | lower on | Wilcoxon p |",
-        "|---|---|---|---|---|",
+        "| method | 7-arm-joint mean RMS | difference: mean (median) | lower on | Wilcoxon p "
+        "| elbow [mm] | swivel [deg] |",
+        "|---|---|---|---|---|---|---|",
     ]
     for lab in labels:
         diff = arm[lab] - arm[base]
         better = int(np.sum(diff < 0.0))
+        elbow, swivel = _posture(result, task, lab, side)
         cells = [
             f"`{lab}`",
             f"{np.mean(arm[lab]):.2f} ± {np.std(arm[lab], ddof=1) if len(people) > 1 else 0:.2f}",
             "-" if lab == base else f"{np.mean(diff):+.2f} ({np.median(diff):+.2f})",
             "-" if lab == base else f"{better}/{len(people)}",
             "-" if lab == base else f"{_wilcoxon(diff):.3f}",
+            f"{elbow:.0f}",
+            f"{swivel:.1f}",
         ]
         lines.append("| " + " | ".join(cells) + " |")
     best = min(labels, key=lambda lab: float(np.mean(arm[lab])))
-    lines += ["", f"**Lowest on {task}: `{best}`** ({np.mean(arm[best]):.2f} deg).", ""]
+    where = task if side is None else f"{task} ({SIDE_NAMES[side]})"
+    lines += ["", f"**Lowest on {where}: `{best}`** ({np.mean(arm[best]):.2f} deg).", ""]
+    lines += _human_answer(labels, arm, where)
     joints = result.evaluation.joint_names[ARM]
     lines += ["| joint | " + " | ".join(f"`{lab}`" for lab in labels) + " |"]
     lines += ["|" + "---|" * (len(labels) + 1)]
@@ -105,6 +147,7 @@ def write_crossval_report(
     """Write ``rms.csv`` and ``crossval.md`` to ``out``; returns the Markdown file's path."""
     out.mkdir(parents=True, exist_ok=True)
     write_crossval_csv(result, out / "rms.csv")
+    write_crossval_measures(result, out / "measures.csv")
     ev = result.evaluation
     lines = [
         f"# {title}",
@@ -125,9 +168,39 @@ def write_crossval_report(
         lines += ["Notes:", "", *[f"- {n}" for n in notes], ""]
     for task in ev.tasks:
         lines += task_comparison(result, task)
+    sides = ev.sides
+    if len(sides) > 1:
+        lines += ["# Per arm", ""]
+        for task in ev.tasks:
+            for side in sides:
+                lines += task_comparison(result, task, side)
     path = out / "crossval.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path
 
 
-__all__ = ["per_participant", "task_comparison", "write_crossval_csv", "write_crossval_report"]
+def _human_answer(labels: list[str], arm: dict[str, np.ndarray], where: str) -> list[str]:
+    """ "Does qp_human beat wln_cwm (and lookup)?" on the held-out participants."""
+    if "qp_human" not in arm or "wln_cwm" not in arm:
+        return []
+    lines = []
+    for other in ("wln_cwm", "lookup", "wln_human"):
+        if other not in arm:
+            continue
+        diff = arm["qp_human"] - arm[other]
+        a, b = float(np.mean(arm["qp_human"])), float(np.mean(arm[other]))
+        verdict = "tie" if abs(a - b) < 0.005 else ("yes" if a < b else "no")
+        lines.append(
+            f"- Does qp_human beat {other} on {where}? **{verdict}**: {a:.2f} vs {b:.2f} deg, "
+            f"lower on {int(np.sum(diff < 0))}/{diff.size} held-out participants."
+        )
+    return [*lines, ""]
+
+
+__all__ = [
+    "per_participant",
+    "task_comparison",
+    "write_crossval_csv",
+    "write_crossval_measures",
+    "write_crossval_report",
+]

@@ -28,6 +28,10 @@ QUESTIONS: tuple[tuple[str, str], ...] = (
     ("qp", "ln"),
     ("qp_wln", "wln"),
     ("wln", "ln"),
+    ("qp_human", "wln_cwm"),
+    ("qp_human", "lookup"),
+    ("qp_human", "wln_human"),
+    ("wln_human", "wln_cwm"),
 )
 
 
@@ -72,17 +76,20 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         per_trial_c = _trial_means(evaluation, task, challenger)
         per_trial_b = _trial_means(evaluation, task, baseline)
         wins = sum(per_trial_c[k] < per_trial_b[k] for k in per_trial_c if k in per_trial_b)
+        from rhubm_qp.report.measures_summary import training_mark
+
+        mark = training_mark(evaluation, challenger) or training_mark(evaluation, baseline)
         if abs(a - b) < TIE_DEG:
             lines.append(
                 f"- Does {challenger} beat {baseline}? **tie**: mean RMS per joint {a:.3f} vs "
                 f"{b:.3f} deg (equal within {TIE_DEG} deg: no limit or constraint made them "
-                "differ)."
+                f"differ){mark}."
             )
             continue
         verdict = "**yes**" if a < b else "**no**"
         lines.append(
             f"- Does {challenger} beat {baseline}? {verdict}: mean RMS per joint {a:.2f} vs "
-            f"{b:.2f} deg; lower on {joints}/10 joints and on {wins}/{n} trials."
+            f"{b:.2f} deg; lower on {joints}/10 joints and on {wins}/{n} trials{mark}."
         )
     return lines
 
@@ -198,7 +205,13 @@ def _tracking(evaluation: Evaluation, task: str) -> list[str]:
             f"converged, {np.count_nonzero(flag_all)} flagged"
         )
         share = np.count_nonzero(flag_all) / max(flag_all.size, 1)
-        if share > FLAGGED_WARNING:
+        if not all(o.method(spec.label).tracks_hand for o in chosen):
+            errors = np.concatenate([o.method(spec.label).position_error for o in chosen])
+            warnings.append(
+                f"{spec.label} does not track the hand (no IK): its postures put the palm "
+                f"{np.nanmedian(errors) * 1e3:.0f} mm (median) from the target."
+            )
+        elif share > FLAGGED_WARNING:
             warnings.append(
                 f"**Warning:** {spec.label} was flagged on {share:.0%} of its frames "
                 "(not converged or a fallback step): its RMS describes a trajectory that "
@@ -224,6 +237,9 @@ def _task_section(evaluation: Evaluation, task: str) -> list[str]:
         "",
     ]
     lines += [*answers(evaluation, task), ""]
+    from rhubm_qp.report.measures_summary import motion_lines, why_qp_human
+
+    lines += why_qp_human(evaluation, task, _labels_by_method(evaluation))
     lines += [*task_table(evaluation, task), ""]
     match = TASK_MATCH.get(task)
     if match:
@@ -234,6 +250,7 @@ def _task_section(evaluation: Evaluation, task: str) -> list[str]:
             "",
         ]
     lines += _tracking(evaluation, task)
+    lines += motion_lines(evaluation, task)
     used = schedules_used(evaluation, task)
     if used:
         lines += [used, ""]
@@ -319,9 +336,12 @@ def write_summary(
     evaluation: Evaluation, path: Path, figures: list[Path], title: str = "rhubm-qp evaluation"
 ) -> Path:
     """Write ``summary.md``; returns its path."""
-    lines = [f"# {title}", "", *_intro(evaluation)]
+    from rhubm_qp.report.measures_summary import posture_table, training_note
+
+    lines = [f"# {title}", "", *_intro(evaluation), *training_note(evaluation)]
     if any(evaluation.included(o) for o in evaluation.outcomes):
         lines += ["## Mean RMS of the 7 arm joints [deg]", "", *overview_table(evaluation), ""]
+        lines += ["## Elbow position and swivel angle", "", *posture_table(evaluation)]
     for task in evaluation.tasks:
         lines += _task_section(evaluation, task)
     if evaluation.excluded:

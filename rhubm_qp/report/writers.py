@@ -2,7 +2,11 @@
 
 Files: ``rms.csv`` (one row per participant, side, task, trial, method, joint; ``included``
 1/0: whether the trial counts in the means, :mod:`rhubm_qp.evaluate.results`), ``frames.csv``
-(per-frame flags and tracking errors), ``fit.csv`` (the marker fit of the measured angles, one
+(per-frame flags and tracking errors, the largest joint change from the previous frame, the
+speed ratio to the velocity limits, outside the method's limits), ``measures.csv`` (per trial
+and method: arm RMS, elbow-position and swivel-angle RMS, the largest per-frame joint change,
+frames over the speed limits or outside the limits: :mod:`rhubm_qp.evaluate.measures`),
+``fit.csv`` (the marker fit of the measured angles, one
 row per trial), ``summary.md``, ``mot/<participant>_<task>_<n>_<side>_<method>.mot`` (predicted
 angles as OpenSim Rajagopal coordinates, plus ``..._measured.mot``), the same in the chain's
 own coordinates (``..._rhubm.mot``) with ``model_<participant>.osim`` to play them
@@ -60,6 +64,9 @@ def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
         "position_error_mm",
         "angle_error_deg",
         "iterations",
+        "joint_change_deg",
+        "speed_ratio",
+        "outside_limits",
     ]
 
     def rows() -> Iterable[list[Any]]:
@@ -67,7 +74,13 @@ def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
             for m in o.methods:
                 pos = m.position_error * 1e3
                 ang = np.rad2deg(m.angle_error)
-                for k in range(o.time.shape[0]):
+                n = o.time.shape[0]
+                change = (
+                    m.joint_change_deg if m.joint_change_deg is not None else np.full(n, np.nan)
+                )
+                ratio = m.speed_ratio if m.speed_ratio is not None else np.full(n, np.nan)
+                outside = m.outside_limits if m.outside_limits is not None else np.zeros(n, bool)
+                for k in range(n):
                     yield [
                         o.key.participant,
                         o.key.side,
@@ -82,9 +95,49 @@ def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
                         _fmt(pos[k], 4),
                         _fmt(ang[k], 4),
                         int(m.iterations[k]),
+                        _fmt(change[k], 4),
+                        _fmt(ratio[k], 4),
+                        int(outside[k]),
                     ]
 
     _write_csv(path, header, rows())
+
+
+MEASURE_COLUMNS = [
+    "participant",
+    "side",
+    "task",
+    "trial",
+    "method",
+    "arm_rms_deg",
+    "elbow_rms_mm",
+    "swivel_rms_deg",
+    "largest_joint_change_deg",
+    "largest_change_joint",
+    "largest_change_frame",
+    "frames_over_speed",
+    "frames_outside_limits",
+    "frames_not_converged",
+    "frames",
+    "training_data",
+    "included",
+]
+_MEASURE_DIGITS = {
+    "arm_rms_deg": 6,
+    "elbow_rms_mm": 3,
+    "swivel_rms_deg": 4,
+    "largest_joint_change_deg": 4,
+}
+
+
+def measure_cells(row: Mapping[str, Any], columns: list[str]) -> list[Any]:
+    """A ``measures.csv`` row's cells (floats formatted)."""
+    return [_fmt(row[c], _MEASURE_DIGITS[c]) if c in _MEASURE_DIGITS else row[c] for c in columns]
+
+
+def write_measures_csv(evaluation: Evaluation, path: Path) -> None:
+    rows = (measure_cells(r, MEASURE_COLUMNS) for r in evaluation.measure_rows())
+    _write_csv(path, MEASURE_COLUMNS, rows)
 
 
 def write_fit_csv(evaluation: Evaluation, path: Path) -> None:
@@ -151,6 +204,7 @@ def write_report(
     out.mkdir(parents=True, exist_ok=True)
     write_rms_csv(evaluation, out / "rms.csv")
     write_frames_csv(evaluation, out / "frames.csv")
+    write_measures_csv(evaluation, out / "measures.csv")
     write_fit_csv(evaluation, out / "fit.csv")
     from rhubm_qp.report.opensim_files import summary_section, write_opensim_files
 

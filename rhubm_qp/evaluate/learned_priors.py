@@ -1,0 +1,108 @@
+"""A cross-validation training callback that fits the posture prior in each fold
+(``rhubm-qp crossval --learn prior``).
+
+:class:`PriorLearner` is a :data:`~rhubm_qp.evaluate.crossval.Train` callback: for a fold it
+runs :func:`~rhubm_qp.prior.fit.fit_human_prior` on the *training* participants' trials only
+(both arms of each; the prior, its inner-CV width and penalty, the IK gains, the velocity
+limits and the lookup table), writes ``<out>/<fold>_<held out>/prior.npz`` and returns the
+given methods, those that read a prior (``qp_human``, ``wln_human``, ``lookup``, a recipe of
+yours with a ``prior`` option) with that file, the others as they are (labels the same in
+every fold). It refuses a fold whose prior lists the held-out participant, and
+:func:`~rhubm_qp.evaluate.crossval.crossval` checks every result again: nothing of the held-out
+person can reach their own predictions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rhubm_qp.evaluate.crossval import Fold
+from rhubm_qp.evaluate.priors import PRIOR_OPTION, takes_prior
+from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
+from rhubm_qp.exceptions import RhubmError
+
+#: The methods of the learned prior.
+HUMAN_METHODS: tuple[str, ...] = ("qp_human", "wln_human", "lookup")
+#: The methods of a cross-validation of the prior: the baselines, then the prior's methods.
+DEFAULT_METHODS: str = "ln,wln_cwm," + ",".join(HUMAN_METHODS)
+
+
+@dataclass
+class PriorLearner:
+    """Fits a prior per fold (module docstring).
+
+    Attributes:
+        trials: Training trials of every participant
+            (:func:`~rhubm_qp.evaluate.training_data.collect_training_trials`); only the
+            fold's training participants' are used.
+        out: Folder for the folds' prior files.
+        methods: The methods (default: ``ln, wln_cwm`` and :data:`HUMAN_METHODS`); those that
+            read a prior get the fold's (a text with options, ``qp_human:velocity=false``,
+            keeps its label).
+        settings: :class:`~rhubm_qp.prior.fit.FitSettings` (None: the defaults).
+        notes: Per fold number, what was fitted (width, penalty, gains, seconds).
+        progress: Called with a message per stage, or None.
+    """
+
+    trials: Sequence[Any]
+    out: Path
+    methods: str | Sequence[str | MethodSpec] | None = None
+    settings: Any = None
+    notes: dict[int, list[str]] = field(default_factory=dict)
+    progress: Any = None
+
+    def __call__(self, fold: Fold) -> list[MethodSpec]:
+        from rhubm_qp.prior.fit import fit_human_prior
+        from rhubm_qp.prior.gains import IKGains
+
+        training = set(fold.training)
+        mine = [t for t in self.trials if t.participant in training]
+        if not mine:
+            raise RhubmError(f"fold {fold.number}: no training trial")
+        if any(t.participant == fold.held_out for t in mine):
+            raise RhubmError(f"fold {fold.number}: {fold.held_out} is among its training trials")
+        say = None
+        if self.progress is not None:
+
+            def say(message: str) -> None:
+                self.progress(f"fold {fold.number} ({fold.held_out} held out): {message}")
+
+        prior = fit_human_prior(
+            mine,
+            self.settings,
+            command=f"crossval fold {fold.number}: trained without {fold.held_out}",
+            progress=say,
+        )
+        if fold.held_out in prior.participants:
+            raise RhubmError(f"fold {fold.number}: the prior lists {fold.held_out}")
+        folder = Path(self.out) / f"{fold.number}_{fold.held_out}"
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / "prior.npz"
+        prior.save(path)
+        gains = IKGains.from_dict(prior.ik)
+        hyper = prior.metadata.get("hyperparameters", {})
+        fit = prior.ik.get("fit", {})
+        self.notes[fold.number] = [
+            f"fold {fold.number} ({fold.held_out} held out): prior on {len(mine)} trials of "
+            f"{', '.join(sorted(training))}; RBF gamma {hyper.get('gamma')}, lam "
+            f"{hyper.get('lam')}; alpha {gains.alpha:.3f}, torso weight {gains.weights[0]:.1f}"
+            + (
+                f" (surrogate arm RMS {fit.get('start_arm_rms_deg')} -> "
+                f"{fit.get('best_arm_rms_deg')} deg on the training folds)"
+                if fit.get("free")
+                else " (default gains)"
+            )
+        ]
+        out = []
+        for spec in parse_methods(self.methods or DEFAULT_METHODS):
+            if takes_prior(spec):
+                options = tuple(o for o in spec.options if o[0] != PRIOR_OPTION)
+                spec = MethodSpec(spec.label, spec.method, (*options, (PRIOR_OPTION, str(path))))
+            out.append(spec)
+        return out
+
+
+__all__ = ["DEFAULT_METHODS", "HUMAN_METHODS", "PriorLearner"]

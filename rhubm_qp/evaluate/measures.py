@@ -1,0 +1,98 @@
+"""Per-trial measures beside the joint-angle RMS: the convention-free posture errors and the
+motion's smoothness.
+
+* **Elbow position error** [mm]: the RMS over the reliable frames of the distance between the
+  predicted and the measured elbow centres (:func:`rhubm_qp.swivel.elbow_error`).
+* **Swivel-angle error** [deg]: the RMS of the rotation of the predicted arm plane about the
+  measured shoulder-wrist axis (:func:`rhubm_qp.swivel.swivel_error`; Kim and Rosen's
+  redundancy parameter). Neither depends on the joint-angle convention, and neither blows up
+  at the shoulder's hanging-arm singularity; the swivel is undefined (left out) on the frames
+  where the arm is straight.
+* **Largest per-frame joint change** [deg]: per frame, the largest ``|q_k - q_{k-1}|`` over the
+  joints; per trial its maximum, the joint and frame.
+* **Speed ratio**: per frame, the largest ``|q_k - q_{k-1}| / (v_j dt)`` over the joints, with
+  ``v`` the method's own velocity limits (``qp_human``'s) or the human limits of
+  :mod:`rhubm_qp.joint_speeds` for the others; above 1 a joint moved faster than that limit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp.joint_speeds import human_speed_limits
+
+Array = NDArray[np.float64]
+
+#: Slack on the speed ratio (rounding of a step the limit bounds exactly).
+SPEED_RATIO_TOL = 1e-6
+
+
+def posture_errors(model: Any, q_sim: Array, q_meas: Array, valid: Any) -> tuple[float, float]:
+    """``(elbow RMS [mm], swivel RMS [deg])`` over the frames ``valid`` where both postures are
+    finite (NaN where there are none)."""
+    from rhubm_qp.swivel import arm_landmarks, elbow_error, swivel_error
+
+    keep = np.asarray(valid, bool) & np.all(np.isfinite(q_sim), axis=1)
+    if not keep.any():
+        return math.nan, math.nan
+    measured = arm_landmarks(model, q_meas[keep])
+    predicted = arm_landmarks(model, q_sim[keep])
+    elbow = elbow_error(measured[1], predicted[1])
+    swivel = swivel_error(measured, predicted)
+    swivel = swivel[np.isfinite(swivel)]
+    elbow_mm = float(np.sqrt(np.mean(elbow**2)) * 1e3)
+    swivel_deg = float(np.rad2deg(np.sqrt(np.mean(swivel**2)))) if swivel.size else math.nan
+    return elbow_mm, swivel_deg
+
+
+def joint_changes(q: Array, time: Array, limits: Array | None = None) -> tuple[Array, Array]:
+    """Per frame (N,): the largest joint change from the previous frame [deg], and the largest
+    speed ratio (module docstring; NaN at the first frame and where ``q`` is NaN).
+
+    Args:
+        q: Postures (N, 10) [rad] (NaN before the tracked part).
+        time: Times (N,) [s].
+        limits: Velocity limits [rad/s] (10,), or None (the human limits).
+    """
+    n = q.shape[0]
+    change = np.full(n, np.nan)
+    ratio = np.full(n, np.nan)
+    if n < 2:
+        return change, ratio
+    v = human_speed_limits() if limits is None else np.asarray(limits, dtype=float)
+    step = np.abs(np.diff(q, axis=0))
+    dt = np.diff(np.asarray(time, dtype=float))
+    ok = np.all(np.isfinite(step), axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        change[1:][ok] = np.rad2deg(step[ok].max(axis=1))
+        ratio[1:][ok] = (step[ok] / (v * dt[ok, None])).max(axis=1)
+    return change, ratio
+
+
+def largest_change(q: Array) -> tuple[float, int, int]:
+    """``(change [deg], joint, frame)`` of the largest per-frame joint change (NaN, -1, -1 if
+    there is none)."""
+    step = np.abs(np.diff(q, axis=0))
+    if step.size == 0 or not np.isfinite(step).any():
+        return math.nan, -1, -1
+    flat = int(np.nanargmax(step))
+    frame, joint = divmod(flat, q.shape[1])
+    return float(np.rad2deg(step.flat[flat])), joint, frame + 1
+
+
+def over_speed(ratio: Array) -> int:
+    """Frames with a speed ratio above 1 (beyond :data:`SPEED_RATIO_TOL`)."""
+    return int(np.count_nonzero(np.nan_to_num(ratio, nan=0.0) > 1.0 + SPEED_RATIO_TOL))
+
+
+__all__ = [
+    "SPEED_RATIO_TOL",
+    "joint_changes",
+    "largest_change",
+    "over_speed",
+    "posture_errors",
+]
