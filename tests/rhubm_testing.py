@@ -47,3 +47,30 @@ def require_data(path: Path) -> Path:
     if not path.exists():
         pytest.skip(f"shared data not found at {path}")
     return path
+
+
+_TINY_PRIORS: dict[int, object] = {}
+
+
+def tiny_prior(model: rhubm_qp.UpperBodyModel):  # -> rhubm_qp.prior.PosturePrior
+    """A small posture prior trained on two synthetic "participants" (smooth random postures
+    of ``model``): for tests of the terms that read a prior, not for its accuracy."""
+    key = id(model)
+    if key not in _TINY_PRIORS:
+        from rhubm_qp.prior import TrainingTrial, train_prior
+
+        rng = np.random.default_rng(7)
+        trials = []
+        for person in ("P1", "P2"):
+            for task in ("drink", "forward_reach"):
+                steps = rng.normal(0.0, 0.02, size=(200, 10)).cumsum(axis=0)
+                middle = 0.5 * (model.lower + model.upper)
+                span = 0.3 * (model.upper - model.lower)
+                q = middle + span * np.tanh(steps)
+                time = np.arange(200) * 0.01
+                trials.append(TrainingTrial(person, model, q, task, None, time, "R", 1))
+        prior, _ = train_prior(trials, stride=2, n_centres=20, gammas=(2.0,), lams=(1e-3,))
+        from rhubm_qp.prior.lookup import build_lookup
+
+        _TINY_PRIORS[key] = prior.with_lookup(build_lookup(trials, stride=4))
+    return _TINY_PRIORS[key]

@@ -127,7 +127,10 @@ def test_lopo_folds_and_a_training_callback():
     assert all(f.held_out not in f.training for f in seen)
     rows = result.rms_rows()
     assert {(r["participant"], r["fold"]) for r in rows} == {("ADL003", 1), ("ADL004", 2)}
-    assert len(rows) == 2 * 2 * 10  # 2 participants x 2 trials x 10 joints
+    # both arms, like evaluate: 2 participants x 2 trials x 2 sides x 10 joints, a person's two
+    # arms in the same fold
+    assert len(rows) == 2 * 2 * 2 * 10
+    assert {(r["participant"], r["side"], r["fold"]) for r in rows} >= {("ADL003", "L", 1)}
 
     def inconsistent(fold):
         return "ln" if fold.number == 1 else "wln"
@@ -143,7 +146,9 @@ def test_crossval_learns_schedules_without_the_held_out_participant(tmp_path):
     args += ["--participants", "ADL003,ADL004,ADL006", "--tasks", "forward_reach"]
     assert main([*args, "--methods", "wln_cwm", "--learn", "schedules"]) == 0
     rows = _rows(out / "rms.csv")
-    assert list(rows[0]) == ["participant", "task", "trial", "method", "joint", "rms_deg", "fold"]
+    assert list(rows[0]) == [
+        "participant", "side", "task", "trial", "method", "joint", "rms_deg", "included", "fold"
+    ]  # fmt: skip
     assert {r["method"] for r in rows} == {"wln_cwm", "wln_cwm+learned"}
     folds = {r["participant"]: r["fold"] for r in rows}
     assert folds == {"ADL003": "1", "ADL004": "2", "ADL006": "3"}
@@ -212,13 +217,13 @@ def test_trials_kept_from_the_learning_pass_give_the_same_results(tmp_path, monk
     def train(fold):
         return "wln_cwm"
 
-    read = crossval(data, train, **people).rms_rows()
+    read = crossval(data, train, **people, sides="R").rms_rows()
 
     def no_reading(*args, **kwargs):
         raise AssertionError("the markers were read again")
 
     monkeypatch.setattr(UEADL, "load", no_reading)
-    kept = crossval(data, train, **people, cache=tmp_path)
+    kept = crossval(data, train, **people, sides="R", cache=tmp_path)
     assert not kept.evaluation.failed
     assert kept.rms_rows() == read  # bit for bit
 

@@ -47,7 +47,17 @@ def test_method_text_syntax():
 
 
 def test_names_resolve_and_register():
-    assert METHOD_NAMES == ("ln", "wln", "wln_cwm", "qp", "qp_wln", "qp_cwm")
+    assert METHOD_NAMES == (
+        "ln",
+        "wln",
+        "wln_cwm",
+        "qp",
+        "qp_wln",
+        "qp_cwm",
+        "qp_human",
+        "wln_human",
+        "lookup",
+    )
     assert set(METHOD_NAMES) <= set(method_names())
     assert isinstance(get_method("LN"), LN) and isinstance(get_method("wln-cwm"), WLNCWM)
     for name in METHOD_NAMES:

@@ -20,18 +20,29 @@ import inspect
 import numpy as np
 import pytest
 import user_terms
-from rhubm_testing import random_q
+from rhubm_testing import random_q, tiny_prior
 
 import rhubm_qp.limits as limits_package
 import rhubm_qp.tasks as tasks_package
 from rhubm_qp.criteria import AVR, GL, LM, CriterionContext
 from rhubm_qp.ik import StepState
-from rhubm_qp.limits import CriterionFloorLimit, JointPositionLimit, JointVelocityLimit, Limit
+from rhubm_qp.limits import (
+    CriterionFloorLimit,
+    FrameVelocityLimit,
+    JointPositionLimit,
+    JointVelocityLimit,
+    Limit,
+    LinearJointLimit,
+    axial_rotation_limit,
+)
 from rhubm_qp.tasks import (
     CriterionTask,
+    ElbowPriorTask,
     HandPoseTask,
     JointLimitPotentialTask,
     JointWeightTask,
+    PosturePriorTask,
+    PostureTask,
     Task,
 )
 
@@ -80,6 +91,23 @@ TASKS = {
     JointLimitPotentialTask: [
         ("weight 0.5", lambda m, q: (JointLimitPotentialTask(weight=0.5), None)),
     ],
+    PostureTask: [
+        ("target", lambda m, q: (PostureTask(target=q + 0.2, cost=np.linspace(0.5, 2, 10)), None)),
+    ],
+    # in a tracker's step the prior's targets are fixed over the point (its target hand pose
+    # and start posture), so the error's derivative is the Jacobian
+    PosturePriorTask: [
+        (
+            "point of a trajectory",
+            lambda m, q: (PosturePriorTask(prior=tiny_prior(m), alpha=0.3), _point(m, q)),
+        ),
+    ],
+    ElbowPriorTask: [
+        (
+            "point of a trajectory",
+            lambda m, q: (ElbowPriorTask(prior=tiny_prior(m), cost=40.0), _point(m, q)),
+        ),
+    ],
     user_terms.ElbowAwayFromTorso: [
         ("clearance 0.4", lambda m, q: (user_terms.ElbowAwayFromTorso(0.4, 3.0), None)),
     ],
@@ -97,8 +125,28 @@ LIMITS = {
             ),
         ),
     ],
+    FrameVelocityLimit: [
+        ("human limits, a point", lambda m, q: (FrameVelocityLimit(), _point(m, q))),
+    ],
+    LinearJointLimit: [
+        ("axial rotation", lambda m, q: (axial_rotation_limit(), None)),
+        (
+            "elbow + pronation",
+            lambda m, q: (LinearJointLimit(coefficients=np.eye(10)[6] - np.eye(10)[7]), None),
+        ),
+    ],
     user_terms.HandAboveTable: [("table 0.2", lambda m, q: (user_terms.HandAboveTable(0.2), None))],
 }
+
+
+def _point(model, q):
+    """The state of a tracker's step at a trajectory point near ``q``."""
+    return StepState(
+        frame=3,
+        frame_target=model.hand_pose(q + 0.05),
+        frame_start=q - 0.01,
+        frame_dt=0.01,
+    )
 
 
 def _hand(model, q):
