@@ -144,7 +144,10 @@ def qp_human(
     )
     limits: list[Any] = []
     if anatomical:
-        limits += [JointPositionLimit(ranges=anatomical_ranges()), axial_rotation_limit()]
+        # the axial rows only within 0.5 rad of a bound: with the velocity limits one point
+        # changes q4 + q6 by at most (470 + 370) deg/s x 0.01 s = 0.15 rad
+        axial = axial_rotation_limit(activation=0.5 if velocity else None)
+        limits += [JointPositionLimit(ranges=anatomical_ranges()), axial]
     else:
         limits.append(JointPositionLimit())
     if velocity:

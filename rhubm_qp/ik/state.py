@@ -98,6 +98,9 @@ class StepState:
         frame_dt: Time [s] from the previous point to this one (from the trajectory's times
             when the tracker has them), or None.
         task: The trial's task name when the caller knows it, or None.
+        targets: The whole trajectory's target hand poses (N, 4, 4) [m] (``frame_target`` is
+            ``targets[frame]``), or None: what a term that depends only on the targets may
+            compute once for all points (the posture prior, vectorised).
     """
 
     q_prev: Array | None = None
@@ -113,6 +116,7 @@ class StepState:
     frame_start: Array | None = None
     frame_dt: float | None = None
     task: str | None = None
+    targets: Array | None = None
 
     def for_terms(
         self, kinematics: PostureKinematics, error6: Array, equalities: tuple[Any, ...]
@@ -133,6 +137,7 @@ class StepState:
             self.frame_start,
             self.frame_dt,
             self.task,
+            self.targets,
         )
 
 

@@ -159,7 +159,7 @@ def track(
     status: list[Status | str] = []
     errors: list[str] = []
     error = np.empty(6)
-    state = StepState(q_prev=None, kinematics=kinematics, task=task)
+    state = StepState(q_prev=None, kinematics=kinematics, task=task, targets=poses)
     q = start[0].copy()
     # the joint ranges the method holds: its own (qp_human's anatomical ones), else the model's
     ranges = getattr(stepper, "joint_ranges", None)

@@ -11,7 +11,7 @@ import numpy as np
 from rhubm_qp.anatomical_ranges import AXIAL_ROTATION_DEG, AXIAL_ROTATION_JOINTS
 from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.joints import NUM_JOINTS
-from rhubm_qp.limits.limit import Array, Constraint, Limit
+from rhubm_qp.limits.limit import Array, Constraint, Limit, empty_constraint
 
 if TYPE_CHECKING:
     from rhubm_qp.ik import StepState
@@ -35,6 +35,10 @@ class LinearJointLimit(Limit):
         coefficients: ``c`` (10,), finite, not all zero.
         lower, upper: The range of ``c . q`` [rad], ``lower < upper`` (either may be infinite).
         name: What the combination is (messages).
+        activation: Give the rows only when ``c . q`` is within this distance [rad] of a bound
+            (None: always). Exact as long as no step changes ``c . q`` by more (the QP then
+            skips rows that cannot bind): with velocity limits it is known, e.g. ``qp_human``'s
+            shoulder changes ``q4 + q6`` by at most 8.4 deg per point.
     """
 
     def __init__(
@@ -44,6 +48,7 @@ class LinearJointLimit(Limit):
         lower: float = -math.inf,
         upper: float = math.inf,
         name: str = "linear",
+        activation: float | None = None,
     ) -> None:
         super().__init__(model)
         try:
@@ -61,10 +66,17 @@ class LinearJointLimit(Limit):
             raise TaskDefinitionError(
                 f"LinearJointLimit: expected lower < upper, got {lower!r}, {upper!r}"
             )
+        if activation is not None and not (math.isfinite(activation) and activation > 0):
+            raise TaskDefinitionError(
+                f"LinearJointLimit activation: expected a distance > 0 [rad] or None, got "
+                f"{activation!r}"
+            )
         self.coefficients = c
         self.lower, self.upper = lo, hi
         self.name = str(name)
+        self.activation = activation
         self._rows = np.vstack([c, -c])
+        self._empty = empty_constraint()
 
     def value(self, q: Any) -> Array:
         """``c . q`` [rad] of postures (..., 10)."""
@@ -79,7 +91,10 @@ class LinearJointLimit(Limit):
         self, kinematics: PostureKinematics, dt: float, state: StepState | None = None
     ) -> Constraint:
         v = float(self.coefficients @ kinematics.q)
-        h = np.array([max(0.0, self.upper - v), max(0.0, v - self.lower)])
+        up, down = self.upper - v, v - self.lower
+        if self.activation is not None and min(up, down) > self.activation:
+            return self._empty  # far from both bounds: no step of this size can reach one
+        h = np.array([max(0.0, up), max(0.0, down)])
         return Constraint(G=self._rows.copy(), h=h)
 
     def constraint_values(
@@ -97,10 +112,13 @@ class LinearJointLimit(Limit):
 
 
 def axial_rotation_limit(
-    lower_deg: float = AXIAL_ROTATION_DEG[0], upper_deg: float = AXIAL_ROTATION_DEG[1]
+    lower_deg: float = AXIAL_ROTATION_DEG[0],
+    upper_deg: float = AXIAL_ROTATION_DEG[1],
+    activation: float | None = None,
 ) -> LinearJointLimit:
     """The humeral axial rotation ``q4 + q6`` kept in [lower, upper] [deg] (default: AAOS
-    external 90, internal 70; :mod:`rhubm_qp.anatomical_ranges`)."""
+    external 90, internal 70; :mod:`rhubm_qp.anatomical_ranges`); ``activation`` as
+    :class:`LinearJointLimit`'s [rad]."""
     c = np.zeros(NUM_JOINTS)
     c[list(AXIAL_ROTATION_JOINTS)] = 1.0
     return LinearJointLimit(
@@ -108,6 +126,7 @@ def axial_rotation_limit(
         lower=math.radians(lower_deg),
         upper=math.radians(upper_deg),
         name="shoulder axial rotation q4 + q6",
+        activation=activation,
     )
 
 

@@ -62,20 +62,49 @@ class ElbowPriorTask(Task):
         self.frame_prior: FramePrior = as_frame_prior(prior)
         self.elbow_cost = float(cost)
         self.alpha = float(alpha)
+        self._for: Any = None  # the prediction the cached target was blended from
+        self._target_cache = np.zeros(3)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        state["_for"] = None
+        return state
 
     def target(self, kinematics: PostureKinematics, state: StepState | None = None) -> Array:
         """The blended elbow target ``E_t`` [m] (3,) of the point."""
-        _, elbow_star, _, elbow_start = self.frame_prior.at(kinematics, state)
-        return elbow_start + self.alpha * (elbow_star - elbow_start)
+        value = self.frame_prior.at(kinematics, state)
+        if value is self._for:
+            return self._target_cache
+        _, elbow_star, _, elbow_start = value
+        self._target_cache = elbow_start + self.alpha * (elbow_star - elbow_start)
+        self._for = value
+        return self._target_cache
 
     def error_and_jacobian(
         self, kinematics: PostureKinematics, state: StepState | None = None
     ) -> tuple[Array, Array]:
-        error = kinematics.point(_ELBOW) - self.target(kinematics, state)
-        return error, kinematics.point_jacobian(_ELBOW)
+        elbow = kinematics.point(_ELBOW)
+        error = elbow - self.target(kinematics, state)
+        return error, elbow_jacobian(kinematics, elbow)
 
     def __repr__(self) -> str:
         return f"ElbowPriorTask(cost={self.elbow_cost}, alpha={self.alpha})"
 
 
-__all__ = ["DEFAULT_ELBOW_COST", "ElbowPriorTask"]
+def elbow_jacobian(kinematics: PostureKinematics, elbow: Array) -> Array:
+    """Linear Jacobian [m/rad] (3, 10) of the elbow centre ``elbow`` (3,): column ``j`` is
+    ``z_j x (E - o_j)`` for the joints that move it (``j < 6``), else 0 (what
+    :meth:`~rhubm_qp.kinematics.PostureKinematics.point_jacobian` gives, the cross product
+    written out: numpy's ``cross`` costs more than the rest of the task)."""
+    axes = kinematics.axes[:_ELBOW]
+    lever = elbow - kinematics.origins[:_ELBOW]
+    jac = np.zeros((3, 10))
+    ax, ay, az = axes[:, 0], axes[:, 1], axes[:, 2]
+    lx, ly, lz = lever[:, 0], lever[:, 1], lever[:, 2]
+    jac[0, :_ELBOW] = ay * lz - az * ly
+    jac[1, :_ELBOW] = az * lx - ax * lz
+    jac[2, :_ELBOW] = ax * ly - ay * lx
+    return jac
+
+
+__all__ = ["DEFAULT_ELBOW_COST", "ElbowPriorTask", "elbow_jacobian"]

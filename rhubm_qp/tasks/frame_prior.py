@@ -28,7 +28,9 @@ class FramePrior:
     pose and the point's start posture ``state.frame_start``: both fixed over the point's
     iterations, so the targets built from them do not depend on the iteration count. Outside a
     tracker it sees the current hand pose and posture. The prediction is kept for the last
-    point (one per model), so the tasks sharing this object pay for one prediction per point.
+    point (one per model), so the tasks sharing this object pay for one prediction per point;
+    when the state carries the whole trajectory (``state.targets``), the prior predicts every
+    point at once at the first (vectorised: about 2 us per point instead of 35).
 
     Args:
         prior: The trained prior.
@@ -42,6 +44,11 @@ class FramePrior:
         self._key: tuple[Any, ...] | None = None
         self._value: tuple[Array, Array, Array, Array] | None = None
         self._kinematics: Any = None
+        self._seen: tuple[Any, ...] = ()
+        self._seen_start: Any = None
+        self._batch_for: tuple[int, int] | None = None
+        self._batch_value: tuple[Array, Array] | None = None
+        self._batch_targets: Any = None
 
     def start(self, kinematics: PostureKinematics, state: StepState | None) -> Array:
         """The posture [rad] (10,) the point started from (the current one outside a tracker)."""
@@ -56,34 +63,76 @@ class FramePrior:
         the prior's posture and elbow centre (its scaled elbow offset placed at the start
         posture's shoulder) for the point."""
         model = kinematics.model
-        in_tracker = state is not None and state.frame_target is not None
-        hand = state.frame_target if in_tracker else kinematics.hand  # type: ignore[union-attr]
-        q0 = self.start(kinematics, state)
-        key = (
-            id(model),
-            None if not in_tracker else state.frame,  # type: ignore[union-attr]
-            np.asarray(hand, dtype=float).tobytes(),
-            q0.tobytes(),
-        )
+        if state is not None and state.frame_target is not None:
+            seen = (id(model), state.frame, id(state.frame_target))
+            if self._value is not None and self._seen == seen:
+                if self._seen_start is state.frame_start:
+                    return self._value  # the point's next iteration, or the other prior task
+            q0 = self.start(kinematics, state)
+            batch = self._batch(model, state)
+            if batch is not None:
+                q_star, elbow_scaled = batch[0][state.frame], batch[1][state.frame]
+            else:
+                q_star, elbow_scaled = self._predict(model, state.frame_target, state)
+            value = self._place(kinematics, model, q0, q_star, elbow_scaled)
+            self._seen, self._seen_start, self._key = seen, state.frame_start, None
+            self._value = value
+            return value
+        # outside a tracker: the current hand pose and posture, kept while they are the same
+        q0 = kinematics.q
+        hand = kinematics.hand
+        key = (id(model), np.asarray(hand, dtype=float).tobytes(), q0.tobytes())
         if key == self._key and self._value is not None:
             return self._value
+        q_star, elbow_scaled = self._predict(model, hand, state)
+        value = self._place(kinematics, model, q0, q_star, elbow_scaled)
+        self._key, self._value, self._seen = key, value, ()
+        return value
+
+    def _predict(self, model: Any, hand: Array, state: StepState | None) -> tuple[Array, Array]:
         bound = self._bound.get(model)
         if bound is None:
             bound = self._bound[model] = self.prior.for_model(model)
-        task = None if state is None else state.task
-        features = self.prior.features
-        q_star, elbow_scaled = bound.predict_one(
-            np.ascontiguousarray(hand, dtype=float), task=task if features.w_task > 0 else None
-        )
-        kin = self._kinematics
-        if kin is None or kin.model is not model:
-            kin = self._kinematics = model.single_kinematics()
-        kin.at(q0)
+        task = None if state is None or self.prior.features.w_task <= 0 else state.task
+        return bound.predict_one(np.ascontiguousarray(hand, dtype=float), task=task)
+
+    def _place(
+        self, kinematics: Any, model: Any, q0: Array, q_star: Array, elbow_scaled: Array
+    ) -> tuple[Array, Array, Array, Array]:
+        """The prediction with the elbow placed at the start posture's shoulder."""
+        if kinematics.key == q0.tobytes():
+            kin = kinematics  # the point's first step is taken at its start posture
+        else:
+            kin = self._kinematics
+            if kin is None or kin.model is not model:
+                kin = self._kinematics = model.single_kinematics()
+            kin.at(q0)
         shoulder, elbow = kin.point(_SHOULDER), kin.point(_ELBOW)
         arm = self._arm(model)
-        value = (np.array(q_star), shoulder + arm * np.asarray(elbow_scaled), shoulder, elbow)
-        self._key, self._value = key, value
-        return value
+        return (np.array(q_star), shoulder + arm * np.asarray(elbow_scaled), shoulder, elbow)
+
+    def _batch(self, model: Any, state: Any) -> tuple[Array, Array] | None:
+        """The prior's predictions for every target of the state's trajectory, computed once
+        per trajectory (None without one, or a prior with a phase feature)."""
+        targets = state.targets
+        if targets is None or self.prior.features.w_phase > 0:
+            return None
+        if (
+            targets is self._batch_targets
+            and self._batch_for == (id(model), id(targets))
+            and self._batch_value is not None
+        ):
+            return self._batch_value
+        features = self.prior.features
+        task = state.task if features.w_task > 0 else None
+        bound = self._bound.get(model)
+        if bound is None:
+            bound = self._bound[model] = self.prior.for_model(model)
+        prediction = bound.predict(np.asarray(targets, dtype=float), task=task)
+        self._batch_value = (prediction.q, prediction.elbow)
+        self._batch_for = (id(model), id(targets))
+        self._batch_targets = targets  # kept alive: the id stays this trajectory's
+        return self._batch_value
 
     @staticmethod
     def _arm(model: Any) -> float:
@@ -94,7 +143,9 @@ class FramePrior:
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_bound"] = None
-        state["_key"] = state["_value"] = state["_kinematics"] = None
+        state["_key"] = state["_value"] = state["_kinematics"] = state["_seen_start"] = None
+        state["_seen"] = ()
+        state["_batch_for"] = state["_batch_value"] = state["_batch_targets"] = None
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

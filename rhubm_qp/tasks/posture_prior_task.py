@@ -69,16 +69,29 @@ class PosturePriorTask(PostureTask):
             raise TaskDefinitionError(f"PosturePriorTask weights: expected >= 0, got {w}")
         if not (isinstance(alpha, int | float) and 0.0 < alpha <= 1.0):
             raise TaskDefinitionError(f"PosturePriorTask alpha: expected in (0, 1], got {alpha!r}")
-        super().__init__(model, cost=np.sqrt(w))
+        # the blended target is within one point's motion of the posture: no wrap needed
+        super().__init__(model, cost=np.sqrt(w), wrapped=False)
         self.frame_prior: FramePrior = as_frame_prior(prior)
         self.alpha = float(alpha)
         self.weights = w
+        self._for: Any = None  # the prediction the cached target was blended from
+        self._target_cache = np.zeros(NUM_JOINTS)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        state["_for"] = None
+        return state
 
     def target(self, kinematics: PostureKinematics, state: StepState | None = None) -> Array:
         """The blended target ``q_t`` [rad] (10,) of the point (class docstring)."""
-        q_star = self.frame_prior.at(kinematics, state)[0]
+        value = self.frame_prior.at(kinematics, state)
+        if value is self._for:
+            return self._target_cache  # the same point: the blend is formed once
+        q_star = value[0]
         start = self.frame_prior.start(kinematics, state)
-        return start + self.alpha * wrap(q_star - start)
+        self._target_cache = start + self.alpha * wrap(q_star - start)
+        self._for = value
+        return self._target_cache
 
     def __repr__(self) -> str:
         return f"PosturePriorTask(alpha={self.alpha}, weights={np.round(self.weights, 4).tolist()})"

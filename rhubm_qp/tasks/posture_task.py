@@ -40,6 +40,8 @@ class PostureTask(Task):
         target: The target posture [rad] (10,), or None (set it later).
         cost: Per-joint cost ``c`` [1/rad] (10,) or a number, >= 0.
         gain: Fraction of the error removed per step, in [0, 1].
+        wrapped: Wrap the error to [-pi, pi) (False: ``q - t`` as it is, for a target that is
+            always near the posture, as the prior task's blended one is).
     """
 
     k: int = NUM_JOINTS
@@ -50,10 +52,15 @@ class PostureTask(Task):
         target: Any = None,
         cost: Any = 1.0,
         gain: float = 1.0,
+        *,
+        wrapped: bool = True,
     ) -> None:
         vector = as_vector(cost, NUM_JOINTS, "PostureTask cost", TaskDefinitionError)
         super().__init__(model, vector, gain=gain)
         self._target: Array | None = None
+        self.wrapped = bool(wrapped)
+        self._hessian: Array | None = None
+        self._scaled = np.zeros(NUM_JOINTS)
         if target is not None:
             self.set_target(target)
 
@@ -73,13 +80,24 @@ class PostureTask(Task):
     def error_and_jacobian(
         self, kinematics: PostureKinematics, state: StepState | None = None
     ) -> tuple[Array, Array]:
-        return wrap(kinematics.q - self.target(kinematics, state)), _EYE
+        return self._error(kinematics, state), _EYE
+
+    def _error(self, kinematics: PostureKinematics, state: StepState | None) -> Array:
+        error = kinematics.q - self.target(kinematics, state)
+        return wrap(error) if self.wrapped else error
 
     def objective(self, kinematics: PostureKinematics, state: StepState | None = None) -> Objective:
         # the least-squares form with J = I, written out: H = diag(c^2), c = gain c^2 e
-        error = wrap(kinematics.q - self.target(kinematics, state))
-        c2 = self.cost * self.cost
-        return Objective(np.diag(c2), self.gain * c2 * error)
+        error = self._error(kinematics, state)
+        hessian, scaled = self._diagonal()
+        return Objective(hessian.copy(), scaled * error)
+
+    def _diagonal(self) -> tuple[Array, Array]:
+        """``diag(c^2)`` and ``gain c^2``, computed once (the cost and gain are fixed)."""
+        if self._hessian is None:
+            c2 = self.cost * self.cost
+            self._hessian, self._scaled = np.diag(c2), self.gain * c2
+        return self._hessian, self._scaled
 
     def is_least_squares(self) -> bool:
         return True  # objective() is the least-squares form, written out for speed
