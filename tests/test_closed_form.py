@@ -218,7 +218,9 @@ def test_get_method_names() -> None:
     assert isinstance(cwm, WLNCWM) and cwm.A == 2.0
     method = LN(damping=None)
     assert get_method(method) is method
-    assert set(METHOD_NAMES) == {"ln", "wln", "wln_cwm", "qp", "qp_wln", "qp_cwm"}
+    assert set(METHOD_NAMES) == {
+        "ln", "wln", "wln_cwm", "qp", "qp_wln", "qp_cwm", "qp_human", "wln_human", "lookup"
+    }  # fmt: skip
 
 
 def test_get_method_errors() -> None:

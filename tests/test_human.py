@@ -338,3 +338,26 @@ def test_tracking_recovers_after_the_hand_was_out_of_reach(model, method):
         speed = np.abs(np.diff(result.q, axis=0)) / 0.01
         assert np.all(speed <= np.deg2rad(HUMAN_SPEED_LIMITS_DEG_S) * (1 + 1e-9))
         assert "qp_failed_fallback" in result.status  # the fallback ran, inside the limits
+
+
+def test_qp_human_options_from_text_and_the_file(model):
+    """Options given as text (the CLI's) convert; those not given come from the prior file."""
+    from rhubm_qp.prior.shipped import cached_prior
+
+    shipped = cached_prior()
+    method = get_method("qp_human:alpha=0.2;weights=60/60/60/1/1/1/4/0.01/5/5;elbow_cost=0")
+    assert [type(t).__name__ for t in method.tasks] == ["PosturePriorTask", "HandPoseTask"]
+    assert method.tasks[0].alpha == 0.2 and method.tasks[0].weights[7] == 0.01
+    default = get_method("qp_human")
+    assert default.tasks[0].alpha == pytest.approx(shipped.ik["alpha"])
+    assert default.training_participants == shipped.participants
+    assert default.joint_ranges.source == "anatomical"
+    np.testing.assert_allclose(
+        np.rad2deg(default.velocity_limits), shipped.ik["velocity_limits_deg_s"]
+    )
+    slower = get_method("qp_human:velocity_scale=0.5")
+    np.testing.assert_allclose(slower.velocity_limits, 0.5 * default.velocity_limits)
+    table = get_method("qp_human:anatomical=false")
+    assert table.joint_ranges is None  # the model's (Table 3.8) ranges
+    with pytest.raises(MethodError):
+        get_method("qp_human:weights=1/2/3")

@@ -137,11 +137,14 @@ def why_qp_human(evaluation: Evaluation, task: str, labels: dict[str, str]) -> l
     ]
     if twin in table:
         t = float(np.nanmean(table[twin].mean[3:]))
+        why = (
+            "what qp_human gains over wln_cwm comes from the learned prior, not from being a QP"
+            if t < b
+            else "the learned prior itself does not beat wln_cwm here, limits or not"
+        )
         words.append(
             f"  Its closed-form twin wln_human (the same prior and costs, no inequality): "
-            f"{t:.2f} deg, so the limits change it by {a - t:+.2f} deg: what qp_human gains over "
-            "wln_cwm comes from the learned prior (and the anatomical limits), not from being "
-            "a QP."
+            f"{t:.2f} deg, so the limits change it by {a - t:+.2f} deg: {why}."
         )
     if look in table:
         k = float(np.nanmean(table[look].mean[3:]))
