@@ -1,5 +1,5 @@
 """The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``, ``measure``,
-``crossval``, ``analyse``.
+``crossval``, ``analyse``, ``fit``.
 
 Exit status: 0 on success; 1 when some trials of an evaluation failed (they are listed in the
 summary and on stderr; the others still ran and the report is written); 2 on bad input (a
@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from rhubm_qp.cli_common import add_cache_options, cache_from_args
+from rhubm_qp.cli_common import PRIOR_HELP, add_cache_options, cache_from_args
 from rhubm_qp.cli_common import check_writable as _check_writable
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
@@ -42,7 +42,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     from rhubm_qp._parallel import Workers
     from rhubm_qp._validation import check_scheduler_address
-    from rhubm_qp.evaluate import evaluate, parse_methods
+    from rhubm_qp.evaluate import evaluate
     from rhubm_qp.evaluate.run import check_methods
     from rhubm_qp.report import check_report_target, write_report_atomically
     from rhubm_qp.report.writers import figure_policy
@@ -53,8 +53,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     out = Path(args.out).absolute()
     if out.resolve() == folder.resolve() or folder.resolve().is_relative_to(out.resolve()):
         raise RhubmError(f"--out {args.out}: is DATA_DIR or holds it; choose a folder of its own")
-    specs = parse_methods(args.methods)  # the options first, then the folder: nothing
-    check_methods(specs, args.tol_mm, args.tol_deg)  # is written for a refused option
+    from rhubm_qp.evaluate.priors import with_prior
+
+    specs = with_prior(args.methods, args.prior)  # the options first, then the folder:
+    check_methods(specs, args.tol_mm, args.tol_deg)  # nothing is written for a refused option
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler, RhubmError)
     figures: str | bool = args.figures
@@ -71,7 +73,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     with Workers(args.jobs, args.scheduler) as workers:  # one start of the workers for both
         evaluation = evaluate(  # checks methods, tolerances, scheduler... before any trial
             folder,
-            args.methods,
+            specs,
             participants=_csv_list(args.participants),
             tasks=_csv_list(args.tasks),
             sides=args.sides,
@@ -142,7 +144,9 @@ def _cmd_track(args: argparse.Namespace) -> int:
         raise RhubmError(f"--out {out}: the file exists; pass --overwrite to replace it")
     if out.suffix.lower() not in (".mot", ".csv"):
         raise RhubmError(f"--out {out}: expected a .mot or .csv file name")
-    spec = MethodSpec.parse(args.method)
+    from rhubm_qp.evaluate.priors import with_prior
+
+    spec = with_prior([MethodSpec.parse(args.method)], args.prior)[0]
     check_methods([spec], args.tol_mm, args.tol_deg)
     _check_writable_parent(out)
     dataset = open_dataset(Path(args.data_dir))
@@ -189,14 +193,15 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from rhubm_qp.datasets import open_dataset
-    from rhubm_qp.evaluate import evaluate_trial, parse_methods
+    from rhubm_qp.evaluate import evaluate_trial
+    from rhubm_qp.evaluate.priors import with_prior
     from rhubm_qp.report.animation import check_video_options, render_animation
 
     out = Path(args.out)
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise RhubmError(f"--out {out}: expected a .mp4 or .gif file name")
     _check_writable(out.parent)
-    specs = parse_methods(args.methods)
+    specs = with_prior(args.methods, args.prior)
     check_video_options(args.fps, args.dpi)  # before the work
     trial = open_dataset(Path(args.data_dir)).load(args.participant, args.task, args.trial)
     outcome = evaluate_trial(trial, specs, tol_mm=args.tol_mm, tol_deg=args.tol_deg)
@@ -249,11 +254,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--methods",
         default="ln,wln_cwm,qp_cwm",
-        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm, or a recipe of yours "
-        "as module.path:function (importable: on PYTHONPATH); options after a colon, "
-        "semicolon-separated, e.g. qp_cwm:solver=osqp;A=2 or mypkg.mod:recipe:clearance=0.1 "
-        "(default: %(default)s)",
+        help="comma-separated: ln, wln, wln_cwm, qp, qp_wln, qp_cwm, qp_human, wln_human, "
+        "lookup, or a recipe of yours as module.path:function (importable: on PYTHONPATH); "
+        "options after a colon, semicolon-separated, e.g. qp_cwm:solver=osqp;A=2 or "
+        "mypkg.mod:recipe:clearance=0.1 (default: %(default)s)",
     )
+    ev.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
     ev.add_argument("--participants", help="comma-separated participant ids (default: all)")
     ev.add_argument(
         "--tasks",
@@ -342,6 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tr.add_argument("--out", required=True, help="output file (.mot or .csv)")
     tr.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    tr.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
     tr.add_argument("--tol-mm", type=float, default=1.0)
     tr.add_argument("--tol-deg", type=float, default=1.0)
     tr.set_defaults(func=_cmd_track)
@@ -360,6 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--trial", type=int, default=1)
     an.add_argument("--methods", default="ln,wln_cwm,qp_cwm", help="default: %(default)s")
     an.add_argument("--out", required=True, help="output file (.mp4 or .gif)")
+    an.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
     an.add_argument("--fps", type=float, default=20.0, help="video frame rate (default 20)")
     an.add_argument("--dpi", type=float, default=100.0, help="100: 960x544 pixels (default)")
     an.add_argument(
@@ -371,11 +379,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     from rhubm_qp.cli_analyses import add_analysis_commands
     from rhubm_qp.cli_crossval import add_crossval_command
+    from rhubm_qp.cli_fit import add_fit_command
     from rhubm_qp.cli_measure import add_measure_command
 
     add_measure_command(sub)
     add_analysis_commands(sub)
     add_crossval_command(sub)
+    add_fit_command(sub)
     return parser
 
 
@@ -383,6 +393,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rhubm-qp`` command."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded by fit in its file
     try:
         return int(args.func(args))
     except RhubmError as exc:
