@@ -47,3 +47,7 @@ def require_data(path: Path) -> Path:
     if not path.exists():
         pytest.skip(f"shared data not found at {path}")
     return path
+
+
+#: The dissertation's full text (for its printed tables), beside the data.
+DISSERTATION = SHARED_DATA.parent / "seed" / "000_2110afb25c740a92.txt"

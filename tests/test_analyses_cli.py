@@ -183,6 +183,16 @@ def test_nullspace_of_a_measured_frame(tmp_path):
     assert float(values["path_length_rad"]["N"]) == 0.0
     assert float(values["path_length_rad"]["E"]) == pytest.approx(0.45)
     assert all(float(v) < 1e-6 for k, v in values["hand_drift_mm"].items() if k != "criterion")
+    # configurations.csv: the joint angles in degrees; N is the measured frame, and every
+    # configuration read back from the file holds N's hand pose (to the file's 4 decimals)
+    rows = _rows(out / "configurations.csv")
+    assert list(rows[0]) == ["configuration", *trial.model.joint_names]
+    read = {
+        r["configuration"]: np.deg2rad([float(r[j]) for j in trial.model.joint_names]) for r in rows
+    }
+    np.testing.assert_allclose(read["N"], trial.q[300], atol=1e-6)
+    hands = trial.model.hand_pose(np.array(list(read.values())))
+    assert np.abs(hands[:, :3, 3] - trial.hand[300, :3, 3]).max() < 1e-5
     assert (out / "arm_configurations.png").stat().st_size > 10_000
     assert "| criterion | N along its self-motion |" in (out / "nullspace.md").read_text()
     assert main([*args[:9], "--frame", "99999", "--out", str(tmp_path / "bad")]) == 2

@@ -101,6 +101,28 @@ def test_joint_limit_weight_is_zero_moving_away_and_none_means_approaching():
     assert joint_limit_weights(toward, LOWER, UPPER)[4] == approaching[4]  # q_prev None
 
 
+def test_a_joint_that_stays_put_near_its_limit_keeps_its_weight(subject):
+    """Eq. 6.15 covers a joint approaching its limit *or staying put*: only a joint whose
+    |dH/dq| shrinks is moving away (eq. 6.16, weight 0). The elbow 3 deg below its 140 deg
+    limit, unmoved: w = (qmax - qmin)^2 (2q - qmax - qmin) / (4 (qmax - q)^2 (q - qmin)^2)."""
+    from rhubm_qp.weights import CombinedWeights
+
+    q = MID.copy()
+    q[6] = UPPER[6] - np.deg2rad(3.0)
+    span, above, below = UPPER[6] - LOWER[6], UPPER[6] - q[6], q[6] - LOWER[6]
+    expected = span**2 * (2 * q[6] - UPPER[6] - LOWER[6]) / (4 * above**2 * below**2)
+    assert expected == pytest.approx(198.8, abs=0.1)
+    assert joint_limit_weights(q, LOWER, UPPER, q_prev=q.copy())[6] == pytest.approx(expected)
+    model = rhubm_qp.UpperBodyModel(subject, limits=(LOWER, UPPER))
+    per_step = CombinedWeights(model)(q, q.copy()).joint_limit  # the WLN_CWM / QP hot path
+    assert per_step[6] == pytest.approx(expected)
+    batch = combined_weights(model, q, q_prev=q.copy()).joint_limit
+    assert batch[6] == pytest.approx(expected)
+    away = q.copy()
+    away[6] -= np.deg2rad(0.5)
+    assert joint_limit_weights(away, LOWER, UPPER, q_prev=q)[6] == 0.0  # moving away: 0
+
+
 def test_joint_limit_weight_at_and_beyond_the_limits_is_finite():
     inside, at, beyond, further = (MID.copy() for _ in range(4))
     inside[9], at[9], beyond[9], further[9] = UPPER[9] - 0.01, UPPER[9], UPPER[9] + 0.05, 1.0

@@ -43,10 +43,12 @@ def write_crossval_csv(result: CrossValidation, path: Path) -> None:
 
 
 def per_participant(result: CrossValidation, task: str, label: str) -> dict[str, np.ndarray]:
-    """Held-out participant -> RMS per joint [deg] (10,), the mean over their trials."""
+    """Held-out participant -> RMS per joint [deg] (10,), the mean over their trials that
+    count in the means (:meth:`~rhubm_qp.evaluate.Evaluation.included`: a trial with too few
+    reliable frames is left out, as in every other mean)."""
     rows: dict[str, list[np.ndarray]] = {}
     for o in result.evaluation.outcomes:
-        if o.ok and o.key.task == task:
+        if result.evaluation.included(o) and o.key.task == task:
             rows.setdefault(o.key.participant, []).append(o.method(label).rms_deg)
     return {p: np.nanmean(np.vstack(v), axis=0) for p, v in rows.items()}
 

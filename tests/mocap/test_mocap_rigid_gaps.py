@@ -96,3 +96,22 @@ def test_gap_runs_and_argument_checks() -> None:
         fill_gaps(np.zeros((4, 1, 3)), max_gap=-1)
     with pytest.raises(DataFormatError, match="method"):
         fill_gaps(np.zeros((4, 1, 3)), method="quintic")  # type: ignore[arg-type]
+
+
+def test_gaps_at_the_start_in_the_middle_and_at_the_end() -> None:
+    """Only the interior gap is filled (by either method); a gap touching the first or the last
+    frame would need extrapolation and stays missing (NaN, reported), as the docstring says."""
+    t = np.linspace(0.0, 2.0, 201)
+    path = np.stack([np.sin(2 * t), t**2, np.cos(t)], axis=1)[:, None, :]  # one marker [m]
+    pos = path.copy()
+    pos[:4] = np.nan  # at the start
+    pos[100:105] = np.nan  # in the middle
+    pos[-3:] = np.nan  # at the end
+    for method in ("cubic", "linear"):
+        out = fill_gaps(pos, method=method)
+        assert out.filled[100:105, 0].all() and out.filled.sum() == 5, method
+        np.testing.assert_allclose(out.positions[100:105], path[100:105], atol=2e-3)
+        for edge in (slice(0, 4), slice(198, 201)):
+            assert out.missing[edge, 0].all() and not out.filled[edge, 0].any(), method
+            assert np.isnan(out.positions[edge]).all(), method
+        assert not out.missing[4:198, 0].any()
