@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -42,12 +43,42 @@ def rtb_robot(model: rhubm_qp.UpperBodyModel):  # -> roboticstoolbox.DHRobot (op
     )
 
 
+#: Every skip for missing shared data starts with this (conftest.py counts them in one line).
+DATA_SKIP = "shared data not found"
+#: With this environment variable set to 1 (``.ci/run`` sets it), missing data fail the test.
+REQUIRE_DATA = "RHUBM_REQUIRE_DATA"
+
+
 def require_data(path: Path) -> Path:
-    """Skip the test when ../shared/data is not laid out beside the project."""
+    """``path`` (a file or folder of ``../shared/data``) if it exists; else skip the test, or
+    fail it when ``RHUBM_REQUIRE_DATA=1`` (CI: no test may skip green for want of data)."""
     if not path.exists():
-        pytest.skip(f"shared data not found at {path}")
+        message = f"{DATA_SKIP} at {path} (../shared beside the checkout)"
+        if os.environ.get(REQUIRE_DATA) == "1":
+            pytest.fail(f"{message}; {REQUIRE_DATA}=1 makes that an error", pytrace=False)
+        pytest.skip(message)
     return path
 
 
 #: The dissertation's full text (for its printed tables), beside the data.
 DISSERTATION = SHARED_DATA.parent / "seed" / "000_2110afb25c740a92.txt"
+
+
+def hand_cluster_in_hand_frame(trial, hand: np.ndarray | None = None) -> np.ndarray:
+    """The hand cluster's four markers (``<side>HAN1-4``, read from the trial's raw marker file)
+    in the coordinates of the hand frame ``hand`` (default ``trial.hand``) [m], (N, 4, 3).
+
+    The markers sit on the back of the hand: if ``hand`` is where the hand is, they keep their
+    place in its frame (to the skin's give and the fit's error), whatever the arm does. This
+    reads the markers themselves, not what the fit was given, so it checks ``trial.hand``
+    against the motion capture, independently of the model's forward kinematics."""
+    hand = trial.hand if hand is None else hand
+    raw = trial.raw
+    columns = [raw.index(f"{trial.side}HAN{i}") for i in range(1, 5)]
+    markers = trial.motion.base.points(raw.positions[:, columns])  # lab -> base frame
+    return np.einsum("nji,nmj->nmi", hand[:, :3, :3], markers - hand[:, None, :3, 3])
+
+
+def hand_cluster_spread(trial, hand: np.ndarray | None = None) -> float:
+    """Largest st.d. over the trial of one hand-cluster marker coordinate in the hand frame [m]."""
+    return float(np.nanmax(np.nanstd(hand_cluster_in_hand_frame(trial, hand), axis=0)))

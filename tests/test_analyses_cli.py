@@ -79,6 +79,8 @@ def test_evaluate_uses_the_learned_schedule_with_each_trials_phases(dominance_ou
         assert np.all(np.isfinite(learned.rms_deg)) and not np.allclose(
             learned.rms_deg, shipped.rms_deg
         )
+        for method in (shipped, learned):  # both track the hand: few flagged frames
+            assert method.flags.mean() < 0.05 and not outcome.measured_flags.any()
     with pytest.raises(RhubmError, match="not a folder"):
         evaluate(require_data(DATA), "wln_cwm", participants=["ADL003"], schedules=folder / "x")
 

@@ -51,7 +51,11 @@ def test_configurations_differ_and_are_ordered(model, configurations):
     r = configurations
     assert r.labels == ("A", "B", "N", "C", "D", "E")
     np.testing.assert_array_equal(r.q[r.index("N")], Q_NATURAL)
-    np.testing.assert_allclose(r.distance, 0.15 * np.arange(-2, 4), atol=1e-12)
+    # the configurations are 0.15 rad of joint-space path apart, measured on the path: the
+    # chord between neighbours is at most the arc, and close to it
+    chords = np.linalg.norm(np.diff(r.q, axis=0), axis=1)
+    assert np.all((0.149 < chords) & (chords <= 0.15 + 1e-12))
+    assert np.all(np.diff(r.distance) > 0.0) and r.distance[r.index("N")] == 0.0
     elbow = model.landmarks(r.q)["elbow"]
     assert np.linalg.norm(elbow[r.index("A")] - elbow[r.index("E")]) > 0.01
     assert np.all(np.diff(elbow[:, 1]) > 0.0)  # the elbow rises from A to E
@@ -76,6 +80,14 @@ def test_swivel_turns_the_elbow_about_the_shoulder_wrist_line(model):
         length = np.linalg.norm(points[a] - points[b], axis=1)
         np.testing.assert_allclose(length, length[0], atol=1e-9)
     np.testing.assert_allclose(r.q[:, 6], Q_NATURAL[6], atol=1e-9)  # elbow angle kept
+    # the path lengths claimed are the arc: the chords of the same path sampled every 0.01 rad
+    # add up to them, and its configurations 15, 30, 45 are C, D, E
+    fine = null_space_configurations(
+        model, Q_NATURAL, CONTEXT, direction="swivel", before=0, after=45, spacing=0.01
+    )
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fine.q, axis=0), axis=1))])
+    np.testing.assert_allclose(r.distance[3:], arc[[15, 30, 45]], atol=1e-4)
+    np.testing.assert_allclose(r.q[3:], fine.q[[15, 30, 45]], atol=1e-9)
 
 
 def test_joint_limit_stops_a_branch(subject):

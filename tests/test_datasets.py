@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rhubm_testing import hand_cluster_in_hand_frame, hand_cluster_spread, require_data
 
 import rhubm_qp
 from rhubm_qp.datasets import (
@@ -27,8 +28,7 @@ BOX = SHARED / "pyomeca_boxlifting"
 
 @pytest.fixture(scope="module")
 def ue() -> Path:
-    if not (UE / "ADLinfo.xlsx").is_file():
-        pytest.skip(f"UE ADL data not found at {UE}")
+    require_data(UE / "ADLinfo.xlsx")
     return UE
 
 
@@ -70,7 +70,14 @@ def test_a_trial_has_the_promised_attributes(ue: Path) -> None:
     for name in ("elbow_error", "wrist_error", "hand_angle_error"):
         assert getattr(trial.fit, name).shape == (n,)
     assert trial.hand.shape == (n, 4, 4)
-    np.testing.assert_allclose(trial.hand, trial.model.hand_pose(trial.q))
+    # the hand trajectory is where the hand cluster's markers are: they keep their place in
+    # the hand frame within 1 cm (st.d.), 4-12 cm from the palm centre; the same trajectory
+    # run backwards does not hold them (the check can fail)
+    spread = hand_cluster_spread(trial)
+    assert spread < 0.01
+    assert hand_cluster_spread(trial, trial.hand[::-1]) > 5 * spread
+    reach = np.linalg.norm(hand_cluster_in_hand_frame(trial).mean(axis=0), axis=1)
+    assert np.all((0.03 < reach) & (reach < 0.12))
     np.testing.assert_allclose(np.diff(trial.time), 0.01)
     meta = trial.metadata
     assert meta["gh_method"] == "SCoRE" and meta["max_gap_frames"] == 10
@@ -141,8 +148,7 @@ def test_other_participants_defaults_left_arm_and_a_missing_static(
 
 
 def test_box_lifting_torso_from_pelvis_and_thorax() -> None:
-    if not (BOX / "markers_analogs.c3d").is_file():
-        pytest.skip(f"box-lifting data not found at {BOX}")
+    require_data(BOX / "markers_analogs.c3d")
     motion = load_box_lifting(BOX)
     assert motion.q.shape == (580, 10) and np.all(np.isfinite(motion.q))
     ok = ~motion.flags

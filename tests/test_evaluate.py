@@ -7,7 +7,7 @@ import shutil
 
 import numpy as np
 import pytest
-from rhubm_testing import UE_ADL
+from rhubm_testing import UE_ADL, require_data
 
 from rhubm_qp.cli import main
 from rhubm_qp.evaluate import MethodSpec, evaluate, parse_methods, rms_per_joint
@@ -50,6 +50,7 @@ def test_evaluation_of_the_bundled_trial(evaluation):
     for m in outcome.methods:
         assert m.rms_deg.shape == (10,) and np.all(np.isfinite(m.rms_deg))
         assert m.converged[~outcome.measured_flags].mean() > 0.95
+        assert m.flags[~outcome.measured_flags].mean() < 0.05
     # the dissertation's central observation: LN moves the heavy torso more than WLN
     ln, wln = outcome.method("ln"), outcome.method("wln")
     torso_ln = np.nanmax(np.abs(ln.q[:, :3] - ln.q[0, :3]))
@@ -168,8 +169,7 @@ def test_cli_help(command, capsys):
 
 
 def test_cli_track_takes_the_side(tmp_path, capsys):
-    if not (UE_ADL / "ADL003").is_dir():
-        pytest.skip(f"UE ADL data not found at {UE_ADL}")
+    require_data(UE_ADL / "ADL003")
     out = tmp_path / "left.csv"
     args = ["track", str(UE_ADL), "--participant", "ADL003", "--task", "forward_reach"]
     assert main([*args, "--method", "ln", "--side", "L", "--out", str(out)]) == 0
@@ -323,8 +323,7 @@ def test_a_trial_with_few_reliable_frames_is_run_marked_and_left_out_of_every_me
 def test_both_arms_by_default_with_a_side_column_and_tables_per_side(tmp_path):
     from rhubm_qp.datasets import UEADL
 
-    if not (UE_ADL / "ADL003").is_dir():
-        pytest.skip(f"UE ADL data not found at {UE_ADL}")
+    require_data(UE_ADL / "ADL003")
     assert UEADL(UE_ADL).sides == ("R", "L")
     adl003 = ["--methods", "ln", "--quiet", "--participants", "ADL003", "--no-figures"]
     adl003 += ["--tasks", "forward_reach"]
@@ -344,6 +343,15 @@ def test_both_arms_by_default_with_a_side_column_and_tables_per_side(tmp_path):
     assert len(fit) == 4 and all(float(r["elbow_median_mm"]) < 30 for r in fit.values())
     frames = (out / "frames.csv").read_text()
     assert ",L,forward_reach," in frames and ",R,forward_reach," in frames
+    with (out / "frames.csv").open() as f:
+        per_trial: dict[tuple[str, str], list[tuple[int, int]]] = {}
+        for r in csv.DictReader(f):
+            per_trial.setdefault((r["side"], r["trial"]), []).append(
+                (int(r["measured_flag"]), int(r["flagged"]))
+            )
+    for key, flags in per_trial.items():  # flag shares bounded, per arm and trial
+        measured, tracked = np.array(flags).mean(axis=0)
+        assert measured <= 0.01 and tracked < 0.05, (key, measured, tracked)
     text = (out / "summary.md").read_text()
     for heading in ("### both arms: 4 trials", "### right arm: 2 trials", "### left arm: 2 trials"):
         assert heading in text

@@ -27,7 +27,7 @@ def test_every_frame_within_1mm_1deg_and_ln_moves_the_torso_more(drink):
         for m in ("ln", "wln", "wln_cwm")
     }
     for name, r in results.items():
-        assert r.converged.all(), name
+        assert r.converged.all() and not r.flags.any(), name
         assert r.position_error.max() <= 1e-3 and np.rad2deg(r.angle_error.max()) <= 1.0, name
         # the reached poses are the trial's hand poses
         reached = drink.model.hand_pose(r.q)
@@ -42,7 +42,7 @@ def test_every_frame_within_1mm_1deg_and_ln_moves_the_torso_more(drink):
 
 @pytest.mark.slow
 def test_qp_with_hard_limits_never_leaves_them_on_any_shipped_trial(dataset):
-    checked = 0
+    checked, flagged, frames = 0, 0, 0
     for trial in dataset.trials():
         model = trial.model
         r = rhubm_qp.track(model, trial.hand, trial.q[0], method="qp_cwm", schedule=trial.task)
@@ -51,5 +51,9 @@ def test_qp_with_hard_limits_never_leaves_them_on_any_shipped_trial(dataset):
         assert not (below.any() or above.any()), (trial.participant, trial.task, trial.number)
         ok = r.converged & (r.position_error <= 1e-3) & (r.angle_error <= np.deg2rad(1.0))
         assert np.all(ok | r.flags), (trial.participant, trial.task, trial.number)
-        checked += 1
+        # flagged frames are allowed, not unbounded: at most 10 % of any trial (the worst,
+        # ADL008 comb hair #1, has 4.5 %) and 1 % of all frames (0.07 % measured)
+        assert r.flags.mean() <= 0.10, (trial.participant, trial.task, trial.number)
+        checked, flagged, frames = checked + 1, flagged + int(r.flags.sum()), frames + r.flags.size
     assert checked == 64
+    assert flagged / frames < 0.01

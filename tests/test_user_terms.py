@@ -72,6 +72,7 @@ def check(model, targets, q, base_q, converged, position_error, angle_error, fla
     below = np.zeros_like(above)
     below[first:] = target_y[first:] < TABLE - 1.5e-3  # beyond the 1 mm tolerance
     assert below.sum() > 50 and flags[below].all()
+    assert flags[~below].mean() < 0.01  # flagged where the plane stops the hand, not elsewhere
     np.testing.assert_allclose(y[below], TABLE, atol=2e-3)  # held on the plane
 
 

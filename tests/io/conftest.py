@@ -24,10 +24,10 @@ BOXLIFT = SHARED / "pyomeca_boxlifting"
 @pytest.fixture(scope="session")
 def shared() -> Path:
     """The read-only data folder ``../shared/data``; skips the test when it is absent."""
-    if not (UE_ADL.is_dir() and BOXLIFT.is_dir()):
-        pytest.skip(
-            f"shared data folder not found at {SHARED} (needs ue_adl/ and pyomeca_boxlifting/)"
-        )
+    from rhubm_testing import require_data
+
+    require_data(UE_ADL)
+    require_data(BOXLIFT)
     return SHARED
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rhubm_testing import require_data
 
 from rhubm_qp.datasets import UEADL, align_processed
 from rhubm_qp.mocap import cluster_fits
@@ -93,8 +94,7 @@ def _summary(ds: UEADL, trial) -> Summary:
 @pytest.fixture(scope="session")
 def shipped() -> dict[str, list[Summary]]:
     """Every shipped trial of both arms, loaded once and summarised."""
-    if not (DATA / "ADLinfo.xlsx").is_file():
-        pytest.skip(f"UE ADL data not found at {DATA}")
+    require_data(DATA / "ADLinfo.xlsx")
     out = {}
     for side in ("R", "L"):
         ds = UEADL(DATA, side=side)
@@ -115,8 +115,11 @@ def test_every_shipped_trial_meets_the_criteria(shipped, side) -> None:
             failures.append(f"{s.key}: elbow {s.elbow_mm:.1f} mm, wrist {s.wrist_mm:.1f} mm")
         if s.flagged > 0.01 and not any("fewer than 3 markers" in r for r in s.reasons):
             failures.append(f"{s.key}: {s.flagged:.1%} flagged: {s.reasons}")
+        if s.flagged > 0.05:  # an occluded cluster explains some frames, not a tenth of a trial
+            failures.append(f"{s.key}: {s.flagged:.1%} flagged (at most 5 %): {s.reasons}")
         assert s.finite, s.key
         assert s.max_step_deg < 15.0, s.key
+    assert np.mean([s.flagged for s in trials]) <= 0.01  # of all frames (0 on the shipped data)
     below = np.sum([s.below for s in trials], axis=0)
     above = np.sum([s.above for s in trials], axis=0)
     lines = [

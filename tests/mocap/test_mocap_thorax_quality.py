@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rhubm_testing import require_data
 from scipy.spatial.transform import Rotation
 
 from rhubm_qp import UpperBodyModel
@@ -105,8 +106,7 @@ def test_one_bad_marker_is_left_out_two_are_flagged_too_few_is_a_named_dropout(r
 
 
 def _real(name: str) -> MarkerTrial:
-    if not (DATA / "ADL003").is_dir():
-        pytest.skip(f"UE ADL data not found at {DATA}")
+    require_data(DATA / "ADL003")
     pid = name[:6]
     return read_vicon_csv(DATA / pid / f"{name}.csv.gz")
 

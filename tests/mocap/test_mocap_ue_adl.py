@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rhubm_testing import hand_cluster_spread, require_data
 
 from rhubm_qp import UpperBodyModel
 from rhubm_qp.datasets import UEADL, align_processed
@@ -27,8 +28,7 @@ HAND = ("RHAN1", "RHAN2", "RHAN3", "RHAN4")
 
 @pytest.fixture(scope="module")
 def dataset() -> UEADL:
-    if not (DATA / "ADL003").is_dir():
-        pytest.skip(f"UE ADL data not found at {DATA}")
+    require_data(DATA / "ADL003")
     return UEADL(DATA)
 
 
@@ -71,7 +71,10 @@ def test_measured_angles_are_continuous_and_finite(drink) -> None:
     assert np.all(np.isfinite(drink.q))
     step = np.abs(np.diff(drink.q, axis=0)).max(axis=0)
     assert np.all(step < np.deg2rad(10.0)), np.rad2deg(step)
-    np.testing.assert_allclose(drink.hand, drink.model.hand_pose(drink.q))
+    # the hand trajectory (forward kinematics of these angles) follows the hand cluster's own
+    # markers: they stay put in the hand frame within 15 mm (st.d.) through the whole drink
+    assert hand_cluster_spread(drink) < 0.015
+    assert hand_cluster_spread(drink, drink.hand[::-1]) > 0.05
 
 
 def test_loading_a_trial_is_fast(dataset: UEADL) -> None:
@@ -87,8 +90,7 @@ def _turned(trial: MarkerTrial, rot: np.ndarray, shift: np.ndarray) -> MarkerTri
 
 
 def test_the_lab_orientation_does_not_change_the_angles() -> None:
-    if not (DATA / "ADL003").is_dir():
-        pytest.skip(f"UE ADL data not found at {DATA}")
+    require_data(DATA / "ADL003")
     static = read_vicon_csv(DATA / "ADL003" / "ADL003_static.csv.gz")
     trial = read_vicon_csv(DATA / "ADL003" / "ADL003FR1.csv.gz")
     # A lab with Y up whose participant faces its -X axis, origin elsewhere.
