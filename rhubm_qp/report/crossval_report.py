@@ -3,7 +3,8 @@
 Files: ``rms.csv`` (the evaluation's columns ``participant,task,trial,method,joint,rms_deg``
 plus ``fold``) and ``crossval.md``: per task and method the mean RMS over the 7 arm joints
 (joints 4-10; the torso is not measured in the UE ADL data, only fitted with a prior), mean
-and st.d. over the held-out participants (each participant's trials averaged first), the
+and st.d. over the held-out participants (each participant's trials averaged first, over the
+trials that count in the means: :mod:`rhubm_qp.evaluate.results`), the
 paired difference to the first method (mean and median over participants: one participant's
 tracking failure can move the mean alone), on how many participants it is lower, the Wilcoxon
 signed-rank p over participants, and the RMS per joint; then which method wins per task.
