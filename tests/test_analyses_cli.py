@@ -130,6 +130,9 @@ def test_lopo_folds_and_a_training_callback():
     rows = result.rms_rows()
     assert {(r["participant"], r["fold"]) for r in rows} == {("ADL003", 1), ("ADL004", 2)}
     assert len(rows) == 2 * 2 * 10  # 2 participants x 2 trials x 10 joints
+    for outcome in result.evaluation.outcomes:  # every held-out trial tracked, few flags
+        assert outcome.ok and not outcome.measured_flags.any()
+        assert all(m.flags.mean() < 0.05 for m in outcome.methods)
 
     def inconsistent(fold):
         return "ln" if fold.number == 1 else "wln"
