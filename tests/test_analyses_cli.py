@@ -79,6 +79,8 @@ def test_evaluate_uses_the_learned_schedule_with_each_trials_phases(dominance_ou
         assert np.all(np.isfinite(learned.rms_deg)) and not np.allclose(
             learned.rms_deg, shipped.rms_deg
         )
+        for method in (shipped, learned):  # both track the hand: few flagged frames
+            assert method.flags.mean() < 0.05 and not outcome.measured_flags.any()
     with pytest.raises(RhubmError, match="not a folder"):
         evaluate(require_data(DATA), "wln_cwm", participants=["ADL003"], schedules=folder / "x")
 
@@ -131,6 +133,9 @@ def test_lopo_folds_and_a_training_callback():
     # arms in the same fold
     assert len(rows) == 2 * 2 * 2 * 10
     assert {(r["participant"], r["side"], r["fold"]) for r in rows} >= {("ADL003", "L", 1)}
+    for outcome in result.evaluation.outcomes:  # every held-out trial tracked, few flags
+        assert outcome.ok and not outcome.measured_flags.any()
+        assert all(m.flags.mean() < 0.05 for m in outcome.methods)
 
     def inconsistent(fold):
         return "ln" if fold.number == 1 else "wln"
@@ -188,6 +193,16 @@ def test_nullspace_of_a_measured_frame(tmp_path):
     assert float(values["path_length_rad"]["N"]) == 0.0
     assert float(values["path_length_rad"]["E"]) == pytest.approx(0.45)
     assert all(float(v) < 1e-6 for k, v in values["hand_drift_mm"].items() if k != "criterion")
+    # configurations.csv: the joint angles in degrees; N is the measured frame, and every
+    # configuration read back from the file holds N's hand pose (to the file's 4 decimals)
+    rows = _rows(out / "configurations.csv")
+    assert list(rows[0]) == ["configuration", *trial.model.joint_names]
+    read = {
+        r["configuration"]: np.deg2rad([float(r[j]) for j in trial.model.joint_names]) for r in rows
+    }
+    np.testing.assert_allclose(read["N"], trial.q[300], atol=1e-6)
+    hands = trial.model.hand_pose(np.array(list(read.values())))
+    assert np.abs(hands[:, :3, 3] - trial.hand[300, :3, 3]).max() < 1e-5
     assert (out / "arm_configurations.png").stat().st_size > 10_000
     assert "| criterion | N along its self-motion |" in (out / "nullspace.md").read_text()
     assert main([*args[:9], "--frame", "99999", "--out", str(tmp_path / "bad")]) == 2

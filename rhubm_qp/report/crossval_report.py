@@ -6,9 +6,10 @@ largest per-frame joint change, frames over the speed limits or outside the limi
 ``crossval.md``: per task, both arms pooled and then each arm, per method the mean RMS over the
 7 arm joints (joints 4-10; the torso is not measured in the UE ADL data, only fitted with a
 prior), mean and st.d. over the held-out participants (each participant's trials averaged
-first), the paired difference to the first method (mean and median over participants: one
-participant's tracking failure can move the mean alone), on how many participants it is lower,
-the Wilcoxon signed-rank p over participants, the elbow-position [mm] and swivel-angle [deg]
+first, over the trials that count in the means: :mod:`rhubm_qp.evaluate.results`), the
+paired difference to the first method (mean and median over participants: one participant's
+tracking failure can move the mean alone), on how many participants it is lower, the Wilcoxon
+signed-rank p over participants, the elbow-position [mm] and swivel-angle [deg]
 RMS, and the RMS per joint; then which method wins per task.
 """
 
@@ -52,7 +53,8 @@ def per_participant(
     result: CrossValidation, task: str, label: str, side: str | None = None
 ) -> dict[str, np.ndarray]:
     """Held-out participant -> RMS per joint [deg] (10,), the mean over their trials (of one
-    side; None: both)."""
+    side; None: both) that count in the means (:meth:`~rhubm_qp.evaluate.Evaluation.included`:
+    a trial with too few reliable frames is left out, as in every other mean)."""
     rows: dict[str, list[np.ndarray]] = {}
     for o in _held_out(result, task, side):
         rows.setdefault(o.key.participant, []).append(o.method(label).rms_deg)
