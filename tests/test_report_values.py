@@ -407,14 +407,33 @@ def test_crossval_report_is_the_closed_form(tmp_path, report):
         for label in OFFSETS
     }
     arm = {label: values[:, 3:].mean(axis=1) for label, values in per.items()}
+    measures = list(csv.DictReader((tmp_path / "cv" / "measures.csv").open()))
+    assert {r["task"] for r in measures} == {"reach"}
     for label in OFFSETS:
         line = next(row for row in text.splitlines() if row.startswith(f"| `{label}` |"))
         cells = [c.strip() for c in line.strip("|").split("|")]
         mean, std = _mean_std(cells[1])
         assert mean == pytest.approx(arm[label].mean(), abs=0.0051)
         assert std == pytest.approx(sample_std(arm[label][:, None])[0], abs=0.0051)
+        # the elbow [mm] and swivel [deg] columns: per participant the mean over their included
+        # trials of measures.csv, then the mean over participants
+        for column, cell, digits in (
+            ("elbow_rms_mm", cells[5], 0),
+            ("swivel_rms_deg", cells[6], 1),
+        ):
+            values = [
+                np.mean(
+                    [
+                        float(r[column])
+                        for r in measures
+                        if (r["participant"], r["method"], r["included"]) == (p, label, "1")
+                    ]
+                )
+                for p in people
+            ]
+            assert cell == f"{np.mean(values):.{digits}f}"
         if label == "ln":
-            assert cells[2:] == ["-", "-", "-"]
+            assert cells[2:5] == ["-", "-", "-"]
             continue
         diff = arm[label] - arm["ln"]
         assert cells[2] == f"{diff.mean():+.2f} ({np.median(diff):+.2f})"
