@@ -195,20 +195,33 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate import evaluate_trial
     from rhubm_qp.evaluate.priors import with_prior
-    from rhubm_qp.report.animation import check_video_options, render_animation
+    from rhubm_qp.evaluate.run import check_methods
+    from rhubm_qp.report.animation import VIEW_TITLES, check_video_options, render_animation
 
-    out = Path(args.out)
+    out = Path(args.out)  # every option checked before any work
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise RhubmError(f"--out {out}: expected a .mp4 or .gif file name")
+    if out.is_dir():
+        raise RhubmError(f"--out {out}: is a folder; expected a .mp4 or .gif file name")
+    if out.exists() and not args.overwrite:
+        raise RhubmError(f"--out {out}: the file exists; pass --overwrite to replace it")
     _check_writable(out.parent)
     specs = with_prior(args.methods, args.prior)
-    check_video_options(args.fps, args.dpi)  # before the work
-    trial = open_dataset(Path(args.data_dir)).load(args.participant, args.task, args.trial)
+    check_methods(specs, args.tol_mm, args.tol_deg)
+    check_video_options(args.fps, args.dpi)
+    views = tuple(_csv_list(args.views) or ("front", "side"))
+    if len(views) != 2 or any(v not in VIEW_TITLES for v in views):
+        raise RhubmError(f"--views: expected two of {sorted(VIEW_TITLES)}, got {list(views)}")
+    dataset = open_dataset(Path(args.data_dir))
+    trial = dataset.load(args.participant, args.task, args.trial, side=args.side)
     outcome = evaluate_trial(trial, specs, tol_mm=args.tol_mm, tol_deg=args.tol_deg)
     out.parent.mkdir(parents=True, exist_ok=True)
-    render_animation(
-        outcome, out, fps=args.fps, dpi=args.dpi, views=tuple(_csv_list(args.views) or ())
-    )
+    partial = out.with_name(f".{out.stem}.partial{out.suffix}")  # a whole video or none
+    try:
+        render_animation(outcome, partial, fps=args.fps, dpi=args.dpi, views=views)
+        partial.replace(out)
+    finally:
+        partial.unlink(missing_ok=True)
     errors = ", ".join(f"{m.label} {np.nanmean(m.rms_deg):.2f}" for m in outcome.methods)
     print(
         f"{trial.participant} {trial.task} #{trial.number}: mean RMS per joint [deg] {errors}; "
@@ -365,8 +378,10 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--participant", required=True)
     an.add_argument("--task", required=True)
     an.add_argument("--trial", type=int, default=1)
+    an.add_argument("--side", choices=("R", "L"), default="R", help="arm (default: R)")
     an.add_argument("--methods", default="ln,wln_cwm,qp_cwm", help="default: %(default)s")
     an.add_argument("--out", required=True, help="output file (.mp4 or .gif)")
+    an.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     an.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
     an.add_argument("--fps", type=float, default=20.0, help="video frame rate (default 20)")
     an.add_argument("--dpi", type=float, default=100.0, help="100: 960x544 pixels (default)")

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from rhubm_qp.cli_analyses import parse_rules, phase_trials_from_args, settings_from_args
-from rhubm_qp.cli_common import check_writable as _check_writable
+from rhubm_qp.cli_common import add_cache_options, cache_from_args
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
 
@@ -19,7 +19,7 @@ def _cmd_crossval(args: argparse.Namespace) -> int:
 
     from rhubm_qp._trial_cache import resolve_cache
 
-    cache = resolve_cache(None)  # the user's measured-trial cache, unless it is off
+    cache = resolve_cache(cache_from_args(args))  # the measured-trial cache, unless it is off
     if cache is not None:
         return _crossval(args, cache)
     with tempfile.TemporaryDirectory(prefix="rhubm-trials-") as folder:  # both passes share it
@@ -27,22 +27,39 @@ def _cmd_crossval(args: argparse.Namespace) -> int:
 
 
 def _crossval(args: argparse.Namespace, cache: str) -> int:
-    from rhubm_qp.evaluate.crossval import crossval
-    from rhubm_qp.report.crossval_report import write_crossval_report
+    """Check everything, then learn and track into a folder beside ``--out`` that is moved into
+    place when the report is complete (:func:`rhubm_qp.report.atomic_folder`)."""
+    from rhubm_qp.evaluate.learned_priors import DEFAULT_METHODS
+    from rhubm_qp.evaluate.priors import with_prior
+    from rhubm_qp.evaluate.run import check_methods
+    from rhubm_qp.report import check_report_target
+    from rhubm_qp.report.atomic import atomic_folder
 
     folder = Path(args.data_dir)
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
-    out = Path(args.out)
-    _check_writable(out)
-    from rhubm_qp.evaluate.learned_priors import DEFAULT_METHODS
-    from rhubm_qp.evaluate.priors import with_prior
-
+    out = Path(args.out).absolute()
     if args.methods is None:
         args.methods = "wln_cwm" if args.learn == "schedules" else DEFAULT_METHODS
-    # fail on a bad method or prior file before collecting anything
+    # fail on a bad method, option, tolerance, prior file or schedules folder before
+    # collecting anything (the folds' priors replace the shipped one the check builds with)
     checked = with_prior(args.methods, args.prior if args.learn == "none" else None)
+    check_methods(checked, args.tol_mm, args.tol_deg, jobs=args.jobs, schedules=args.schedules)
+    check_report_target(out, overwrite=args.overwrite)  # creates nothing
+    with atomic_folder(out, overwrite=args.overwrite) as staging:
+        line, failed, summary = _learn_and_track(args, cache, folder, staging, checked)
+    print(f"{line}; summary: {out / summary}")
+    return 1 if failed else 0
+
+
+def _learn_and_track(
+    args: argparse.Namespace, cache: str, folder: Path, out: Path, checked: list[Any]
+) -> tuple[str, bool, str]:
+    """Learn per fold and track into ``out``: (the line to print, whether a trial failed, the
+    summary's path relative to ``out``)."""
+    from rhubm_qp.evaluate.crossval import crossval
     from rhubm_qp.evaluate.learned_schedules import ScheduleLearner
+    from rhubm_qp.report.crossval_report import write_crossval_report
 
     learner: Any = None
     train: Callable[[Any], Any]
@@ -108,12 +125,11 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
         result, out, f"rhubm-qp cross-validation of {folder.name} (learn: {args.learn})", notes
     )
     ev = result.evaluation
-    print(
+    line = (
         f"{len(ev.outcomes) - len(ev.failed)} held-out trials in {len(result.folds)} folds "
-        f"(training {result.seconds_training:.1f} s, tracking {ev.seconds:.1f} s); "
-        f"summary: {path}"
+        f"(training {result.seconds_training:.1f} s, tracking {ev.seconds:.1f} s)"
     )
-    return 1 if ev.failed else 0
+    return line, bool(ev.failed), str(path.relative_to(out))
 
 
 def _folds_json(learner: Any, result: Any) -> str:
@@ -131,7 +147,7 @@ def _folds_json(learner: Any, result: Any) -> str:
         folds[fold.held_out] = {
             "fold": fold.number,
             "training": list(fold.training),
-            "file": str(path),
+            "file": str(path.relative_to(Path(learner.out).parent)),  # in the report folder
             "hyperparameters": prior.metadata.get("hyperparameters", {}),
             "ik": dict(prior.ik),
         }
@@ -153,7 +169,13 @@ def add_crossval_command(sub: Any) -> None:
         "differences over participants, elbow and swivel errors, the winner).",
     )
     cv.add_argument("data_dir", metavar="DATA_DIR")
-    cv.add_argument("--out", required=True, help="report folder")
+    cv.add_argument(
+        "--out",
+        required=True,
+        help="report folder: new or empty, or a previous report with --overwrite (written "
+        "into a temporary folder beside it, then moved into place)",
+    )
+    cv.add_argument("--overwrite", action="store_true", help="replace a previous report in --out")
     cv.add_argument(
         "--methods",
         help="as evaluate (default: ln,wln_cwm,qp_human,wln_human,lookup; with --learn "
@@ -192,5 +214,6 @@ def add_crossval_command(sub: Any) -> None:
     cv.add_argument("--tol-deg", type=float, default=1.0)
     cv.add_argument("--limits", choices=("table", "subject"), default="table")
     cv.add_argument("--schedules", metavar="DIR", help="as evaluate --schedules")
+    add_cache_options(cv)
     cv.add_argument("--quiet", action="store_true", help="no progress bar")
     cv.set_defaults(func=_cmd_crossval)

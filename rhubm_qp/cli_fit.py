@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from rhubm_qp.cli_common import add_cache_options, cache_from_args, check_writable
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
 
@@ -38,9 +39,11 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix != ".npz":
         raise RhubmError(f"--out {out}: expected a .npz file name")
+    if out.is_dir():
+        raise RhubmError(f"--out {out}: is a folder; expected a .npz file name")
     if out.exists() and not args.overwrite:
         raise RhubmError(f"--out {out} exists (pass --overwrite to replace it)")
-    out.parent.mkdir(parents=True, exist_ok=True)
+    check_writable(out.parent)  # before the work; creates nothing
     settings = fit_settings_from_args(args)
     t0 = time.perf_counter()
     trials, errors = collect_training_trials(
@@ -50,6 +53,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         sides=args.sides,
         jobs=args.jobs,
         progress=not args.quiet,
+        cache=cache_from_args(args),
     )
     for message in errors:
         print(f"rhubm-qp: not trained on {message}", file=sys.stderr)
@@ -58,7 +62,10 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     say = None if args.quiet else (lambda message: print(f"fit: {message}", file=sys.stderr))
     command = "rhubm-qp " + " ".join(shlex.quote(a) for a in args.argv)
     prior = fit_human_prior(trials, settings, command=command, progress=say)
-    prior.save(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_name(f".{out.name}.partial.npz")  # a whole file or none
+    prior.save(partial)
+    partial.replace(out)
     ik = prior.ik
     hyper = prior.metadata.get("hyperparameters", {})
     print(
@@ -108,6 +115,7 @@ def add_fit_command(sub: Any) -> None:
     fit.add_argument("--no-lookup", action="store_true", help="no lookup table in the file")
     fit.add_argument("--jobs", type=int, default=1, help="worker processes reading the trials")
     fit.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    add_cache_options(fit)
     fit.add_argument("--quiet", action="store_true", help="no progress")
     fit.set_defaults(func=_cmd_fit)
 

@@ -103,7 +103,7 @@ def test_crossval_fits_the_prior_without_the_held_out_person(tmp_path):
     assert all(float(r["elbow_rms_mm"]) > 0 and float(r["swivel_rms_deg"]) > 0 for r in human)
     folds = json.loads((out / "folds.json").read_text())
     for held_out, fold in folds.items():
-        prior = load_prior(fold["file"])
+        prior = load_prior(out / fold["file"])  # relative to the report folder
         assert held_out not in prior.participants and len(prior.participants) == 2
     text = (out / "crossval.md").read_text()
     assert "Does qp_human beat wln_cwm on forward_reach?" in text
@@ -112,16 +112,20 @@ def test_crossval_fits_the_prior_without_the_held_out_person(tmp_path):
 
 def test_crossval_refuses_a_method_that_saw_the_held_out_person():
     """The shipped prior was trained on every shipped participant: scoring it in a
-    leave-one-participant-out run is a leak, refused with the names."""
+    leave-one-participant-out run is a leak, refused with the names before any trial is
+    tracked."""
     data = require_data(UE_ADL)
-    with pytest.raises(RhubmError, match="leak: qp_human on ADL003"):
+    tracked = []
+    with pytest.raises(RhubmError, match="leak: qp_human in fold 1 learned from ADL003"):
         crossval(
             data,
             lambda fold: "qp_human",
             participants=["ADL003", "ADL004"],
             tasks=["forward_reach"],
             sides="R",
+            progress=lambda done, total, outcome: tracked.append(outcome),
         )
+    assert tracked == []
 
 
 def test_evaluate_marks_training_data_and_reports_the_measures(tmp_path):

@@ -5,6 +5,7 @@ byte for byte)."""
 from __future__ import annotations
 
 import csv
+import os
 
 import numpy as np
 import pytest
@@ -54,6 +55,9 @@ def test_evaluating_the_measured_folder_gives_the_numbers_of_the_raw_markers(mea
 
 def test_the_measured_folder_holds_the_exact_angles_subjects_and_flags(measured):
     _, folder = measured
+    umask = os.umask(0)
+    os.umask(umask)
+    assert folder.stat().st_mode & 0o777 == 0o777 & ~umask  # the mode mkdir gives, not 0700
     trials = _read(folder / "trials.csv")
     order = [(t["side"], t["trial"]) for t in trials]
     assert order == [("R", "1"), ("R", "2"), ("L", "1"), ("L", "2")]

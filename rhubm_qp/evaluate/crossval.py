@@ -147,7 +147,15 @@ def crossval(
     methods: dict[int, tuple[MethodSpec, ...]] = {}
     for fold in folds:
         specs = tuple(parse_methods(train(fold)))
-        _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
+        built = _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
+        for spec, method in zip(specs, built, strict=True):  # a leak fails before any tracking
+            seen = tuple(getattr(method, "training_participants", ()) or ())
+            if fold.held_out in seen:
+                raise RhubmError(
+                    f"cross-validation leak: {spec.label} in fold {fold.number} learned from "
+                    f"{fold.held_out}, whom the fold holds out (its training participants: "
+                    f"{', '.join(seen)})"
+                )
         labels = [s.label for s in specs]
         first = [s.label for s in methods.get(1, specs)]
         if labels != first:
@@ -182,7 +190,7 @@ def crossval(
         scheduler=scheduler,
         progress=progress,
     )
-    _check_no_leak(outcomes)
+    _check_no_leak(outcomes)  # and again on every result
     evaluation = Evaluation(
         tuple(outcomes),
         methods[1],

@@ -78,7 +78,7 @@ class PriorLearner:
         )
         if fold.held_out in prior.participants:
             raise RhubmError(f"fold {fold.number}: the prior lists {fold.held_out}")
-        folder = Path(self.out) / f"{fold.number}_{fold.held_out}"
+        folder = Path(self.out).absolute() / f"{fold.number}_{fold.held_out}"  # dask workers
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / "prior.npz"
         prior.save(path)

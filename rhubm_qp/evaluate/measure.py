@@ -16,6 +16,7 @@ one.
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import tempfile
 import time
@@ -150,6 +151,9 @@ def measure(
     root = Path(dataset.folder).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    umask = os.umask(0)  # mkdtemp's mode is 0700: the folder gets the mode mkdir would give
+    os.umask(umask)
+    staging.chmod(0o777 & ~umask)
     try:
         writer = MeasuredWriter(staging)
         for r in done:
@@ -171,8 +175,13 @@ def _relative(path: Path, root: Path) -> str:
 
 
 def _check_out(out: Path, overwrite: bool) -> None:
+    """Before any work: ``out`` is a new, empty or measured folder whose place can be written
+    (creates nothing)."""
+    from rhubm_qp.report.atomic import check_can_create
+
     if out.exists() and not out.is_dir():
         raise RhubmError(f"--out {out}: a file, not a folder")
+    check_can_create(out)
     if out.is_dir() and any(out.iterdir()):
         if not (out / "trials.csv").is_file():
             raise RhubmError(

@@ -41,7 +41,7 @@ def with_prior(
         return specs
     from rhubm_qp.prior.shipped import cached_prior
 
-    path = str(Path(prior).expanduser())
+    path = str(Path(prior).expanduser().absolute())  # dask workers run elsewhere
     cached_prior(path)  # a bad file fails here, once, with its name
     out = []
     for spec in specs:

@@ -381,15 +381,23 @@ def _sides(sides: str | Iterable[str] | None, present: Sequence[str]) -> list[st
     return list(dict.fromkeys(out))
 
 
-def check_methods(specs: Sequence[MethodSpec], tol_mm: float = 1.0, tol_deg: float = 1.0) -> None:
-    """Build each method once and check the tolerances, before any data is loaded (the CLI's
-    ``demo`` and ``track`` call it first).
+def check_methods(
+    specs: Sequence[MethodSpec],
+    tol_mm: float = 1.0,
+    tol_deg: float = 1.0,
+    *,
+    jobs: int = 1,
+    schedules: str | Path | None = None,
+) -> list[Any]:
+    """Build each method once and check the tolerances (and ``jobs``, the ``schedules``
+    folder), before any data is loaded (every CLI command that takes methods calls it first);
+    returns the methods built.
 
     Raises:
         MethodError: An unknown method, or an unknown or invalid option.
-        RhubmError: A tolerance out of its bounds.
+        RhubmError: A tolerance out of its bounds, a bad ``jobs`` or schedules folder.
     """
-    _check_run_arguments(specs, 1, tol_mm, tol_deg)
+    return _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
 
 
 def _check_run_arguments(
@@ -398,8 +406,8 @@ def _check_run_arguments(
     tol_mm: float,
     tol_deg: float,
     schedules: str | Path | None = None,
-) -> None:
-    """Fail once, before any trial, on what would fail every trial."""
+) -> list[Any]:
+    """Fail once, before any trial, on what would fail every trial; the methods built."""
     from rhubm_qp.evaluate.schedules import check_schedules_folder, method_options
     from rhubm_qp.ik import get_method
 
@@ -409,6 +417,7 @@ def _check_run_arguments(
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")
     check_tolerances(tol_mm, tol_deg, RhubmError)
+    built = []
     for spec in specs:
         options, own = method_options(spec)
         if own is not None:
@@ -417,10 +426,11 @@ def _check_run_arguments(
             except RhubmError as exc:
                 raise RhubmError(f"method {spec.label}: {exc}") from None
         try:
-            get_method(spec.method, **options)
+            built.append(get_method(spec.method, **options))
         except MethodError:
             raise  # it names the method, the option and what was expected
         except RhubmError as exc:
             raise MethodError(str(exc), method=spec.label) from None
         except TypeError as exc:  # a recipe that does not take what its signature says
             raise MethodError(str(exc), method=spec.label) from None
+    return built

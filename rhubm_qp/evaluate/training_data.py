@@ -91,20 +91,28 @@ def collect_training_trials(
     jobs: int = 1,
     scheduler: Any = None,
     progress: bool | Callable[[int, int, Any], None] = False,
-    cache: str | Path | None = None,
+    cache: bool | str | Path | None = None,
 ) -> tuple[list[Any], list[str]]:
     """``(training trials, messages of the trials that could not be read)`` of a data set.
+
+    ``cache``: the measured-trial cache, as :func:`~rhubm_qp.evaluate.evaluate` reads it (None
+    or True the default folder, False none, or a folder).
 
     Raises:
         RhubmError: Bad sides or jobs; no trial matches.
     """
     from rhubm_qp._parallel import run_in_parallel
+    from rhubm_qp._trial_cache import resolve_cache
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate.run import _sides
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")
     dataset = open_dataset(folder)
+    # absolute paths: a dask worker runs elsewhere, in a folder of its own
+    where = str(Path(folder).absolute())
+    store = resolve_cache(cache)
+    store = None if store is None else str(Path(store).absolute())
     chosen = _sides(sides, dataset.sides)
     wanted = None if tasks is None else tuple(tasks)
     people = None if participants is None else list(participants)
@@ -114,11 +122,7 @@ def collect_training_trials(
         files = dataset.trial_files(people, None if wanted is None else list(wanted), side=side)
         total += len(files)
         for person in dict.fromkeys(f.participant for f in files):
-            job_list.append(
-                TrainingJob(
-                    str(folder), person, wanted, side, None if cache is None else str(cache)
-                )
-            )
+            job_list.append(TrainingJob(where, person, wanted, side, store))
     if not job_list:
         raise RhubmError(
             f"no trial in {folder} matches participants={participants} tasks={tasks} "

@@ -146,7 +146,8 @@ def task_comparison(result: CrossValidation, task: str, side: str | None = None)
 def write_crossval_report(
     result: CrossValidation, out: Path, title: str, notes: list[str] | None = None
 ) -> Path:
-    """Write ``rms.csv`` and ``crossval.md`` to ``out``; returns the Markdown file's path."""
+    """Write ``rms.csv``, ``measures.csv`` and ``crossval.md`` to ``out``; returns the Markdown
+    file's path."""
     out.mkdir(parents=True, exist_ok=True)
     write_crossval_csv(result, out / "rms.csv")
     write_crossval_measures(result, out / "measures.csv")

@@ -266,8 +266,8 @@ def write_report(
 ) -> Path:
     """Write the whole report folder; returns the path of ``summary.md``.
 
-    The tables (``rms.csv``, ``frames.csv``, ``fit.csv``) and ``summary.md`` are always
-    written; the figures, animations and OpenSim files as ``figures`` says
+    The tables (``rms.csv``, ``frames.csv``, ``measures.csv``, ``fit.csv``) and ``summary.md``
+    are always written; the figures, animations and OpenSim files as ``figures`` says
     (:data:`FIGURE_LEVELS`). They are rendered on the workers (:mod:`rhubm_qp.report.render`)
     while this process writes the tables; every file lands in ``out``.
 

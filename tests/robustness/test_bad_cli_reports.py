@@ -20,6 +20,9 @@ def data(mot_folder: Callable[..., Path], good_mot: str) -> Path:
     return mot_folder(**{"P01_reach_1.mot": good_mot})
 
 
+TWO_PEOPLE = "participant,height,mass\nP01,1.75,70\nP02,1.82,81\n"
+
+
 def _listing(folder: Path) -> dict[str, bytes]:
     return {
         str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
@@ -206,3 +209,92 @@ def test_animate_refuses_unbounded_video_options_before_computing(
     code, _, err = cli("animate", data, "--participant", "P01", "--task", "reach",
                        "--out", tmp_path / "a.gif", option, value)  # fmt: skip
     assert code == 2 and f"{option[2:]}: expected" in err
+
+
+@pytest.mark.parametrize(
+    ("args", "what"),
+    [
+        (("--methods", "qp_human:bogus=1"), "qp_human"),
+        (("--tol-mm", "0"), "tol_mm: expected"),
+        (("--jobs", "0"), "jobs: expected an integer >= 1"),
+    ],
+)
+def test_crossval_checks_methods_and_tolerances_before_any_work(
+    mot_folder: Callable[..., Path],
+    good_mot: str,
+    tmp_path: Path,
+    cli: Cli,
+    monkeypatch: pytest.MonkeyPatch,
+    args: tuple[str, ...],
+    what: str,
+) -> None:
+    import rhubm_qp.evaluate.training_data
+
+    def no_reading(*a: object, **k: object) -> None:
+        raise AssertionError("trials were read before the options were checked")
+
+    monkeypatch.setattr(rhubm_qp.evaluate.training_data, "collect_training_trials", no_reading)
+    data = mot_folder(TWO_PEOPLE, **{"P01_reach_1.mot": good_mot, "P02_reach_1.mot": good_mot})
+    out = tmp_path / "sub" / "cv"
+    code, _, err = cli("crossval", data, "--out", out, "--quiet", *args)
+    assert code == 2 and what in err and "Traceback" not in err, err
+    assert not (tmp_path / "sub").exists()
+
+
+def test_crossval_needs_overwrite_and_writes_atomically(
+    mot_folder: Callable[..., Path], good_mot: str, tmp_path: Path, cli: Cli
+) -> None:
+    data = mot_folder(TWO_PEOPLE, **{"P01_reach_1.mot": good_mot, "P02_reach_1.mot": good_mot})
+    out = tmp_path / "cv"
+    args = ("crossval", data, "--out", out, "--learn", "none", "--methods", "ln", "--quiet")
+    assert cli(*args)[0] == 0
+    assert {"rms.csv", "measures.csv", "crossval.md"} <= set(os.listdir(out))
+    before = _listing(out)
+    code, _, err = cli(*args)
+    assert code == 2 and "--overwrite" in err
+    assert _listing(out) == before
+    assert cli(*args, "--overwrite")[0] == 0
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
+
+
+def test_animate_refuses_an_existing_file_and_bad_views_before_computing(
+    data: Path, tmp_path: Path, cli: Cli, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import rhubm_qp.datasets
+
+    def no_loading(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the data were loaded before the options were checked")
+
+    monkeypatch.setattr(rhubm_qp.datasets, "open_dataset", no_loading)
+    existing = tmp_path / "a.gif"
+    existing.write_bytes(b"a video of the user's")
+    base = ("animate", data, "--participant", "P01", "--task", "reach")
+    code, _, err = cli(*base, "--out", existing)
+    assert code == 2 and "--overwrite" in err and existing.read_bytes() == b"a video of the user's"
+    code, _, err = cli(*base, "--out", tmp_path / "b.gif", "--views", "front,back")
+    assert code == 2 and "--views: expected two of" in err
+    code, _, err = cli(*base, "--out", tmp_path / "c.gif", "--methods", "qp_cwm:A=abc")
+    assert code == 2 and "option 'A': expected a number" in err
+    assert not (tmp_path / "b.gif").exists() and not (tmp_path / "c.gif").exists()
+
+
+def test_fit_checks_its_output_before_reading_anything(
+    data: Path, tmp_path: Path, cli: Cli, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import rhubm_qp.evaluate.training_data
+
+    def no_reading(*a: object, **k: object) -> None:
+        raise AssertionError("trials were read before --out was checked")
+
+    monkeypatch.setattr(rhubm_qp.evaluate.training_data, "collect_training_trials", no_reading)
+    existing = tmp_path / "prior.npz"
+    existing.write_bytes(b"someone's prior")
+    code, _, err = cli("fit", data, "--out", existing, "--quiet")
+    assert code == 2 and "--overwrite" in err and existing.read_bytes() == b"someone's prior"
+    code, _, err = cli("fit", data, "--out", tmp_path / "prior.txt", "--quiet")
+    assert code == 2 and "expected a .npz file name" in err
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, _, err = cli("fit", data, "--out", blocker / "sub" / "p.npz", "--quiet")
+    assert code == 2 and "Traceback" not in err
+    assert not (blocker.parent / "sub").exists()
