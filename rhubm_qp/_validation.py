@@ -10,13 +10,15 @@ field and saying what was expected and what came.
 from __future__ import annotations
 
 import math
+import tempfile
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.exceptions import InvalidConfigurationError, MethodError, TrackingError
+from rhubm_qp.exceptions import InvalidConfigurationError, MethodError, RhubmError, TrackingError
 from rhubm_qp.joints import NUM_JOINTS
 
 __all__ = [
@@ -27,6 +29,7 @@ __all__ = [
     "ORTHONORMAL_TOL",
     "as_configuration",
     "as_vector",
+    "check_can_create",
     "check_degrees_free",
     "check_hand_poses",
     "check_scheduler_address",
@@ -275,3 +278,31 @@ def check_scheduler_address(address: Any, error: Callable[[str], Exception]) -> 
             f"scheme://host:port (scheme one of {', '.join(_ADDRESS_SCHEMES)}), e.g. "
             "tcp://127.0.0.1:8786"
         )
+
+
+def _nearest_existing(path: Path) -> Path:
+    for parent in (path, *path.parents):
+        if parent.exists():
+            return parent
+    return Path(".")  # pragma: no cover - the root exists
+
+
+def check_can_create(path: str | Path, what: str = "--out") -> None:
+    """Check, leaving nothing behind, that ``path`` (a file or folder, existing or not) can be
+    created: its nearest existing parent is a folder this process can write in.
+
+    Raises:
+        RhubmError: Naming ``what``, the path and the reason.
+    """
+    path = Path(path)
+    parent = _nearest_existing(path.absolute().parent)
+    problem = None if parent.is_dir() else "not a folder"
+    if problem is None:
+        try:  # the only sure test (permissions, read-only or special file systems): a
+            # nameless file made and gone at once; nothing is left in the folder
+            with tempfile.TemporaryFile(dir=parent):
+                pass
+        except OSError as exc:
+            problem = exc.strerror or str(exc)
+    if problem is not None:
+        raise RhubmError(f"{what} {path}: cannot write there ({parent}: {problem})")

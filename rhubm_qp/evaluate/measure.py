@@ -177,7 +177,7 @@ def _relative(path: Path, root: Path) -> str:
 def _check_out(out: Path, overwrite: bool) -> None:
     """Before any work: ``out`` is a new, empty or measured folder whose place can be written
     (creates nothing)."""
-    from rhubm_qp.report.atomic import check_can_create
+    from rhubm_qp._validation import check_can_create
 
     if out.exists() and not out.is_dir():
         raise RhubmError(f"--out {out}: a file, not a folder")

@@ -18,22 +18,15 @@ from __future__ import annotations
 import contextlib
 import secrets
 import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from rhubm_qp._validation import check_can_create
 from rhubm_qp.exceptions import RhubmError
 
 #: Files one of which a folder must hold to be replaced as a previous report (``--overwrite``).
 REPORT_MARKERS = ("summary.md", "rms.csv", "model.xml")
-
-
-def _nearest_existing(path: Path) -> Path:
-    for parent in (path, *path.parents):
-        if parent.exists():
-            return parent
-    return Path(".")  # pragma: no cover - the root exists
 
 
 def check_report_target(out: str | Path, *, overwrite: bool = False, what: str = "--out") -> Path:
@@ -62,27 +55,6 @@ def check_report_target(out: str | Path, *, overwrite: bool = False, what: str =
             )
     check_can_create(out, what)
     return out
-
-
-def check_can_create(path: str | Path, what: str = "--out") -> None:
-    """Check, leaving nothing behind, that ``path`` (a file or folder, existing or not) can be
-    created: its nearest existing parent is a folder this process can write in.
-
-    Raises:
-        RhubmError: Naming ``what``, the path and the reason.
-    """
-    path = Path(path)
-    parent = _nearest_existing(path.absolute().parent)
-    problem = None if parent.is_dir() else "not a folder"
-    if problem is None:
-        try:  # the only sure test (permissions, read-only or special file systems): a
-            # nameless file made and gone at once; nothing is left in the folder
-            with tempfile.TemporaryFile(dir=parent):
-                pass
-        except OSError as exc:
-            problem = exc.strerror or str(exc)
-    if problem is not None:
-        raise RhubmError(f"{what} {path}: cannot write there ({parent}: {problem})")
 
 
 @contextlib.contextmanager
