@@ -92,7 +92,10 @@ def test_infinite_weight_freezes_a_joint(model: UpperBodyModel) -> None:
 
 def test_damping_switches_on_only_below_eps() -> None:
     dx = RNG.normal(size=6) * 0.01
-    for ratio in (2.0, 1.0):  # at and above eps: exact eq. 6.4
+    # at and above eps: exact eq. 6.4 ("at" to within rounding: the constructed Jacobian's
+    # smallest singular value comes back a few ulp either side of the one asked for, and which
+    # side depends on the shared generator's state, i.e. on which tests ran before)
+    for ratio in (2.0, 1.0 + 1e-9):
         j = jacobian_with_singular_values(
             np.array([2.0, 1.5, 1.0, 0.5, 0.2, ratio * DAMPING_THRESHOLD])
         )
