@@ -152,6 +152,25 @@ def test_frame_velocity_limit_bounds_the_points_total_change(model):
     assert np.allclose(np.rad2deg(FrameVelocityLimit().max_velocity), HUMAN_SPEED_LIMITS_DEG_S)
 
 
+def test_frame_velocity_limit_scales_with_each_joints_speed_and_the_points_time(model):
+    """v_j dt per joint, dt the point's own time step (not 1 / frame_rate), else 1 / frame_rate;
+    a mapping by joint name bounds only the joints it names."""
+    speeds = np.arange(1.0, 11.0)  # [rad/s]
+    limit = FrameVelocityLimit(max_velocity=speeds, frame_rate=50.0)
+    q = 0.5 * (model.lower + model.upper)
+    kin = model.single_kinematics().at(q)
+    for dt, expected in ((0.004, speeds * 0.004), (None, speeds / 50.0)):
+        state = StepState(frame=3, frame_start=q, frame_dt=dt)
+        box = limit.bounds(kin, 1.0, state)
+        np.testing.assert_allclose(box.upper, expected, rtol=1e-12)
+        np.testing.assert_allclose(box.lower, -expected, rtol=1e-12)
+    named = FrameVelocityLimit(max_velocity={"elbow_flexion": 2.0}, frame_rate=100.0)
+    box = named.bounds(kin, 1.0, StepState(frame=3, frame_start=q, frame_dt=0.02))
+    expected = np.full(10, np.inf)
+    expected[rhubm_qp.JOINT_NAMES.index("elbow_flexion")] = 0.04
+    np.testing.assert_array_equal(box.upper, expected)
+
+
 def test_linear_limit_outside_may_only_return(model):
     limit = axial_rotation_limit()
     q = np.zeros(10)

@@ -387,6 +387,30 @@ def test_subject_limits_leave_the_scored_trial_out(tmp_path):
 
 
 # ------------------------------------------------------------------- crossval.md
+def _posture_rms(report: Report, key: tuple[str, str, int], label: str) -> np.ndarray:
+    """(elbow RMS [mm], swivel RMS [deg]) of a known-answer method on a trial, from the
+    model's joint centres on the reliable tracked frames; the swivel written out (arccos of the
+    elbow directions projected on the plane normal to the measured shoulder-wrist axis)."""
+    outcome = next(
+        o
+        for o in report.evaluation.outcomes
+        if (o.key.participant, o.key.task, o.key.number) == key
+    )
+    q_meas, q_sim = np.deg2rad(measured_deg(key)), np.deg2rad(method_deg(key, label))
+    keep = valid(key) & np.all(np.isfinite(q_sim), axis=1)
+    lm_m, lm_p = outcome.model.landmarks(q_meas[keep]), outcome.model.landmarks(q_sim[keep])
+    elbow = np.linalg.norm(lm_p["elbow"] - lm_m["elbow"], axis=1)
+    u = lm_m["wrist"] - lm_m["shoulder"]
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    planes = []
+    for lm in (lm_m, lm_p):
+        v = lm["elbow"] - lm["shoulder"]
+        v = v - np.sum(v * u, axis=1, keepdims=True) * u
+        planes.append(v / np.linalg.norm(v, axis=1, keepdims=True))
+    swivel = np.arccos(np.clip(np.sum(planes[0] * planes[1], axis=1), -1.0, 1.0))
+    return np.array([1e3 * np.sqrt(np.mean(elbow**2)), np.rad2deg(np.sqrt(np.mean(swivel**2)))])
+
+
 def test_crossval_report_is_the_closed_form(tmp_path, report):
     """Leave-one-participant-out on the data set above: per participant the mean over their
     included trials, then mean ± st.d. over participants, paired differences to ``ln``."""
@@ -413,8 +437,22 @@ def test_crossval_report_is_the_closed_form(tmp_path, report):
         mean, std = _mean_std(cells[1])
         assert mean == pytest.approx(arm[label].mean(), abs=0.0051)
         assert std == pytest.approx(sample_std(arm[label][:, None])[0], abs=0.0051)
+        # the elbow [mm] and swivel [deg] columns: per participant the mean of their trials'
+        # RMS (the model's joint centres, the swivel about the measured shoulder-wrist axis)
+        posture = np.mean(
+            [
+                np.mean(
+                    [_posture_rms(report, k, label) for k in task_keys("reach") if k[0] == p], 0
+                )
+                for p in people
+            ],
+            axis=0,
+        )
+        assert float(cells[5]) == pytest.approx(posture[0], abs=0.5 + 1e-9)
+        assert float(cells[6]) == pytest.approx(posture[1], abs=0.05 + 1e-9)
+        assert posture[0] > 5.0 and posture[1] > 0.5  # the methods are off: not a 0 == 0 check
         if label == "ln":
-            assert cells[2:] == ["-", "-", "-"]
+            assert cells[2:5] == ["-", "-", "-"]
             continue
         diff = arm[label] - arm["ln"]
         assert cells[2] == f"{diff.mean():+.2f} ({np.median(diff):+.2f})"
@@ -425,6 +463,63 @@ def test_crossval_report_is_the_closed_form(tmp_path, report):
         (r["participant"], r["fold"]) for r in csv.DictReader((tmp_path / "cv" / "rms.csv").open())
     }
     assert rows == {("P01", "1"), ("P02", "2")}
+
+
+def _arm_mean(label: str, task: str = "reach") -> float:
+    """The task table's mean over the 7 arm joints of a method, in closed form."""
+    return float(np.mean([expected_rms(k, label) for k in task_keys(task)], axis=0)[3:].mean())
+
+
+@pytest.mark.parametrize(
+    ("qp", "closed", "twin", "lower", "why"),
+    [
+        ("wln_cwm", "ln", "qp_cwm", "lower", "comes from the learned prior"),
+        ("wln", "ln", "wln", "not lower", "the learned prior itself does not beat wln_cwm"),
+    ],
+)
+def test_the_qp_human_paragraph_is_the_closed_form(report, qp, closed, twin, lower, why):
+    """The summary's "why qp_human does (not) beat wln_cwm" lines, with the known-answer
+    methods standing in for qp_human, wln_cwm, its twin wln_human and the lookup."""
+    from rhubm_qp.report.measures_summary import why_qp_human
+
+    labels = {"qp_human": qp, "wln_cwm": closed, "wln_human": twin, "lookup": "qp_cwm"}
+    lines = why_qp_human(report.evaluation, "reach", labels)
+    a, b, t, k = (_arm_mean(x) for x in (qp, closed, twin, "qp_cwm"))
+    assert (a < b) == (lower == "lower") and (t < b) == why.startswith("comes")
+    assert (
+        lines[0] == f"- qp_human vs wln_cwm on the 7 arm joints: {a:.2f} vs {b:.2f} deg ({lower})."
+    )
+    assert f"{t:.2f} deg, so the limits change it by {a - t:+.2f} deg: " in lines[1]
+    assert why in lines[1]
+    assert lines[2] == f"  The lookup (no IK) scores {k:.2f} deg."
+
+
+def test_files_rendered_elsewhere_come_back_byte_for_byte(report):
+    """A dask worker renders into a folder of its own and returns the bytes: each file must
+    come back under its own name (the report's .mot files, checked value by value above)."""
+    from rhubm_qp.report.render import RenderJob, run_render_job, slim
+
+    outcome = next(o for o in report.evaluation.outcomes if o.key.number == 2 and o.ok)
+    (done,) = run_render_job(RenderJob("mot", str(outcome.key), "mot", None, slim(outcome)))
+    assert len(done.paths) == 2 * (1 + len(OFFSETS))  # measured and each method, two files each
+    for rel, data in zip(done.paths, done.data, strict=True):
+        assert (report.out / rel).read_bytes() == data, rel
+
+
+def test_training_trials_carry_the_reliable_frames(report):
+    """What a prior is fitted on (``rhubm-qp fit``, ``crossval --learn prior``): the measured
+    angles with the flagged frames marked unreliable, trial by trial."""
+    from rhubm_qp.evaluate.training_data import collect_training_trials
+
+    trials, errors = collect_training_trials(report.folder)
+    assert errors == []
+    got = {(t.participant, t.task, t.number): t for t in trials}
+    assert set(got) == set(TRIALS)
+    for key, t in got.items():
+        np.testing.assert_array_equal(t.valid, valid(key))
+        np.testing.assert_allclose(np.rad2deg(t.q[t.valid]), measured_deg(key)[valid(key)])
+        np.testing.assert_allclose(t.time, np.arange(N) / 100.0)
+        assert t.side == "R"
 
 
 # ------------------------------------------------------------- a real trial, flagged

@@ -86,7 +86,10 @@ def test_an_unreachable_scheduler_is_a_clear_error(data: Path, tmp_path: Path, c
         code, _, err = cli("evaluate", data, "--out", tmp_path / "out", "--quiet",
                            "--scheduler", "tcp://127.0.0.1:1")  # fmt: skip
     assert code == 2
-    assert "scheduler 'tcp://127.0.0.1:1': cannot run on it" in err and "Traceback" not in err
+    assert (
+        "scheduler 'tcp://127.0.0.1:1': cannot connect to a dask scheduler" in err
+        and "Traceback" not in err
+    )
     assert not (tmp_path / "out").exists()
 
 

@@ -1,0 +1,87 @@
+"""The per-trial measures of measures.csv and frames.csv (:mod:`rhubm_qp.evaluate.measures`)
+against numbers computed here: the elbow and swivel errors from the model's joint centres with
+the swivel angle written out (arccos of the projected elbow directions about the *measured*
+shoulder-wrist axis), the joint changes and speed ratios by loops over frames and joints, on
+uneven time steps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rhubm_qp.evaluate.measures import joint_changes, largest_change, over_speed, posture_errors
+
+
+def _swivel_by_hand(measured: dict, predicted: dict) -> float:
+    """The angle [rad] between the elbow directions projected on the plane normal to the
+    measured shoulder-wrist axis (its sign does not matter to an RMS)."""
+    s, w = measured["shoulder"], measured["wrist"]
+    u = (w - s) / np.linalg.norm(w - s)
+    out = []
+    for elbow, shoulder in ((measured["elbow"], s), (predicted["elbow"], predicted["shoulder"])):
+        v = elbow - shoulder
+        p = v - (v @ u) * u
+        out.append(p / np.linalg.norm(p))
+    return math.acos(float(np.clip(out[0] @ out[1], -1.0, 1.0)))
+
+
+def test_elbow_and_swivel_errors_are_against_the_measured_posture_on_its_reliable_frames(model):
+    rng = np.random.default_rng(7)
+    n = 12
+    middle = 0.5 * (model.lower + model.upper)
+    q_meas = middle + rng.uniform(-0.3, 0.3, (n, 10)) * (model.upper - model.lower) * 0.5
+    q_sim = q_meas.copy()
+    # the prediction differs in the torso, the shoulder and the elbow: its shoulder, elbow and
+    # wrist all move, so the measured and the predicted shoulder-wrist axes differ
+    q_sim[:, [1, 3, 4, 5, 6]] += rng.uniform(0.05, 0.25, (n, 5))
+    valid = np.ones(n, bool)
+    valid[[2, 7]] = False  # flagged: wild measured angles there must not count
+    q_meas[[2, 7]] += 1.5
+    q_sim[[0, 11]] = np.nan  # not tracked (before the start; failed)
+    keep = valid & np.all(np.isfinite(q_sim), axis=1)
+    elbow, swivel = [], []
+    for k in np.flatnonzero(keep):
+        lm_m, lm_p = model.landmarks(q_meas[k]), model.landmarks(q_sim[k])
+        elbow.append(np.linalg.norm(lm_p["elbow"] - lm_m["elbow"]))
+        swivel.append(_swivel_by_hand(lm_m, lm_p))
+    elbow_mm = 1e3 * math.sqrt(np.mean(np.square(elbow)))
+    swivel_deg = math.degrees(math.sqrt(np.mean(np.square(swivel))))
+    assert elbow_mm > 10.0 and swivel_deg > 1.0  # the case is not degenerate
+
+    got = posture_errors(model, q_sim, q_meas, valid)
+    assert got == pytest.approx((elbow_mm, swivel_deg), rel=1e-9)
+    # the same posture: no error; nothing tracked: NaN
+    assert posture_errors(model, q_meas, q_meas, valid) == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert all(map(math.isnan, posture_errors(model, q_sim, q_meas, np.zeros(n, bool))))
+
+
+def test_joint_changes_and_speed_ratios_on_uneven_time_steps():
+    rng = np.random.default_rng(3)
+    n = 9
+    time = np.cumsum(np.r_[0.0, rng.uniform(0.005, 0.03, n - 1)])  # 33..200 Hz, uneven
+    q = np.cumsum(rng.normal(0.0, 0.02, (n, 10)), axis=0)
+    q[:2] = np.nan  # before the tracked part
+    q[6, 4] += 0.3  # the largest change: joint 4, frames 5->6 and 6->7
+    limits = np.linspace(1.0, 10.0, 10)  # [rad/s]
+    change, ratio = joint_changes(q, time, limits)
+    expected_change = np.full(n, np.nan)
+    expected_ratio = np.full(n, np.nan)
+    for k in range(3, n):  # the first finite step is 2 -> 3
+        steps = [abs(q[k, j] - q[k - 1, j]) for j in range(10)]
+        expected_change[k] = math.degrees(max(steps))
+        dt = time[k] - time[k - 1]
+        expected_ratio[k] = max(steps[j] / (limits[j] * dt) for j in range(10))
+    np.testing.assert_allclose(change, expected_change, rtol=1e-12, equal_nan=True)
+    np.testing.assert_allclose(ratio, expected_ratio, rtol=1e-12, equal_nan=True)
+    assert over_speed(ratio) == int(np.sum(expected_ratio[3:] > 1.0 + 1e-6))
+
+    deg, joint, frame = largest_change(q)
+    steps = np.abs(np.diff(q, axis=0))
+    best = max(
+        (steps[k, j], j, k + 1) for k in range(n - 1) for j in range(10) if np.isfinite(steps[k, j])
+    )
+    assert (joint, frame) == (best[1], best[2]) == (4, 6)
+    assert deg == pytest.approx(math.degrees(best[0]))
+    assert over_speed(np.array([np.nan, 1.0, 1.0 + 1e-7, 1.01, 3.0])) == 2
