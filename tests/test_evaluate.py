@@ -125,6 +125,7 @@ def test_figure_levels(evaluation, tmp_path):
     assert sorted(p.name for p in (tmp_path / "none").iterdir()) == [
         "fit.csv",
         "frames.csv",
+        "measures.csv",
         "rms.csv",
         "summary.md",
     ]
