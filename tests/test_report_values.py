@@ -387,6 +387,19 @@ def test_subject_limits_leave_the_scored_trial_out(tmp_path):
 
 
 # ------------------------------------------------------------------- crossval.md
+def _exact_signed_rank_p(diff: np.ndarray) -> float:
+    """The two-sided exact Wilcoxon signed-rank p by enumerating every sign assignment (no
+    ties, no zeros): the share with min(W+, W-) at most the observed one."""
+    ranks = np.argsort(np.argsort(np.abs(diff))) + 1.0
+    observed = min(ranks[diff > 0].sum(), ranks[diff < 0].sum())
+    n = diff.size
+    stats = []
+    for bits in range(2**n):
+        plus = sum(ranks[i] for i in range(n) if bits >> i & 1)
+        stats.append(min(plus, ranks.sum() - plus))
+    return float(np.mean(np.array(stats) <= observed + 1e-12))
+
+
 def _posture_rms(report: Report, key: tuple[str, str, int], label: str) -> np.ndarray:
     """(elbow RMS [mm], swivel RMS [deg]) of a known-answer method on a trial, from the
     model's joint centres on the reliable tracked frames; the swivel written out (arccos of the
@@ -457,6 +470,7 @@ def test_crossval_report_is_the_closed_form(tmp_path, report):
         diff = arm[label] - arm["ln"]
         assert cells[2] == f"{diff.mean():+.2f} ({np.median(diff):+.2f})"
         assert cells[3] == f"{int(np.sum(diff < 0))}/2"
+        assert cells[4] == f"{_exact_signed_rank_p(diff):.3f}"
     best = min(OFFSETS, key=lambda label: arm[label].mean())
     assert f"**Lowest on reach: `{best}`** ({arm[best].mean():.2f} deg)." in text
     rows = {
