@@ -25,6 +25,7 @@ from known_answers import (
     TRIALS,
     K,
     N,
+    as_option,
     expected_rms,
     included,
     measured_deg,
@@ -473,6 +474,11 @@ def test_crossval_report_is_the_closed_form(tmp_path, report):
         assert cells[4] == f"{_exact_signed_rank_p(diff):.3f}"
     best = min(OFFSETS, key=lambda label: arm[label].mean())
     assert f"**Lowest on reach: `{best}`** ({arm[best].mean():.2f} deg)." in text
+    # the per-joint table: the 7 arm joints, each the mean over participants
+    for j in range(3, 10):
+        line = next(row for row in text.splitlines() if row.startswith(f"| {JOINT_NAMES[j]} |"))
+        cells = [c.strip() for c in line.strip("|").split("|")][1:]
+        assert cells == [f"{per[label][:, j].mean():.2f}" for label in OFFSETS], JOINT_NAMES[j]
     rows = {
         (r["participant"], r["fold"]) for r in csv.DictReader((tmp_path / "cv" / "rms.csv").open())
     }
@@ -534,6 +540,53 @@ def test_training_trials_carry_the_reliable_frames(report):
         np.testing.assert_allclose(np.rad2deg(t.q[t.valid]), measured_deg(key)[valid(key)])
         np.testing.assert_allclose(t.time, np.arange(N) / 100.0)
         assert t.side == "R"
+
+
+def test_crossval_answers_whether_qp_human_beats_the_others(tmp_path, report):
+    """crossval.md's "Does qp_human beat wln_cwm / lookup / wln_human?" lines, with known-answer
+    methods under those labels: yes, no, a tie (0.01 deg on one joint) and the paired count of
+    held-out participants where qp_human is lower."""
+    from rhubm_qp.evaluate.crossval import crossval
+    from rhubm_qp.report.crossval_report import write_crossval_report
+
+    nearly = OFFSETS["ln"].copy()
+    nearly[6] -= 0.01  # the elbow 0.01 deg closer to every trial's jump: a tie, never lower
+    offsets = {
+        "qp_human": OFFSETS["ln"],
+        "wln_cwm": OFFSETS["wln_cwm"],
+        "lookup": OFFSETS["wln"],
+        "wln_human": nearly,
+    }
+    methods = [
+        MethodSpec(label, "known_answers:offset", (("degrees", as_option(offset)),))
+        for label, offset in offsets.items()
+    ]
+    result = crossval(report.folder, lambda fold: methods, tasks=["reach"])
+    text = write_crossval_report(result, tmp_path / "cv", "known answers").read_text()
+
+    def rms(key, offset):  # the closed form of known_answers.expected_rms for any offset
+        ok = valid(key)
+        share = np.count_nonzero(ok[K:]) / np.count_nonzero(ok)
+        return np.abs(offset - np.array(TRIALS[key][0], float)) * np.sqrt(share)
+
+    arm = {
+        label: np.array(
+            [
+                np.mean([rms(k, offset) for k in task_keys("reach") if k[0] == p], 0)[3:].mean()
+                for p in ("P01", "P02")
+            ]
+        )
+        for label, offset in offsets.items()
+    }
+    expected = {"wln_cwm": ("no", 1), "lookup": ("yes", 2), "wln_human": ("tie", 0)}
+    for other, (verdict, lower) in expected.items():
+        a, b = arm["qp_human"].mean(), arm[other].mean()
+        assert verdict == ("tie" if abs(a - b) < 0.005 else "yes" if a < b else "no")
+        assert int(np.sum(arm["qp_human"] < arm[other])) == lower
+        assert (
+            f"- Does qp_human beat {other} on reach? **{verdict}**: {a:.2f} vs {b:.2f} deg, "
+            f"lower on {lower}/2 held-out participants."
+        ) in text
 
 
 # ------------------------------------------------------------- a real trial, flagged
