@@ -243,9 +243,21 @@ def _hand(participant: str, q_deg: np.ndarray) -> np.ndarray:
     return UpperBodyModel(Subject(height=height, mass=mass)).hand_pose(np.deg2rad(q_deg))
 
 
+FRAMES_COLUMNS = [
+    "participant", "side", "task", "trial", "method", "frame", "time_s", "measured_flag",
+    "converged", "flagged", "position_error_mm", "angle_error_deg", "iterations",
+    "joint_change_deg", "speed_ratio", "outside_limits",
+]  # fmt: skip
+
+
 def test_frames_csv_flags_and_errors_frame_by_frame(report):
+    from rhubm_qp.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
+
+    with (report.out / "frames.csv").open() as handle:
+        assert next(csv.reader(handle)) == FRAMES_COLUMNS  # the names users' scripts read
     rows = report.rows("frames.csv")
     assert len(rows) == len(TRIALS) * len(OFFSETS) * N
+    assert {r["side"] for r in rows} == {"R"}
     by_trial: dict[tuple[str, str, int, str], list[dict[str, str]]] = {}
     for row in rows:
         key = (row["participant"], row["task"], int(row["trial"]), row["method"])
@@ -277,9 +289,47 @@ def test_frames_csv_flags_and_errors_frame_by_frame(report):
             assert float(r["position_error_mm"]) == pytest.approx(distance[k], abs=1e-4)
             assert float(r["angle_error_deg"]) == pytest.approx(angle[k], abs=1e-4)
         assert distance[K] > 10.0  # the jump's error is not within the tolerance
+        # the largest joint change from the previous frame [deg] and the speed ratio (that
+        # change over the human speed limit of its joint in one 10 ms frame): NaN up to the
+        # first tracked frame, the offset's jump at K, 0 elsewhere
+        q = method_deg(key, label)
+        step = np.abs(np.diff(q, axis=0))
+        limits = np.array(HUMAN_SPEED_LIMITS_DEG_S)
+        for k, r in enumerate(frames):
+            if k <= start:
+                assert r["joint_change_deg"] == r["speed_ratio"] == "nan", (key, label, k)
+                continue
+            assert float(r["joint_change_deg"]) == pytest.approx(step[k - 1].max(), abs=1e-4)
+            ratio = (step[k - 1] / (limits * 0.01)).max()
+            assert float(r["speed_ratio"]) == pytest.approx(ratio, abs=1e-4)
+        assert float(frames[K]["joint_change_deg"]) == pytest.approx(OFFSETS[label].max(), 1e-6)
+        # outside the model's (Table 3.8) limits: the test's postures never are
+        model = UpperBodyModel(Subject(*SUBJECTS[participant]))
+        lo, hi = np.rad2deg(model.lower), np.rad2deg(model.upper)
+        outside = np.any((q < lo) | (q > hi), axis=1)
+        assert [int(r["outside_limits"]) for r in frames] == [int(v) for v in outside]
 
 
 # --------------------------------------------------------------------------- fit.csv
+@pytest.mark.parametrize(
+    ("name", "columns"),
+    [
+        ("rms.csv", "participant,side,task,trial,method,joint,rms_deg,included"),
+        ("frames.csv", ",".join(FRAMES_COLUMNS)),
+        ("fit.csv", "participant,side,task,trial,elbow_median_mm,wrist_median_mm,"
+         "shoulder_median_mm,hand_angle_median_deg,flagged_frames,frames,included"),
+        ("measures.csv", "participant,side,task,trial,method,arm_rms_deg,elbow_rms_mm,"
+         "swivel_rms_deg,largest_joint_change_deg,largest_change_joint,largest_change_frame,"
+         "frames_over_speed,frames_outside_limits,frames_not_converged,frames,training_data,"
+         "included"),
+    ],
+)  # fmt: skip
+def test_every_table_has_the_documented_columns(report, name, columns):
+    """The column names are what users' scripts read (README): written by hand here."""
+    with (report.out / name).open() as handle:
+        assert ",".join(next(csv.reader(handle))) == columns
+
+
 def test_fit_csv_counts_the_flagged_frames_and_marks_the_left_out_trial(report):
     rows = {(r["participant"], r["task"], int(r["trial"])): r for r in report.rows("fit.csv")}
     assert set(rows) == set(TRIALS)
