@@ -475,6 +475,23 @@ def _posture_rms(report: Report, key: tuple[str, str, int], label: str) -> np.nd
     return np.array([1e3 * np.sqrt(np.mean(elbow**2)), np.rad2deg(np.sqrt(np.mean(swivel**2)))])
 
 
+def test_the_summary_elbow_and_swivel_table_is_the_mean_over_each_tasks_included_trials(report):
+    """summary.md's elbow [mm] / swivel [deg] table: per task, the mean over its included
+    trials of each trial's RMS, computed here from the joint centres."""
+    text = report.summary
+    for task in ("reach", "lift"):
+        table = text[text.index("Elbow-position RMS error [mm] / swivel-angle") :]
+        line = next(r for r in table.splitlines() if r.startswith(f"| {task} | right arm | "))
+        cells = [c.strip() for c in line.strip("|").split("|")][2:]
+        assert len(cells) == len(OFFSETS)
+        for label, cell in zip(OFFSETS, cells, strict=True):
+            expected = np.mean([_posture_rms(report, k, label) for k in task_keys(task)], axis=0)
+            elbow, swivel = (float(v) for v in cell.split(" / "))
+            assert elbow == pytest.approx(expected[0], abs=0.5 + 1e-9), (task, label)
+            assert swivel == pytest.approx(expected[1], abs=0.05 + 1e-9), (task, label)
+            assert expected[0] > 1.0  # the methods are off: not a 0 == 0 check
+
+
 def test_crossval_report_is_the_closed_form(tmp_path, report):
     """Leave-one-participant-out on the data set above: per participant the mean over their
     included trials, then mean ± st.d. over participants, paired differences to ``ln``."""
