@@ -430,3 +430,18 @@ def test_both_arms_by_default_with_a_side_column_and_tables_per_side(tmp_path):
     left = [r for r in rows if r["side"] == "L"]
     with (one / "rms.csv").open() as f:
         assert list(csv.DictReader(f)) == left
+
+
+def test_path_options_reach_the_workers_as_absolute_paths(tmp_path, monkeypatch):
+    """A dask worker runs in a folder of its own: a method's relative ``schedules=`` or
+    ``prior=`` must travel as the absolute path it names here (labels unchanged)."""
+    from rhubm_qp.evaluate import MethodSpec
+    from rhubm_qp.evaluate.run import _absolute_paths
+
+    monkeypatch.chdir(tmp_path)
+    spec = MethodSpec("mine", "qp_human", (("prior", "priors/p.npz"), ("alpha", 0.2)))
+    moved = _absolute_paths(spec)
+    assert moved.label == "mine" and moved.method == "qp_human"
+    assert moved.options == (("prior", str(tmp_path / "priors" / "p.npz")), ("alpha", 0.2))
+    fixed = MethodSpec("w", "wln_cwm", (("schedules", str(tmp_path / "s")),))
+    assert _absolute_paths(fixed) is fixed  # already absolute: the same spec

@@ -312,6 +312,7 @@ def run_trials(
 
     # absolute paths: a dask worker runs elsewhere, in a folder of its own
     folder = str(Path(folder).absolute())
+    plan = [(key, tuple(_absolute_paths(spec) for spec in specs)) for key, specs in plan]
     store = resolve_cache(cache)
     store = None if store is None else str(Path(store).absolute())
     folder_of_schedules = None if schedules is None else str(Path(schedules).absolute())
@@ -338,6 +339,22 @@ def run_trials(
             for key, specs in plan
         ]
         return list(workers.run(run_job, job_list, len(job_list), progress))
+
+
+#: Method options that name a file or folder (a method's own schedules, a posture prior).
+PATH_OPTIONS = frozenset({"schedules", "prior"})
+
+
+def _absolute_paths(spec: MethodSpec) -> MethodSpec:
+    """``spec`` with its relative path options (:data:`PATH_OPTIONS`) made absolute, so that a
+    worker elsewhere (dask) reads the same file; the label is kept."""
+    options = tuple(
+        (k, str(Path(v).expanduser().absolute()))
+        if k in PATH_OPTIONS and isinstance(v, str) and not Path(v).expanduser().is_absolute()
+        else (k, v)
+        for k, v in spec.options
+    )
+    return spec if options == spec.options else MethodSpec(spec.label, spec.method, options)
 
 
 def _others(
