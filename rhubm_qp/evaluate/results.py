@@ -193,6 +193,19 @@ class Evaluation:
         """True if the trial counts in the means (module docstring)."""
         return outcome.ok and outcome.reliable_share >= self.min_reliable
 
+    def included_outcomes(
+        self, task: str | None = None, side: str | None = None
+    ) -> list[TrialOutcome]:
+        """The trials that count in the means (:meth:`included`), of a task and a side (None:
+        every one), in the evaluation's order."""
+        return [
+            o
+            for o in self.outcomes
+            if self.included(o)
+            and (task is None or o.key.task == task)
+            and (side is None or o.key.side == side)
+        ]
+
     @property
     def excluded(self) -> list[TrialOutcome]:
         """Trials that ran but are left out of every mean (too few reliable frames)."""
@@ -286,13 +299,7 @@ class Evaluation:
         """Mean and st.d. over the included trials (of a task, a side; None: all) of the RMS
         per joint [deg], per method, with the number of trials and of scored frames."""
         out = {}
-        chosen = [
-            o
-            for o in self.outcomes
-            if self.included(o)
-            and (task is None or o.key.task == task)
-            and (side is None or o.key.side == side)
-        ]
+        chosen = self.included_outcomes(task, side)
         frames = sum(o.scored_frames for o in chosen)
         for spec in self.methods:
             values = [o.method(spec.label).rms_deg for o in chosen]

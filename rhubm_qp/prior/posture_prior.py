@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp.exceptions import PriorError
+from rhubm_qp.joints import JOINT_NAMES
 from rhubm_qp.prior.features import PriorFeatures
 from rhubm_qp.prior.io import read_prior_file, write_prior_file
 from rhubm_qp.prior.lookup import LookupTable
@@ -34,21 +35,7 @@ from rhubm_qp.prior.rbf_ridge import CVResult, RBFRidge, fit_rbf_ridge
 Array = NDArray[np.float64]
 
 #: Target columns of a prior: the model's 10 joints, then the scaled elbow offset.
-TARGETS: tuple[str, ...] = (
-    "torso_lateral_flexion",
-    "torso_flexion",
-    "torso_rotation",
-    "shoulder_horizontal_flexion",
-    "shoulder_abduction",
-    "shoulder_rotation",
-    "elbow_flexion",
-    "forearm_pronation",
-    "wrist_flexion",
-    "wrist_deviation",
-    "elbow_x",
-    "elbow_y",
-    "elbow_z",
-)
+TARGETS: tuple[str, ...] = (*JOINT_NAMES, "elbow_x", "elbow_y", "elbow_z")
 #: Target columns the training's inner CV scores: the 7 arm joints.
 ARM_COLUMNS: tuple[int, ...] = (3, 4, 5, 6, 7, 8, 9)
 

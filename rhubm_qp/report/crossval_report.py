@@ -16,7 +16,7 @@ RMS, and the RMS per joint; then which method wins per task.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -56,18 +56,9 @@ def per_participant(
     side; None: both) that count in the means (:meth:`~rhubm_qp.evaluate.Evaluation.included`:
     a trial with too few reliable frames is left out, as in every other mean)."""
     rows: dict[str, list[np.ndarray]] = {}
-    for o in _held_out(result, task, side):
+    for o in result.evaluation.included_outcomes(task, side):
         rows.setdefault(o.key.participant, []).append(o.method(label).rms_deg)
     return {p: np.nanmean(np.vstack(v), axis=0) for p, v in rows.items()}
-
-
-def _held_out(result: CrossValidation, task: str, side: str | None) -> list[Any]:
-    ev = result.evaluation
-    return [
-        o
-        for o in ev.outcomes
-        if o.ok and o.key.task == task and (side is None or o.key.side == side) and ev.included(o)
-    ]
 
 
 def _posture(
@@ -75,7 +66,7 @@ def _posture(
 ) -> tuple[float, float]:
     """Mean over participants (each their trials' mean) of the elbow [mm] and swivel [deg] RMS."""
     by: dict[str, list[tuple[float, float]]] = {}
-    for o in _held_out(result, task, side):
+    for o in result.evaluation.included_outcomes(task, side):
         m = o.method(label)
         by.setdefault(o.key.participant, []).append((m.elbow_rms_mm, m.swivel_rms_deg))
     if not by:

@@ -4,7 +4,7 @@ training data (:mod:`rhubm_qp.evaluate.measures`): added to ``summary.md`` by
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,16 +12,6 @@ if TYPE_CHECKING:
     from rhubm_qp.evaluate import Evaluation
 
 SIDE_NAMES = {"R": "right arm", "L": "left arm", None: "both arms"}
-
-
-def _chosen(evaluation: Evaluation, task: str | None, side: str | None) -> list[Any]:
-    return [
-        o
-        for o in evaluation.outcomes
-        if evaluation.included(o)
-        and (task is None or o.key.task == task)
-        and (side is None or o.key.side == side)
-    ]
 
 
 def training_note(evaluation: Evaluation) -> list[str]:
@@ -68,7 +58,7 @@ def posture_table(evaluation: Evaluation) -> list[str]:
     ]
     for task in evaluation.tasks:
         for side in sides:
-            chosen = _chosen(evaluation, task, side)
+            chosen = evaluation.included_outcomes(task, side)
             if not chosen:
                 continue
             cells = []
@@ -86,7 +76,7 @@ def motion_lines(evaluation: Evaluation, task: str) -> list[str]:
     (joint, trial, frame), frames faster than the velocity limits, frames outside the limits."""
     from rhubm_qp.evaluate.measures import largest_change, over_speed
 
-    chosen = _chosen(evaluation, task, None)
+    chosen = evaluation.included_outcomes(task)
     parts = []
     for spec in evaluation.methods:
         best: tuple[float, str, int, str] = (-1.0, "", -1, "")
