@@ -75,21 +75,10 @@ def _learn_and_track(
     elif args.learn == "prior":
         import sys
 
-        from rhubm_qp.cli_fit import fit_settings_from_args
+        from rhubm_qp.cli_fit import fit_settings_from_args, training_trials_from_args
         from rhubm_qp.evaluate.learned_priors import PriorLearner
-        from rhubm_qp.evaluate.training_data import collect_training_trials
 
-        trials, errors = collect_training_trials(
-            folder,
-            participants=_csv_list(args.participants),
-            tasks=_csv_list(args.tasks),
-            sides=args.sides,
-            jobs=args.jobs,
-            progress=not args.quiet,
-            cache=cache,
-        )
-        for message in errors:
-            print(f"rhubm-qp: not trained on {message}", file=sys.stderr)
+        trials, _ = training_trials_from_args(args, folder, cache)
 
         def say(message: str) -> None:
             if not args.quiet:

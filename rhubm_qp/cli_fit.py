@@ -26,11 +26,31 @@ def fit_settings_from_args(args: argparse.Namespace) -> Any:
     )
 
 
+def training_trials_from_args(
+    args: argparse.Namespace, folder: Path, cache: Any
+) -> tuple[list[Any], list[str]]:
+    """The training trials the options select (``fit``, ``crossval --learn prior``), read
+    through ``cache``; each trial that could not be read is said on stderr and returned."""
+    from rhubm_qp.evaluate.training_data import collect_training_trials
+
+    trials, errors = collect_training_trials(
+        folder,
+        participants=_csv_list(args.participants),
+        tasks=_csv_list(args.tasks),
+        sides=args.sides,
+        jobs=args.jobs,
+        progress=not args.quiet,
+        cache=cache,
+    )
+    for message in errors:
+        print(f"rhubm-qp: not trained on {message}", file=sys.stderr)
+    return trials, errors
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
     import os
     import time
 
-    from rhubm_qp.evaluate.training_data import collect_training_trials
     from rhubm_qp.prior.fit import fit_human_prior
 
     folder = Path(args.data_dir)
@@ -46,17 +66,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     check_writable(out.parent)  # before the work; creates nothing
     settings = fit_settings_from_args(args)
     t0 = time.perf_counter()
-    trials, errors = collect_training_trials(
-        folder,
-        participants=_csv_list(args.participants),
-        tasks=_csv_list(args.tasks),
-        sides=args.sides,
-        jobs=args.jobs,
-        progress=not args.quiet,
-        cache=cache_from_args(args),
-    )
-    for message in errors:
-        print(f"rhubm-qp: not trained on {message}", file=sys.stderr)
+    trials, errors = training_trials_from_args(args, folder, cache_from_args(args))
     if not trials:
         raise RhubmError("no trial could be read: nothing to train on")
     say = None if args.quiet else (lambda message: print(f"fit: {message}", file=sys.stderr))
