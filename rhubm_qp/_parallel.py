@@ -13,12 +13,24 @@ of its own.
 
 from __future__ import annotations
 
+import traceback
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from rhubm_qp.exceptions import RhubmError
 
 Progress = bool | Callable[[int, int, Any], None]
+
+
+def failure_message(exc: BaseException) -> str:
+    """How a job reports the failure of one of its trials, so that the others still run:
+    ``Type: message`` for a project error (bad input, named by the error itself), and for
+    anything else (a bug) the last frames of its traceback as well. Call it in the ``except``
+    block."""
+    text = f"{type(exc).__name__}: {exc}"
+    if isinstance(exc, RhubmError):
+        return text
+    return f"{text}\n{traceback.format_exc(limit=4)}"
 
 
 class Workers:

@@ -12,7 +12,6 @@ per worker process (the participant's calibration is made once per process).
 
 from __future__ import annotations
 
-import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp._parallel import failure_message
 from rhubm_qp.analysis.series import criterion_series
 from rhubm_qp.criteria import CRITERIA
 from rhubm_qp.exceptions import RhubmError
@@ -134,11 +134,8 @@ def run_phase_job(job: PhaseJob) -> list[PhaseTrial]:
 
             trial = load_trial(dataset, f.participant, f.task, f.number, job.side, job.cache)
             out.append(phase_trial(trial))
-        except RhubmError as exc:
-            out.append(_failed(f, job.side, f"{type(exc).__name__}: {exc}"))
-        except Exception as exc:  # a bug must not stop the other trials; keep its traceback
-            message = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}"
-            out.append(_failed(f, job.side, message))
+        except Exception as exc:  # a bug must not stop the other trials either
+            out.append(_failed(f, job.side, failure_message(exc)))
     return out
 
 

@@ -20,12 +20,12 @@ import os
 import shutil
 import tempfile
 import time
-import traceback
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rhubm_qp._parallel import failure_message
 from rhubm_qp.evaluate.results import TrialKey
 from rhubm_qp.exceptions import RhubmError
 
@@ -76,11 +76,8 @@ def run_measure_job(job: MeasureJob) -> list[MeasuredTrial]:
         trial = load_trial(dataset, key.participant, key.task, key.number, key.side, job.cache)
         cached = trial if isinstance(trial, CachedTrial) else CachedTrial.of(trial)
         return [MeasuredTrial(key, cached)]
-    except RhubmError as exc:
-        return [MeasuredTrial(key, error=f"{type(exc).__name__}: {exc}")]
-    except Exception as exc:  # a bug must not stop the other trials; keep its traceback
-        tb = traceback.format_exc(limit=4)
-        return [MeasuredTrial(key, error=f"{type(exc).__name__}: {exc}\n{tb}")]
+    except Exception as exc:  # a bug must not stop the other trials either
+        return [MeasuredTrial(key, error=failure_message(exc))]
 
 
 def measure(

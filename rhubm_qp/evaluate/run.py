@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import tempfile
 import time
-import traceback
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -15,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp._parallel import failure_message
 from rhubm_qp._validation import check_scheduler_address, check_tolerances
 from rhubm_qp.evaluate.results import MIN_RELIABLE_SHARE, Evaluation, TrialKey, TrialOutcome
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
@@ -168,11 +168,8 @@ def _run_one_unwarned(
             model=model,
             schedules=job.schedules,
         )
-    except RhubmError as exc:
-        return TrialOutcome(key=key, error=f"{type(exc).__name__}: {exc}")
-    except Exception as exc:  # a bug must not stop the other trials; keep its traceback
-        tb = traceback.format_exc(limit=4)
-        return TrialOutcome(key=key, error=f"{type(exc).__name__}: {exc}\n{tb}")
+    except Exception as exc:  # a bug must not stop the other trials either
+        return TrialOutcome(key=key, error=failure_message(exc))
 
 
 def evaluate(

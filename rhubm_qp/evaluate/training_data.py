@@ -13,7 +13,6 @@ options is read from there, and a trial measured here is kept there for the trac
 
 from __future__ import annotations
 
-import traceback
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from rhubm_qp._parallel import failure_message
 from rhubm_qp.exceptions import RhubmError
 
 
@@ -71,14 +71,8 @@ def run_training_job(job: TrainingJob) -> list[LoadedTrial]:
                     ),
                 )
             )
-        except RhubmError as exc:
-            out.append(LoadedTrial(key, error=f"{type(exc).__name__}: {exc}"))
-        except Exception as exc:  # a bug must not stop the other trials; keep its traceback
-            out.append(
-                LoadedTrial(
-                    key, error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}"
-                )
-            )
+        except Exception as exc:  # a bug must not stop the other trials either
+            out.append(LoadedTrial(key, error=failure_message(exc)))
     return out
 
 
