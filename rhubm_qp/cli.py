@@ -14,7 +14,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from rhubm_qp.cli_common import PRIOR_HELP, add_cache_options, cache_from_args
+from rhubm_qp.cli_common import (
+    PRIOR_HELP,
+    add_cache_options,
+    add_report_folder_options,
+    add_trial_options,
+    cache_from_args,
+)
 from rhubm_qp.cli_common import check_writable as _check_writable
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
@@ -257,13 +263,7 @@ def build_parser() -> argparse.ArgumentParser:
         "and write rms.csv, frames.csv, fit.csv, summary.md, .mot files and figures to OUT.",
     )
     ev.add_argument("data_dir", metavar="DATA_DIR")
-    ev.add_argument(
-        "--out",
-        required=True,
-        help="report folder: new or empty, or a previous report with --overwrite (written "
-        "into a temporary folder beside it, then moved into place)",
-    )
-    ev.add_argument("--overwrite", action="store_true", help="replace a previous report in --out")
+    add_report_folder_options(ev)
     ev.add_argument(
         "--methods",
         default="ln,wln_cwm,qp_cwm",
@@ -273,16 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
         "mypkg.mod:recipe:clearance=0.1 (default: %(default)s)",
     )
     ev.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
-    ev.add_argument("--participants", help="comma-separated participant ids (default: all)")
-    ev.add_argument(
-        "--tasks",
-        help="comma-separated tasks: reach_across, comb_hair, drink, forward_reach (default: all)",
-    )
-    ev.add_argument(
-        "--sides",
-        help="arms to evaluate: R, L or R,L (default: every side present in DATA_DIR); a left "
-        "arm is measured mirrored into the right-arm model",
-    )
+    add_trial_options(ev)
     ev.add_argument(
         "--min-reliable",
         type=float,

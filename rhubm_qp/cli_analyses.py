@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from rhubm_qp.cli_common import add_trial_options
 from rhubm_qp.cli_common import check_writable as _check_writable
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
@@ -201,8 +202,7 @@ def add_analysis_commands(sub: Any) -> None:
     )
     dom.add_argument("data_dir", metavar="DATA_DIR")
     dom.add_argument("--out", required=True, help="output folder")
-    dom.add_argument("--participants", help="comma-separated participant ids (default: all)")
-    dom.add_argument("--tasks", help="comma-separated tasks (default: all)")
+    add_trial_options(dom, sides=False)
     dom.add_argument("--alpha", type=float, default=0.05, help="SPM alpha per test")
     dom.add_argument(
         "--rule",
@@ -255,8 +255,7 @@ def add_analysis_commands(sub: Any) -> None:
     )
     ex.add_argument("data_dir", metavar="DATA_DIR")
     ex.add_argument("--out", required=True, help="output folder")
-    ex.add_argument("--participants", help="comma-separated participant ids (default: all)")
-    ex.add_argument("--tasks", help="comma-separated tasks (default: all)")
+    add_trial_options(ex, sides=False)
     ex.add_argument("--samples", type=int, default=10, help="frames per trial (default: 10)")
     ex.add_argument("--steps", type=int, default=8, help="configurations each side (default: 8)")
     ex.add_argument("--spacing", type=float, default=0.05, help="path between configurations [rad]")

@@ -21,6 +21,36 @@ def csv_list(text: str | None) -> list[str] | None:
     return None if text is None else [t.strip() for t in text.split(",") if t.strip()]
 
 
+def add_trial_options(parser: argparse.ArgumentParser, *, sides: bool = True) -> None:
+    """``--participants``, ``--tasks`` (and ``--sides``): which trials of DATA_DIR a command
+    reads (:func:`csv_list` parses the first two)."""
+    parser.add_argument("--participants", help="comma-separated participant ids (default: all)")
+    parser.add_argument(
+        "--tasks",
+        help="comma-separated tasks: reach_across, comb_hair, drink, forward_reach (default: all)",
+    )
+    if sides:
+        parser.add_argument(
+            "--sides",
+            help="arms: R, L or R,L (default: every side present in DATA_DIR); a left arm is "
+            "measured mirrored into the right-arm model",
+        )
+
+
+def add_report_folder_options(parser: argparse.ArgumentParser) -> None:
+    """``--out`` (a report folder, written atomically) and ``--overwrite``
+    (:func:`rhubm_qp.report.check_report_target`)."""
+    parser.add_argument(
+        "--out",
+        required=True,
+        help="report folder: new or empty, or a previous report with --overwrite (written "
+        "into a temporary folder beside it, then moved into place)",
+    )
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace a previous report in --out"
+    )
+
+
 def check_writable(folder: Path) -> None:
     """Fail before the work, not after it, when the output cannot be written there; creates
     nothing (the writers make their folders once the work is done).

@@ -9,7 +9,12 @@ from pathlib import Path
 from typing import Any
 
 from rhubm_qp.cli_analyses import parse_rules, phase_trials_from_args, settings_from_args
-from rhubm_qp.cli_common import add_cache_options, cache_from_args
+from rhubm_qp.cli_common import (
+    add_cache_options,
+    add_report_folder_options,
+    add_trial_options,
+    cache_from_args,
+)
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
 
@@ -158,13 +163,7 @@ def add_crossval_command(sub: Any) -> None:
         "differences over participants, elbow and swivel errors, the winner).",
     )
     cv.add_argument("data_dir", metavar="DATA_DIR")
-    cv.add_argument(
-        "--out",
-        required=True,
-        help="report folder: new or empty, or a previous report with --overwrite (written "
-        "into a temporary folder beside it, then moved into place)",
-    )
-    cv.add_argument("--overwrite", action="store_true", help="replace a previous report in --out")
+    add_report_folder_options(cv)
     cv.add_argument(
         "--methods",
         help="as evaluate (default: ln,wln_cwm,qp_human,wln_human,lookup; with --learn "
@@ -179,7 +178,6 @@ def add_crossval_command(sub: Any) -> None:
         "schedules (each method also runs as <method>+learned with the fold's learned "
         "schedules, learned from the right arms) or none (default: %(default)s)",
     )
-    cv.add_argument("--sides", help="arms: R, L or R,L (default: every side present)")
     cv.add_argument(
         "--prior",
         metavar="PRIOR",
@@ -196,8 +194,7 @@ def add_crossval_command(sub: Any) -> None:
         "all_others (several: one +learned[rule] variant each; default: %(default)s)",
     )
     cv.add_argument("--alpha", type=float, default=0.05, help="SPM alpha per test")
-    cv.add_argument("--participants", help="comma-separated participant ids (default: all)")
-    cv.add_argument("--tasks", help="comma-separated tasks (default: all)")
+    add_trial_options(cv)
     cv.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     cv.add_argument("--tol-mm", type=float, default=1.0)
     cv.add_argument("--tol-deg", type=float, default=1.0)

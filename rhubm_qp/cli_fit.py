@@ -9,7 +9,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp.cli_common import add_cache_options, cache_from_args, check_writable
+from rhubm_qp.cli_common import (
+    add_cache_options,
+    add_trial_options,
+    cache_from_args,
+    check_writable,
+)
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
 
@@ -118,9 +123,7 @@ def add_fit_command(sub: Any) -> None:
     )
     fit.add_argument("data_dir", metavar="DATA_DIR")
     fit.add_argument("--out", required=True, metavar="PRIOR", help="the prior file (.npz)")
-    fit.add_argument("--participants", help="comma-separated participant ids (default: all)")
-    fit.add_argument("--tasks", help="comma-separated tasks (default: all)")
-    fit.add_argument("--sides", help="arms: R, L or R,L (default: every side present)")
+    add_trial_options(fit)
     add_fit_options(fit)
     fit.add_argument("--no-lookup", action="store_true", help="no lookup table in the file")
     fit.add_argument("--jobs", type=int, default=1, help="worker processes reading the trials")

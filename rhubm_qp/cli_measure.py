@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp.cli_common import add_cache_options, cache_from_args
+from rhubm_qp.cli_common import add_cache_options, add_trial_options, cache_from_args
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
 
@@ -55,9 +55,7 @@ def add_measure_command(sub: Any) -> None:
     )
     me.add_argument("data_dir", metavar="DATA_DIR")
     me.add_argument("--out", required=True, metavar="MEASURED", help="the folder to write")
-    me.add_argument("--participants", help="comma-separated participant ids (default: all)")
-    me.add_argument("--tasks", help="comma-separated tasks (default: all)")
-    me.add_argument("--sides", help="R, L or R,L (default: every side present)")
+    add_trial_options(me)
     me.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     me.add_argument("--scheduler", help="dask.distributed scheduler address (overrides --jobs)")
     me.add_argument(
