@@ -51,14 +51,22 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
     checked = with_prior(args.methods, args.prior if args.learn == "none" else None)
     check_methods(checked, args.tol_mm, args.tol_deg, jobs=args.jobs, schedules=args.schedules)
     check_report_target(out, overwrite=args.overwrite)  # creates nothing
-    with atomic_folder(out, overwrite=args.overwrite) as staging:
-        line, failed, summary = _learn_and_track(args, cache, folder, staging, checked)
+    from rhubm_qp._parallel import Workers
+
+    # one start of the workers for reading the training data and tracking the folds
+    with Workers(args.jobs) as workers, atomic_folder(out, overwrite=args.overwrite) as staging:
+        line, failed, summary = _learn_and_track(args, cache, folder, staging, checked, workers)
     print(f"{line}; summary: {out / summary}")
     return 1 if failed else 0
 
 
 def _learn_and_track(
-    args: argparse.Namespace, cache: str, folder: Path, out: Path, checked: list[Any]
+    args: argparse.Namespace,
+    cache: str,
+    folder: Path,
+    out: Path,
+    checked: list[Any],
+    workers: Any,
 ) -> tuple[str, bool, str]:
     """Learn per fold and track into ``out``: (the line to print, whether a trial failed, the
     summary's path relative to ``out``)."""
@@ -83,7 +91,7 @@ def _learn_and_track(
         from rhubm_qp.cli_fit import fit_settings_from_args, training_trials_from_args
         from rhubm_qp.evaluate.learned_priors import PriorLearner
 
-        trials, _ = training_trials_from_args(args, folder, cache)
+        trials, _ = training_trials_from_args(args, folder, cache, workers)
 
         def say(message: str) -> None:
             if not args.quiet:
@@ -111,6 +119,7 @@ def _learn_and_track(
         limits=args.limits,
         schedules=args.schedules,
         cache=cache,
+        workers=workers,
     )
     notes = [n for fold in (learner.notes.values() if learner else []) for n in fold]
     if args.learn == "prior":

@@ -32,7 +32,7 @@ def fit_settings_from_args(args: argparse.Namespace) -> Any:
 
 
 def training_trials_from_args(
-    args: argparse.Namespace, folder: Path, cache: Any
+    args: argparse.Namespace, folder: Path, cache: Any, workers: Any = None
 ) -> tuple[list[Any], list[str]]:
     """The training trials the options select (``fit``, ``crossval --learn prior``), read
     through ``cache``; each trial that could not be read is said on stderr and returned."""
@@ -46,6 +46,7 @@ def training_trials_from_args(
         jobs=args.jobs,
         progress=not args.quiet,
         cache=cache,
+        workers=workers,
     )
     for message in errors:
         print(f"rhubm-qp: not trained on {message}", file=sys.stderr)

@@ -109,6 +109,7 @@ def crossval(
     limits: str = "table",
     schedules: str | Path | None = None,
     cache: bool | str | Path | None = None,
+    workers: Any = None,
 ) -> CrossValidation:
     """Leave-one-participant-out cross-validation (module docstring).
 
@@ -123,6 +124,8 @@ def crossval(
             :func:`~rhubm_qp.evaluate.evaluate`: None the default folder, False none, or a
             folder, e.g. the one filled while collecting what the callback learns from); trials
             found there are not read again.
+        workers: A :class:`rhubm_qp._parallel.Workers` to track on (e.g. those the training
+            data were read on); overrides ``jobs`` and ``scheduler``.
 
     Raises:
         RhubmError: Fewer than 2 participants, no trial, bad arguments, a callback whose
@@ -185,7 +188,7 @@ def crossval(
         limits=limits,
         schedules=schedules,
         cache=cache,
-        workers=None,
+        workers=workers,
         jobs=jobs,
         scheduler=scheduler,
         progress=progress,

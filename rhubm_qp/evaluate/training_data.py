@@ -86,11 +86,14 @@ def collect_training_trials(
     scheduler: Any = None,
     progress: bool | Callable[[int, int, Any], None] = False,
     cache: bool | str | Path | None = None,
+    workers: Any = None,
 ) -> tuple[list[Any], list[str]]:
     """``(training trials, messages of the trials that could not be read)`` of a data set.
 
     ``cache``: the measured-trial cache, as :func:`~rhubm_qp.evaluate.evaluate` reads it (None
-    or True the default folder, False none, or a folder).
+    or True the default folder, False none, or a folder). ``workers``: a
+    :class:`rhubm_qp._parallel.Workers` to read on (e.g. the cross-validation's, which tracks
+    on them after), instead of new ones from ``jobs``/``scheduler``.
 
     Raises:
         RhubmError: Bad sides or jobs; no trial matches.
@@ -122,7 +125,9 @@ def collect_training_trials(
             f"no trial in {folder} matches participants={participants} tasks={tasks} "
             f"sides={','.join(chosen)}"
         )
-    loaded = run_in_parallel(run_training_job, job_list, total, jobs, scheduler, progress, "read")
+    loaded = run_in_parallel(
+        run_training_job, job_list, total, jobs, scheduler, progress, "read", workers
+    )
     trials = [item.trial for item in loaded if item.error is None]
     errors = [f"{item.key}: {item.error.splitlines()[0]}" for item in loaded if item.error]
     return trials, errors
