@@ -475,6 +475,33 @@ def _posture_rms(report: Report, key: tuple[str, str, int], label: str) -> np.nd
     return np.array([1e3 * np.sqrt(np.mean(elbow**2)), np.rad2deg(np.sqrt(np.mean(swivel**2)))])
 
 
+def test_measures_csv_counts_and_largest_changes_are_the_closed_form(report):
+    """measures.csv per trial and method: the arm RMS, the frames tracked (from the first
+    reliable one), those not converged (the jump's, from K on), the largest per-frame change
+    (the offset's largest joint, at K), the frames over the human speed limits, none outside
+    the limits, no training data (the test's methods learned from nobody), and included."""
+    from rhubm_qp.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
+
+    rows = report.rows("measures.csv")
+    assert len(rows) == len(TRIALS) * len(OFFSETS)
+    limits = np.array(HUMAN_SPEED_LIMITS_DEG_S)
+    for r in rows:
+        key, label = (r["participant"], r["task"], int(r["trial"])), r["method"]
+        start = int(np.argmax(valid(key)))
+        assert float(r["arm_rms_deg"]) == pytest.approx(expected_rms(key, label)[3:].mean(), 1e-5)
+        assert int(r["frames"]) == N - start
+        assert int(r["frames_not_converged"]) == N - K
+        offset = OFFSETS[label]
+        assert float(r["largest_joint_change_deg"]) == pytest.approx(offset.max(), abs=1e-3)
+        assert r["largest_change_joint"] == JOINT_NAMES[int(np.argmax(offset))]
+        assert int(r["largest_change_frame"]) == K
+        over = int((offset / (limits * 0.01)).max() > 1.0 + 1e-6)  # only the jump moves
+        assert int(r["frames_over_speed"]) == over
+        assert int(r["frames_outside_limits"]) == 0
+        assert r["training_data"] == "0"
+        assert r["included"] == ("1" if included(key) else "0")
+
+
 def test_the_summary_elbow_and_swivel_table_is_the_mean_over_each_tasks_included_trials(report):
     """summary.md's elbow [mm] / swivel [deg] table: per task, the mean over its included
     trials of each trial's RMS, computed here from the joint centres."""
