@@ -43,12 +43,23 @@ CASES = {
     "RL raw j2": ("R,L", 2, "raw", 30.0),
 }
 
-#: Runs a command as its child and prints the child tree's rusage (as JSON) when it ends.
+#: Runs a command as its child and prints the child tree's rusage (as JSON) when it ends. The
+#: runner is a child subreaper (Linux): the workers' fork server, orphaned when the command
+#: exits, is reaped here, so that its CPU time and its workers' count too.
 _RUSAGE = (
-    "import json, resource, subprocess, sys, time\n"
+    "import ctypes, json, os, resource, subprocess, sys, time\n"
+    "try:\n"
+    "    ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER\n"
+    "except (AttributeError, OSError):\n"
+    "    pass\n"
     "t = time.perf_counter()\n"
     "code = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL).returncode\n"
     "wall = time.perf_counter() - t\n"
+    "while True:  # the orphans adopted: the fork server ends when the command has\n"
+    "    try:\n"
+    "        os.waitpid(-1, 0)\n"
+    "    except ChildProcessError:\n"
+    "        break\n"
     "u = resource.getrusage(resource.RUSAGE_CHILDREN)\n"
     "print(json.dumps({'code': code, 'wall': wall, 'cpu': u.ru_utime + u.ru_stime,"
     " 'rss_mb': u.ru_maxrss / 1024}))\n"

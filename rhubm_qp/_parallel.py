@@ -14,7 +14,7 @@ of its own.
 from __future__ import annotations
 
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from typing import Any
 
 from rhubm_qp.exceptions import RhubmError
@@ -80,6 +80,26 @@ class Workers:
         """True when jobs run outside this process."""
         return self.scheduler is not None or self.jobs > 1
 
+    def warm(self, modules: Sequence[str] = ()) -> Workers:
+        """Begin starting the worker processes now, with ``modules`` (names) imported there, so
+        that it overlaps what this process does before the first jobs (its own imports, the
+        checks of the input): under ``forkserver`` the fork server starts importing
+        :data:`PRELOAD` and ``modules`` (the workers are forked from it at the first job);
+        under ``spawn`` the workers start and import ``modules``. Nothing on dask or with
+        ``jobs=1``."""
+        if self.scheduler is not None or self.jobs == 1 or self._pool is not None:
+            return self
+        context = _start_context(modules)
+        if context.get_start_method() == "forkserver":
+            from multiprocessing import forkserver
+
+            forkserver.ensure_running()  # returns at once; the server imports meanwhile
+            return self
+        pool = self._processes()
+        for _ in range(self.jobs):  # one each: a job goes to an idle worker, or a new one
+            pool.submit(import_modules, tuple(modules))
+        return self
+
     # ------------------------------------------------------------------ running
     def run(
         self,
@@ -89,6 +109,7 @@ class Workers:
         progress: Progress = False,
         desc: str = "evaluate",
         unit: str = "trial",
+        groups: Sequence[Hashable] | None = None,
     ) -> list[Any]:
         """``worker(job)`` of every job, flattened in job order.
 
@@ -99,31 +120,51 @@ class Workers:
             progress: True for a progress bar on stderr, or a callback
                 ``(done, total, result)`` called as each result arrives.
             desc, unit: The progress bar's label and unit.
+            groups: One key per job: jobs of a group share work that a worker keeps between
+                jobs (a participant's calibration); see :meth:`start`.
         """
-        return self.start(worker, jobs_list).collect(total, progress, desc, unit)
+        return self.start(worker, jobs_list, groups).collect(total, progress, desc, unit)
 
-    def start(self, worker: Callable[[Any], list[Any]], jobs_list: Sequence[Any]) -> Running:
+    def start(
+        self,
+        worker: Callable[[Any], list[Any]],
+        jobs_list: Sequence[Any],
+        groups: Sequence[Hashable] | None = None,
+    ) -> Running:
         """Hand the jobs to the workers now (in this process: when collected), so that this
-        process can do other work meanwhile; :meth:`Running.collect` gathers the results."""
+        process can do other work meanwhile; :meth:`Running.collect` gathers the results.
+
+        With ``groups`` (one hashable key per job) and worker processes, the jobs go out one
+        per free worker, and a worker that finishes a job of a group gets the group's next job
+        (:func:`_grouped_completed`): each group stays on one worker, as long as another
+        worker has an unstarted group to take, and the last groups are shared so that no
+        worker idles at the end. Without ``groups`` (or on dask, which places jobs itself) all
+        jobs are handed over at once. The results, and their order, are the same either way.
+
+        Raises:
+            RhubmError: ``groups`` not one key per job.
+        """
         jobs_list = list(jobs_list)
+        if groups is not None and len(groups) != len(jobs_list):
+            raise RhubmError(f"groups: expected {len(jobs_list)} keys, got {len(groups)}")
         if self.scheduler is not None:
             futures = self._dask().map(worker, jobs_list, pure=False)
             return Running(jobs_list, _dask_completed(futures))
         if self.jobs > 1 and (len(jobs_list) > 1 or self._pool is not None):
             pool = self._processes()
+            if groups is not None:
+                completed = _grouped_completed(pool, self.jobs, worker, jobs_list, groups)
+                return Running(jobs_list, completed)
             fut_index = {pool.submit(worker, job): i for i, job in enumerate(jobs_list)}
             return Running(jobs_list, _pool_completed(fut_index))
         return Running(jobs_list, ((i, worker(job)) for i, job in enumerate(jobs_list)))
 
     def _processes(self) -> Any:
         if self._pool is None:
-            import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor
 
-            # spawn, not fork: MuJoCo and BLAS threads do not survive a fork reliably.
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.jobs, mp_context=mp.get_context("spawn")
-            )
+            executor = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_context())
+            self._pool = _Pool(executor)
         return self._pool
 
     def _dask(self) -> Any:
@@ -143,6 +184,109 @@ class Workers:
                     ) from None
                 self._own_client = True
         return self._client
+
+
+#: The environment variable choosing how worker processes start: ``forkserver`` (the default
+#: where the platform has it) or ``spawn``.
+START_METHOD_ENV = "RHUBM_QP_START_METHOD"
+
+#: What the fork server imports once, before it forks the workers: the modules every job of
+#: the package's evaluation runs (the IK, the data sets), so that each worker starts with them
+#: imported instead of importing them again (about 0.5 s of CPU per worker).
+#: :meth:`Workers.warm` adds more (the CLI adds the measurement's, when raw markers are read).
+PRELOAD = (
+    "rhubm_qp.evaluate.run",
+    "rhubm_qp.datasets",
+    "rhubm_qp.ik",
+    "rhubm_qp.tasks",
+    "rhubm_qp.limits",
+)
+
+
+def _start_context(modules: Sequence[str] = ()) -> Any:
+    """How the worker processes start (:data:`START_METHOD_ENV`).
+
+    Never a plain fork of this process: MuJoCo, BLAS and the caller's own threads (a notebook's,
+    the progress bar's) do not survive a fork reliably. ``forkserver`` (default where the
+    platform has it): one clean process started as ``spawn`` is, which imports
+    :data:`PRELOAD` once (before any thread of ours runs in it) and forks each worker from
+    there (and ``modules``, if it starts now); each job then runs with this process's current
+    ``sys.path``, environment and working folder (:func:`_call`), as under ``spawn``.
+    ``spawn``: each worker a new interpreter that imports what it needs itself.
+
+    Raises:
+        RhubmError: An unknown start method in the environment variable.
+    """
+    import multiprocessing as mp
+    import os
+
+    method = os.environ.get(START_METHOD_ENV, "").strip().lower() or None
+    if method not in (None, "forkserver", "spawn"):
+        raise RhubmError(f"{START_METHOD_ENV}: expected 'forkserver' or 'spawn', got {method!r}")
+    if method is None:
+        method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+    context = mp.get_context(method)
+    if method == "forkserver":
+        # the first call starts the fork server; later ones leave its imports as they are
+        context.set_forkserver_preload(list(dict.fromkeys([*PRELOAD, *modules])))
+    return context
+
+
+class _Pool:
+    """A process pool whose jobs run with this process's ``sys.path``, environment variables
+    and working folder at the time they were submitted, as spawned workers would (a fork
+    server's workers would otherwise keep those of the server's start: a user's module
+    folder added since would not be found)."""
+
+    def __init__(self, executor: Any) -> None:
+        self.executor = executor
+
+    def submit(self, worker: Callable[[Any], list[Any]], job: Any) -> Any:
+        import os
+        import pickle
+        import sys
+
+        try:
+            cwd: str | None = os.getcwd()
+        except OSError:  # the working folder was removed
+            cwd = None
+        payload = pickle.dumps((worker, job), protocol=pickle.HIGHEST_PROTOCOL)
+        context = (list(sys.path), dict(os.environ), cwd)
+        return self.executor.submit(_call, context, payload)
+
+    def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
+        self.executor.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
+def _call(context: tuple[list[str], dict[str, str], str | None], payload: bytes) -> list[Any]:
+    """Run a job of :class:`_Pool` in a worker: the submitter's ``sys.path``, environment and
+    working folder, then the job."""
+    import os
+    import pickle
+    import sys
+
+    path, environ, cwd = context
+    if sys.path != path:
+        sys.path[:] = path
+    if os.environ != environ:
+        os.environ.clear()
+        os.environ.update(environ)
+    if cwd is not None and os.getcwd() != cwd:
+        try:
+            os.chdir(cwd)
+        except OSError:  # gone: the job runs where the worker is (paths are absolute)
+            pass
+    worker, job = pickle.loads(payload)
+    return worker(job)
+
+
+def import_modules(modules: Sequence[str]) -> list[Any]:
+    """Import ``modules`` in this process (the job of :meth:`Workers.warm`); no results."""
+    import importlib
+
+    for name in modules:
+        importlib.import_module(name)
+    return []
 
 
 class Running:
@@ -191,6 +335,57 @@ def _pool_completed(fut_index: dict[Any, int]) -> Iterator[tuple[int, list[Any]]
         yield fut_index[fut], fut.result()
 
 
+def _grouped_completed(
+    pool: Any,
+    slots: int,
+    worker: Callable[[Any], list[Any]],
+    jobs_list: list[Any],
+    groups: Sequence[Hashable],
+) -> Iterator[tuple[int, list[Any]]]:
+    """The jobs on ``pool`` (``slots`` worker processes), at most one per worker at a time, so
+    that the worker that finished a job is the one that takes the next (the only one idle):
+    the next job of its group; with none left, the first job of the next unstarted group; with
+    none either, the last job of the group with the most left, after which that worker goes on
+    from the back of the group while its owner goes on from the front. The first jobs are
+    submitted now, the others as the results are collected."""
+    from collections import deque
+
+    left: dict[Hashable, deque[int]] = {}
+    for i, group in enumerate(groups):
+        left.setdefault(group, deque()).append(i)
+    unstarted = deque(left)
+    # a job running: (its index, its group, whether its worker goes on from the back)
+    running: dict[Any, tuple[int, Hashable, bool]] = {}
+
+    def submit(group: Hashable | None, back: bool) -> None:
+        if group is None or not left[group]:
+            group, back = None, False
+            while unstarted and group is None:
+                fresh = unstarted.popleft()
+                group = fresh if left[fresh] else None
+            if group is None:  # share the group with the most left
+                group, back = max(left, key=lambda g: len(left[g])), True
+                if not left[group]:
+                    return
+        index = left[group].pop() if back else left[group].popleft()
+        running[pool.submit(worker, jobs_list[index])] = (index, group, back)
+
+    for _ in range(min(slots, len(jobs_list))):  # now, not when first collected
+        submit(None, False)
+
+    def completed() -> Iterator[tuple[int, list[Any]]]:
+        from concurrent import futures
+
+        while running:
+            done, _ = futures.wait(running, return_when=futures.FIRST_COMPLETED)
+            for future in done:
+                index, group, back = running.pop(future)
+                submit(group, back)  # before the result is read: the worker does not wait
+                yield index, future.result()
+
+    return completed()
+
+
 def _dask_completed(futures: list[Any]) -> Iterator[tuple[int, list[Any]]]:
     from distributed import as_completed
 
@@ -219,4 +414,4 @@ def run_in_parallel(
         return own.run(worker, jobs_list, total, progress, desc)
 
 
-__all__ = ["Progress", "Running", "Workers", "run_in_parallel"]
+__all__ = ["Progress", "Running", "Workers", "import_modules", "run_in_parallel"]

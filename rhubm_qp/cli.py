@@ -20,6 +20,7 @@ from rhubm_qp.cli_common import (
     add_report_folder_options,
     add_trial_options,
     cache_from_args,
+    worker_modules,
 )
 from rhubm_qp.cli_common import check_writable as _check_writable
 from rhubm_qp.cli_common import csv_list as _csv_list
@@ -59,24 +60,27 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     out = Path(args.out).absolute()
     if out.resolve() == folder.resolve() or folder.resolve().is_relative_to(out.resolve()):
         raise RhubmError(f"--out {args.out}: is DATA_DIR or holds it; choose a folder of its own")
-    from rhubm_qp.evaluate.priors import with_prior
-
-    specs = with_prior(args.methods, args.prior)  # the options first, then the folder:
-    check_methods(specs, args.tol_mm, args.tol_deg)  # nothing is written for a refused option
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler, RhubmError)
-    figures: str | bool = args.figures
-    if args.no_figures:  # the former flag keeps its meaning: no PNG figures, the rest as before
-        print(
-            "rhubm-qp: --no-figures is deprecated (it skips the PNG figures only); --figures "
-            "none skips the figures, animations and OpenSim files",
-            file=sys.stderr,
-        )
-        figures = False
-    policy = dict(trajectory_figures=args.trajectory_figures, animations=args.animations)
-    figure_policy(figures, **policy)  # a bad choice fails before the work
-    check_report_target(out, overwrite=args.overwrite)  # before any work; creates nothing
-    with Workers(args.jobs, args.scheduler) as workers:  # one start of the workers for both
+    # one start of the workers for the evaluation and the report, begun now: their imports
+    # overlap this process's checks of the input
+    with Workers(args.jobs, args.scheduler) as workers:
+        workers.warm(worker_modules(folder, cache_from_args(args)))
+        from rhubm_qp.evaluate.priors import with_prior
+
+        specs = with_prior(args.methods, args.prior)  # the options first, then the folder:
+        check_methods(specs, args.tol_mm, args.tol_deg)  # nothing is written for a refused option
+        figures: str | bool = args.figures
+        if args.no_figures:  # the former flag keeps its meaning: no PNG figures, the rest as before
+            print(
+                "rhubm-qp: --no-figures is deprecated (it skips the PNG figures only); --figures "
+                "none skips the figures, animations and OpenSim files",
+                file=sys.stderr,
+            )
+            figures = False
+        policy = dict(trajectory_figures=args.trajectory_figures, animations=args.animations)
+        figure_policy(figures, **policy)  # a bad choice fails before the work
+        check_report_target(out, overwrite=args.overwrite)  # before any work; creates nothing
         evaluation = evaluate(  # checks methods, tolerances, scheduler... before any trial
             folder,
             specs,

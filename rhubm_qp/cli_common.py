@@ -90,6 +90,25 @@ def add_cache_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+#: What an evaluation's workers import before their first trial (:meth:`Workers.warm`).
+WORKER_MODULES = ("rhubm_qp.evaluate.run", "rhubm_qp.datasets", "rhubm_qp.ik", "rhubm_qp.tasks")
+#: What reading raw markers adds (the filter, the gap filling, ``ADLinfo.xlsx``): about 0.6 s
+#: of imports, which a worker that only reads measured trials (cached, or a ``.mot`` folder)
+#: does without.
+MEASUREMENT_MODULES = ("rhubm_qp.mocap.pipeline", "scipy.signal", "scipy.interpolate", "openpyxl")
+
+
+def worker_modules(folder: Path, cache: bool | str) -> tuple[str, ...]:
+    """What the workers of a command on the data set ``folder`` should import first: the
+    measurement's modules too when its trials will be measured from the markers (a raw data
+    set, and no measured-trial cache to read them from)."""
+    from rhubm_qp._trial_cache import resolve_cache
+
+    mot_folder = (folder / "subjects.csv").is_file()
+    measuring = not mot_folder and resolve_cache(cache) is None
+    return WORKER_MODULES + (MEASUREMENT_MODULES if measuring else ())
+
+
 def cache_from_args(args: argparse.Namespace) -> bool | str:
     """The ``cache`` argument of :func:`rhubm_qp.evaluate.evaluate` from the options."""
     if getattr(args, "no_cache", False):

@@ -8,29 +8,39 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp.cli_common import add_cache_options, add_trial_options, cache_from_args
+from rhubm_qp.cli_common import (
+    MEASUREMENT_MODULES,
+    WORKER_MODULES,
+    add_cache_options,
+    add_trial_options,
+    cache_from_args,
+)
 from rhubm_qp.cli_common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
 
 
 def _cmd_measure(args: argparse.Namespace) -> int:
+    from rhubm_qp._parallel import Workers
     from rhubm_qp.evaluate.measure import measure
 
     folder = Path(args.data_dir)
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
-    result = measure(
-        folder,
-        Path(args.out),
-        participants=_csv_list(args.participants),
-        tasks=_csv_list(args.tasks),
-        sides=args.sides,
-        jobs=args.jobs,
-        scheduler=args.scheduler,
-        progress=not args.quiet,
-        cache=cache_from_args(args),
-        overwrite=args.overwrite,
-    )
+    with Workers(args.jobs, args.scheduler) as workers:
+        workers.warm(WORKER_MODULES + MEASUREMENT_MODULES)  # while the folder is listed
+        result = measure(
+            folder,
+            Path(args.out),
+            participants=_csv_list(args.participants),
+            tasks=_csv_list(args.tasks),
+            sides=args.sides,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            progress=not args.quiet,
+            cache=cache_from_args(args),
+            overwrite=args.overwrite,
+            workers=workers,
+        )
     print(
         f"{len(result.trials)} trials measured in {result.seconds:.1f} s into {result.folder} "
         f"({len(result.failed)} failed); evaluate it with: rhubm-qp evaluate {result.folder} "

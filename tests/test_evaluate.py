@@ -190,9 +190,9 @@ def test_progress_moves_per_trial(monkeypatch):
     handed: list[int] = []
     start = Workers.start
 
-    def spy(self, worker, jobs_list):
+    def spy(self, worker, jobs_list, *args):
         handed.append(len(list(jobs_list)))
-        return start(self, worker, jobs_list)
+        return start(self, worker, jobs_list, *args)
 
     monkeypatch.setattr(Workers, "start", spy)
     seen = []

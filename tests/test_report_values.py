@@ -836,3 +836,47 @@ def test_default_limits_are_table_3_8_converted_by_hand():
     model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.7, mass=70.0))
     np.testing.assert_allclose(np.rad2deg(model.lower), lower, atol=1e-9)
     np.testing.assert_allclose(np.rad2deg(model.upper), upper, atol=1e-9)
+
+
+def test_frames_csv_quotes_labels_and_writes_non_finite_values_as_nan(report, tmp_path):
+    """The table-wide formatting of frames.csv against the csv module writing each cell:
+    a method label with a comma, a quote and a percent sign, and infinite and NaN values in
+    the float columns (written ``nan``, as every non-finite value of the report)."""
+    from dataclasses import replace
+
+    from rhubm_qp.report.writers import write_frames_csv
+
+    outcome = next(o for o in report.evaluation.outcomes if o.ok)
+    method = outcome.methods[0]
+    n = outcome.time.shape[0]
+    position = method.position_error.copy()
+    position[:3] = [np.inf, -np.inf, np.nan]
+    ratio = np.linspace(0.0, 2.0, n)
+    ratio[3] = np.inf
+    odd = replace(method, label='odd, "label" 100%', position_error=position, speed_ratio=ratio)
+    evaluation = replace(report.evaluation, outcomes=(replace(outcome, methods=(odd,)),))
+    write_frames_csv(evaluation, tmp_path / "frames.csv")
+
+    def cell(value: float, digits: int = 4) -> str:
+        return f"{value:.{digits}f}" if np.isfinite(value) else "nan"
+
+    change = method.joint_change_deg if method.joint_change_deg is not None else [np.nan] * n
+    outside = method.outside_limits if method.outside_limits is not None else [False] * n
+    expected = []
+    for k in range(n):
+        key = outcome.key
+        expected.append(
+            [
+                *(key.participant, key.side, key.task, str(key.number), odd.label, str(k)),
+                *(f"{outcome.time[k]:.3f}", str(int(outcome.measured_flags[k]))),
+                *(str(int(method.converged[k])), str(int(method.flags[k]))),
+                *(cell(position[k] * 1e3), cell(np.rad2deg(method.angle_error[k]))),
+                *(str(int(method.iterations[k])), cell(change[k]), cell(ratio[k])),
+                str(int(outside[k])),
+            ]
+        )
+    with (tmp_path / "frames.csv").open(newline="") as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0] == FRAMES_COLUMNS and rows[1:] == expected
+    assert rows[1][10:11] == ["nan"] and rows[4][14] == "nan"
+    assert '"odd, ""label"" 100%"' in (tmp_path / "frames.csv").read_text()

@@ -137,7 +137,10 @@ def measure(
     # absolute paths: a dask worker runs elsewhere, in a folder of its own
     jobs_list = [MeasureJob(str(Path(folder).absolute()), key, store) for key in keys]
     with Workers(jobs, scheduler) if workers is None else contextlib.nullcontext(workers) as pool:
-        results = pool.run(run_measure_job, jobs_list, len(jobs_list), progress, "measure")
+        arms = [(key.participant, key.side) for key in keys]  # an arm's trials on one worker
+        results = pool.run(
+            run_measure_job, jobs_list, len(jobs_list), progress, "measure", groups=arms
+        )
     done = [r for r in results if r.error is None]
     failed = tuple((r.key, r.error or "") for r in results if r.error is not None)
     if not done:

@@ -29,9 +29,10 @@ class TrialJob:
     """A picklable unit of work for processes and dask workers: trials of one participant's arm.
 
     :func:`evaluate` gives each job one trial, so that the trials are scheduled one by one
-    (the progress moves per trial, and the workers stay busy to the end); a worker still
-    calibrates each arm once, as the data set view and its calibrations are cached per
-    process. The results do not depend on the grouping or on which worker runs a trial.
+    (the progress moves per trial, and the workers stay busy to the end), grouped by arm
+    (:meth:`~rhubm_qp._parallel.Workers.start`): a worker that ends a trial of an arm gets
+    the arm's next one, and the data set view, cached per process, calibrates the arm there
+    once. The results do not depend on the grouping or on which worker runs a trial.
 
     Attributes:
         folder: The data set folder.
@@ -335,7 +336,9 @@ def run_trials(
             )
             for key, specs in plan
         ]
-        return list(workers.run(run_job, job_list, len(job_list), progress))
+        # a worker keeps an arm's calibration: the trials of one arm go to one worker
+        arms = [(key.participant, key.side) for key, _ in plan]
+        return list(workers.run(run_job, job_list, len(job_list), progress, groups=arms))
 
 
 #: Method options that name a file or folder (a method's own schedules, a posture prior).
@@ -369,7 +372,8 @@ def _others(
         for f in dataset.trial_files([participant], side=side)
     ]
     jobs = [ObserveJob(folder, key, cache) for key in every]
-    seen = workers.run(run_observe_job, jobs, len(jobs), False)
+    arms_of_jobs = [(job.key.participant, job.key.side) for job in jobs]
+    seen = workers.run(run_observe_job, jobs, len(jobs), False, groups=arms_of_jobs)
     by_arm: dict[tuple[str, str], list[tuple[tuple[str, int], Array]]] = {}
     for item in seen:
         if item.q is not None:

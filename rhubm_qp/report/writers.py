@@ -71,38 +71,58 @@ def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
         "outside_limits",
     ]
 
-    def rows() -> Iterable[list[Any]]:
+    with path.open("w", newline="") as handle:
+        csv.writer(handle, lineterminator="\n").writerow(header)
         for o in evaluation.outcomes:
             for m in o.methods:
-                pos = m.position_error * 1e3
-                ang = np.rad2deg(m.angle_error)
-                n = o.time.shape[0]
-                change = (
-                    m.joint_change_deg if m.joint_change_deg is not None else np.full(n, np.nan)
-                )
-                ratio = m.speed_ratio if m.speed_ratio is not None else np.full(n, np.nan)
-                outside = m.outside_limits if m.outside_limits is not None else np.zeros(n, bool)
-                for k in range(n):
-                    yield [
-                        o.key.participant,
-                        o.key.side,
-                        o.key.task,
-                        o.key.number,
-                        m.label,
-                        k,
-                        f"{o.time[k]:.3f}",
-                        int(o.measured_flags[k]),
-                        int(m.converged[k]),
-                        int(m.flags[k]),
-                        _fmt(pos[k], 4),
-                        _fmt(ang[k], 4),
-                        int(m.iterations[k]),
-                        _fmt(change[k], 4),
-                        _fmt(ratio[k], 4),
-                        int(outside[k]),
-                    ]
+                handle.write(_frame_lines(o, m))
 
-    _write_csv(path, header, rows())
+
+#: The per-frame cells of ``frames.csv`` after the trial and method: frame, time_s,
+#: measured_flag, converged, flagged, position_error_mm, angle_error_deg, iterations,
+#: joint_change_deg, speed_ratio, outside_limits.
+_FRAME_CELLS = ",%d,%.3f,%d,%d,%d,%.4f,%.4f,%d,%.4f,%.4f,%d\n"
+
+
+def _frame_lines(outcome: Any, method: Any) -> str:
+    """``frames.csv``'s lines of one trial and method: the trial's cells as the csv module
+    writes them (quoted if need be), then one ``%`` formatting of every frame's numbers (the
+    text of formatting each value, many times faster); a value that is not finite is ``nan``."""
+    import io
+
+    key, n = outcome.key, outcome.time.shape[0]
+    if n == 0:
+        return ""
+    head = io.StringIO()
+    csv.writer(head, lineterminator="").writerow(
+        [key.participant, key.side, key.task, key.number, method.label]
+    )
+
+    def finite(values: Any) -> Any:
+        values = np.asarray(values, dtype=float)
+        return np.where(np.isfinite(values), values, np.nan)
+
+    nan = np.full(n, np.nan)
+    change = method.joint_change_deg if method.joint_change_deg is not None else nan
+    ratio = method.speed_ratio if method.speed_ratio is not None else nan
+    outside = method.outside_limits if method.outside_limits is not None else np.zeros(n, bool)
+    table = np.column_stack(
+        [
+            np.arange(n),
+            outcome.time,
+            outcome.measured_flags,
+            method.converged,
+            method.flags,
+            finite(method.position_error * 1e3),
+            finite(np.rad2deg(method.angle_error)),
+            method.iterations,
+            finite(change),
+            finite(ratio),
+            outside,
+        ]
+    ).astype(float)
+    row = head.getvalue().replace("%", "%%") + _FRAME_CELLS
+    return (row * n) % tuple(table.ravel().tolist())
 
 
 MEASURE_COLUMNS = [
