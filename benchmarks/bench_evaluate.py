@@ -4,8 +4,9 @@ test).
 
 Each case runs the command in a fresh process (so the CLI's import time counts), repeated
 (``--repeat``); the machine is shared, so the CPU time of the whole process tree (the CLI, its
-workers, ffmpeg) is printed beside the wall time, and "wall if the cores were ours" is the
-CPU time over the workers (the floor the wall time reaches on an idle machine). Cases:
+fork server and workers, ffmpeg; Linux) is printed beside the wall time, and "wall if the
+cores were ours" is the CPU time over the workers (the floor the wall time reaches on an idle
+machine). Cases:
 
 - ``R raw j1`` / ``R raw j2``: the right arm (64 trials x ln,wln_cwm,qp_cwm) from the raw
   markers (``--no-cache``), ``--jobs 1`` and ``--jobs 2`` (goal: <= 15 s; j2 >= 1.7x j1);

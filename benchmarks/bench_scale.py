@@ -95,6 +95,7 @@ def one_run(folder: str, participants: list[str], mode: str, out: str, cache: st
         workers_cpu = sum(s[1] for s in stats.values())
         client.close()
         cluster.close()
+    _reap_fork_server()
     write_rms_csv(ev, Path(out))
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
@@ -107,6 +108,19 @@ def one_run(folder: str, participants: list[str], mode: str, out: str, cache: st
         "rss_worker_mb": max(children, workers_rss / 1024),
         "startup": startup,
     }
+
+
+def _reap_fork_server() -> None:
+    """End the workers' fork server and wait for it, so that its CPU time and peak memory, and
+    those of the workers it reaped, count in this process's RUSAGE_CHILDREN (its workers are
+    not this process's children). ``multiprocessing.forkserver._forkserver._stop`` is private
+    (CPython's own tests use it); without it the workers' usage is not counted."""
+    from multiprocessing import forkserver
+
+    server = getattr(forkserver, "_forkserver", None)
+    stop = getattr(server, "_stop", None)
+    if stop is not None and getattr(server, "_forkserver_pid", None) is not None:
+        stop()
 
 
 def _cpu() -> float:

@@ -201,6 +201,9 @@ PRELOAD = (
     "rhubm_qp.tasks",
     "rhubm_qp.limits",
 )
+#: Imported by the fork server after everything else: it pins the fingerprint of the
+#: measurement's code that keys the measured-trial cache to the code the workers run.
+_PIN = "rhubm_qp.datasets.ue_adl.preload"
 
 
 def _start_context(modules: Sequence[str] = ()) -> Any:
@@ -210,8 +213,11 @@ def _start_context(modules: Sequence[str] = ()) -> Any:
     the progress bar's) do not survive a fork reliably. ``forkserver`` (default where the
     platform has it): one clean process started as ``spawn`` is, which imports
     :data:`PRELOAD` once (before any thread of ours runs in it) and forks each worker from
-    there (and ``modules``, if it starts now); each job then runs with this process's current
-    ``sys.path``, environment and working folder (:func:`_call`), as under ``spawn``.
+    there (and ``modules``, if it starts now; then the fingerprint of the measurement's code is
+    computed there, :mod:`rhubm_qp.datasets.ue_adl.preload`, so that the workers key the
+    measured-trial cache by the code they run even if a source file is edited later); each
+    job then runs with this process's current ``sys.path``, environment and working folder
+    (:func:`_call`), as under ``spawn``.
     ``spawn``: each worker a new interpreter that imports what it needs itself.
 
     Raises:
@@ -228,7 +234,7 @@ def _start_context(modules: Sequence[str] = ()) -> Any:
     context = mp.get_context(method)
     if method == "forkserver":
         # the first call starts the fork server; later ones leave its imports as they are
-        context.set_forkserver_preload(list(dict.fromkeys([*PRELOAD, *modules])))
+        context.set_forkserver_preload(list(dict.fromkeys([*PRELOAD, *modules, _PIN])))
     return context
 
 

@@ -154,3 +154,22 @@ def test_an_unknown_start_method_is_refused(monkeypatch):
     monkeypatch.setenv("RHUBM_QP_START_METHOD", "fork")
     with pytest.raises(RhubmError, match="RHUBM_QP_START_METHOD: expected 'forkserver' or 'spawn'"):
         Workers(2).run(_pid_job, [0, 1])
+
+
+def _fingerprint_job(_):
+    from rhubm_qp._fingerprint import source_fingerprint
+
+    return [source_fingerprint.cache_info().currsize]
+
+
+def test_fork_server_workers_start_with_the_code_fingerprint_pinned(monkeypatch):
+    """Forked from a server that imported the pipeline, a worker keys the measured-trial cache
+    by the fingerprint computed there (the code it runs), not by reading the source files at
+    its first trial (which may have been edited since the server started)."""
+    import multiprocessing as mp
+
+    if "forkserver" not in mp.get_all_start_methods():
+        pytest.skip("no fork server here")
+    monkeypatch.setenv("RHUBM_QP_START_METHOD", "forkserver")
+    with Workers(2) as workers:
+        assert workers.run(_fingerprint_job, [0, 1]) == [1, 1]

@@ -71,4 +71,10 @@ def measure_key(trial: TrialFile, arm: str) -> str:
     )
 
 
-__all__ = ["arm_key", "measure_key"]
+def pin_code_fingerprint() -> str:
+    """The fingerprint of the measurement's code, computed now and kept for this process (and
+    for the processes forked from it: :mod:`~.preload`)."""
+    return source_fingerprint(_PIPELINE_MODULE)
+
+
+__all__ = ["arm_key", "measure_key", "pin_code_fingerprint"]

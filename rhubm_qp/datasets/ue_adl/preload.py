@@ -1,0 +1,12 @@
+"""Imported last by the fork server of the worker processes (:mod:`rhubm_qp._parallel`), after
+the modules the workers run: it computes the fingerprint of the measurement's code there, so
+that every worker forked from the server keys the measured-trial cache by the code it actually
+runs (imported when the server started), not by source files edited since
+(:func:`~rhubm_qp._fingerprint.source_fingerprint` is computed once per process and kept).
+"""
+
+from __future__ import annotations
+
+from .keys import pin_code_fingerprint
+
+pin_code_fingerprint()
