@@ -234,7 +234,10 @@ def _start_context(modules: Sequence[str] = ()) -> Any:
     context = mp.get_context(method)
     if method == "forkserver":
         # the first call starts the fork server; later ones leave its imports as they are
-        context.set_forkserver_preload(list(dict.fromkeys([*PRELOAD, *modules, _PIN])))
+        # "__main__" first, as multiprocessing's own default: the caller's script (which each
+        # worker needs, as under spawn, for a function defined in it) is imported there once
+        preload = ["__main__", *PRELOAD, *modules, _PIN]
+        context.set_forkserver_preload(list(dict.fromkeys(preload)))
     return context
 
 

@@ -173,3 +173,37 @@ def test_fork_server_workers_start_with_the_code_fingerprint_pinned(monkeypatch)
     monkeypatch.setenv("RHUBM_QP_START_METHOD", "forkserver")
     with Workers(2) as workers:
         assert workers.run(_fingerprint_job, [0, 1]) == [1, 1]
+
+
+SCRIPT = """
+from rhubm_qp._parallel import Workers
+
+
+def twice(job):  # defined in the script's __main__, pickled by reference
+    return [2 * job]
+
+
+if __name__ == "__main__":
+    with Workers(2) as workers:
+        print(workers.run(twice, [1, 2, 3], groups=["a", "a", "b"]))
+"""
+
+
+@pytest.mark.parametrize("method", ["forkserver", "spawn"])
+def test_a_function_of_the_callers_script_reaches_the_workers(tmp_path, method):
+    """A user's script that defines its own job function (or recipe, or Task) at the top level
+    runs it on the workers: the fork server imports the script as spawn does."""
+    import multiprocessing as mp
+    import subprocess
+    import sys
+
+    if method not in mp.get_all_start_methods():
+        pytest.skip(f"no {method} here")
+    script = tmp_path / "user_script.py"
+    script.write_text(SCRIPT)
+    env = dict(os.environ, RHUBM_QP_START_METHOD=method)
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "[2, 4, 6]"
