@@ -110,6 +110,35 @@ def check_result(model: UpperBodyModel, result: TrackResult, hand: np.ndarray) -
     np.testing.assert_allclose(err.angle_error, result.angle_error, atol=1e-9)
 
 
+@pytest.mark.parametrize("method", ["ln", "wln_cwm", "qp_cwm"])
+def test_one_forward_kinematics_per_posture(
+    model: UpperBodyModel, smooth: np.ndarray, method: str, monkeypatch
+) -> None:
+    """The tracker computes the chain once per posture it reaches: the start, then one per
+    step (a point begins where the previous one ended, whose kinematics are known), and the
+    postures it reports are those of an independent forward kinematics."""
+    from rhubm_qp.kinematics import PostureKinematics
+
+    seen: list[bytes] = []
+    call = PostureKinematics.__call__
+
+    def counted(self, q):
+        seen.append(np.asarray(q, dtype=float).tobytes())
+        return call(self, q)
+
+    monkeypatch.setattr(PostureKinematics, "__call__", counted)
+    hand = model.hand_pose(smooth)
+    hand[100:, :3, 3] += 0.02  # a jump: some points take several steps
+    result = track(model, hand, smooth[0], method=method, schedule="drinking")
+    assert result.iterations.sum() > len(smooth)
+    assert len(seen) == 1 + int(result.iterations.sum())
+    assert all(a != b for a, b in itertools.pairwise(seen))  # never twice in a row
+    monkeypatch.undo()
+    err = pose_error(model.hand_pose(result.q), hand)
+    np.testing.assert_allclose(err.position_error, result.position_error, atol=1e-12)
+    np.testing.assert_allclose(err.angle_error, result.angle_error, atol=1e-9)
+
+
 @pytest.mark.parametrize(
     ("method", "schedule"),
     [

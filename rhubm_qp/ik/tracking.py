@@ -12,9 +12,11 @@ is asked for more than 10 mm or 5 deg and a big jump takes several steps. A poin
 converge is flagged and the next point starts from where it stopped.
 
 The loop is the hot path of every evaluation (about 600 000 steps): one forward-kinematics and
-Jacobian evaluation per iteration (``model.single_kinematics()``, no validation; the step
-methods reuse it through ``StepState.kinematics`` and ``StepState.jacobian``), the rotation log
-in plain floats, and a 6 x 6 symmetric eigen-solve in the closed-form methods.
+Jacobian evaluation per posture (``model.single_kinematics()``, no validation; the step
+methods reuse it through ``StepState.kinematics`` and ``StepState.jacobian``; a point's first
+iteration reuses the kinematics of the posture the previous point ended on, which its last
+check computed), the rotation log in plain floats, and a 6 x 6 symmetric eigen-solve in the
+closed-form methods.
 """
 
 from __future__ import annotations
@@ -186,6 +188,10 @@ def track(
     last_weights: Any = None
     recorded: Any = None
     weight_row = np.full((3, NUM_JOINTS), np.nan)
+    # the hand pose and Jacobian of the last posture computed: a point's first iteration is at
+    # the posture the previous point ended on, whose kinematics its last iteration computed
+    # (and no step has seen since: that iteration ended the point without a step)
+    pose, jac = kinematics(q)
 
     for k in range(n):
         target = poses[k]
@@ -201,7 +207,8 @@ def track(
         frame_error = ""
         it = 0
         while True:
-            pose, jac = kinematics(q)
+            if it:  # else q is unchanged since the last kinematics
+                pose, jac = kinematics(q)
             pos, ang = pose_error_single(pose, target, error)
             if pos <= tol_p and ang <= tol_r and not (every and it == 0 and k > 0):
                 converged[k] = True
