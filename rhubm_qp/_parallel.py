@@ -1,4 +1,4 @@
-"""Running picklable jobs in this process, in spawned worker processes, or on dask.
+"""Running picklable jobs in this process, in worker processes, or on dask.
 
 Shared by the evaluation (:mod:`rhubm_qp.evaluate.run`), the report's figures
 (:mod:`rhubm_qp.report.render`), the measurement (:mod:`rhubm_qp.evaluate.measure`) and the
@@ -8,7 +8,8 @@ the parallelism and whichever worker ran a job.
 
 :class:`Workers` keeps its processes (or its dask client) between runs, so that an evaluation
 and the report after it start the workers once; :func:`run_in_parallel` is one run on workers
-of its own.
+of its own. How the worker processes start (a fork server on Linux, else spawn): see
+:func:`_start_context`.
 """
 
 from __future__ import annotations
@@ -59,12 +60,13 @@ class Workers:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.close()
+        self.close(wait=exc[0] is None)  # leaving on an error: do not wait for the workers
 
-    def close(self) -> None:
-        """End the worker processes (or close the dask client this object opened)."""
+    def close(self, wait: bool = True) -> None:
+        """End the worker processes (or close the dask client this object opened); ``wait``
+        for the jobs running to end (the jobs not started are cancelled either way)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool.shutdown(wait=wait, cancel_futures=True)
             self._pool = None
         if self._client is not None and self._own_client:
             self._client.close()
@@ -89,11 +91,8 @@ class Workers:
         ``jobs=1``."""
         if self.scheduler is not None or self.jobs == 1 or self._pool is not None:
             return self
-        context = _start_context(modules)
+        context = _start_context(modules)  # a fork server starts, and imports meanwhile
         if context.get_start_method() == "forkserver":
-            from multiprocessing import forkserver
-
-            forkserver.ensure_running()  # returns at once; the server imports meanwhile
             return self
         pool = self._processes()
         for _ in range(self.jobs):  # one each: a job goes to an idle worker, or a new one
@@ -207,38 +206,70 @@ _PIN = "rhubm_qp.datasets.ue_adl.preload"
 
 
 def _start_context(modules: Sequence[str] = ()) -> Any:
-    """How the worker processes start (:data:`START_METHOD_ENV`).
+    """How the worker processes start (:data:`START_METHOD_ENV`), the fork server started.
 
     Never a plain fork of this process: MuJoCo, BLAS and the caller's own threads (a notebook's,
-    the progress bar's) do not survive a fork reliably. ``forkserver`` (default where the
-    platform has it): one clean process started as ``spawn`` is, which imports
-    :data:`PRELOAD` once (before any thread of ours runs in it) and forks each worker from
-    there (and ``modules``, if it starts now; then the fingerprint of the measurement's code is
-    computed there, :mod:`rhubm_qp.datasets.ue_adl.preload`, so that the workers key the
-    measured-trial cache by the code they run even if a source file is edited later); each
-    job then runs with this process's current ``sys.path``, environment and working folder
-    (:func:`_call`), as under ``spawn``.
-    ``spawn``: each worker a new interpreter that imports what it needs itself.
+    the progress bar's) do not survive a fork reliably.
+
+    - ``forkserver`` (the default on Linux with Python >= 3.11): one clean process, started as
+      ``spawn`` is, imports :data:`PRELOAD` (and ``modules``, if it starts now) once, before
+      any thread of ours runs in it, and forks each worker from there. Last it computes the
+      fingerprint of the measurement's code (:mod:`rhubm_qp.datasets.ue_adl.preload`), so that
+      the workers key the measured-trial cache by the code they run even if a source file is
+      edited later. It is started with this process's ``sys.path`` (as ``PYTHONPATH``, with
+      ``PYTHONSAFEPATH``: CPython before 3.12.8 would put the working folder first, gh-117378),
+      and each job runs with this process's current ``sys.path``, environment and working
+      folder (:func:`_call`), as under spawn; a job refuses to run if the workers imported
+      the package from another folder than this process did. The server is shared by the
+      process's later pools and lives until the process ends: its preloaded modules are those
+      of its start (restart the interpreter after editing the package, as for this process).
+    - ``spawn`` (the default elsewhere: macOS, where forking after Accelerate and MuJoCo is
+      unsafe, Windows, Python 3.10): each worker a new interpreter that imports what it needs.
 
     Raises:
         RhubmError: An unknown start method in the environment variable.
     """
     import multiprocessing as mp
     import os
+    import sys
 
     method = os.environ.get(START_METHOD_ENV, "").strip().lower() or None
     if method not in (None, "forkserver", "spawn"):
         raise RhubmError(f"{START_METHOD_ENV}: expected 'forkserver' or 'spawn', got {method!r}")
     if method is None:
-        method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+        linux = sys.platform.startswith("linux") and sys.version_info >= (3, 11)
+        method = "forkserver" if linux and "forkserver" in mp.get_all_start_methods() else "spawn"
     context = mp.get_context(method)
     if method == "forkserver":
         # the first call starts the fork server; later ones leave its imports as they are
-        # "__main__" first, as multiprocessing's own default: the caller's script (which each
-        # worker needs, as under spawn, for a function defined in it) is imported there once
-        preload = ["__main__", *PRELOAD, *modules, _PIN]
-        context.set_forkserver_preload(list(dict.fromkeys(preload)))
+        context.set_forkserver_preload(list(dict.fromkeys([*PRELOAD, *modules, _PIN])))
+        _start_fork_server()
     return context
+
+
+#: The variables the fork server is started with (:func:`_start_fork_server`), which its
+#: workers do not keep unless the submitter of a job has them too (:func:`_call`).
+_SERVER_ONLY = ("PYTHONPATH", "PYTHONSAFEPATH")
+
+
+def _start_fork_server() -> None:
+    """Start the fork server (if it is not running) with this process's ``sys.path`` and
+    without the working folder in front of it; returns at once (it imports meanwhile)."""
+    import os
+    import sys
+    from multiprocessing import forkserver
+
+    saved = {name: os.environ.get(name) for name in _SERVER_ONLY}
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+    os.environ["PYTHONSAFEPATH"] = "1"
+    try:
+        forkserver.ensure_running()
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 class _Pool:
@@ -260,26 +291,43 @@ class _Pool:
         except OSError:  # the working folder was removed
             cwd = None
         payload = pickle.dumps((worker, job), protocol=pickle.HIGHEST_PROTOCOL)
-        context = (list(sys.path), dict(os.environ), cwd)
+        package = getattr(sys.modules.get("rhubm_qp"), "__file__", None)
+        context = (list(sys.path), dict(os.environ), cwd, package)
         return self.executor.submit(_call, context, payload)
 
     def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
         self.executor.shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
-def _call(context: tuple[list[str], dict[str, str], str | None], payload: bytes) -> list[Any]:
-    """Run a job of :class:`_Pool` in a worker: the submitter's ``sys.path``, environment and
-    working folder, then the job."""
+def _call(
+    context: tuple[list[str], dict[str, str], str | None, str | None], payload: bytes
+) -> list[Any]:
+    """Run a job of :class:`_Pool` in a worker: the submitter's ``sys.path``, its environment
+    variables (those it has, set where they differ; of the rest only :data:`_SERVER_ONLY` are
+    removed: what libraries set for themselves stays) and working folder, then the job.
+
+    Raises:
+        RhubmError: The worker's package is not the submitter's (another folder).
+    """
     import os
     import pickle
     import sys
 
-    path, environ, cwd = context
+    path, environ, cwd, package = context
+    mine = getattr(sys.modules.get("rhubm_qp"), "__file__", None)
+    if package is not None and mine is not None and package != mine:
+        raise RhubmError(
+            f"the workers run rhubm_qp from {mine}, this process from {package}: start them "
+            f"with {START_METHOD_ENV}=spawn"
+        )
     if sys.path != path:
         sys.path[:] = path
-    if os.environ != environ:
-        os.environ.clear()
-        os.environ.update(environ)
+    for name, value in environ.items():
+        if os.environ.get(name) != value:
+            os.environ[name] = value
+    for name in _SERVER_ONLY:
+        if name not in environ:
+            os.environ.pop(name, None)
     if cwd is not None and os.getcwd() != cwd:
         try:
             os.chdir(cwd)
@@ -414,7 +462,7 @@ def run_in_parallel(
     workers: Workers | None = None,
 ) -> list[Any]:
     """``worker(job)`` of every job (each returns a list of results with a ``key``), in this
-    process, in ``jobs`` spawned worker processes, or on a dask scheduler; the results in job
+    process, in ``jobs`` worker processes, or on a dask scheduler; the results in job
     order, flattened. ``worker`` must be importable (picklable) for processes and dask.
     ``workers``: run there (their own ``jobs``/``scheduler``) instead of on new workers."""
     if workers is not None:

@@ -207,3 +207,51 @@ def test_a_function_of_the_callers_script_reaches_the_workers(tmp_path, method):
     )
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip() == "[2, 4, 6]"
+
+
+SHADOW_SCRIPT = """
+import os, sys
+os.chdir(sys.argv[1])  # a folder holding another "rhubm_qp" (a checkout, a worktree)
+from rhubm_qp._parallel import Workers
+
+
+def where(job):
+    return [sys.modules["rhubm_qp"].__file__]
+
+
+if __name__ == "__main__":
+    with Workers(2) as workers:
+        print(workers.run(where, [0, 1])[0])
+"""
+
+
+def test_the_workers_import_the_package_this_process_runs(tmp_path):
+    """A fork server started from a folder that holds another ``rhubm_qp`` still imports the
+    caller's package (Python before 3.12.8 would put the working folder first), and a job
+    whose worker runs another copy of the package refuses to run."""
+    import pickle
+    import subprocess
+    import sys
+
+    import rhubm_qp
+    from rhubm_qp._parallel import _call
+
+    other = tmp_path / "checkout"
+    (other / "rhubm_qp").mkdir(parents=True)
+    (other / "rhubm_qp" / "__init__.py").write_text('"""Another copy."""\n')
+    script = tmp_path / "shadow.py"
+    script.write_text(SHADOW_SCRIPT)
+    env = dict(os.environ, RHUBM_QP_START_METHOD="forkserver")
+    done = subprocess.run(
+        [sys.executable, str(script), str(other)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == rhubm_qp.__file__
+    payload = pickle.dumps((_pid_job, 0))
+    elsewhere = str(other / "rhubm_qp" / "__init__.py")
+    with pytest.raises(RhubmError, match=r"the workers run rhubm_qp from .* this process from"):
+        _call((list(sys.path), dict(os.environ), None, elsewhere), payload)

@@ -840,8 +840,8 @@ def test_default_limits_are_table_3_8_converted_by_hand():
 
 def test_frames_csv_quotes_labels_and_writes_non_finite_values_as_nan(report, tmp_path):
     """The table-wide formatting of frames.csv against the csv module writing each cell:
-    a method label with a comma, a quote and a percent sign, and infinite and NaN values in
-    the float columns (written ``nan``, as every non-finite value of the report)."""
+    a method label with a comma, a quote, a newline and a percent sign, and infinite and NaN
+    values in the float columns (written ``nan``, as every non-finite value of the report)."""
     from dataclasses import replace
 
     from rhubm_qp.report.writers import write_frames_csv
@@ -853,7 +853,8 @@ def test_frames_csv_quotes_labels_and_writes_non_finite_values_as_nan(report, tm
     position[:3] = [np.inf, -np.inf, np.nan]
     ratio = np.linspace(0.0, 2.0, n)
     ratio[3] = np.inf
-    odd = replace(method, label='odd, "label" 100%', position_error=position, speed_ratio=ratio)
+    label = 'odd, "label"\n100%'
+    odd = replace(method, label=label, position_error=position, speed_ratio=ratio)
     evaluation = replace(report.evaluation, outcomes=(replace(outcome, methods=(odd,)),))
     write_frames_csv(evaluation, tmp_path / "frames.csv")
 
@@ -879,4 +880,10 @@ def test_frames_csv_quotes_labels_and_writes_non_finite_values_as_nan(report, tm
         rows = list(csv.reader(handle))
     assert rows[0] == FRAMES_COLUMNS and rows[1:] == expected
     assert rows[1][10:11] == ["nan"] and rows[4][14] == "nan"
-    assert '"odd, ""label"" 100%"' in (tmp_path / "frames.csv").read_text()
+    assert '"odd, ""label""\n100%"' in (tmp_path / "frames.csv").read_text()
+    # byte for byte what the csv module writes cell by cell (the former writer)
+    import io
+
+    text = io.StringIO()
+    csv.writer(text, lineterminator="\n").writerows([FRAMES_COLUMNS, *expected])
+    assert (tmp_path / "frames.csv").read_bytes() == text.getvalue().encode()

@@ -310,3 +310,39 @@ def test_qp_methods_run_through_the_same_loop(model: UpperBodyModel, smooth: np.
     for method in ("qp", "qp_wln", "qp_cwm"):
         r = track(model, hand, smooth[0], method=method, schedule="drinking", solver="daqp")
         check_result(model, r, hand)
+
+
+class _SpoilingStep:
+    """LN, except that on every fifth point it scribbles over the Jacobian it was handed and
+    the tracker's kinematics record, then fails: what a careless user method might do."""
+
+    name = "spoiling"
+    uses_criterion = False
+    hard_limits = False
+
+    def __init__(self, spoil: bool) -> None:
+        self.ln, self.spoil = LN(), spoil
+
+    def step(self, model, q, error6, state):
+        from rhubm_qp.exceptions import RhubmError
+
+        if state.frame % 5 == 0:
+            if self.spoil:
+                state.jacobian[:] = 1.0
+                state.kinematics(np.zeros(10))
+            raise RhubmError("refused")
+        return self.ln.step(model, q, error6, state)
+
+
+def test_a_failed_step_that_spoils_the_kinematics_changes_nothing_after_it(
+    model: UpperBodyModel, smooth: np.ndarray
+) -> None:
+    """After a failed step the tracker computes the kinematics again: what the method did to
+    the Jacobian it was handed (or to the kinematics record) never reaches the next point."""
+    hand = model.hand_pose(smooth)
+    hand[:, :3, 3] += 0.01  # every point needs a step
+    clean = track(model, hand, smooth[0], method=_SpoilingStep(spoil=False))
+    spoiled = track(model, hand, smooth[0], method=_SpoilingStep(spoil=True))
+    assert (clean.status[0], clean.status[5]) == ("step_failed", "step_failed")
+    np.testing.assert_array_equal(spoiled.q, clean.q)
+    np.testing.assert_array_equal(spoiled.position_error, clean.position_error)

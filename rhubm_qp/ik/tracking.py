@@ -188,10 +188,11 @@ def track(
     last_weights: Any = None
     recorded: Any = None
     weight_row = np.full((3, NUM_JOINTS), np.nan)
-    # the hand pose and Jacobian of the last posture computed: a point's first iteration is at
-    # the posture the previous point ended on, whose kinematics its last iteration computed
-    # (and no step has seen since: that iteration ended the point without a step)
+    # the hand pose and Jacobian at q, fresh while no step has been handed them: a point that
+    # ended on a check (converged, or out of iterations) leaves them fresh for the next point,
+    # which starts at the same posture; after any step (taken or failed) they are recomputed
     pose, jac = kinematics(q)
+    fresh = True
 
     for k in range(n):
         target = poses[k]
@@ -207,8 +208,9 @@ def track(
         frame_error = ""
         it = 0
         while True:
-            if it:  # else q is unchanged since the last kinematics
+            if not fresh:
                 pose, jac = kinematics(q)
+                fresh = True
             pos, ang = pose_error_single(pose, target, error)
             if pos <= tol_p and ang <= tol_r and not (every and it == 0 and k > 0):
                 converged[k] = True
@@ -218,6 +220,7 @@ def track(
             sub = max(pos / MAX_STEP_POSITION_M, ang / MAX_STEP_ANGLE_RAD)
             command = error / math.ceil(sub) if sub > 1.0 else error
             state.jacobian = jac
+            fresh = False  # a step may move the kinematics record or change what it was handed
             try:
                 result = stepper.step(model, q, command, state)
             except RhubmError as exc:

@@ -93,8 +93,8 @@ def _frame_lines(outcome: Any, method: Any) -> str:
     key, n = outcome.key, outcome.time.shape[0]
     if n == 0:
         return ""
-    head = io.StringIO()
-    csv.writer(head, lineterminator="").writerow(
+    head = io.StringIO()  # the terminator of the table: a field holding it is quoted
+    csv.writer(head, lineterminator="\n").writerow(
         [key.participant, key.side, key.task, key.number, method.label]
     )
 
@@ -121,7 +121,7 @@ def _frame_lines(outcome: Any, method: Any) -> str:
             outside,
         ]
     ).astype(float)
-    row = head.getvalue().replace("%", "%%") + _FRAME_CELLS
+    row = head.getvalue()[:-1].replace("%", "%%") + _FRAME_CELLS
     return (row * n) % tuple(table.ravel().tolist())
 
 
