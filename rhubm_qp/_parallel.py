@@ -83,12 +83,11 @@ class Workers:
         return self.scheduler is not None or self.jobs > 1
 
     def warm(self, modules: Sequence[str] = ()) -> Workers:
-        """Begin starting the worker processes now, with ``modules`` (names) imported there, so
-        that it overlaps what this process does before the first jobs (its own imports, the
-        checks of the input): under ``forkserver`` the fork server starts importing
-        :data:`PRELOAD` and ``modules`` (the workers are forked from it at the first job);
-        under ``spawn`` the workers start and import ``modules``. Nothing on dask or with
-        ``jobs=1``."""
+        """Begin starting the worker processes now, with :data:`PRELOAD` and ``modules``
+        (names) imported there, so that it overlaps what this process does before the first
+        jobs (its own imports, the checks of the input): under ``forkserver`` the fork server
+        starts importing them (the workers are forked from it at the first job); under
+        ``spawn`` the workers start and import them. Nothing on dask or with ``jobs=1``."""
         if self.scheduler is not None or self.jobs == 1 or self._pool is not None:
             return self
         context = _start_context(modules)  # a fork server starts, and imports meanwhile
@@ -96,7 +95,7 @@ class Workers:
             return self
         pool = self._processes()
         for _ in range(self.jobs):  # one each: a job goes to an idle worker, or a new one
-            pool.submit(import_modules, tuple(modules))
+            pool.submit(import_modules, (*PRELOAD, *modules))
         return self
 
     # ------------------------------------------------------------------ running
@@ -192,7 +191,8 @@ START_METHOD_ENV = "RHUBM_QP_START_METHOD"
 #: What the fork server imports once, before it forks the workers: the modules every job of
 #: the package's evaluation runs (the IK, the data sets), so that each worker starts with them
 #: imported instead of importing them again (about 0.5 s of CPU per worker).
-#: :meth:`Workers.warm` adds more (the CLI adds the measurement's, when raw markers are read).
+#: :meth:`Workers.warm` adds more (the CLI adds the measurement's, when raw markers are read;
+#: :data:`rhubm_qp.cli_common.MEASUREMENT_MODULES`). Under spawn, ``warm`` imports them too.
 PRELOAD = (
     "rhubm_qp.evaluate.run",
     "rhubm_qp.datasets",

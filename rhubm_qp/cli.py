@@ -20,7 +20,7 @@ from rhubm_qp.cli_common import (
     add_report_folder_options,
     add_trial_options,
     cache_from_args,
-    worker_modules,
+    measurement_modules,
 )
 from rhubm_qp.cli_common import check_writable as _check_writable
 from rhubm_qp.cli_common import csv_list as _csv_list
@@ -65,7 +65,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     # one start of the workers for the evaluation and the report, begun now: their imports
     # overlap this process's checks of the input
     with Workers(args.jobs, args.scheduler) as workers:
-        workers.warm(worker_modules(folder, cache_from_args(args)))
+        workers.warm(measurement_modules(folder, cache_from_args(args)))
         from rhubm_qp.evaluate.priors import with_prior
 
         specs = with_prior(args.methods, args.prior)  # the options first, then the folder:

@@ -90,23 +90,24 @@ def add_cache_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-#: What an evaluation's workers import before their first trial (:meth:`Workers.warm`).
-WORKER_MODULES = ("rhubm_qp.evaluate.run", "rhubm_qp.datasets", "rhubm_qp.ik", "rhubm_qp.tasks")
-#: What reading raw markers adds (the filter, the gap filling, ``ADLinfo.xlsx``): about 0.6 s
-#: of imports, which a worker that only reads measured trials (cached, or a ``.mot`` folder)
-#: does without.
+#: What reading raw markers adds to the workers' imports (:data:`rhubm_qp._parallel.PRELOAD`:
+#: the filter, the gap filling, ``ADLinfo.xlsx``): about 0.6 s, which a worker that only reads
+#: measured trials (cached, or a ``.mot`` folder) does without.
 MEASUREMENT_MODULES = ("rhubm_qp.mocap.pipeline", "scipy.signal", "scipy.interpolate", "openpyxl")
 
 
-def worker_modules(folder: Path, cache: bool | str) -> tuple[str, ...]:
-    """What the workers of a command on the data set ``folder`` should import first: the
-    measurement's modules too when its trials will be measured from the markers (a raw data
-    set, and no measured-trial cache to read them from)."""
+def measurement_modules(folder: Path, cache: bool | str) -> tuple[str, ...]:
+    """:data:`MEASUREMENT_MODULES` when a command's trials in ``folder`` will be measured from
+    the markers (a raw data set, and no measured-trial cache to read them from), else none:
+    what its workers import beyond :data:`~rhubm_qp._parallel.PRELOAD` (:meth:`Workers.warm`).
+
+    A folder of ``.mot`` files is told by the rule of :func:`rhubm_qp.datasets.open_dataset`,
+    checked here without importing the data sets (this runs before the workers start)."""
     from rhubm_qp._trial_cache import resolve_cache
 
-    mot_folder = (folder / "subjects.csv").is_file()
-    measuring = not mot_folder and resolve_cache(cache) is None
-    return WORKER_MODULES + (MEASUREMENT_MODULES if measuring else ())
+    has_angles = any(folder.glob("*.mot")) or any(folder.glob("*.sto"))
+    mot_folder = (folder / "subjects.csv").is_file() and has_angles
+    return MEASUREMENT_MODULES if not mot_folder and resolve_cache(cache) is None else ()
 
 
 def cache_from_args(args: argparse.Namespace) -> bool | str:

@@ -10,7 +10,6 @@ from typing import Any
 
 from rhubm_qp.cli_common import (
     MEASUREMENT_MODULES,
-    WORKER_MODULES,
     add_cache_options,
     add_trial_options,
     cache_from_args,
@@ -27,7 +26,7 @@ def _cmd_measure(args: argparse.Namespace) -> int:
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
     with Workers(args.jobs, args.scheduler) as workers:
-        workers.warm(WORKER_MODULES + MEASUREMENT_MODULES)  # while the folder is listed
+        workers.warm(MEASUREMENT_MODULES)  # while the folder is listed
         result = measure(
             folder,
             Path(args.out),
