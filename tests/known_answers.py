@@ -80,27 +80,41 @@ OFFSETS: dict[str, np.ndarray] = {
 OFFSETS["qp_cwm"] = OFFSETS["wln_cwm"] + np.array([0, 0, 0, 0, 0, 0, 0.01, 0, 0, 0])  # a tie
 
 
-def measured_deg(key: tuple[str, str, int]) -> np.ndarray:
-    """The measured angles [deg] (N, 10) of a trial, NaN on its flagged frames."""
-    jump, gaps = TRIALS[key]
+def measured_of(jump: list[float], gaps: list[int]) -> np.ndarray:
+    """The measured angles [deg] (N, 10) of a trial with this jump and these flagged frames."""
     q = np.tile(A_DEG, (N, 1))
     q[K:] += np.array(jump, float)
     q[gaps] = np.nan
     return q
 
 
-def valid(key: tuple[str, str, int]) -> np.ndarray:
+def reliable(gaps: list[int]) -> np.ndarray:
+    """(N,) True on the reliable frames of a trial with these flagged frames."""
     ok = np.ones(N, bool)
-    ok[TRIALS[key][1]] = False
+    ok[gaps] = False
     return ok
 
 
-def expected_rms(key: tuple[str, str, int], label: str) -> np.ndarray:
+def rms_of(jump: list[float], gaps: list[int], label: str) -> np.ndarray:
     """RMS per joint [deg] in closed form: the error is ``offset - jump`` on the reliable frames
     from K on and 0 on those before (the method starts at the first reliable frame)."""
-    ok = valid(key)
+    ok = reliable(gaps)
     share = np.count_nonzero(ok[K:]) / np.count_nonzero(ok)
-    return np.abs(OFFSETS[label] - np.array(TRIALS[key][0], float)) * np.sqrt(share)
+    return np.abs(OFFSETS[label] - np.array(jump, float)) * np.sqrt(share)
+
+
+def measured_deg(key: tuple[str, str, int]) -> np.ndarray:
+    """The measured angles [deg] (N, 10) of a trial, NaN on its flagged frames."""
+    return measured_of(*TRIALS[key])
+
+
+def valid(key: tuple[str, str, int]) -> np.ndarray:
+    return reliable(TRIALS[key][1])
+
+
+def expected_rms(key: tuple[str, str, int], label: str) -> np.ndarray:
+    """:func:`rms_of` of a trial of :data:`TRIALS`."""
+    return rms_of(*TRIALS[key], label)
 
 
 def method_deg(key: tuple[str, str, int], label: str) -> np.ndarray:
@@ -127,15 +141,33 @@ def sample_std(values: np.ndarray) -> np.ndarray:
     return np.sqrt(((values - mean) ** 2).sum(axis=0) / (values.shape[0] - 1))
 
 
-def write_dataset(folder: Path) -> Path:
+def write_dataset(
+    folder: Path, left: dict[tuple[str, str, int], tuple[list[float], list[int]]] | None = None
+) -> Path:
+    """The ``.mot`` folder of :data:`TRIALS` (right arm, no side in the names), and of ``left``
+    (``<participant>_<task>_<n>_L.mot``) if given, with ``subjects.csv``."""
     folder.mkdir(parents=True)
     lines = ["participant,height,mass"] + [f"{p},{h},{m}" for p, (h, m) in SUBJECTS.items()]
     (folder / "subjects.csv").write_text("\n".join(lines) + "\n")
-    for key in TRIALS:
-        name = "{}_{}_{}.mot".format(*key)
-        q = np.deg2rad(measured_deg(key))
-        write_mot(folder / name, np.arange(N) / 100.0, q, list(JOINT_NAMES))
+    for suffix, trials in (("", TRIALS), ("_L", left or {})):
+        for key, (jump, gaps) in trials.items():
+            name = "{}_{}_{}".format(*key) + suffix + ".mot"
+            q = np.deg2rad(measured_of(jump, gaps))
+            write_mot(folder / name, np.arange(N) / 100.0, q, list(JOINT_NAMES))
     return folder
+
+
+def table_rows(text: str, heading: str) -> dict[str, list[str]]:
+    """The Markdown table after ``heading`` in ``text``: first cell -> the other cells."""
+    lines = text.split(heading, 1)[1].splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| joint |"))
+    rows = {}
+    for line in lines[start:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[cells[0]] = cells[1:]
+    return rows
 
 
 def specs() -> list[MethodSpec]:

@@ -13,10 +13,20 @@ import csv
 
 import numpy as np
 import pytest
-from known_answers import A_DEG, OFFSETS, SUBJECTS, TRIALS, K, N, sample_std, specs
+from known_answers import (
+    LEFT_OUT,
+    OFFSETS,
+    TRIALS,
+    N,
+    reliable,
+    rms_of,
+    sample_std,
+    specs,
+    table_rows,
+    write_dataset,
+)
 
 from rhubm_qp.evaluate import evaluate
-from rhubm_qp.io import write_mot
 from rhubm_qp.model import JOINT_NAMES
 
 #: (participant, task, trial) of the left arm -> (the jump at K [deg] per joint, flagged frames)
@@ -26,26 +36,12 @@ LEFT: dict[tuple[str, str, int], tuple[list[float], list[int]]] = {
     ("P02", "reach", 1): ([-4, 5, 3, -6, 7, 4, -5, 6, 2, -3], list(range(25, 33))),
     ("P02", "lift", 1): ([1, 1, 2, 1, 3, 2, 1, 2, 2, 1], [0, 1]),
 }
-RIGHT_LEFT_OUT = ("P02", "reach", 2)  # known_answers' right-arm trial with 75 % reliable
-
-
-def _valid(gaps: list[int]) -> np.ndarray:
-    ok = np.ones(N, bool)
-    ok[gaps] = False
-    return ok
-
-
-def _rms(jump: list[float], gaps: list[int], label: str) -> np.ndarray:
-    """The closed form of known_answers.expected_rms for any jump and gaps."""
-    ok = _valid(gaps)
-    share = np.count_nonzero(ok[K:]) / np.count_nonzero(ok)
-    return np.abs(OFFSETS[label] - np.array(jump, float)) * np.sqrt(share)
 
 
 def _trials(side: str) -> dict[tuple[str, str, int], tuple[list[float], list[int]]]:
     if side == "L":
         return LEFT
-    return {k: v for k, v in TRIALS.items() if k != RIGHT_LEFT_OUT}
+    return {k: v for k, v in TRIALS.items() if k != LEFT_OUT}
 
 
 @pytest.fixture(scope="module")
@@ -53,18 +49,7 @@ def report(tmp_path_factory):
     from rhubm_qp.report import write_report
 
     root = tmp_path_factory.mktemp("two_arms")
-    folder = root / "data"
-    folder.mkdir()
-    lines = ["participant,height,mass"] + [f"{p},{h},{m}" for p, (h, m) in SUBJECTS.items()]
-    (folder / "subjects.csv").write_text("\n".join(lines) + "\n")
-    for side, trials in (("R", TRIALS), ("L", LEFT)):
-        for key, (jump, gaps) in trials.items():
-            q = np.tile(A_DEG, (N, 1))
-            q[K:] += np.array(jump, float)
-            q[gaps] = np.nan
-            name = "{}_{}_{}_{}.mot".format(*key, side)
-            write_mot(folder / name, np.arange(N) / 100.0, np.deg2rad(q), list(JOINT_NAMES))
-    evaluation = evaluate(folder, specs())
+    evaluation = evaluate(write_dataset(root / "data", left=LEFT), specs())
     out = root / "out"
     write_report(evaluation, out, figures=False, animations="none")
     return evaluation, out
@@ -81,9 +66,9 @@ def test_rms_csv_has_each_arms_closed_form(report):
         trials = TRIALS if row["side"] == "R" else LEFT
         jump, gaps = trials[key]
         j = JOINT_NAMES.index(row["joint"])
-        expected = _rms(jump, gaps, row["method"])[j]
+        expected = rms_of(jump, gaps, row["method"])[j]
         assert float(row["rms_deg"]) == pytest.approx(expected, abs=5e-7), row
-        counts = not (row["side"] == "R" and key == RIGHT_LEFT_OUT)
+        counts = not (row["side"] == "R" and key == LEFT_OUT)
         assert row["included"] == str(int(counts)), row
 
 
@@ -94,30 +79,18 @@ def test_tables_per_arm_and_pooled(report, side, task):
     evaluation, _ = report
     sides = ["R", "L"] if side is None else [side]
     keys = [(s, k) for s in sides for k in _trials(s) if k[1] == task]
-    frames = sum(np.count_nonzero(_valid(_trials(s)[k][1])) for s, k in keys)
+    frames = sum(np.count_nonzero(reliable(_trials(s)[k][1])) for s, k in keys)
     table = evaluation.table(task, side)
     for label in OFFSETS:
-        values = np.array([_rms(*_trials(s)[k], label) for s, k in keys])
+        values = np.array([rms_of(*_trials(s)[k], label) for s, k in keys])
         got = table[label]
         assert (got.trials, got.frames) == (len(keys), frames)
         np.testing.assert_allclose(got.mean, values.mean(axis=0), atol=1e-9)
         std = sample_std(values) if len(keys) > 1 else np.zeros(10)
         np.testing.assert_allclose(got.std, std, atol=1e-9)
     if (task, side) == ("reach", "L"):  # two trials: the st.d. is |a - b| / sqrt(2)
-        a, b = (_rms(*LEFT[k], "ln") for k in LEFT if k[1] == "reach")
+        a, b = (rms_of(*LEFT[k], "ln") for k in LEFT if k[1] == "reach")
         np.testing.assert_allclose(table["ln"].std, np.abs(a - b) / np.sqrt(2), atol=1e-9)
-
-
-def _rows(section: str) -> dict[str, list[str]]:
-    lines = section.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("| joint |"))
-    rows = {}
-    for line in lines[start:]:
-        if not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        rows[cells[0]] = cells[1:]
-    return rows
 
 
 def test_summary_shows_each_arm_and_both(report):
@@ -126,12 +99,12 @@ def test_summary_shows_each_arm_and_both(report):
     assert f"({len(TRIALS)} right arm, {len(LEFT)} left arm; 0 failed)" in text
     reach = text.split("## reach", 1)[1].split("## lift", 1)[0]
     left_keys = [k for k in LEFT if k[1] == "reach"]
-    left_frames = sum(np.count_nonzero(_valid(LEFT[k][1])) for k in left_keys)
+    left_frames = sum(np.count_nonzero(reliable(LEFT[k][1])) for k in left_keys)
     assert f"### left arm: {len(left_keys)} trials, {left_frames} frames" in reach
-    table = _rows(reach.split("### left arm", 1)[1])
+    table = table_rows(reach, "### left arm")
     assert table["joint"] == [f"{label} (n={len(left_keys)})" for label in OFFSETS]
     for i, label in enumerate(OFFSETS):
-        values = np.array([_rms(*LEFT[k], label) for k in left_keys])
+        values = np.array([rms_of(*LEFT[k], label) for k in left_keys])
         mean, std = values.mean(axis=0), sample_std(values)
         for j, joint in enumerate(JOINT_NAMES):
             got_mean, _, got_std = table[joint][i].partition(" ± ")
@@ -148,7 +121,7 @@ def test_summary_shows_each_arm_and_both(report):
             cells = [c.strip() for c in line.strip("|").split("|")]
             assert cells[2] == str(len(keys)), (task, name)
             for label, cell in zip(OFFSETS, cells[4:], strict=True):
-                values = np.array([_rms(*_trials(s)[k], label) for s, k in keys])
+                values = np.array([rms_of(*_trials(s)[k], label) for s, k in keys])
                 arm = values.mean(axis=0)[3:].mean()
                 assert float(cell) == pytest.approx(arm, abs=0.0051), (task, name, label)
     assert "P02 reach #1 (L)" not in text.split("Trials left out of the means", 1)[-1]

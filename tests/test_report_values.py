@@ -32,6 +32,7 @@ from known_answers import (
     method_deg,
     sample_std,
     specs,
+    table_rows,
     task_keys,
     valid,
     write_dataset,
@@ -123,19 +124,6 @@ def test_means_and_sample_standard_deviations_leave_out_the_unreliable_trial(rep
 
 
 # ------------------------------------------------------------------------ summary.md
-def _table_rows(text: str, heading: str) -> dict[str, list[str]]:
-    """The Markdown table after ``heading``: first cell -> the other cells."""
-    lines = text.split(heading, 1)[1].splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("| joint |"))
-    rows = {}
-    for line in lines[start:]:
-        if not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        rows[cells[0]] = cells[1:]
-    return rows
-
-
 def _mean_std(cell: str) -> tuple[float, float]:
     mean, _, std = cell.partition(" ± ")
     return float(mean), float(std) if std else 0.0
@@ -145,7 +133,7 @@ def test_summary_tables_hold_the_closed_form_means_and_standard_deviations(repor
     text = report.summary
     for task, heading in (("reach", "## reach"), ("lift", "## lift")):
         keys = task_keys(task)
-        rows = _table_rows(text, heading)
+        rows = table_rows(text, heading)
         header = rows["joint"]
         assert header == [f"{label} (n={len(keys)})" for label in OFFSETS]
         for label_index, label in enumerate(OFFSETS):
