@@ -172,6 +172,18 @@ def rms_per_joint(q_sim: Array, q_meas: Array, valid: NDArray[np.bool_] | None =
     return np.sqrt(np.mean(diff**2, axis=0))
 
 
+def _row_key(outcome: TrialOutcome, method: MethodOutcome) -> dict[str, Any]:
+    """The cells that name a row of ``rms.csv`` and ``measures.csv``: which trial, which method."""
+    key = outcome.key
+    return {
+        "participant": key.participant,
+        "side": key.side,
+        "task": key.task,
+        "trial": key.number,
+        "method": method.label,
+    }
+
+
 @dataclass(frozen=True)
 class Evaluation:
     """Outcomes of all trials, in the order of the trial list."""
@@ -231,11 +243,7 @@ class Evaluation:
                 for j, name in enumerate(self.joint_names):
                     rows.append(
                         {
-                            "participant": o.key.participant,
-                            "side": o.key.side,
-                            "task": o.key.task,
-                            "trial": o.key.number,
-                            "method": m.label,
+                            **_row_key(o, m),
                             "joint": name,
                             "rms_deg": float(m.rms_deg[j]),
                             "included": included,
@@ -260,11 +268,7 @@ class Evaluation:
                 outside = m.outside_limits
                 rows.append(
                     {
-                        "participant": o.key.participant,
-                        "side": o.key.side,
-                        "task": o.key.task,
-                        "trial": o.key.number,
-                        "method": m.label,
+                        **_row_key(o, m),
                         "arm_rms_deg": m.arm_rms_deg,
                         "elbow_rms_mm": m.elbow_rms_mm,
                         "swivel_rms_deg": m.swivel_rms_deg,
