@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import gzip
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -85,9 +84,9 @@ def test_movement_trials_have_anatomical_markers_empty(shared: Path) -> None:
         assert trial.gaps[:, others].mean() < 0.01, path.name
 
 
-def test_reads_3000_frames_of_49_markers_in_well_under_half_a_second(
-    shared: Path, tmp_path: Path
-) -> None:
+def test_reads_3000_frames_of_49_markers(shared: Path, tmp_path: Path) -> None:
+    """A long export (a real trial repeated to 3000 frames) reads whole and in order; how fast
+    is benchmarks/bench_read_vicon.py's question (a ratio to numpy's own parser)."""
     lines = (
         gzip.decompress((shared / "ue_adl/ADL005/ADL005DR2.csv.gz").read_bytes())
         .decode("utf-8-sig")
@@ -97,13 +96,12 @@ def test_reads_3000_frames_of_49_markers_in_well_under_half_a_second(
     data = [f"{k + 1}," + row.split(",", 1)[1] for k, row in enumerate((data * 3)[:3000])]
     big = tmp_path / "big.csv.gz"
     big.write_bytes(gzip.compress(("\ufeff" + "\n".join(head + data) + "\n").encode()))
-    best = np.inf
-    for _ in range(3):
-        start = time.perf_counter()
-        trial = read_vicon_csv(big)
-        best = min(best, time.perf_counter() - start)
+    trial = read_vicon_csv(big)
     assert trial.positions.shape == (3000, 49, 3)
-    assert best < 0.5, f"read took {best:.3f} s"
+    first = read_vicon_csv(shared / "ue_adl/ADL005/ADL005DR2.csv.gz")
+    n = first.positions.shape[0]
+    np.testing.assert_array_equal(trial.positions[:n], first.positions)
+    np.testing.assert_array_equal(trial.positions[n : 2 * n], first.positions)
 
 
 # --- helpers of MarkerTrial -----------------------------------------------------------------------

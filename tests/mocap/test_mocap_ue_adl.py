@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 
 import numpy as np
@@ -77,12 +76,27 @@ def test_measured_angles_are_continuous_and_finite(drink) -> None:
     assert hand_cluster_spread(drink, drink.hand[::-1]) > 0.05
 
 
-def test_loading_a_trial_is_fast(dataset: UEADL) -> None:
+def test_loading_a_trial_after_the_setup_calibrates_nothing(
+    dataset: UEADL, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Once an arm is set up, loading one of its trials builds no setup again and reads one
+    file: a count of the work, not a wall time (the timing is benchmarks/bench_load.py's)."""
+    from rhubm_qp.datasets.ue_adl import view
+
     dataset.setup("ADL003")  # the calibration is cached per participant
-    start = time.perf_counter()
+    calls: dict[str, list[object]] = {"build_setup": [], "read_trial": []}
+    for name in calls:
+        original = getattr(view, name)
+
+        def counted(*args, _name=name, _original=original, **kwargs):
+            calls[_name].append(args[0])
+            return _original(*args, **kwargs)
+
+        monkeypatch.setattr(view, name, counted)
     trial = dataset.load("ADL003", "forward_reach", 1)
-    assert time.perf_counter() - start < 2.0
     assert trial.q.shape == (348, 10)
+    assert calls["build_setup"] == []
+    assert [Path(str(p)).name for p in calls["read_trial"]] in ([], ["ADL003FR1.csv.gz"])
 
 
 def _turned(trial: MarkerTrial, rot: np.ndarray, shift: np.ndarray) -> MarkerTrial:
