@@ -334,6 +334,100 @@ def test_prior_file_round_trip_with_gains_and_lookup(model, tmp_path):
 
 
 # ------------------------------------------------------------------ no stalls, no jumps
+#: Points after the hand is back in reach within which a method without speed limits has
+#: converged again (and stays converged), under every supported QP solver.
+RECOVERY_POINTS = 5
+
+
+def _out_of_reach(model, seed):
+    """A smooth reachable trajectory (200 points, 0.01 s apart) whose points 60-99 are pushed
+    to twice their distance from the shoulder (out of reach), and its postures."""
+    q, hand, time = _trajectory(model, n=200, seed=seed)
+    out = hand.copy()
+    shoulder = model.landmarks(np.zeros(10))["shoulder"]
+    scale = np.ones(200)
+    scale[60:100] = 2.0
+    out[:, :3, 3] = shoulder + scale[:, None] * (hand[:, :3, 3] - shoulder)
+    return q, out, time
+
+
+@pytest.mark.parametrize("solver", ["daqp", "osqp", "proxqp", "quadprog"])
+@pytest.mark.parametrize("method", ["qp", "qp_wln", "qp_cwm"])
+def test_the_qp_twins_recover_under_every_solver(model, method, solver):
+    """The same out-of-reach stretch for the QP twins under each solver. Before restarts,
+    which joints the stretched arm left at their limits depended on the solver (and its
+    version): some combinations stayed trapped for the rest of the trajectory. A trapped
+    point is solved again from another start (status "restarted", flagged), so every
+    combination converges within RECOVERY_POINTS of the hand's return and after it; the
+    restarted points are few, and never inside the out-of-reach stretch (no start reaches
+    it)."""
+    q, out, time = _out_of_reach(model, seed=5)
+    result = track(model, out, q[0], method=method, time=time, solver=solver)
+    assert result.converged[100 + RECOVERY_POINTS :].all(), (method, solver)
+    restarted = [k for k, s in enumerate(result.status) if s == "restarted"]
+    assert all(k >= 100 for k in restarted) and len(restarted) <= 5, restarted
+    assert result.flags[restarted].all()
+    # every start is clipped into the hard limits (to rounding: a fallback step may end 1 ulp out)
+    assert np.all(result.q >= model.lower - 1e-12) and np.all(result.q <= model.upper + 1e-12)
+    never = track(model, out, q[0], method=method, time=time, solver=solver, restarts=False)
+    assert "restarted" not in never.status
+    # the same steps until the stretch (proxqp and osqp differ from run to run in the last bits)
+    np.testing.assert_allclose(never.q[:60], result.q[:60], rtol=0, atol=1e-9)
+
+
+class _Trapped:
+    """A hard-limit step method (test-only) that is trapped wherever the elbow sits at its
+    lower limit (straight): it returns a zero step there, and a least-norm step
+    (np.linalg.pinv, clipped into the limits) elsewhere."""
+
+    name = "trapped"
+    uses_criterion = False
+    hard_limits = True
+    restarts = True  # the method lets the tracker restart it (the QP twins do)
+
+    def step(self, model, q, error6, state):
+        from rhubm_qp.ik import StepResult
+
+        if q[6] <= model.lower[6]:
+            return StepResult(np.zeros(10))
+        dq = np.linalg.pinv(state.jacobian) @ error6
+        return StepResult(np.clip(q + dq, model.lower, model.upper) - q)
+
+
+def test_a_trapped_point_restarts_from_the_last_converged_posture(model):
+    """Point 0 converges from q0; point 1 starts jammed (a joint at its limit after point 0
+    is moved there by hand through q0 of a second track): the trapped method cannot move, the
+    restart from the last converged posture (then the start, then mid-range) converges, and
+    the point says so. Without restarts (track's restarts=False, or a method that does not ask
+    for them) the point stays unconverged."""
+    q, hand, _ = _trajectory(model, n=100, seed=3)
+    jammed = q[1].copy()
+    jammed[6] = model.lower[6]  # the elbow straight at its limit: the method is trapped
+    targets = np.stack([model.hand_pose(jammed), hand[1]])
+    method = _Trapped()
+    plain = track(model, targets, jammed, method=method, max_iter=100, restarts=False)
+    assert plain.converged[0] and not plain.converged[1]
+    silent = _Trapped()
+    silent.restarts = False
+    np.testing.assert_array_equal(
+        track(model, targets, jammed, method=silent, max_iter=100).q, plain.q
+    )
+    assert plain.status[1] == "not_converged" and plain.iterations[1] == 100
+    # the last converged posture is jammed too (point 0 was met there at once): the restart
+    # goes on to the track's start (jammed, clipped: trapped) and to mid-range, which works
+    result = track(model, targets, jammed, method=method, max_iter=100)
+    assert result.converged.all()
+    assert result.status[1] == "restarted" and result.flags[1] and not result.flags[0]
+    assert any("restarted" in m for m in result.messages)
+    middle = 0.5 * (model.lower + model.upper)
+    alone = track(model, hand[1:], middle, method=method, max_iter=100, restarts=False)
+    np.testing.assert_array_equal(result.q[1], alone.q[0])  # the same steps from mid-range
+    # from a free anchor the first start (the last converged posture) is the one taken
+    free = np.stack([hand[0], hand[1]])
+    moved = track(model, free, q[0], method=method, max_iter=100)
+    assert moved.converged.all() and "restarted" not in moved.status
+
+
 @pytest.mark.parametrize(
     "method",
     ["ln", "wln", "wln_cwm", "qp", "qp_wln", "qp_cwm", "qp_human", "wln_human"],
@@ -341,17 +435,13 @@ def test_prior_file_round_trip_with_gains_and_lookup(model, tmp_path):
 def test_tracking_recovers_after_the_hand_was_out_of_reach(model, method):
     """A hand trajectory that leaves the reachable set (pushed to twice its distance from the
     shoulder for 40 points) and comes back: every method converges again once the hand is
-    reachable (qp_human within its velocity limits: it takes some points to return)."""
-    q, hand, time = _trajectory(model, n=200, seed=5)
-    out = hand.copy()
-    shoulder = model.landmarks(np.zeros(10))["shoulder"]
-    scale = np.ones(200)
-    scale[60:100] = 2.0
-    out[:, :3, 3] = shoulder + scale[:, None] * (hand[:, :3, 3] - shoulder)
+    reachable, within RECOVERY_POINTS points and at every point after (qp_human within its
+    velocity limits: it takes some points to return)."""
+    q, out, time = _out_of_reach(model, seed=5)
     options = {"prior": tiny_prior(model)} if "human" in method else {}
     result = track(model, out, q[0], method=method, time=time, **options)
     assert not result.converged[60:100].all()  # out of reach: it cannot
-    settle = 160 if method == "qp_human" else 130
+    settle = 160 if method == "qp_human" else 100 + RECOVERY_POINTS
     assert result.converged[settle:].all(), method
     if method == "qp_human":
         speed = np.abs(np.diff(result.q, axis=0)) / 0.01

@@ -40,12 +40,12 @@ Array = NDArray[np.float64]
 GRAVITY = 9.81
 _G = np.array([0.0, -GRAVITY, 0.0])
 
-_CACHE: weakref.WeakKeyDictionary[Any, tuple[Any, Array, Array, Array]] = (
+_CACHE: weakref.WeakKeyDictionary[Any, tuple[Any, NDArray[np.intp], Array, Array]] = (
     weakref.WeakKeyDictionary()
 )
 
 
-def _mass_points(model: UpperBodyModel) -> tuple[Array, Array, Array]:
+def _mass_points(model: UpperBodyModel) -> tuple[NDArray[np.intp], Array, Array]:
     """DH body indices (P,), masses [kg] (P,), points in their body frames [m] (P, 3).
 
     The last point is the payload at the palm centre, with mass 0 (set per call).
@@ -54,7 +54,7 @@ def _mass_points(model: UpperBodyModel) -> tuple[Array, Array, Array]:
     if cached is not None and cached[0] is model.subject:
         return cached[1], cached[2], cached[3]
     inertials = model.segment_inertials()
-    bodies = np.array([b for b, _, _, _ in inertials] + [NUM_JOINTS])
+    bodies = np.array([b for b, _, _, _ in inertials] + [NUM_JOINTS], dtype=np.intp)
     masses = np.array([m for _, m, _, _ in inertials] + [0.0])
     points = np.array([c for _, _, c, _ in inertials] + [model.transform_10_to_hand[:3, 3]])
     _CACHE[model] = (model.subject, bodies, masses, points)

@@ -105,6 +105,9 @@ class QPMethod:
         step_every_frame: Take at least one step at every trajectory point, even one whose
             hand pose is already within the tolerances (for tasks whose targets move with the
             point: the posture prior).
+        restarts: Let the tracker solve a point that does not converge again from other
+            starts (:func:`rhubm_qp.ik.track`, *Restarts*): on in the twins' recipes, off by
+            default here.
 
     Attributes:
         uses_criterion: Some task or limit reads the phase's criterion or context.
@@ -134,6 +137,7 @@ class QPMethod:
         fallback: bool = True,
         soft_hand_weight: float = RELAXED_WEIGHT,
         step_every_frame: bool = False,
+        restarts: bool = False,
     ) -> None:
         self.tasks = tuple(tasks)
         self.limits = tuple(limits)
@@ -169,6 +173,7 @@ class QPMethod:
         )
         self.hard_limits = any(limit.keeps_joint_ranges for limit in self.limits)
         self.step_every_frame = bool(step_every_frame)
+        self.restarts = bool(restarts)
         self.joint_ranges = next(
             (r for r in (getattr(limit, "ranges", None) for limit in self.limits) if r is not None),
             None,

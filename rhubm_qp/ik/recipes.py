@@ -88,6 +88,7 @@ def qp_method(
     tasks: Sequence[Any] = (),
     limits: Sequence[Any] = (),
     name: str | None = None,
+    restarts: bool = True,
 ) -> QPMethod:
     """A :class:`~rhubm_qp.ik.QPMethod` of the built-in terms (and yours).
 
@@ -116,6 +117,8 @@ def qp_method(
         tasks: Your :class:`~rhubm_qp.tasks.Task` objects, added to the built-in ones.
         limits: Your :class:`~rhubm_qp.limits.Limit` objects, added to the built-in ones.
         name: The method's name (default: ``qp``, ``qp_wln`` or ``qp_cwm`` by ``weights``).
+        restarts: A point trapped at the joint limits is solved again from other starts
+            (:func:`rhubm_qp.ik.track`, *Restarts*; flagged ``"restarted"``).
     """
     from rhubm_qp.ik.qp import QPMethod
     from rhubm_qp.limits import CriterionFloorLimit, JointPositionLimit, JointVelocityLimit
@@ -176,6 +179,7 @@ def qp_method(
         damping=damping,
         fallback=fallback,
         soft_hand_weight=soft_hand_weight,
+        restarts=restarts,
     )
 
 

@@ -97,6 +97,7 @@ def summary(
     fallback: NDArray[np.bool_],
     failed: NDArray[np.bool_],
     n: int,
+    restarted: NDArray[np.bool_] | None = None,
 ) -> tuple[str, ...]:
     """The messages of :attr:`TrackResult.messages`: start violations and flagged-point counts."""
     out = []
@@ -108,7 +109,10 @@ def summary(
         (fallback, "used a fallback step"),
         (damped, "used damping"),
         (outside, "end outside the joint limits"),
+        (restarted, "were restarted from another posture (the posture jumps)"),
     ):
+        if mask is None:
+            continue
         count = int(np.count_nonzero(mask))
         if count:
             first = int(np.argmax(mask))

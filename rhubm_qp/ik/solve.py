@@ -60,8 +60,11 @@ SOLVER_TOLERANCES: dict[str, dict[str, Any]] = {
         "polish_refine_iter": 10,
         "max_iter": 100_000,
     },
-    # Proximal augmented Lagrangian, dense backend (10 variables).
-    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0, "max_iter": 10_000, "backend": "dense"},
+    # Proximal augmented Lagrangian, dense backend (10 variables). A relative tolerance as
+    # well: with the relaxed hand task's costs (1 mm and 1 deg units, ~1e8 on P's diagonal) an
+    # absolute 1e-10 on the dual residual is below rounding, and proxqp ran its 10000
+    # iterations to report no solution (every point after an out-of-reach stretch failed).
+    "proxqp": {"eps_abs": 1e-10, "eps_rel": 1e-12, "max_iter": 10_000, "backend": "dense"},
     # Goldfarb-Idnani dual active set: exact, no tolerance to set.
     "quadprog": {},
 }

@@ -47,6 +47,10 @@ class Status(str, Enum):
         NOT_CONVERGED: A point not within the tolerances after ``max_iter`` steps (flagged).
         STEP_FAILED: A step raised or returned a non-finite step; the reason is in
             :attr:`rhubm_qp.ik.TrackResult.errors` (flagged).
+        RESTARTED: A point that a hard-limit method could not reach from the previous point's
+            posture (trapped at its joint limits), solved again from another start and
+            converged there (:func:`rhubm_qp.ik.track`'s ``restarts``): the posture jumps at
+            this point, which is flagged.
     """
 
     OK = "ok"
@@ -54,6 +58,7 @@ class Status(str, Enum):
     QP_FAILED_FALLBACK = "qp_failed_fallback"
     NOT_CONVERGED = "not_converged"
     STEP_FAILED = "step_failed"
+    RESTARTED = "restarted"
 
     # Hash and print like the string, so that "ok" in {Status.OK} and f"{status}" behave.
     __hash__ = str.__hash__

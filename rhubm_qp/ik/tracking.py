@@ -11,6 +11,25 @@ section 3.5 (eq. 3.8, ``omega = phi / n K``): each iteration commands ``e / n`` 
 is asked for more than 10 mm or 5 deg and a big jump takes several steps. A point that does not
 converge is flagged and the next point starts from where it stopped.
 
+**Restarts.** A method that holds hard joint limits (the QP twins) can be trapped: with
+joints at their limits the hand target of the next point may not be reachable by local steps
+even though another posture reaches it (this happens after the hand was out of reach: the arm
+stretched into its limits, and which joints it left there depends on the QP solver's choice
+among near-equal steps). A point that does not converge from the previous point's posture is
+(or whose step failed: a solver may fail at one posture and not at another) is then solved
+again, with the same method and ``max_iter``, from each of these starts in turn:
+the posture of the last converged point, the track's start, and the middle of the joint
+ranges; the first that converges is taken and the point's status is ``"restarted"`` (flagged:
+the posture jumps there). If none converges the point keeps its first attempt (no jump). A
+target farther from the base than the shoulder's distance plus the arm's length (the reach of
+any posture) is not retried. A method with joint speed limits is never restarted (a jump would
+break them): it returns to the path within its speeds. Restarts are the method's choice
+(``restarts`` attribute): on for the QP twins; off by default for a
+:class:`~rhubm_qp.ik.QPMethod` of your terms, since a restart's long way from another start
+can leave a linearised limit of yours (a plane the hand stays above) broken by the
+second-order remainder of its steps; turn them on with ``QPMethod(..., restarts=True)`` or
+``track(..., restarts=True)``. The closed forms hold no hard limits and are not restarted.
+
 The loop is the hot path of every evaluation (about 600 000 steps): one forward-kinematics and
 Jacobian evaluation per posture (``model.single_kinematics()``, no validation; the step
 methods reuse it through ``StepState.kinematics`` and ``StepState.jacobian``; a point's first
@@ -81,6 +100,7 @@ def track(
     *,
     time: Any = None,
     task: str | None = None,
+    restarts: bool | None = None,
     **method_options: Any,
 ) -> TrackResult:
     """Track hand poses with an IK step method, point by point (module docstring).
@@ -108,6 +128,12 @@ def track(
             total change use it, else their own default frame rate).
         task: The task's name, or None: handed to the steps (``StepState.task``) and to a
             method that predicts postures directly (``lookup``).
+        restarts: Solve a point that does not converge again from other starts (module
+            docstring, *Restarts*). None (default): as the method says (its ``restarts``
+            attribute: True for the QP twins ``qp``, ``qp_wln``, ``qp_cwm`` and any
+            :func:`~rhubm_qp.ik.qp_method`, False for a :class:`~rhubm_qp.ik.QPMethod` you
+            build and for the closed forms); True: for every method without speed limits;
+            False: never.
         **method_options: Options of the method's recipe (e.g. ``A``, ``B``, ``k``; text values
             are converted to the recipe's declared types).
 
@@ -193,19 +219,23 @@ def track(
     # which starts at the same posture; after any step (taken or failed) they are recomputed
     pose, jac = kinematics(q)
     fresh = True
+    velocity_limits = getattr(stepper, "velocity_limits", None)
+    if restarts is None:
+        restarts = bool(getattr(stepper, "restarts", False))
+    restart = bool(restarts) and velocity_limits is None
+    if restart:
+        middle = np.clip(0.5 * (lower + upper), lower, upper)
+        base_reach = _reach(model)
+    anchor = q  # the posture of the last converged point (a restart's first start)
 
-    for k in range(n):
-        target = poses[k]
-        name = criterion_names[k]
-        state.phase = phase_names[k]
-        state.criterion = criteria.get(name) if name is not None else None
-        state.context = context_at(k) if (context_at is not None and name is not None) else None
-        state.frame = k
-        state.frame_target = target
-        state.frame_start = q
-        state.frame_dt = None if frame_dt is None else frame_dt[k]
+    def attempt(q: Array, k: int, target: Array) -> tuple[Any, ...]:
+        """Steps from ``q`` toward the point's target: (q, pos, ang, steps, converged, status,
+        error, damped, fallback, weights)."""
+        nonlocal pose, jac, fresh
         frame_status: Status | str = ""
         frame_error = ""
+        was_damped = used_fallback = met = False
+        weights: Any = None
         it = 0
         while True:
             if not fresh:
@@ -213,7 +243,7 @@ def track(
                 fresh = True
             pos, ang = pose_error_single(pose, target, error)
             if pos <= tol_p and ang <= tol_r and not (every and it == 0 and k > 0):
-                converged[k] = True
+                met = True
                 break
             if it == max_iter:
                 break
@@ -235,11 +265,50 @@ def track(
             q = q + dq
             it += 1
             if result.damped:
-                damped[k] = True
+                was_damped = True
             if result.status not in _PLAIN:
-                fallback[k] = True
+                used_fallback = True
                 frame_status = _status(result.status)
-            last_weights = result.weights
+            weights = result.weights
+        return (q, pos, ang, it, met, frame_status, frame_error, was_damped, used_fallback, weights)
+
+    for k in range(n):
+        target = poses[k]
+        name = criterion_names[k]
+        state.phase = phase_names[k]
+        state.criterion = criteria.get(name) if name is not None else None
+        state.context = context_at(k) if (context_at is not None and name is not None) else None
+        state.frame = k
+        state.frame_target = target
+        state.frame_start = q
+        state.frame_dt = None if frame_dt is None else frame_dt[k]
+        first = attempt(q, k, target)
+        outcome = first
+        restarted = False
+        if restart and not first[4] and float(np.linalg.norm(target[:3, 3])) <= base_reach:
+            kept = state.q_prev, state.frame_start
+            for seed in (anchor, start[0], middle):
+                seed = np.clip(seed, lower, upper)
+                state.frame_start = seed
+                state.q_prev = None
+                fresh = False
+                again = attempt(seed, k, target)
+                if again[4] and again[5] != Status.STEP_FAILED:
+                    outcome, restarted = again, True
+                    break
+            if not restarted:  # keep the first attempt: its posture, state and kinematics
+                state.q_prev, state.frame_start = kept
+                fresh = False
+        q, pos, ang, it, met, frame_status, frame_error, was_damped, used_fallback, weights = (
+            outcome
+        )
+        if it:  # the weights of the last step taken (a point met at once keeps the former)
+            last_weights = weights
+        converged[k] = met
+        damped[k] = was_damped
+        fallback[k] = used_fallback
+        if met:
+            anchor = q
         q_out[k] = q
         pos_out[k] = pos
         ang_out[k] = ang
@@ -248,16 +317,20 @@ def track(
             recorded = last_weights
             weight_row = weight_rows(last_weights)
         weights_out[k] = weight_row
-        errors.append(frame_error)
-        if frame_status:
+        # a restarted point keeps the first attempt's reason, if its step failed
+        errors.append(first[6] if restarted else frame_error)
+        if restarted:
+            status.append(Status.RESTARTED)
+        elif frame_status:
             status.append(frame_status)
-        elif not converged[k]:
+        elif not met:
             status.append(Status.NOT_CONVERGED)
         else:
-            status.append(Status.DAMPED if damped[k] else Status.OK)
+            status.append(Status.DAMPED if was_damped else Status.OK)
 
     failed = np.array([s == Status.STEP_FAILED for s in status], dtype=bool)
-    flags = ~converged | fallback | failed
+    jumped = np.array([s == Status.RESTARTED for s in status], dtype=bool)
+    flags = ~converged | fallback | failed | jumped
     # Not model.within_limits: an unconstrained method may wind a joint past 4 pi, which the
     # model's input check would take for degrees. A method with limits of its own says itself.
     check = getattr(stepper, "outside_limits", None)
@@ -270,7 +343,9 @@ def track(
     )
     if violations and stepper.hard_limits:
         violations += ("start projected into the limits (hard-limit method)",)
-    messages = summary(violations, flags, converged, damped, outside, fallback, failed, n)
+    messages = summary(
+        violations, flags, converged, damped, outside, fallback, failed, n, restarted=jumped
+    )
     return TrackResult(
         q=q_out,
         converged=converged,
@@ -290,6 +365,17 @@ def track(
         messages=messages,
         errors=tuple(errors),
     )
+
+
+def _reach(model: Any) -> float:
+    """An upper bound of the hand's distance from the base [m] over every posture: the
+    shoulder's distance from the base (the torso turns about it) plus the arm's length, 1 %
+    over (a target beyond it is out of reach for any posture)."""
+    marks = model.landmarks(np.zeros(NUM_JOINTS))
+    shoulder = float(np.linalg.norm(marks["shoulder"]))
+    hand = model.hand_pose(np.zeros(NUM_JOINTS))[:3, 3]
+    arm = float(np.linalg.norm(hand - marks["shoulder"]))
+    return 1.01 * (shoulder + arm)
 
 
 def _frame_times(time: Any, n: int) -> Array | None:
