@@ -2,7 +2,7 @@
 
 The hand is the palm centre of the model (the hand pose the tracker follows, base frame: x
 forward, y up, z right [m]). Its position is low-passed (4th-order Butterworth, zero phase,
-:data:`CUTOFF_HZ`) and differentiated (``numpy.gradient`` over the trial's time): the *speed*
+6 Hz, :data:`CUTOFF_HZ`) and differentiated (``numpy.gradient`` over the trial's time): the *speed*
 [m/s], the *height* (y), the *forward position* (x) and the *distance to the start position*
 are what the per-task rules of :mod:`rhubm_qp.phases.rules` read.
 
