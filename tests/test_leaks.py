@@ -99,7 +99,8 @@ def test_inner_cv_scores_of_two_people_are_their_difference_in_degrees():
 
 def test_the_out_of_fold_priors_the_gains_are_fitted_on_never_saw_their_person(monkeypatch):
     """fit's gain search scores each training trial with a prior trained without its person:
-    that prior predicts the common value on the person's signature joint, exactly."""
+    that prior predicts the common value on the person's signature joint, exactly; and no
+    flagged frame reaches those priors or the fit's lookup table."""
     from rhubm_qp.prior import fit
     from rhubm_qp.prior.gains import DEFAULT_GAINS
 
@@ -112,7 +113,7 @@ def test_the_out_of_fold_priors_the_gains_are_fitted_on_never_saw_their_person(m
     monkeypatch.setattr(fit, "fit_gains", record)
     trials = sig.training_trials()
     settings = fit.FitSettings(n_centres=40, gammas=GRID["gammas"], lams=GRID["lams"])
-    fit.fit_human_prior(trials, settings)
+    fitted = fit.fit_human_prior(trials, settings)
     assert len(seen) == len(trials)
     person_of = {id(t.model): t.participant for t in trials}
     for row in seen:
@@ -121,6 +122,11 @@ def test_the_out_of_fold_priors_the_gains_are_fitted_on_never_saw_their_person(m
         measured = np.rad2deg(row.q_measured[:, joint])
         np.testing.assert_allclose(measured, sig.C_DEG[joint] + offset, atol=1e-9)
         np.testing.assert_allclose(np.rad2deg(row.q_star[:, 7]), sig.C_DEG[7], atol=1e-7)
+    # the lookup table of the same fit holds no flagged frame either (every 16th reliable one)
+    assert fitted.lookup is not None
+    for t in trials:
+        looked_up = np.rad2deg(fitted.lookup.predict(t.model, t.model.hand_pose(t.q)))
+        np.testing.assert_allclose(looked_up[:, 7], sig.C_DEG[7], atol=1e-9)
 
 
 @pytest.fixture(scope="module")

@@ -40,6 +40,15 @@ def test_a_fraction_half_way_between_two_frames_starts_on_the_later_one():
     assert table.bounds == ((0, 3), (3, 5), (5, 8), (8, 10))
 
 
+def test_a_fallback_segmentation_rounds_its_fractions_as_the_schedule_does():
+    from rhubm_qp.phases.segmentation import fallback_segmentation
+
+    names = ("reach", "forward_transport", "drink", "back_transport", "return")
+    assert fallback_segmentation("drink", names, 9, "test").starts == (0, 2, 4, 5, 7)
+    quarters = fallback_segmentation("comb_hair", ("a", "b", "c"), 10, "t", (0, 0.25, 0.75, 1))
+    assert quarters.starts == (0, 3, 8)
+
+
 # --------------------------------------------------------------- the drink rule, exactly
 RATE = 100.0
 START = np.array([0.0, 0.0, 0.0])
