@@ -28,15 +28,26 @@ from rhubm_qp.exceptions import RhubmError
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from rhubm_qp.demo import run_demo
-    from rhubm_qp.evaluate import parse_methods
+    from rhubm_qp.demo import demo_specs, run_demo
     from rhubm_qp.evaluate.run import check_methods
     from rhubm_qp.report import check_report_target
 
-    check_methods(parse_methods(args.methods))  # before the sample is loaded
+    check_methods(demo_specs(args.methods))  # before the sample is loaded
     check_report_target(Path(args.out), overwrite=args.overwrite)
-    run_demo(Path(args.out), methods=args.methods, overwrite=args.overwrite)
+    run_demo(
+        Path(args.out),
+        methods=args.methods,
+        overwrite=args.overwrite,
+        started=getattr(args, "started", None),
+    )
     return 0
+
+
+#: The report title's words for ``--limits``.
+LIMITS_TITLE = {
+    "table": "joint limits of the baselines: Table 3.8 of Trivedi's dissertation",
+    "subject": "joint limits of the baselines: Table 3.8 widened to each participant's trials",
+}
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -115,16 +126,19 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             out,
             overwrite=args.overwrite,
             figures=figures,
-            title=f"rhubm-qp evaluation of {folder.name} (limits: {args.limits})",
+            title=f"rhubm-qp evaluation of {folder.name} ({LIMITS_TITLE[args.limits]})",
             workers=workers,
+            started=getattr(args, "started", None),
             progress=not args.quiet,
             **policy,
         )
+    done = len(evaluation.outcomes) - len(evaluation.failed)
+    wall = time.perf_counter() - getattr(args, "started", t0)
     print(
-        f"{len(evaluation.outcomes) - len(evaluation.failed)} trials evaluated "
-        f"({','.join(evaluation.sides)}) in {evaluation.seconds:.1f} s, report in "
-        f"{time.perf_counter() - t0:.1f} s, {len(evaluation.excluded)} left out of the means; "
-        f"summary: {summary}"
+        f"{done} {'trial' if done == 1 else 'trials'} evaluated ({','.join(evaluation.sides)}) "
+        f"in {wall:.1f} s wall from the command's start (tracking {evaluation.seconds:.1f} s, "
+        f"report {time.perf_counter() - t0:.1f} s), {len(evaluation.excluded)} left out of "
+        f"the means; summary: {Path(args.out) / summary.name}"
     )
     return 1 if evaluation.failed else 0
 
@@ -255,7 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
         "drink) end to end: markers -> measured angles -> LN, WLN_CWM and QP tracking -> report.",
     )
     demo.add_argument("--out", default="rhubm_report", help="report folder (default: %(default)s)")
-    demo.add_argument("--methods", default="ln,wln_cwm,qp_cwm", help="default: %(default)s")
+    demo.add_argument(
+        "--methods",
+        default="ln,wln_cwm,qp_cwm,qp_human",
+        help="default: %(default)s (qp_human with the prior trained without ADL003)",
+    )
     demo.add_argument("--overwrite", action="store_true", help="replace a previous report in --out")
     demo.set_defaults(func=_cmd_demo)
 
@@ -401,9 +419,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rhubm-qp`` command."""
+    import time
+
+    started = time.perf_counter()  # the command's own wall time starts here (demo, evaluate)
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded by fit in its file
+    args.started = started
     try:
         return int(args.func(args))
     except RhubmError as exc:

@@ -1,13 +1,20 @@
 """The README's main job: the bundled real sample, end to end.
 
 Markers of UE ADL participant ADL003 (static trial, forward reach, drink) -> the subject's
-model and measured joint angles -> LN, WLN_CWM and the QP tracking the measured hand
-trajectory -> RMS per joint against the measured angles -> a report folder.
+model and measured joint angles -> LN, WLN_CWM, their QP twin QP_CWM and ``qp_human`` tracking
+the measured hand trajectory -> RMS per joint against the measured angles -> a report folder.
+
+``qp_human`` (and ``wln_human``, if asked for) runs with the prior trained without ADL003
+(:data:`rhubm_qp.prior.shipped.DEMO_PRIOR`), so the demo shows the project's method on a
+person its prior never saw: its columns are marked *held out*, not *training data*. ``lookup``
+keeps the shipped prior (the demo's holds no lookup table), so it is marked training data.
 """
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -28,28 +35,58 @@ def _print_model(model: rhubm_qp.UpperBodyModel) -> None:
         print(f"{name:30s} {lo:8.1f} {hi:8.1f} {weights[i]:9.3f} kg")
 
 
-def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm", overwrite: bool = False) -> None:
+#: The demo's methods: the dissertation's LN and WLN_CWM, the QP twin and the learned method.
+DEMO_METHODS = "ln,wln_cwm,qp_cwm,qp_human"
+
+
+def demo_specs(methods: str) -> list[Any]:
+    """The method specs of the demo: a method that reads a posture prior (other than
+    ``lookup``) and names none gets the prior trained without the demo's participant."""
+    from rhubm_qp.evaluate import MethodSpec, parse_methods
+    from rhubm_qp.evaluate.priors import PRIOR_OPTION, takes_prior
+    from rhubm_qp.prior.shipped import DEMO_PRIOR
+
+    out = []
+    for spec in parse_methods(methods):
+        if takes_prior(spec) and spec.method != "lookup" and PRIOR_OPTION not in dict(spec.options):
+            spec = MethodSpec(
+                spec.label, spec.method, (*spec.options, (PRIOR_OPTION, str(DEMO_PRIOR)))
+            )
+        out.append(spec)
+    return out
+
+
+def run_demo(
+    out: Path,
+    methods: str = DEMO_METHODS,
+    overwrite: bool = False,
+    started: float | None = None,
+) -> None:
     """Run the bundled sample end to end and write the report to ``out``.
 
     The methods are checked before the sample is loaded; the report folder (the model files
     included) is written atomically (:mod:`rhubm_qp.report.atomic`): a new or empty folder, or
     a previous report with ``overwrite``.
 
+    ``started`` is the command's start (:func:`time.perf_counter`; None: now): the summary's
+    wall time counts from there.
+
     Raises:
         MethodError: A bad method, before any work.
         RhubmError: ``out`` cannot take the report (:func:`~rhubm_qp.report.check_report_target`).
     """
-    from rhubm_qp.evaluate import parse_methods
     from rhubm_qp.evaluate.run import check_methods
     from rhubm_qp.report.atomic import atomic_folder, check_report_target
 
-    check_methods(parse_methods(methods))
+    started = time.perf_counter() if started is None else started
+    specs = demo_specs(methods)
+    check_methods(specs)
     check_report_target(out, overwrite=overwrite)
     with atomic_folder(out, overwrite=overwrite) as staging:
-        _run_demo(staging, Path(out), methods)
+        _run_demo(staging, Path(out), specs, started)
 
 
-def _run_demo(out: Path, shown: Path, methods: str) -> None:
+def _run_demo(out: Path, shown: Path, specs: list[Any], started: float) -> None:
     """The demo, written into ``out`` (a staging folder) and reported as ``shown``."""
     from rhubm_qp.datasets import UEADL
     from rhubm_qp.evaluate import evaluate
@@ -60,9 +97,11 @@ def _run_demo(out: Path, shown: Path, methods: str) -> None:
     trials = list(dataset.trials(participants=[SAMPLE_PARTICIPANT]))
     model = trials[0].model
     _print_model(model)
-    (out / "model.xml").write_text(model.mjcf(name=f"rhubm_{model.subject.name}"))
-    (out / "model.osim").write_text(model.osim(name=f"rhubm_{model.subject.name}"))
-    print(f"\nThe model for MuJoCo: {shown / 'model.xml'}; for OpenSim: {shown / 'model.osim'}")
+    stem = f"model_{model.subject.name}"
+    print(
+        f"\nThe model for MuJoCo: {shown / (stem + '.xml')}; for OpenSim: "
+        f"{shown / (stem + '.osim')} (written with the report)"
+    )
 
     print("\nMeasured angles from the markers (range over the trial, deg) and marker fit:")
     for trial in trials:
@@ -77,7 +116,7 @@ def _run_demo(out: Path, shown: Path, methods: str) -> None:
         for j, name in enumerate(model.joint_names):
             print(f"      {name:30s} {q[:, j].min():7.1f} .. {q[:, j].max():7.1f}")
 
-    evaluation = evaluate(folder, methods, participants=[SAMPLE_PARTICIPANT])
+    evaluation = evaluate(folder, specs, participants=[SAMPLE_PARTICIPANT])
     print("\nRMS error per joint against the measured angles [deg]:")
     labels = [s.label for s in evaluation.methods]
     for outcome in evaluation.outcomes:
@@ -92,7 +131,10 @@ def _run_demo(out: Path, shown: Path, methods: str) -> None:
         means = " ".join(f"{np.nanmean(outcome.method(lab).rms_deg):9.2f}" for lab in labels)
         print(f"      {'mean':30s} {means}")
         conv = " ".join(
-            f"{int(np.count_nonzero(~outcome.method(lab).converged)):9d}" for lab in labels
+            f"{int(np.count_nonzero(~outcome.method(lab).converged)):9d}"
+            if outcome.method(lab).tracks_hand
+            else f"{'no IK':>9s}"
+            for lab in labels
         )
         print(f"      {'frames not converged':30s} {conv}")
     summary = write_report(
@@ -101,6 +143,7 @@ def _run_demo(out: Path, shown: Path, methods: str) -> None:
         trajectory_figures="all",
         animations="first",
         title="rhubm-qp demo: ADL003 (bundled sample)",
+        started=started,
     )
     print(
         f"\nReport: {shown / summary.name} (figures in {shown / 'figures'}, animations in "

@@ -74,6 +74,7 @@ def test_report_files(evaluation, tmp_path):
         "method",
         "joint",
         "rms_deg",
+        "training_data",
         "included",
     ]
     assert len(rows) == 4 * 10 and {(r["side"], r["included"]) for r in rows} == {("R", "1")}
@@ -96,7 +97,7 @@ def test_report_files(evaluation, tmp_path):
     frames_header = (tmp_path / "frames.csv").read_text().splitlines()[0]
     assert frames_header.startswith("participant,side,task,trial,method,frame")
     (outcome,) = evaluation.outcomes
-    assert f"1 trials ({outcome.scored_frames} scored frames) count in the means" in text
+    assert f"1 trial ({outcome.scored_frames} scored frames) counts in the means" in text
     assert (tmp_path / "frames.csv").stat().st_size > 0
     assert sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
     mot = sorted((tmp_path / "mot").glob("*.mot"))
@@ -122,14 +123,17 @@ def test_figure_levels(evaluation, tmp_path):
     from rhubm_qp.report.writers import figure_policy
 
     write_report(evaluation, tmp_path / "none", figures="none")
+    models = ["model_ADL003.osim", "model_ADL003.xml"]
     assert sorted(p.name for p in (tmp_path / "none").iterdir()) == [
         "fit.csv",
         "frames.csv",
         "measures.csv",
+        *models,
         "rms.csv",
         "summary.md",
-    ]
-    assert "## Files to open" not in (tmp_path / "none" / "summary.md").read_text()
+    ]  # the chain it scored, for OpenSim and MuJoCo, is in every report
+    text = (tmp_path / "none" / "summary.md").read_text()
+    assert "`mot/ADL003" not in text.split("## Files\n", 1)[1]  # no .mot file listed
     small = {"dpi": 40, "max_frames": 2}
     write_report(evaluation, tmp_path / "all", figures="all", animation_options=small)
     assert sorted(p.name for p in (tmp_path / "all" / "figures").iterdir()) == [

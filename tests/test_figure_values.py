@@ -48,9 +48,15 @@ def test_figures_draw_the_tables_and_the_angles_in_degrees(evaluation, captured,
         values = np.array([expected_rms(k, label) for k in keys])
         widths = [patch.get_width() for patch in bar.patches]
         np.testing.assert_allclose(widths, values.mean(axis=0), atol=1e-9)
-        segments = bar.errorbar.lines[2][0].get_segments()  # one (x - e, x + e) per joint
-        half = [0.5 * (s[1][0] - s[0][0]) for s in segments]
-        np.testing.assert_allclose(half, sample_std(values), atol=1e-9)
+        assert bar.errorbar is None  # no mean +- st.d. bar: it ran below 0 for an RMS
+        dots = [line for line in ax.get_lines() if line.get_gid() == f"trials:{label}"]
+        assert len(dots) == len(keys)  # one row of dots per trial, each trial's RMS per joint
+        drawn = sorted(tuple(np.round(d.get_xdata(), 9)) for d in dots)
+        assert drawn == sorted(tuple(np.round(v, 9)) for v in values)
+        arm = values.mean(axis=0)[3:].mean()  # the summary table's "mean of 7 arm joints"
+        assert bar.get_label() == f"{label}: mean of 7 arm joints {arm:.2f}°"
+    assert sample_std(values).max() > 0.5  # the trials differ: the dots are not one point
+    assert ax.get_xlim()[0] == 0.0 and min(ax.get_ylim()) > 0.0  # no axis below 0
 
     outcome = next(o for o in evaluation.outcomes if o.key.stem == "P02_reach_1_R")
     trajectory_figure(outcome, evaluation.joint_names, tmp_path / "t.png")

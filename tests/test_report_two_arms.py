@@ -96,7 +96,7 @@ def test_tables_per_arm_and_pooled(report, side, task):
 def test_summary_shows_each_arm_and_both(report):
     _, out = report
     text = (out / "summary.md").read_text()
-    assert f"({len(TRIALS)} right arm, {len(LEFT)} left arm; 0 failed)" in text
+    assert f"({len(TRIALS)} right arm trials, {len(LEFT)} left arm trials; 0 failed)" in text
     reach = text.split("## reach", 1)[1].split("## lift", 1)[0]
     left_keys = [k for k in LEFT if k[1] == "reach"]
     left_frames = sum(np.count_nonzero(reliable(LEFT[k][1])) for k in left_keys)
@@ -124,7 +124,8 @@ def test_summary_shows_each_arm_and_both(report):
                 values = np.array([rms_of(*_trials(s)[k], label) for s, k in keys])
                 arm = values.mean(axis=0)[3:].mean()
                 assert float(cell) == pytest.approx(arm, abs=0.0051), (task, name, label)
-    assert "P02 reach #1 (L)" not in text.split("Trials left out of the means", 1)[-1]
+    left_out = text.split("Trials left out of the means", 1)[-1].split("\n## ", 1)[0]
+    assert "P02 reach #1 (L)" not in left_out
 
 
 def test_a_share_of_exactly_the_threshold_counts(report):

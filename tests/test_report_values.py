@@ -157,9 +157,10 @@ def test_summary_says_what_every_mean_is_over(report):
     reach = task_keys("reach")
     frames = {t: sum(np.count_nonzero(valid(k)) for k in task_keys(t)) for t in ("reach", "lift")}
     everything = frames["reach"] + frames["lift"]
-    assert "5 trials of 2 participants evaluated (5 right arm; 0 failed)" in text
+    assert "5 trials of 2 participants evaluated (5 right arm trials; 0 failed)" in text
     assert f"4 trials ({everything} scored frames) count in the means" in text
-    assert "1 trials have fewer and are left out of every mean" in text
+    assert "1 trial have fewer" not in text and "1 trials" not in text  # plurals
+    assert "1 trial has fewer and is left out of every mean" in text
     assert f"### right arm: {len(reach)} trials, {frames['reach']} frames" in text
     assert "- P02 reach #2 (R): 30 of 40 measured frames reliable (75% < 80%)" in text
     overview = text.split("## Mean RMS of the 7 arm joints [deg]", 1)[1]
@@ -234,7 +235,7 @@ def _hand(participant: str, q_deg: np.ndarray) -> np.ndarray:
 FRAMES_COLUMNS = [
     "participant", "side", "task", "trial", "method", "frame", "time_s", "measured_flag",
     "converged", "flagged", "position_error_mm", "angle_error_deg", "iterations",
-    "joint_change_deg", "speed_ratio", "outside_limits",
+    "joint_change_deg", "speed_ratio", "outside_limits", "training_data",
 ]  # fmt: skip
 
 
@@ -302,14 +303,15 @@ def test_frames_csv_flags_and_errors_frame_by_frame(report):
 @pytest.mark.parametrize(
     ("name", "columns"),
     [
-        ("rms.csv", "participant,side,task,trial,method,joint,rms_deg,included"),
+        ("rms.csv", "participant,side,task,trial,method,joint,rms_deg,training_data,included"),
         ("frames.csv", ",".join(FRAMES_COLUMNS)),
         ("fit.csv", "participant,side,task,trial,elbow_median_mm,wrist_median_mm,"
          "shoulder_median_mm,hand_angle_median_deg,flagged_frames,frames,included"),
         ("measures.csv", "participant,side,task,trial,method,arm_rms_deg,elbow_rms_mm,"
          "swivel_rms_deg,largest_joint_change_deg,largest_change_joint,largest_change_frame,"
-         "frames_over_speed,frames_outside_limits,frames_not_converged,frames,training_data,"
-         "included"),
+         "frames_over_speed,frames_outside_limits,frames_not_converged,frames,"
+         "rajagopal_hand_median_deg,rajagopal_hand_max_deg,rajagopal_forearm_median_deg,"
+         "rajagopal_forearm_max_deg,limits,training_data,included"),
     ],
 )  # fmt: skip
 def test_every_table_has_the_documented_columns(report, name, columns):
@@ -862,6 +864,7 @@ def test_frames_csv_quotes_labels_and_writes_non_finite_values_as_nan(report, tm
                 *(cell(position[k] * 1e3), cell(np.rad2deg(method.angle_error[k]))),
                 *(str(int(method.iterations[k])), cell(change[k]), cell(ratio[k])),
                 str(int(outside[k])),
+                "0",  # training_data: the offset methods learn nothing
             ]
         )
     with (tmp_path / "frames.csv").open(newline="") as handle:

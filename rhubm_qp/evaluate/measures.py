@@ -13,6 +13,15 @@ motion's smoothness.
 * **Speed ratio**: per frame, the largest ``|q_k - q_{k-1}| / (v_j dt)`` over the joints, with
   ``v`` the method's own velocity limits (``qp_human``'s) or the human limits of
   :mod:`rhubm_qp.joint_speeds` for the others; above 1 a joint moved faster than that limit.
+* **Rajagopal clamping error** [deg]: per frame, how far the hand's orientation and the
+  forearm's direction (elbow to wrist) move when the posture is played on ``Rajagopal2016.osim``
+  from the report's ``.mot``: the written coordinates (:func:`rhubm_qp.conventions.
+  to_opensim_array`, in range where an equivalent exists) clamped onto the model's ranges and
+  the locked wrist at 0 (:func:`rhubm_qp.rajagopal.as_shown`), read back through the same
+  coordinate definitions (:func:`rhubm_qp.conventions.from_opensim`: Rajagopal's Z-X-Y torso and
+  shoulder sequences, its elbow, pronation and wrist axes as one-to-one joints) onto the
+  trial's chain. It is the error of the clamping and the locked wrist alone; the two models'
+  different elbow and pronation axes add to it (README, *Which OpenSim model*).
 """
 
 from __future__ import annotations
@@ -29,6 +38,41 @@ Array = NDArray[np.float64]
 
 #: Slack on the speed ratio (rounding of a step the limit bounds exactly).
 SPEED_RATIO_TOL = 1e-6
+
+
+def rajagopal_clamp_errors(model: Any, q: Array) -> tuple[Array, Array]:
+    """Per frame (N,): the hand-orientation and forearm-direction errors [deg] that
+    ``Rajagopal2016.osim``'s clamping and locked wrist cause (module docstring); NaN where ``q``
+    is not finite."""
+    from rhubm_qp.conventions import from_opensim, to_opensim_array
+    from rhubm_qp.rajagopal import as_shown
+
+    arr = np.atleast_2d(np.asarray(q, dtype=float))
+    hand = np.full(arr.shape[0], np.nan)
+    forearm = np.full(arr.shape[0], np.nan)
+    ok = np.all(np.isfinite(arr), axis=1)
+    if not ok.any():
+        return hand, forearm
+    written = to_opensim_array(arr[ok])
+    shown = from_opensim(as_shown(written))
+    r_a = model.hand_pose(arr[ok])[:, :3, :3]
+    r_b = model.hand_pose(shown)[:, :3, :3]
+    cos = (np.einsum("nij,nij->n", r_a, r_b) - 1.0) / 2.0  # trace(R_a^T R_b) = 1 + 2 cos
+    hand[ok] = np.rad2deg(np.arccos(np.clip(cos, -1.0, 1.0)))
+    a, b = model.landmarks(arr[ok]), model.landmarks(shown)
+    u = a["wrist"] - a["elbow"]
+    v = b["wrist"] - b["elbow"]
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    forearm[ok] = np.rad2deg(np.arccos(np.clip(np.sum(u * v, axis=1), -1.0, 1.0)))
+    return hand, forearm
+
+
+def median_and_max(values: Array) -> tuple[float, float]:
+    """(median, max) of the finite values, NaN for none."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return (float(np.median(v)), float(np.max(v))) if v.size else (math.nan, math.nan)
 
 
 def posture_errors(model: Any, q_sim: Array, q_meas: Array, valid: Any) -> tuple[float, float]:

@@ -73,6 +73,15 @@ class MethodOutcome:
         training_participants: The people the method learned from (a posture prior), () for
             methods that learn nothing.
         tracks_hand: False for a method that does not track the hand (``lookup``).
+        limits: Which joint limits the method holds (and ``outside_limits`` counts against):
+            ``"Table 3.8"``, ``"anatomical"`` or ``"subject"`` (Table 3.8 widened to the
+            person's other trials), or another :attr:`JointRanges.source
+            <rhubm_qp.joint_ranges.JointRanges.source>`.
+        limit_ranges: Those limits (a :class:`~rhubm_qp.joint_ranges.JointRanges`), or None.
+        rajagopal_hand_deg, rajagopal_forearm_deg: (median, max) over the tracked frames of the
+            hand-orientation and forearm-direction errors [deg] that ``Rajagopal2016.osim``'s
+            clamping and locked wrist cause (:func:`rhubm_qp.evaluate.measures.
+            rajagopal_clamp_errors`).
     """
 
     label: str
@@ -96,6 +105,10 @@ class MethodOutcome:
     outside_limits: NDArray[np.bool_] | None = None
     training_participants: tuple[str, ...] = ()
     tracks_hand: bool = True
+    limits: str = ""
+    limit_ranges: Any = None
+    rajagopal_hand_deg: tuple[float, float] = (math.nan, math.nan)
+    rajagopal_forearm_deg: tuple[float, float] = (math.nan, math.nan)
 
     @property
     def arm_rms_deg(self) -> float:
@@ -235,17 +248,20 @@ class Evaluation:
         return text + (": " + "; ".join(outcome.flag_reasons) if outcome.flag_reasons else "")
 
     def rms_rows(self) -> list[dict[str, Any]]:
-        """Rows ``participant, side, task, trial, method, joint, rms_deg, included``."""
+        """Rows ``participant, side, task, trial, method, joint, rms_deg, training_data,
+        included`` (``training_data`` 1 when the participant is one the method learned from)."""
         rows = []
         for o in self.outcomes:
             included = int(self.included(o))
             for m in o.methods:
+                training = int(o.key.participant in m.training_participants)
                 for j, name in enumerate(self.joint_names):
                     rows.append(
                         {
                             **_row_key(o, m),
                             "joint": name,
                             "rms_deg": float(m.rms_deg[j]),
+                            "training_data": training,
                             "included": included,
                         }
                     )
@@ -255,8 +271,10 @@ class Evaluation:
         """Per trial and method (``measures.csv``): ``participant, side, task, trial, method,
         arm_rms_deg, elbow_rms_mm, swivel_rms_deg, largest_joint_change_deg,
         largest_change_joint, largest_change_frame, frames_over_speed, frames_outside_limits,
-        frames_not_converged, frames, training_data, included`` (frames: those tracked;
-        ``training_data`` 1 when the participant is one the method learned from)."""
+        frames_not_converged, frames, rajagopal_hand_median_deg, rajagopal_hand_max_deg,
+        rajagopal_forearm_median_deg, rajagopal_forearm_max_deg, limits, training_data,
+        included`` (frames: those tracked; ``training_data`` 1 when the participant is one the
+        method learned from)."""
         from rhubm_qp.evaluate.measures import largest_change, over_speed
 
         rows = []
@@ -283,6 +301,11 @@ class Evaluation:
                         ),
                         "frames_not_converged": int(np.count_nonzero(~m.converged[tracked])),
                         "frames": int(np.count_nonzero(tracked)),
+                        "rajagopal_hand_median_deg": m.rajagopal_hand_deg[0],
+                        "rajagopal_hand_max_deg": m.rajagopal_hand_deg[1],
+                        "rajagopal_forearm_median_deg": m.rajagopal_forearm_deg[0],
+                        "rajagopal_forearm_max_deg": m.rajagopal_forearm_deg[1],
+                        "limits": m.limits,
                         "training_data": int(o.key.participant in m.training_participants),
                         "included": included,
                     }

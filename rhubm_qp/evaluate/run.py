@@ -308,8 +308,10 @@ def run_trials(
     from rhubm_qp._parallel import Workers
     from rhubm_qp._trial_cache import resolve_cache
 
-    # absolute paths: a dask worker runs elsewhere, in a folder of its own
+    # absolute paths: a dask worker runs elsewhere, in a folder of its own; the reports name a
+    # user's schedules folder as given (absolute -> given)
     folder = str(Path(folder).absolute())
+    given = _given_folders(plan, schedules)
     plan = [(key, tuple(_absolute_paths(spec) for spec in specs)) for key, specs in plan]
     store = resolve_cache(cache)
     store = None if store is None else str(Path(store).absolute())
@@ -338,7 +340,39 @@ def run_trials(
         ]
         # a worker keeps an arm's calibration: the trials of one arm go to one worker
         arms = [(key.participant, key.side) for key, _ in plan]
-        return list(workers.run(run_job, job_list, len(job_list), progress, groups=arms))
+        outcomes = workers.run(run_job, job_list, len(job_list), progress, groups=arms)
+        return [_schedules_as_given(o, given) for o in outcomes]
+
+
+def _given_folders(
+    plan: Sequence[tuple[TrialKey, tuple[MethodSpec, ...]]], schedules: str | Path | None
+) -> dict[str, str]:
+    """The schedules folders of a plan as given, by their absolute path."""
+    from rhubm_qp.evaluate.schedules import SCHEDULES_OPTION
+
+    given = [] if schedules is None else [str(schedules)]
+    for _, specs in plan:
+        given += [
+            str(v)
+            for k, v in dict(x for s in specs for x in s.options).items()
+            if k == SCHEDULES_OPTION and isinstance(v, str)
+        ]
+    out = {}
+    for g in given:
+        absolute = str(Path(g).expanduser().absolute())
+        if absolute != g:
+            out[absolute] = g
+    return out
+
+
+def _schedules_as_given(outcome: TrialOutcome, given: dict[str, str]) -> TrialOutcome:
+    """``outcome`` with its methods' schedule files named by the folder as given."""
+    from rhubm_qp.evaluate.schedules import as_given
+
+    if not given or not outcome.ok:
+        return outcome
+    methods = tuple(replace(m, schedule=as_given(m.schedule, given)) for m in outcome.methods)
+    return replace(outcome, methods=methods)
 
 
 #: Method options that name a file or folder (a method's own schedules, a posture prior).

@@ -61,6 +61,35 @@ def schedule_for(task: str, folder: str | Path | None) -> Schedule | None:
     return load_schedule(task) if task in available_schedules() else None
 
 
+#: How a report names a schedule shipped with the package: ``shipped:<task>``.
+SHIPPED_PREFIX = "shipped:"
+
+
+def schedule_label(schedule: Schedule | None) -> str:
+    """How reports name ``schedule``: ``shipped:<name>`` for a file shipped with the package
+    (no machine path: a pip user's would be a site-packages path), else the file it was read
+    from, else its name; ``""`` for none."""
+    if schedule is None:
+        return ""
+    if not schedule.source:
+        return schedule.name
+    from rhubm_qp.phases.loader import SCHEDULE_DIR
+
+    path = Path(schedule.source)
+    if path.parent.resolve() == SCHEDULE_DIR.resolve():
+        return f"{SHIPPED_PREFIX}{path.stem}"
+    return schedule.source
+
+
+def as_given(label: str, folders: dict[str, str]) -> str:
+    """``label`` with an absolute folder of ``folders`` (absolute -> as the user gave it)
+    written back as given."""
+    for absolute, given in folders.items():
+        if label.startswith(absolute + "/") or label.startswith(absolute + "\\"):
+            return str(Path(given) / label[len(absolute) + 1 :])
+    return label
+
+
 def trial_schedule(
     schedule: Schedule | None, hand: Any, time: Any
 ) -> tuple[Schedule | None, Segmentation | None]:
@@ -73,8 +102,11 @@ def trial_schedule(
 
 __all__ = [
     "SCHEDULES_OPTION",
+    "SHIPPED_PREFIX",
+    "as_given",
     "check_schedules_folder",
     "method_options",
     "schedule_for",
+    "schedule_label",
     "trial_schedule",
 ]

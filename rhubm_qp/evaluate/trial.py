@@ -18,7 +18,12 @@ from rhubm_qp.evaluate.results import (
     TrialOutcome,
     rms_per_joint,
 )
-from rhubm_qp.evaluate.schedules import method_options, schedule_for, trial_schedule
+from rhubm_qp.evaluate.schedules import (
+    method_options,
+    schedule_for,
+    schedule_label,
+    trial_schedule,
+)
 from rhubm_qp.evaluate.specs import MethodSpec
 from rhubm_qp.exceptions import RhubmError
 from rhubm_qp.phases import load_schedule
@@ -99,7 +104,7 @@ def evaluate_trial(
         q_sim = np.full_like(q_meas, np.nan)
         q_sim[start:] = result.q
         rms = np.rad2deg(rms_per_joint(q_sim[start:], q_meas[start:], valid[start:]))
-        extra = _measures(trial, method, result, q_sim, q_meas, valid, start, n)
+        extra = _measures(trial, method, result, q_sim, q_meas, valid, start, n, model)
         outcomes.append(
             MethodOutcome(
                 label=spec.label,
@@ -113,7 +118,7 @@ def evaluate_trial(
                 weights=_pad(result.weights, n, start, np.nan),
                 seconds=seconds,
                 start_violations=tuple(getattr(result, "start_violations", ()) or ()),
-                schedule="" if chosen is None else (chosen.source or chosen.name),
+                schedule=schedule_label(chosen),
                 segmentation=_shift(segmentation, start),
                 **extra,
             )
@@ -159,15 +164,26 @@ def _measures(
     valid: NDArray[np.bool_],
     start: int,
     n: int,
+    model: Any = None,
 ) -> dict[str, Any]:
-    """The :class:`MethodOutcome` fields of :mod:`rhubm_qp.evaluate.measures`."""
-    from rhubm_qp.evaluate.measures import joint_changes, posture_errors
+    """The :class:`MethodOutcome` fields of :mod:`rhubm_qp.evaluate.measures` (``model``: the
+    one tracked with, None: the trial's)."""
+    from rhubm_qp.evaluate.measures import (
+        joint_changes,
+        median_and_max,
+        posture_errors,
+        rajagopal_clamp_errors,
+    )
     from rhubm_qp.joint_speeds import human_speed_limits
 
     elbow_mm, swivel_deg = posture_errors(trial.model, q_sim, q_meas, valid)
     own = getattr(method, "velocity_limits", None)
     limits = human_speed_limits() if own is None else np.asarray(own, dtype=float)
     change, ratio = joint_changes(q_sim, np.asarray(trial.time, float), limits)
+    hand_deg, forearm_deg = rajagopal_clamp_errors(trial.model, q_sim)
+    ranges = getattr(method, "joint_ranges", None)
+    if ranges is None:
+        ranges = (trial.model if model is None else model).ranges
     return {
         "elbow_rms_mm": elbow_mm,
         "swivel_rms_deg": swivel_deg,
@@ -177,7 +193,18 @@ def _measures(
         "outside_limits": _pad(result.outside_limits, n, start, False, bool),
         "training_participants": tuple(getattr(method, "training_participants", ()) or ()),
         "tracks_hand": bool(getattr(method, "tracks_hand", True)),
+        "limits": LIMIT_NAMES.get(ranges.source, ranges.source),
+        "limit_ranges": ranges,
+        "rajagopal_hand_deg": median_and_max(hand_deg),
+        "rajagopal_forearm_deg": median_and_max(forearm_deg),
     }
+
+
+#: The names of joint-limit sets in the reports (:attr:`JointRanges.source
+#: <rhubm_qp.joint_ranges.JointRanges.source>`): Table 3.8 of Trivedi's dissertation, the
+#: anatomical ranges of :mod:`rhubm_qp.anatomical_ranges`, and Table 3.8 widened to the
+#: person's own extremes in their other trials (``--limits subject``).
+LIMIT_NAMES = {"table-3.8": "Table 3.8", "anatomical": "anatomical", "table+subject": "subject"}
 
 
 def _shift(segmentation: Any, start: int) -> Any:

@@ -1,14 +1,27 @@
-"""The prior shipped with the package, and priors read once per process.
+"""The priors shipped with the package, and priors read once per process.
 
-``rhubm_qp/data/human_prior.npz`` is trained on the 8 UE ADL participants of
-``/work/shared/data/ue_adl`` (both arms, trials 1-2 of reach across, comb hair, drink and
-forward reach) by the documented command (README, "The learned posture prior")::
+``rhubm_qp/data/human_prior.npz`` is trained on the 8 participants of the shared UE ADL data set
+(``../shared/data/ue_adl`` beside a checkout; both arms, trials 1-2 of reach across, comb hair,
+drink and forward reach) by the documented command (README, "The learned posture prior")::
 
     rhubm-qp fit ../shared/data/ue_adl --out rhubm_qp/data/human_prior.npz
 
 so ``qp_human``, ``wln_human`` and ``lookup`` work out of the box on anyone's data; its
 ``metadata`` lists the training participants, which an evaluation on those same people marks as
 training data, not accuracy.
+
+``rhubm_qp/data/human_prior_no_ADL003.npz`` (:data:`DEMO_PRIOR`, about 60 kB: no lookup table) is
+the same fit on the 7 participants other than ADL003, the bundled sample's participant, so that
+``rhubm-qp demo`` shows ``qp_human`` held out, on a person its prior never saw. It was made, from
+the checkout's root, by exactly this command (its ``metadata["command"]``; one line, broken
+here for width)::
+
+    rhubm-qp fit ../shared/data/ue_adl
+        --participants ADL001,ADL002,ADL004,ADL005,ADL006,ADL007,ADL008
+        --out rhubm_qp/data/human_prior_no_ADL003.npz --no-lookup --jobs 2 --quiet
+
+(112 trials of 7 participants, 339 s on 2 shared cores; RBF gamma 2.0, lam 1e-4; alpha 0.020,
+torso weight 203.8).
 """
 
 from __future__ import annotations
@@ -21,6 +34,10 @@ from rhubm_qp.exceptions import PriorError
 
 #: The shipped prior's path inside the package.
 SHIPPED_PRIOR = Path(__file__).resolve().parent.parent / "data" / "human_prior.npz"
+#: The demo's prior: trained without the demo's participant ADL003 (module docstring).
+DEMO_PRIOR = SHIPPED_PRIOR.with_name("human_prior_no_ADL003.npz")
+#: The participant the demo's prior never saw.
+DEMO_HELD_OUT = "ADL003"
 
 
 def shipped_prior_path() -> Path:
@@ -56,4 +73,4 @@ def _read(path: str, size: int, mtime_ns: int) -> Any:
     return load_prior(path)
 
 
-__all__ = ["SHIPPED_PRIOR", "cached_prior", "shipped_prior_path"]
+__all__ = ["DEMO_HELD_OUT", "DEMO_PRIOR", "SHIPPED_PRIOR", "cached_prior", "shipped_prior_path"]

@@ -1,8 +1,11 @@
 """A short video of one trial: the measured arm and each method's arm as stick figures.
 
-Two views side by side (front and side by default, :mod:`rhubm_qp.report.stick`), the measured
-arm black and thick, each method in its colour on top, the time and each method's per-frame
-joint error (RMS over the 10 joints [deg], and its worst joint). Written as MP4 (H.264,
+Two views side by side (front and side by default, :mod:`rhubm_qp.report.stick`; lengths in
+metres), the measured arm grey and thick, each method in its colour on top (the same colour in
+every report, :mod:`rhubm_qp.report.styles`), the time and each method's per-frame joint error
+(RMS over the 10 joints [deg], and its worst joint). A **left arm**, tracked mirrored as a right
+arm, is drawn un-mirrored (the base frame's z, to the person's right, negated), so the video
+shows a left arm where it is, and the title says "left arm". Written as MP4 (H.264,
 yuv420p, ``+faststart``: plays in a browser) through the ffmpeg that ships with the
 ``imageio-ffmpeg`` wheel, or as GIF through Pillow; no system ffmpeg is needed.
 
@@ -36,6 +39,12 @@ VIEW_TITLES = {
     "front": "front (their right on the left)",
     "side": "side (from the right)",
     "top": "top (forward up)",
+}
+#: The axis labels of each view (base frame, lengths in metres).
+VIEW_AXES = {
+    "front": ("to their left [m]", "up [m]"),
+    "side": ("forward [m]", "up [m]"),
+    "top": ("to their right [m]", "forward [m]"),
 }
 
 
@@ -118,7 +127,8 @@ def render_animation(
     video_fps = rate / stride
 
     series = [("measured", outcome.q_measured)] + [(m.label, m.q) for m in outcome.methods]
-    points = [stick_points(model, q) for _, q in series]
+    left = outcome.key.side == "L"
+    points = [_as_drawn(stick_points(model, q), left) for _, q in series]
     errors = [frame_errors_deg(q, outcome.q_measured) for _, q in series[1:]]
     flagged = np.asarray(outcome.measured_flags, bool)
 
@@ -127,10 +137,19 @@ def render_animation(
     height = max(1, round(HEIGHT * dpi / 1600)) * 16
     fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
     fig.patch.set_facecolor("white")
-    title = f"{outcome.key.participant} {outcome.key.task} #{outcome.key.number}"
+    arm = "left arm" if left else "right arm"
+    title = f"{outcome.key.participant} {outcome.key.task} #{outcome.key.number} ({arm})"
     fig.text(0.72, 0.3, title, fontsize=10, weight="bold", va="top")
     lines = [_view_axes(fig, v, view, series, points) for v, view in enumerate(views)]
     cursor, dots, values = _error_strip(fig, time, errors, [label for label, _ in series[1:]])
+    fig.text(
+        0.72,
+        0.33,
+        "measured arm: thick grey",
+        fontsize=8,
+        va="top",
+        color="0.35",
+    )
     clock = fig.text(0.72, 0.255, "", fontsize=9, va="top", animated=True)
     animated = [a for row in lines for a in row] + [cursor, *dots, *values, clock]
     short = [SHORT_NAMES.get(n, n) for n in model.joint_names]
@@ -166,17 +185,30 @@ def render_animation(
     return out
 
 
+def _as_drawn(points: Array, left: bool) -> Array:
+    """Stick points (N, 9, 3) of a right-arm chain as drawn: a left arm (tracked mirrored)
+    mirrored back through the sagittal plane (z negated), so it is drawn as a left arm."""
+    if not left:
+        return points
+    out = np.array(points, dtype=float)
+    out[..., 2] *= -1.0
+    return out
+
+
 def _view_axes(
     fig: Any, column: int, view: str, series: Sequence[tuple[str, Any]], points: Sequence[Array]
 ) -> list[Any]:
-    """One view's axes (fixed limits over the whole trial); its animated lines, per series."""
-    from rhubm_qp.report.figures import COLORS, STYLES
+    """One view's axes (fixed limits over the whole trial, lengths in metres); its animated
+    lines, per series."""
+    from rhubm_qp.report.styles import MEASURED_COLOUR, method_colour, series_style
 
     ax = fig.add_axes((0.04 + 0.49 * column, 0.35, 0.45, 0.58))
     h_all = np.concatenate([project(p, view)[0].ravel() for p in points])
     v_all = np.concatenate([project(p, view)[1].ravel() for p in points])
     _equal_limits(ax, h_all[np.isfinite(h_all)], v_all[np.isfinite(v_all)])
     ax.set_title(VIEW_TITLES[view], fontsize=9)
+    ax.set_xlabel(VIEW_AXES[view][0], fontsize=7)
+    ax.set_ylabel(VIEW_AXES[view][1], fontsize=7)
     ax.tick_params(labelsize=7)
     ax.grid(alpha=0.3)
     row = []
@@ -186,8 +218,8 @@ def _view_axes(
             [],
             [],
             marker="o",
-            linestyle="-" if measured else STYLES[(k - 1) % len(STYLES)],
-            color="black" if measured else COLORS[(k - 1) % len(COLORS)],
+            linestyle="-" if measured else series_style(k - 1)[0],
+            color=MEASURED_COLOUR if measured else method_colour(label),
             lw=5.0 if measured else 2.0,
             ms=4 if measured else 2,
             alpha=0.45 if measured else 0.95,
@@ -206,14 +238,14 @@ def _error_strip(
 ) -> tuple[Any, list[Any], list[Any]]:
     """The per-frame joint error of each method over the trial (drawn once), a moving cursor,
     a dot per method on its curve and a text per method with the value (animated)."""
-    from rhubm_qp.report.figures import COLORS
+    from rhubm_qp.report.styles import method_colour
 
     ax = fig.add_axes((0.07, 0.07, 0.62, 0.2))
     t = time - time[0]
     dots, values = [], []
     top = 1.0
     for k, (rms, _) in enumerate(errors):
-        color = COLORS[k % len(COLORS)]
+        color = method_colour(labels[k])
         ax.plot(t, rms, color=color, lw=1.2)
         if np.isfinite(rms).any():
             top = max(top, float(np.nanmax(rms)))

@@ -38,7 +38,13 @@ ARM = slice(3, 10)
 def write_crossval_csv(result: CrossValidation, path: Path) -> None:
     header = [*RMS_COLUMNS, "fold"]
     rows = (
-        [*(r[c] for c in RMS_COLUMNS[:6]), _fmt(r["rms_deg"]), r["included"], r["fold"]]
+        [
+            *(r[c] for c in RMS_COLUMNS[:6]),
+            _fmt(r["rms_deg"]),
+            r["training_data"],
+            r["included"],
+            r["fold"],
+        ]
         for r in result.rms_rows()
     )
     _write_csv(path, header, rows)

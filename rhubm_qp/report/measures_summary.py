@@ -4,7 +4,8 @@ training data (:mod:`rhubm_qp.evaluate.measures`): added to ``summary.md`` by
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,29 +15,100 @@ if TYPE_CHECKING:
 SIDE_NAMES = {"R": "right arm", "L": "left arm", None: "both arms"}
 
 
+#: The one wording of the training-data rule: a table cell, figure entry or CSV row scored on a
+#: participant the method learned from says :data:`TRAINING_DATA`; a learned method scored only
+#: on people it never saw says :data:`HELD_OUT`; a method that learns nothing says neither.
+TRAINING_DATA = "training data"
+HELD_OUT = "held out"
+
+
+def training_status(label: str, outcomes: Iterable[Any]) -> str:
+    """:data:`TRAINING_DATA` if any of ``outcomes`` (trials) is of a participant the method
+    ``label`` learned from, :data:`HELD_OUT` if the method learned from others only, ``""``
+    for a method that learns nothing (or no trial that ran)."""
+    learned = False
+    for o in outcomes:
+        if not o.ok:
+            continue
+        m = o.method(label)
+        learned = learned or bool(m.training_participants)
+        if o.key.participant in m.training_participants:
+            return TRAINING_DATA
+    return HELD_OUT if learned else ""
+
+
+def status_mark(status: str, markdown: bool = True) -> str:
+    """The mark of a :func:`training_status`: `` *(training data)*`` (`` (training data)``
+    outside Markdown), `` (held out)``, or ``""``."""
+    if status == TRAINING_DATA:
+        return f" *({TRAINING_DATA})*" if markdown else f" ({TRAINING_DATA})"
+    return f" ({HELD_OUT})" if status == HELD_OUT else ""
+
+
+def cell_mark(label: str, outcomes: Iterable[Any]) -> str:
+    """The mark of a table cell over ``outcomes``: only :data:`TRAINING_DATA` (a held-out cell
+    is told by its column's header, :func:`header_mark`)."""
+    status = training_status(label, outcomes)
+    return status_mark(status) if status == TRAINING_DATA else ""
+
+
+def header_mark(label: str, outcomes: Iterable[Any]) -> str:
+    """The mark of a method's column over ``outcomes``: `` (held out)`` when none of them is
+    of a participant the method learned from, else ``""`` (its cells say *training data*)."""
+    status = training_status(label, outcomes)
+    return status_mark(status) if status == HELD_OUT else ""
+
+
 def training_note(evaluation: Evaluation) -> list[str]:
-    """A plain statement of which methods are scored on people they learned from."""
+    """Per method that learned from data (a posture prior): whom it learned from, and whether
+    this report's numbers are training error (*training data*) or scored on people it never
+    saw (*held out*)."""
     lines = []
     for spec in evaluation.methods:
+        learned = _learned_from(evaluation, spec.label)
+        if not learned:
+            continue
         people = evaluation.trained_on(spec.label)
+        who = f"{', '.join(learned)} ({_count(len(learned), 'participant')})"
         if not people:
+            lines.append(
+                f"**`{spec.label}` is {HELD_OUT}.** Its prior was trained on {who}; none of "
+                "this report's participants is among them, so its numbers are scored on "
+                "people it never saw. Its columns are marked *(held out)*."
+            )
             continue
         trials = sum(
             1 for o in evaluation.outcomes if evaluation.included(o) and o.key.participant in people
         )
         lines.append(
-            f"**Training data, not accuracy: `{spec.label}`.** It learned from "
-            f"{', '.join(people)} (its prior file lists them), and {trials} of the included "
-            "trials are of those people: its numbers here are training error and say nothing "
-            "about people it has not seen. Use `rhubm-qp crossval` (leave-one-participant-out) "
-            "for its accuracy; its cells below are marked *(training data)*."
+            f"**Training data, not accuracy: `{spec.label}`.** Its prior was trained on {who} "
+            f"(the prior file lists them), and {_count(trials, 'included trial')} of this "
+            f"report are of {', '.join(people)}: those numbers are training error and say "
+            "nothing about people it has not seen. Use `rhubm-qp crossval` "
+            "(leave-one-participant-out) for its accuracy. Every table cell, figure entry and "
+            "CSV row (`training_data = 1`) scored on those people is marked "
+            f"*({TRAINING_DATA})*."
         )
     return [*lines, ""] if lines else []
 
 
-def training_mark(evaluation: Evaluation, label: str) -> str:
-    """`` (training data)`` for a method scored on people it learned from, else ``""``."""
-    return " *(training data)*" if evaluation.trained_on(label) else ""
+def _learned_from(evaluation: Evaluation, label: str) -> tuple[str, ...]:
+    """Everyone the method ``label`` learned from (its prior's participants), () for none."""
+    for o in evaluation.outcomes:
+        if o.ok:
+            return tuple(o.method(label).training_participants)
+    return ()
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 participant``, ``2 participants``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def training_mark(evaluation: Evaluation, label: str, task: str | None = None) -> str:
+    """`` *(training data)*`` for a method scored on people it learned from (over the included
+    trials of ``task``; None: all), else ``""``."""
+    return cell_mark(label, evaluation.included_outcomes(task))
 
 
 def posture_table(evaluation: Evaluation) -> list[str]:
@@ -46,7 +118,8 @@ def posture_table(evaluation: Evaluation) -> list[str]:
     sides: list[str | None] = [*evaluation.sides]
     if len(sides) > 1:
         sides.append(None)
-    header = " | ".join(f"{lab}{training_mark(evaluation, lab)}" for lab in labels)
+    every = evaluation.included_outcomes()
+    header = " | ".join(f"{lab}{header_mark(lab, every)}" for lab in labels)
     lines = [
         "Elbow-position RMS error [mm] / swivel-angle RMS error [deg] (the rotation of the arm "
         "plane about the shoulder-wrist axis), mean over the included trials: measures that do "
@@ -66,7 +139,7 @@ def posture_table(evaluation: Evaluation) -> list[str]:
                 ms = [o.method(lab) for o in chosen]
                 elbow = np.nanmean([m.elbow_rms_mm for m in ms])
                 swivel = np.nanmean([m.swivel_rms_deg for m in ms])
-                cells.append(f"{elbow:.0f} / {swivel:.1f}")
+                cells.append(f"{elbow:.0f} / {swivel:.1f}{cell_mark(lab, chosen)}")
             lines.append(f"| {task} | {SIDE_NAMES[side]} | " + " | ".join(cells) + " |")
     return [*lines, ""]
 
@@ -123,7 +196,7 @@ def why_qp_human(evaluation: Evaluation, task: str, labels: dict[str, str]) -> l
     look = labels.get("lookup")
     words = [
         f"- qp_human vs wln_cwm on the 7 arm joints: {a:.2f} vs {b:.2f} deg "
-        f"({'lower' if a < b else 'not lower'}){training_mark(evaluation, qp)}."
+        f"({'lower' if a < b else 'not lower'}){training_mark(evaluation, qp, task)}."
     ]
     if twin in table:
         t = float(np.nanmean(table[twin].mean[3:]))
@@ -142,4 +215,16 @@ def why_qp_human(evaluation: Evaluation, task: str, labels: dict[str, str]) -> l
     return [*words, ""]
 
 
-__all__ = ["motion_lines", "posture_table", "training_mark", "training_note", "why_qp_human"]
+__all__ = [
+    "HELD_OUT",
+    "TRAINING_DATA",
+    "cell_mark",
+    "header_mark",
+    "motion_lines",
+    "posture_table",
+    "status_mark",
+    "training_mark",
+    "training_note",
+    "training_status",
+    "why_qp_human",
+]

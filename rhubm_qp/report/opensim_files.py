@@ -1,13 +1,27 @@
-"""The OpenSim side of a report: ``model_<participant>.osim`` and two ``.mot`` files per trial
-and series (measured, each method).
+"""The OpenSim side of a report: ``model_<participant>.osim`` and ``model_<participant>.xml``
+(MJCF) and two ``.mot`` files per trial and series (measured, each method).
 
+- ``model_<participant>.osim`` / ``.xml``: the chain the methods ran on. Its coordinate ranges
+  are the **widest** of the limits the report's methods held (Table 3.8 of Trivedi's
+  dissertation, or it widened to the person's trials with ``--limits subject``, and
+  ``qp_human``'s anatomical ranges), so that no method's motion lies outside the file's
+  ranges because of another method's limits; the coordinates are unclamped, so every frame
+  plays as written anyway. The Table 3.8 wrist flexion of 154.8 deg (a typo of the
+  dissertation's, its own range-of-motion column implies 124.8) is carried as printed: it is
+  the limit the dissertation's methods ran with (:mod:`rhubm_qp.joint_ranges`).
 - ``mot/<stem>_<label>.mot``: Rajagopal 2016 coordinates, the in-range equivalent where one
   exists (:func:`rhubm_qp.conventions.to_opensim_array`); its header lists the coordinates and
   times outside the Rajagopal ranges (:mod:`rhubm_qp.rajagopal`), which the stock model clamps
-  or, for the locked wrist, does not show.
+  or, for the locked wrist, does not show. A **left arm** is written un-mirrored with the
+  model's left-arm coordinates (``arm_flex_l`` ... ``wrist_dev_l``, whose axes mirror the right
+  arm's, so the values are those of the mirrored arm) and ``lumbar_bending`` and
+  ``lumbar_rotation`` negated (the torso is not mirrored in Rajagopal2016.osim), so it plays on
+  that model's left arm.
 - ``mot/<stem>_<label>_rhubm.mot``: the model's own joint angles, which
-  ``model_<participant>.osim`` (:mod:`rhubm_qp.osim`) plays back exactly; its header lists the
-  frames outside that model's limits (shown as written: the coordinates are unclamped).
+  ``model_<participant>.osim`` (:mod:`rhubm_qp.osim`) plays back exactly (a left arm mirrored
+  onto the chain's right arm, as it was tracked); its header names the limits of the series
+  (the method's own) and lists the frames outside them (shown as written: the coordinates are
+  unclamped).
 """
 
 from __future__ import annotations
@@ -30,46 +44,95 @@ RAJAGOPAL_NOTE = (
     "Rajagopal 2016 coordinates (rhubm-qp): for each posture the coordinate set inside the "
     "Rajagopal2016.osim ranges where one exists, else the equivalent closest to them."
 )
+LEFT_NOTE = (
+    "Left arm: the model's left-arm coordinates (_l), un-mirrored (lumbar_bending and "
+    "lumbar_rotation negated), so it plays on the left arm of Rajagopal2016.osim."
+)
+#: The Rajagopal coordinates of a left arm, in :data:`OPENSIM_NAMES` order.
+OPENSIM_NAMES_LEFT: tuple[str, ...] = tuple(
+    n[:-2] + "_l" if n.endswith("_r") else n for n in OPENSIM_NAMES
+)
+#: The torso coordinates whose sign a mirror through the sagittal plane changes (rotations
+#: about the base frame's x and y axes; ``lumbar_extension`` turns about z and keeps its sign).
+MIRRORED_TORSO = ("lumbar_bending", "lumbar_rotation")
+
+
+def rajagopal_angles(q: ArrayLike, side: str = "R") -> tuple[Any, tuple[str, ...]]:
+    """The Rajagopal coordinates [rad] (N, 10) of postures ``q`` [rad] tracked as a right arm,
+    and their names: for ``side="L"`` (a left arm measured mirrored) the left arm's coordinates,
+    un-mirrored (module docstring)."""
+    from rhubm_qp.conventions import to_opensim_array
+
+    angles = to_opensim_array(q)
+    if side != "L":
+        return angles, OPENSIM_NAMES
+    for name in MIRRORED_TORSO:
+        angles[:, OPENSIM_NAMES.index(name)] *= -1.0
+    return angles, OPENSIM_NAMES_LEFT
 
 
 def write_rajagopal_mot(
-    path: str | Path, time: ArrayLike, q: ArrayLike, name: str
+    path: str | Path, time: ArrayLike, q: ArrayLike, name: str, side: str = "R"
 ) -> list[RangeExcursion]:
-    """Write ``q`` [rad] (N, 10) as Rajagopal coordinates; returns what stays outside."""
-    from rhubm_qp.conventions import to_opensim_array
+    """Write ``q`` [rad] (N, 10) as Rajagopal coordinates (a left arm on the model's left arm:
+    :func:`rajagopal_angles`); returns what stays outside, named by the right-arm coordinates
+    (the left arm's ranges are the same)."""
     from rhubm_qp.io import write_mot
 
-    angles = to_opensim_array(q)
+    angles, names = rajagopal_angles(q, side)
+    # the ranges are symmetric where the sign changed (lumbar: -90..90), so counts are side-free
     excursions = range_excursions(
         time, angles, OPENSIM_NAMES, RAJAGOPAL_RANGES, locked=RAJAGOPAL_LOCKED
     )
-    lines = [RAJAGOPAL_NOTE]
+    lines = [RAJAGOPAL_NOTE] + ([LEFT_NOTE] if side == "L" else [])
     if excursions:
         lines.append(
             "Outside the Rajagopal2016.osim ranges (OpenSim clamps these onto the bound, and "
             "shows a locked coordinate as 0):"
         )
-        lines += ["  " + e.describe() for e in excursions]
+        side_names = dict(zip(OPENSIM_NAMES, names, strict=True))
+        lines += ["  " + _renamed(e.describe(), e.coordinate, side_names) for e in excursions]
     else:
         lines.append("Every frame lies inside the Rajagopal2016.osim ranges.")
-    write_mot(path, time, angles, list(OPENSIM_NAMES), name=name, comments=lines)
+    write_mot(path, time, angles, list(names), name=name, comments=lines)
     return excursions
 
 
+def _renamed(text: str, coordinate: str, names: dict[str, str]) -> str:
+    """``text`` of a right-arm coordinate's excursion under the coordinate's written name."""
+    return names[coordinate] + text[len(coordinate) :] if text.startswith(coordinate) else text
+
+
 def write_model_mot(
-    path: str | Path, time: ArrayLike, q: ArrayLike, model: Any, name: str, osim_file: str
+    path: str | Path,
+    time: ArrayLike,
+    q: ArrayLike,
+    model: Any,
+    name: str,
+    osim_file: str,
+    limits: Any = None,
+    limits_name: str = "",
+    side: str = "R",
 ) -> list[RangeExcursion]:
-    """Write ``q`` [rad] (N, 10) in the model's own coordinates (``model.joint_names``)."""
+    """Write ``q`` [rad] (N, 10) in the model's own coordinates (``model.joint_names``); the
+    header counts the frames outside ``limits`` (a :class:`~rhubm_qp.joint_ranges.JointRanges`,
+    the series' own; None: the model's), named ``limits_name``."""
     from rhubm_qp.io import write_mot
 
     names = list(model.joint_names)
-    bounds = zip(names, model.lower, model.upper, strict=True)
+    lower, upper = (model.lower, model.upper) if limits is None else (limits.lower, limits.upper)
+    bounds = zip(names, lower, upper, strict=True)
     ranges = {n: (float(lo), float(hi)) for n, lo, hi in bounds}
     excursions = range_excursions(time, q, names, ranges)
     lines = [f"rhubm-qp joint angles: play with {osim_file}, which shows them exactly."]
+    if side == "L":
+        lines.append("Left arm, mirrored onto the chain's right arm as it was tracked.")
+    which = f"{limits_name} limits" if limits_name else "the model's limits"
     if excursions:
-        lines.append("Outside the model's limits (unclamped, so shown as written):")
+        lines.append(f"Outside its joint limits ({which}; unclamped, so shown as written):")
         lines += ["  " + e.describe() for e in excursions]
+    else:
+        lines.append(f"Every frame lies inside its joint limits ({which}).")
     write_mot(path, time, q, names, name=name, comments=lines)
     return excursions
 
@@ -109,16 +172,25 @@ def write_opensim_files(
 
 
 def write_models(evaluation: Evaluation, out: Path) -> list[Path]:
-    """``out/model_<participant>.osim`` per participant with a trial that ran."""
+    """``out/model_<participant>.osim`` and ``out/model_<participant>.xml`` (MJCF) per
+    participant with a trial that ran, with the widest of the limits its trials' methods held
+    (module docstring)."""
     models: dict[str, list[Any]] = {}
+    held: dict[str, list[Any]] = {}
     for o in evaluation.outcomes:
         if o.ok and o.model is not None:
             models.setdefault(o.key.participant, []).append(o.model)
+            held.setdefault(o.key.participant, []).extend(
+                m.limit_ranges for m in o.methods if m.limit_ranges is not None
+            )
     paths = []
     for participant, tracked in models.items():
+        model = _widest(tracked, held[participant])
         path = out / f"model_{participant}.osim"
-        path.write_text(_widest(tracked).osim(name=f"rhubm_{participant}"))
-        paths.append(path)
+        path.write_text(model.osim(name=f"rhubm_{participant}"))
+        mjcf = out / f"model_{participant}.xml"
+        mjcf.write_text(model.mjcf(name=f"rhubm_{participant}"))
+        paths += [path, mjcf]
     return paths
 
 
@@ -149,62 +221,89 @@ def write_trial_mot(o: Any, folder: Path) -> TrialMot:
     paths: list[Path] = []
     series: list[str] = []
     counts: list[tuple[str, str, int, int]] = []
-    for label, q in [("measured", o.q_measured)] + [(m.label, m.q) for m in o.methods]:
+    side = o.key.side
+    measured = [("measured", o.q_measured, None, "")]
+    own_limits = [(m.label, m.q, m.limit_ranges, m.limits) for m in o.methods]
+    for label, q, limits, limits_name in measured + own_limits:
         ok = np.all(np.isfinite(q), axis=1)
         if not ok.any():
             continue
         series.append(label)
         base = folder / f"{stem}_{_safe(label)}"
         path = base.with_name(base.name + ".mot")
-        excursions = write_rajagopal_mot(path, o.time[ok], q[ok], f"{stem}_{label}")
+        excursions = write_rajagopal_mot(path, o.time[ok], q[ok], f"{stem}_{label}", side)
         paths.append(path)
         outside = {e.coordinate: e.frames for e in excursions}
         counts += [(label, c, outside.get(c, 0), int(ok.sum())) for c in OPENSIM_NAMES]
         if o.model is not None:
             own = base.with_name(base.name + "_rhubm.mot")
-            write_model_mot(own, o.time[ok], q[ok], o.model, f"{stem}_{label}", osim_file)
+            write_model_mot(
+                own,
+                o.time[ok],
+                q[ok],
+                o.model,
+                f"{stem}_{label}",
+                osim_file,
+                limits=limits,
+                limits_name=limits_name,
+                side=side,
+            )
             paths.append(own)
     return TrialMot(tuple(paths), tuple(series), tuple(counts))
 
 
-def _widest(models: Sequence[Any]) -> Any:
+def _widest(models: Sequence[Any], limits: Sequence[Any] = ()) -> Any:
     """The participant's model, with the widest of its trials' limits (``--limits subject``
-    gives each trial its own; the coordinates are unclamped, so every trial plays exactly)."""
+    gives each trial its own) and of the methods' own ``limits`` (``qp_human``'s anatomical
+    ranges); the coordinates are unclamped, so every trial plays exactly."""
     first = models[0]
-    lower = np.min([m.lower for m in models], axis=0)
-    upper = np.max([m.upper for m in models], axis=0)
+    lower = np.min([m.lower for m in models] + [r.lower for r in limits], axis=0)
+    upper = np.max([m.upper for m in models] + [r.upper for r in limits], axis=0)
     if np.array_equal(lower, first.lower) and np.array_equal(upper, first.upper):
         return first
     return type(first)(first.subject, limits=(lower, upper))
 
 
-def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) -> list[str]:
-    """Markdown lines: what to open and how, and the frames outside the Rajagopal ranges (none
-    when the report has no such file: ``--figures none``)."""
+def summary_section(
+    files: OpenSimFiles, animations: Sequence[Path], out: Path, evaluation: Any = None
+) -> list[str]:
+    """Markdown lines: what to open and how, the frames outside the Rajagopal ranges and the
+    hand and forearm errors its clamping causes (none when the report has no such file:
+    ``--figures none``)."""
     if not (files.models or files.mot or animations):
         return []
     lines = ["## Files to open", ""]
-    if files.models:
-        names = ", ".join(f"`{p.name}`" for p in files.models)
+    osim = [p for p in files.models if p.suffix == ".osim"]
+    if osim:
+        names = ", ".join(f"`{p.name}`" for p in osim)
         lines += [
-            f"- OpenSim models of the chain: {names}. In the OpenSim GUI: File > Open Model, then "
+            f"- OpenSim models of the chain: {names} (the same chain for MuJoCo: "
+            "`model_<participant>.xml`). In the OpenSim GUI: File > Open Model, then "
             "File > Load Motion with a `mot/*_rhubm.mot` of the same participant: the model's "
-            "own joint angles, shown exactly. From Python: `opensim.Model(path)`.",
+            "own joint angles, shown exactly (a left arm mirrored onto the chain's right arm, "
+            "as it was tracked). From Python: `opensim.Model(path)`. Its coordinate ranges are "
+            "the widest of the limits this report's methods held (see *Joint limits* above), "
+            "so that no method is shown outside a range that is not its own; the coordinates "
+            "are unclamped, so every frame plays as written. Each `_rhubm.mot` header counts "
+            "the frames outside its own method's limits.",
         ]
     if files.mot:
         lines.append(
-            "- `mot/<participant>_<task>_<n>_<series>.mot`: the same motions as Rajagopal 2016 "
-            "coordinates, for `Rajagopal2016.osim` (opensim-models); see *Rajagopal ranges* "
-            "below for what that model cannot show."
+            "- `mot/<participant>_<task>_<n>_<side>_<series>.mot`: the same motions as "
+            "Rajagopal 2016 coordinates, for `Rajagopal2016.osim` (opensim-models); a left arm "
+            "(`_L_`) uses that model's left-arm coordinates (`arm_flex_l` ... `wrist_dev_l`), "
+            "un-mirrored, so it plays on its left arm. See *Rajagopal ranges* below for what "
+            "that model cannot show."
         )
     if animations:
         listed = ", ".join(
-            f"[{p.name}]({p.relative_to(out).as_posix() if p.is_relative_to(out) else p})"
+            f"[{p.name}]({p.relative_to(out).as_posix() if p.is_relative_to(out) else p.name})"
             for p in animations
         )
         lines.append(
-            f"- Animations (measured arm black, each method in colour; front and side views): "
-            f"{listed}. Open them in a browser or any video player."
+            "- Animations (the measured arm thick and grey, each method in its colour; front "
+            "and side views; a left arm drawn as a left arm, its title says so; lengths in "
+            f"metres, errors in degrees): {listed}. Open them in a browser or any video player."
         )
     else:
         lines.append(
@@ -219,10 +318,10 @@ def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) 
             "",
             "Frames outside the ranges of `Rajagopal2016.osim` in the written `.mot` files "
             "(after choosing, per posture, the equivalent coordinates inside the ranges where "
-            "they exist), summed over trials. OpenSim moves such values onto the bound; the "
-            "wrist is locked at 0 in that model, which shows no wrist motion at all. The "
-            "chain's own model (`model_*.osim`) shows every frame as it is. Geometry differs "
-            "too: see the README, *Which OpenSim model*.",
+            "they exist), summed over trials (a left arm's `_l` coordinate counted in its "
+            "`_r` row: the ranges are the same). OpenSim moves such values onto the bound "
+            "without a warning (AnalyzeTool prints none); the wrist is locked at 0 in that "
+            "model, which shows no wrist motion at all.",
             "",
             "| coordinate | range [deg] | " + " | ".join(files.series) + " |",
             "|---|---|" + "---|" * len(files.series),
@@ -236,4 +335,59 @@ def summary_section(files: OpenSimFiles, animations: Sequence[Path], out: Path) 
                 cells.append(f"{bad}/{total}" + (", all shown as 0" if note else ""))
             lines.append(f"| {coordinate}{note} | {lo:.0f}..{hi:.0f} | " + " | ".join(cells) + " |")
         lines.append("")
+        if evaluation is not None:
+            lines += clamping_table(evaluation)
     return lines
+
+
+def clamping_table(evaluation: Any) -> list[str]:
+    """Per trial and series: median / max [deg] of the hand-orientation and forearm-direction
+    errors that Rajagopal2016.osim's clamping and locked wrist cause (the method's numbers are
+    ``measures.csv``'s ``rajagopal_*`` columns)."""
+    from rhubm_qp.evaluate.measures import median_and_max, rajagopal_clamp_errors
+
+    ran = [o for o in evaluation.outcomes if o.ok and o.model is not None]
+    if not ran:
+        return []
+    labels = [spec.label for spec in evaluation.methods]
+    lines = [
+        "**What the clamping does to the hand.** Per trial and series: the angle [deg] between "
+        "the hand's orientation as written and as `Rajagopal2016.osim` shows it (clamped onto "
+        "its ranges, wrist locked at 0), then the same for the forearm's direction (elbow to "
+        "wrist), as median / max over the frames; computed with the Rajagopal coordinate "
+        "definitions on the trial's chain (`rhubm_qp.evaluate.measures.rajagopal_clamp_errors`), "
+        "so it is the error of the clamping and the locked wrist alone: the two models' "
+        "different elbow and pronation axes add up to about 14 deg (forearm) and 27 deg (hand) "
+        "on top (README, *Which OpenSim model*). The methods' numbers are the `rajagopal_*` "
+        "columns of `measures.csv`.",
+        "",
+        "| trial | " + " | ".join(["measured", *labels]) + " |",
+        "|---|" + "---|" * (1 + len(labels)),
+    ]
+    worst = 0.0
+    for o in ran:
+        hand, fore = rajagopal_clamp_errors(o.model, o.q_measured)
+        cells = [_clamp_cell(median_and_max(hand), median_and_max(fore))]
+        worst = max(worst, float(np.nan_to_num(np.nanmax(hand), nan=0.0)) if hand.size else 0.0)
+        for lab in labels:
+            m = o.method(lab)
+            cells.append(_clamp_cell(m.rajagopal_hand_deg, m.rajagopal_forearm_deg))
+            worst = max(worst, float(np.nan_to_num(m.rajagopal_hand_deg[1], nan=0.0)))
+        lines.append(f"| {o.key} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"Use `model_<participant>.osim` with the `_rhubm.mot` files whenever the hand or "
+        f"forearm matters (here the clamping alone turns the hand by up to {worst:.0f} deg): "
+        "it shows every frame exactly. Use `Rajagopal2016.osim` only for what its coordinates "
+        "can hold (the torso, the shoulder within +-90 deg, the elbow), or unlock its wrist "
+        "and widen `pro_sup` first.",
+        "",
+    ]
+    return lines
+
+
+def _clamp_cell(hand: Sequence[float], forearm: Sequence[float]) -> str:
+    """``hand median / max; forearm median / max`` [deg]."""
+    if not np.isfinite(hand[0]):
+        return "n/a"
+    return f"hand {hand[0]:.1f} / {hand[1]:.1f}; forearm {forearm[0]:.1f} / {forearm[1]:.1f}"

@@ -37,6 +37,8 @@ class RenderJob:
         folder: The report folder to write into, or None to return the files' bytes.
         outcome: The trial (``trajectory``, ``animation``, ``mot``).
         table, task, sides: The task's RMS table (``rms``).
+        per_trial, marks: Its per-trial RMS and training-data marks per method (``rms``:
+            :func:`rhubm_qp.report.figures.rms_figure_data`).
         joint_names: The joints.
         options: Keyword arguments of the renderer (``animation``: fps, dpi, ...).
     """
@@ -51,6 +53,8 @@ class RenderJob:
     sides: str = ""
     joint_names: tuple[str, ...] = ()
     options: tuple[tuple[str, Any], ...] = ()
+    per_trial: Any = None
+    marks: Any = None
 
 
 @dataclass(frozen=True)
@@ -96,7 +100,15 @@ def _render(job: RenderJob, root: Path) -> Rendered:
     if job.kind == "rms":
         from rhubm_qp.report.figures import rms_table_figure
 
-        rms_table_figure(job.table, job.joint_names, job.task, job.sides, target)
+        rms_table_figure(
+            job.table,
+            job.joint_names,
+            job.task,
+            job.sides,
+            target,
+            per_trial=job.per_trial,
+            marks=job.marks,
+        )
     elif job.kind == "trajectory":
         from rhubm_qp.report.figures import trajectory_figure
 

@@ -1,10 +1,16 @@
-"""The Markdown summary: RMS tables per task (like Tables 6.2/6.6/6.10/6.14) for both arms
-together and for each arm, the published numbers beside ours where the task matches, plain
-answers to the comparison questions, and what every mean is over (trials, frames, the trials
-left out and why)."""
+"""The Markdown summary: RMS tables per task (like Tables 6.2/6.6/6.10/6.14 of Trivedi's
+dissertation) for both arms together and for each arm, the published numbers beside ours where
+the task matches, plain answers to the comparison questions, and what every mean is over
+(trials, frames, the trials left out and why).
+
+Every equation or table number names the dissertation (:data:`DISSERTATION`); every cell scored
+on a participant a method learned from says *(training data)*, and the column of a learned
+method scored only on others says *(held out)* (:mod:`rhubm_qp.report.measures_summary`)."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -20,6 +26,20 @@ if TYPE_CHECKING:
 TIE_DEG = 0.005
 
 SIDE_NAMES = {"R": "right arm", "L": "left arm"}
+
+#: How the summary cites the dissertation at an equation or table number.
+DISSERTATION = "Trivedi's dissertation"
+#: Its full reference, given once in the summary's introduction.
+DISSERTATION_REFERENCE = (
+    "U. Trivedi, *Human Motion-Inspired Inverse Kinematics Algorithm for a Robotics-Based Human "
+    "Upper Body Model*, PhD dissertation, University of South Florida"
+)
+
+
+def plural(n: int, noun: str) -> str:
+    """``1 trial``, ``2 trials``, ``0 trials``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
 
 #: Comparisons answered in the summary: (challenger, baseline).
 QUESTIONS: tuple[tuple[str, str], ...] = (
@@ -78,7 +98,9 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         wins = sum(per_trial_c[k] < per_trial_b[k] for k in per_trial_c if k in per_trial_b)
         from rhubm_qp.report.measures_summary import training_mark
 
-        mark = training_mark(evaluation, challenger) or training_mark(evaluation, baseline)
+        mark = training_mark(evaluation, challenger, task) or training_mark(
+            evaluation, baseline, task
+        )
         if abs(a - b) < TIE_DEG:
             lines.append(
                 f"- Does {challenger} beat {baseline}? **tie**: mean RMS per joint {a:.3f} vs "
@@ -89,14 +111,15 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         verdict = "**yes**" if a < b else "**no**"
         lines.append(
             f"- Does {challenger} beat {baseline}? {verdict}: mean RMS per joint {a:.2f} vs "
-            f"{b:.2f} deg; lower on {joints}/10 joints and on {wins}/{n} trials{mark}."
+            f"{b:.2f} deg; lower on {joints}/10 joints and on {wins}/{plural(n, 'trial')}{mark}."
         )
     return lines
 
 
 def schedules_used(evaluation: Evaluation, task: str) -> str:
-    """ "Schedules: ..." per method: the file, and on how many trials the phases came from the
-    motion (and fell back); "" when no method used a schedule."""
+    """ "Schedules: ..." per method: the schedule (``shipped:<task>`` for one shipped with the
+    package, a user's file by the path as given), and on how many trials the phases came from
+    the motion (and fell back); "" when no method used a schedule."""
     parts = []
     for spec in evaluation.methods:
         used = [o.method(spec.label) for o in evaluation.outcomes if o.ok and o.key.task == task]
@@ -107,7 +130,7 @@ def schedules_used(evaluation: Evaluation, task: str) -> str:
         note = ""
         if found:
             fell = sum(1 for s in found if s.fallback)
-            note = f" (phases from the motion on {len(found)} trials, {fell} fell back)"
+            note = f" (phases from the motion on {plural(len(found), 'trial')}, {fell} fell back)"
         parts.append(f"{spec.label}: {', '.join(files)}{note}")
     return "Schedules: " + "; ".join(parts) + "." if parts else ""
 
@@ -120,24 +143,34 @@ def _cell(mean: float, std: float, n: int) -> str:
 
 def task_table(evaluation: Evaluation, task: str, side: str | None = None) -> list[str]:
     """The RMS table of one task, one side (None: both), with the published numbers when
-    both sides are pooled and the task has a counterpart."""
+    both sides are pooled and the task has a counterpart. A learned method's column says
+    *(held out)* in its header, or each of its cells *(training data)*."""
+    from rhubm_qp.report.measures_summary import cell_mark, header_mark
+
     table = evaluation.table(task, side)
+    chosen = evaluation.included_outcomes(task, side)
     labels = list(table)
+    marks = {lab: cell_mark(lab, chosen) for lab in labels}
     match = TASK_MATCH.get(task) if side is None else None
     published = PUBLISHED_RMS_DEG[match[0]] if match else {}
-    header = ["joint", *[f"{lab} (n={table[lab].trials})" for lab in labels]]
-    header += [f"dissertation {m.upper()} ({match[1]})" for m in published] if match else []
+    header = ["joint"] + [
+        f"{lab}{header_mark(lab, chosen)} (n={table[lab].trials})" for lab in labels
+    ]
+    header += [f"{m.upper()}, {match[1]} of {DISSERTATION}" for m in published] if match else []
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for j, joint in enumerate(evaluation.joint_names):
         cells = [joint] + [
-            _cell(table[lab].mean[j], table[lab].std[j], table[lab].trials) for lab in labels
+            _cell(table[lab].mean[j], table[lab].std[j], table[lab].trials) + marks[lab]
+            for lab in labels
         ]
         cells += [f"{published[m][j][0]:.2f} ± {published[m][j][1]:.2f}" for m in published]
         lines.append("| " + " | ".join(cells) + " |")
-    sums = ["**sum of 10 joints**"] + [f"{np.nansum(table[lab].mean):.1f}" for lab in labels]
+    sums = ["**sum of 10 joints**"] + [
+        f"{np.nansum(table[lab].mean):.1f}{marks[lab]}" for lab in labels
+    ]
     sums += [f"{sum(v[0] for v in published[m]):.1f}" for m in published]
     arm = ["**mean of 7 arm joints**"] + [
-        f"{np.nanmean(table[lab].mean[3:]):.2f}" for lab in labels
+        f"{np.nanmean(table[lab].mean[3:]):.2f}" + marks[lab] for lab in labels
     ]
     arm += [f"{np.mean([v[0] for v in published[m][3:]]):.2f}" for m in published]
     lines += ["| " + " | ".join(sums) + " |", "| " + " | ".join(arm) + " |"]
@@ -149,7 +182,7 @@ def _over(evaluation: Evaluation, task: str | None, side: str | None) -> str:
     first = next(iter(table.values()), None)
     if first is None:
         return "no trial included"
-    return f"{first.trials} trials, {first.frames} frames"
+    return f"{plural(first.trials, 'trial')}, {plural(first.frames, 'frame')}"
 
 
 def _sides_label(side: str | None) -> str:
@@ -157,13 +190,18 @@ def _sides_label(side: str | None) -> str:
 
 
 def overview_table(evaluation: Evaluation) -> list[str]:
-    """Mean RMS of the 7 arm joints per task and side, with what each mean is over."""
+    """Mean RMS of the 7 arm joints per task and side, with what each mean is over; a learned
+    method's header says *(held out)*, or each of its cells *(training data)*."""
+    from rhubm_qp.report.measures_summary import cell_mark, header_mark
+
     labels = [spec.label for spec in evaluation.methods]
     sides: list[str | None] = [*evaluation.sides]
     if len(sides) > 1:
         sides.append(None)
+    every = evaluation.included_outcomes()
+    heads = [f"{lab}{header_mark(lab, every)}" for lab in labels]
     lines = [
-        "| task | arm | trials | frames | " + " | ".join(labels) + " |",
+        "| task | arm | trials | frames | " + " | ".join(heads) + " |",
         "|" + "---|" * (4 + len(labels)),
     ]
     for task in evaluation.tasks:
@@ -172,8 +210,11 @@ def overview_table(evaluation: Evaluation) -> list[str]:
             first = next(iter(table.values()), None)
             if first is None:
                 continue
+            chosen = evaluation.included_outcomes(task, side)
             cells = [
-                f"{np.nanmean(table[lab].mean[3:]):.2f}" if lab in table else "n/a"
+                f"{np.nanmean(table[lab].mean[3:]):.2f}{cell_mark(lab, chosen)}"
+                if lab in table
+                else "n/a"
                 for lab in labels
             ]
             lines.append(
@@ -200,24 +241,35 @@ def _tracking(evaluation: Evaluation, task: str) -> list[str]:
             continue
         conv_all = np.concatenate([c for c, _ in tracked])
         flag_all = np.concatenate([f for _, f in tracked])
-        tracking.append(
-            f"{spec.label}: {np.count_nonzero(~conv_all)} of {conv_all.size} frames not "
-            f"converged, {np.count_nonzero(flag_all)} flagged"
-        )
         share = np.count_nonzero(flag_all) / max(flag_all.size, 1)
         if not all(o.method(spec.label).tracks_hand for o in chosen):
+            tracking.append(f"{spec.label}: no IK (direct prediction) on {conv_all.size} frames")
             errors = np.concatenate([o.method(spec.label).position_error for o in chosen])
             warnings.append(
                 f"{spec.label} does not track the hand (no IK): its postures put the palm "
                 f"{np.nanmedian(errors) * 1e3:.0f} mm (median) from the target."
             )
-        elif share > FLAGGED_WARNING:
+            continue
+        tracking.append(
+            f"{spec.label}: {np.count_nonzero(~conv_all)} of {conv_all.size} frames not "
+            f"converged, {np.count_nonzero(flag_all)} flagged"
+        )
+        if share > FLAGGED_WARNING:
             warnings.append(
                 f"**Warning:** {spec.label} was flagged on {share:.0%} of its frames "
                 "(not converged or a fallback step): its RMS describes a trajectory that "
                 "does not follow the hand."
             )
-    lines = ["Tracking: " + "; ".join(tracking) + ".", ""] if tracking else []
+    lines = (
+        [
+            "Tracking (not converged: the hand missed the target by more than the tolerance "
+            "after the method's iterations; flagged: not converged, or a fallback or failed "
+            "step): " + "; ".join(tracking) + ".",
+            "",
+        ]
+        if tracking
+        else []
+    )
     return lines + ([*warnings, ""] if warnings else [])
 
 
@@ -244,9 +296,9 @@ def _task_section(evaluation: Evaluation, task: str) -> list[str]:
     match = TASK_MATCH.get(task)
     if match:
         lines += [
-            f"The dissertation's numbers ({match[1]}, its task '{match[0]}') come from other "
-            "people, other data and OpenSim-derived angles; they are shown for scale, not as "
-            "a target.",
+            f"The numbers of {DISSERTATION} ({match[1]}, its task '{match[0]}') come from "
+            "other people, other data and OpenSim-derived angles; they are shown for scale, not "
+            "as a target.",
             "",
         ]
     lines += _tracking(evaluation, task)
@@ -262,44 +314,120 @@ def _task_section(evaluation: Evaluation, task: str) -> list[str]:
     return lines
 
 
-def _intro(evaluation: Evaluation) -> list[str]:
+def _intro(evaluation: Evaluation, timing: Mapping[str, float] | None = None) -> list[str]:
     ok = [o for o in evaluation.outcomes if o.ok]
     participants = sorted({o.key.participant for o in ok})
     per_side = ", ".join(
-        f"{sum(o.key.side == s for o in ok)} {_sides_label(s)}" for s in evaluation.sides
+        plural(sum(o.key.side == s for o in ok), f"{_sides_label(s)} trial")
+        for s in evaluation.sides
     )
     included = [o for o in ok if evaluation.included(o)]
     frames = sum(o.scored_frames for o in included)
+    tol = f"{evaluation.tol_mm:g} mm / {evaluation.tol_deg:g} deg"
     return [
-        f"{len(ok)} trials of {len(participants)} participants evaluated ({per_side}; "
-        f"{len(evaluation.failed)} failed), methods: "
+        f"{plural(len(ok), 'trial')} of {plural(len(participants), 'participant')} evaluated "
+        f"({per_side}; {len(evaluation.failed)} failed), methods: "
         + ", ".join(s.label for s in evaluation.methods)
-        + (f"; {evaluation.seconds:.1f} s wall." if np.isfinite(evaluation.seconds) else "."),
+        + ".",
         "",
-        f"**What the means are over.** {len(included)} trials ({frames} scored frames) count "
-        f"in the means: those with at least {evaluation.min_reliable:.0%} of their measured "
-        f"frames reliable. {len(evaluation.excluded)} trials have fewer and are left out of "
-        "every mean (listed below with the reason; in `rms.csv` with `included = 0`). Each "
-        "table states its trials and frames.",
+        *wall_time_lines(evaluation, timing),
+        f"**What the means are over.** {plural(len(included), 'trial')} "
+        f"({plural(frames, 'scored frame')}) {'counts' if len(included) == 1 else 'count'} in "
+        "the means: those with at least "
+        f"{evaluation.min_reliable:.0%} of their measured frames reliable. "
+        f"{plural(len(evaluation.excluded), 'trial')} "
+        f"{'has fewer and is' if len(evaluation.excluded) == 1 else 'have fewer and are'} left "
+        "out of every mean (listed below with the reason; in `rms.csv` with `included = 0`). Each table states "
+        "its trials and frames.",
         "",
-        "RMS error per joint (eq. 6.21) between each method's angles and the measured angles, "
-        "in degrees: mean ± st.d. over trials. Every method starts at the first reliable "
-        "measured frame and tracks the hand trajectory given by the forward kinematics of the "
-        f"measured angles ({evaluation.tol_mm:g} mm / {evaluation.tol_deg:g} deg). Measured "
-        "frames flagged by the marker pipeline are left out of the RMS; frames a method did not "
-        "converge on stay in it. A left arm is measured mirrored into the right-arm model, so "
-        "its angles have the same anatomical sense. Joint limits: "
-        + (
-            "the dissertation's Table 3.8."
-            if evaluation.limits == "table"
-            else "Table 3.8 widened to each person's extremes in their other trials (+5 deg)."
-        ),
+        f"Equation and table numbers refer to {DISSERTATION_REFERENCE}.",
+        "",
+        f"RMS error per joint (eq. 6.21 of {DISSERTATION}) between each method's angles and the "
+        "measured angles, in degrees: mean ± st.d. over trials. Every method starts at the "
+        "first reliable measured frame and tracks the hand trajectory given by the forward "
+        f"kinematics of the measured angles, to a tolerance of {tol} (a frame converges when "
+        f"the palm is within {evaluation.tol_mm:g} mm of its target position and the hand "
+        f"within {evaluation.tol_deg:g} deg of its target orientation). Measured frames "
+        "*flagged* by the marker pipeline (a marker cluster missing or an outlier, listed under "
+        "*Marker fit*) are left out of the RMS; frames a method did not converge on stay in it. "
+        "A left arm is measured mirrored into the right-arm model, so its angles have the same "
+        "anatomical sense (its Rajagopal `.mot` files are un-mirrored onto that model's left "
+        "arm).",
+        "",
+        *limits_lines(evaluation),
+    ]
+
+
+def wall_time_lines(evaluation: Evaluation, timing: Mapping[str, float] | None) -> list[str]:
+    """The wall time: the command's own from its start to this summary (when known), with the
+    tracking and the report writing apart."""
+    parts = []
+    tracking = evaluation.seconds if timing is None else timing.get("tracking", math.nan)
+    if np.isfinite(tracking):
+        parts.append(f"tracking {tracking:.1f} s")
+    report = math.nan if timing is None else timing.get("report", math.nan)
+    if np.isfinite(report):
+        parts.append(f"writing the report {report:.1f} s")
+    wall = math.nan if timing is None else timing.get("wall", math.nan)
+    if np.isfinite(wall):
+        rest = "; the rest is starting, reading the markers and checking the input" if parts else ""
+        return [
+            f"**Wall time:** {wall:.1f} s from the command's start to this summary "
+            f"({', '.join(parts)}{rest}).",
+            "",
+        ]
+    return [f"**Wall time:** {', '.join(parts)}.", ""] if parts else []
+
+
+#: What each limit set is, in the summary's words.
+LIMIT_WORDS = {
+    "Table 3.8": f"Table 3.8 of {DISSERTATION} (the average ranges of motion of its 8 subjects)",
+    "anatomical": (
+        "anatomical (`rhubm_qp.anatomical_ranges`: Table 3.8 reviewed against the clinical "
+        "literature, with a limit on the humerus' axial rotation)"
+    ),
+    "subject": (
+        f"subject (Table 3.8 of {DISSERTATION} widened to each person's extremes in their "
+        "other trials, +5 deg)"
+    ),
+}
+
+
+def limits_lines(evaluation: Evaluation) -> list[str]:
+    """*Joint limits*: which limits each method held (the counts of "outside its joint limits"
+    and of the `_rhubm.mot` headers are against those), and what the `.osim` carries."""
+    held: dict[str, list[str]] = {}
+    for spec in evaluation.methods:
+        names = {o.method(spec.label).limits for o in evaluation.outcomes if o.ok}
+        for name in sorted(n for n in names if n):
+            held.setdefault(name, []).append(spec.label)
+    if not held:
+        return []
+    parts = [f"{', '.join(labels)}: {LIMIT_WORDS.get(name, name)}" for name, labels in held.items()]
+    return [
+        "**Joint limits.** Each method holds its own: " + "; ".join(parts) + ". *Outside its "
+        "joint limits* below, `frames_outside_limits` in `measures.csv` and the `_rhubm.mot` "
+        "headers count against these. The `model_<participant>.osim` files carry the widest of "
+        "them per joint, so that no method's motion is shown outside a range that is not its "
+        "own; this keeps Table 3.8's wrist flexion maximum of 154.8 deg as printed (its own "
+        "range-of-motion column implies 124.8, so it is likely a typo): it is the limit the "
+        "dissertation's methods ran with.",
         "",
     ]
 
 
 def _fit_section(evaluation: Evaluation) -> list[str]:
     lines = ["## Marker fit of the measured angles", ""]
+    lines += [
+        "How far the measured angles can be trusted: the median over the trial's frames of "
+        "the distance between each joint centre the markers give and where the model, posed "
+        "at the measured angles, puts it (elbow, wrist, shoulder [mm]), and of the angle "
+        "between the hand frame the markers give and the model's (*hand angle median* [deg]; "
+        "0.0: the model reproduces the hand's measured orientation to the rounding). "
+        "*Flagged frames*: measured frames the marker pipeline marks "
+        "unreliable (a cluster missing or an outlier), left out of every RMS.",
+        "",
+    ]
     lines += [
         "| participant | arm | task | trial | elbow median [mm] | wrist median [mm] | "
         "shoulder median [mm] | hand angle median [deg] | flagged frames | included |",
@@ -353,12 +481,17 @@ def notes_section(evaluation: Evaluation) -> list[str]:
 
 
 def write_summary(
-    evaluation: Evaluation, path: Path, figures: list[Path], title: str = "rhubm-qp evaluation"
+    evaluation: Evaluation,
+    path: Path,
+    figures: list[Path],
+    title: str = "rhubm-qp evaluation",
+    timing: Mapping[str, float] | None = None,
 ) -> Path:
-    """Write ``summary.md``; returns its path."""
+    """Write ``summary.md``; returns its path. ``timing``: ``tracking``, ``report`` and
+    ``wall`` (from the command's start) [s], as known (:func:`wall_time_lines`)."""
     from rhubm_qp.report.measures_summary import posture_table, training_note
 
-    lines = [f"# {title}", "", *_intro(evaluation), *training_note(evaluation)]
+    lines = [f"# {title}", "", *_intro(evaluation, timing), *training_note(evaluation)]
     if any(evaluation.included(o) for o in evaluation.outcomes):
         lines += ["## Mean RMS of the 7 arm joints [deg]", "", *overview_table(evaluation), ""]
         lines += ["## Elbow position and swivel angle", "", *posture_table(evaluation)]

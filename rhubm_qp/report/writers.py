@@ -40,12 +40,22 @@ def _fmt(value: float, digits: int = 6) -> str:
     return "nan" if not np.isfinite(value) else f"{value:.{digits}f}"
 
 
-RMS_COLUMNS = ["participant", "side", "task", "trial", "method", "joint", "rms_deg", "included"]
+RMS_COLUMNS = [
+    "participant",
+    "side",
+    "task",
+    "trial",
+    "method",
+    "joint",
+    "rms_deg",
+    "training_data",
+    "included",
+]
 
 
 def write_rms_csv(evaluation: Evaluation, path: Path) -> None:
     rows = (
-        [*(r[c] for c in RMS_COLUMNS[:6]), _fmt(r["rms_deg"]), r["included"]]
+        [*(r[c] for c in RMS_COLUMNS[:6]), _fmt(r["rms_deg"]), r["training_data"], r["included"]]
         for r in evaluation.rms_rows()
     )
     _write_csv(path, RMS_COLUMNS, rows)
@@ -69,6 +79,7 @@ def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
         "joint_change_deg",
         "speed_ratio",
         "outside_limits",
+        "training_data",
     ]
 
     with path.open("w", newline="") as handle:
@@ -80,8 +91,8 @@ def write_frames_csv(evaluation: Evaluation, path: Path) -> None:
 
 #: The per-frame cells of ``frames.csv`` after the trial and method: frame, time_s,
 #: measured_flag, converged, flagged, position_error_mm, angle_error_deg, iterations,
-#: joint_change_deg, speed_ratio, outside_limits.
-_FRAME_CELLS = ",%d,%.3f,%d,%d,%d,%.4f,%.4f,%d,%.4f,%.4f,%d\n"
+#: joint_change_deg, speed_ratio, outside_limits, training_data.
+_FRAME_CELLS = ",%d,%.3f,%d,%d,%d,%.4f,%.4f,%d,%.4f,%.4f,%d,%d\n"
 
 
 def _frame_lines(outcome: Any, method: Any) -> str:
@@ -119,6 +130,7 @@ def _frame_lines(outcome: Any, method: Any) -> str:
             finite(change),
             finite(ratio),
             outside,
+            np.full(n, int(key.participant in method.training_participants)),
         ]
     ).astype(float)
     row = head.getvalue()[:-1].replace("%", "%%") + _FRAME_CELLS
@@ -141,6 +153,11 @@ MEASURE_COLUMNS = [
     "frames_outside_limits",
     "frames_not_converged",
     "frames",
+    "rajagopal_hand_median_deg",
+    "rajagopal_hand_max_deg",
+    "rajagopal_forearm_median_deg",
+    "rajagopal_forearm_max_deg",
+    "limits",
     "training_data",
     "included",
 ]
@@ -149,6 +166,10 @@ _MEASURE_DIGITS = {
     "elbow_rms_mm": 3,
     "swivel_rms_deg": 4,
     "largest_joint_change_deg": 4,
+    "rajagopal_hand_median_deg": 2,
+    "rajagopal_hand_max_deg": 2,
+    "rajagopal_forearm_median_deg": 2,
+    "rajagopal_forearm_max_deg": 2,
 }
 
 
@@ -283,6 +304,7 @@ def write_report(
     scheduler: str | Any | None = None,
     workers: Any = None,
     progress: bool = False,
+    started: float | None = None,
 ) -> Path:
     """Write the whole report folder; returns the path of ``summary.md``.
 
@@ -305,11 +327,15 @@ def write_report(
         workers: A :class:`rhubm_qp._parallel.Workers` (e.g. the evaluation's); overrides
             ``jobs`` and ``scheduler``.
         progress: A progress bar of the rendering.
+        started: The command's start (:func:`time.perf_counter`): the summary gives the wall
+            time from there to the report, with the tracking and the report writing apart;
+            None: the tracking and the report writing only.
 
     Raises:
         RhubmError: An unknown ``figures`` level or choice.
     """
     import contextlib
+    import time
 
     from rhubm_qp._parallel import Workers
     from rhubm_qp.report.opensim_files import OpenSimFiles, summary_section, write_models
@@ -319,6 +345,7 @@ def write_report(
     policy = figure_policy(
         figures, trajectory_figures=trajectory_figures, animations=animations, mot=mot
     )
+    writing = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
@@ -331,7 +358,8 @@ def write_report(
         write_frames_csv(evaluation, out / "frames.csv")
         write_measures_csv(evaluation, out / "measures.csv")
         write_fit_csv(evaluation, out / "fit.csv")
-        opensim_files = OpenSimFiles(models=write_models(evaluation, out) if policy.mot else [])
+        # the models always (a few kB): every report holds the chain it scored, .osim and MJCF
+        opensim_files = OpenSimFiles(models=write_models(evaluation, out))
         rendered = running.collect(len(plan), progress, "report", "file group")
     written: dict[str, list[Path]] = {"rms": [], "trajectory": [], "animation": [], "mot": []}
     for item in rendered:  # in plan order: each kind's files in the report's order
@@ -346,11 +374,19 @@ def write_report(
             paths = tuple(out / rel for rel in item.paths)
             opensim_files.add(TrialMot(paths, item.series, item.counts))
     figure_paths = written["rms"] + written["trajectory"]
-    summary = write_summary(evaluation, out / "summary.md", figure_paths, title=title)
-    lines = summary_section(opensim_files, written["animation"], out)
-    if lines:
-        with summary.open("a") as handle:
-            handle.write("\n" + "\n".join(lines))
+    now = time.perf_counter()
+    timing = {"tracking": evaluation.seconds, "report": now - writing}
+    if started is not None:
+        timing["wall"] = now - started
+    summary = write_summary(
+        evaluation, out / "summary.md", figure_paths, title=title, timing=timing
+    )
+    lines = summary_section(opensim_files, written["animation"], out, evaluation)
+    from rhubm_qp.report.files import files_section
+
+    lines += files_section(out, evaluation)
+    with summary.open("a") as handle:
+        handle.write("\n" + "\n".join(lines))
     return summary
 
 
@@ -364,6 +400,7 @@ def _render_plan(
     """The render jobs of a report, in the order their files are listed, longest kind first
     (:data:`~rhubm_qp.report.render.COST_ORDER`; the order of the report is restored when
     the files are listed)."""
+    from rhubm_qp.report.figures import rms_figure_data
     from rhubm_qp.report.names import outcome_stem
     from rhubm_qp.report.render import COST_ORDER, RenderJob, slim
 
@@ -373,10 +410,24 @@ def _render_plan(
     if policy.rms:
         sides = "+".join(evaluation.sides)
         for task in evaluation.tasks:
-            table = evaluation.table(task)
+            table, per_trial, marks = rms_figure_data(evaluation, task)
             if table:  # tasks with a successful trial
                 path = f"figures/rms_{task}.png"
-                jobs.append(RenderJob("rms", task, path, folder, None, table, task, sides, names))
+                jobs.append(
+                    RenderJob(
+                        "rms",
+                        task,
+                        path,
+                        folder,
+                        None,
+                        table,
+                        task,
+                        sides,
+                        names,
+                        per_trial=per_trial,
+                        marks=marks,
+                    )
+                )
 
     def trials(which: str, included_only: bool) -> list[Any]:
         seen: set[str] = set()
