@@ -122,7 +122,7 @@ def describe(relative: str) -> str:
 
 def files_section(out: Path, evaluation: Any = None) -> list[str]:
     """Markdown lines of the *Files* section: every file under ``out``, grouped by kind (one
-    line per kind with its files, the mot files counted), plus ``summary.md``."""
+    line per kind with every file of it), plus ``summary.md``."""
     found = sorted(p.relative_to(out).as_posix() for p in Path(out).rglob("*") if p.is_file())
     if "summary.md" not in found:
         found.insert(0, "summary.md")
@@ -140,10 +140,7 @@ def files_section(out: Path, evaluation: Any = None) -> list[str]:
     order = [pat for pat, _ in FILE_KINDS]
     for kind in sorted(groups, key=lambda k: order.index(k) if k in order else len(order)):
         names = groups[kind]
-        shown = ", ".join(f"`{n}`" for n in names[:4])
-        if len(names) > 4:
-            shown += f" and {len(names) - 4} more"
-        lines.append(f"- {shown}: {describe(names[0])}")
+        lines.append(f"- {', '.join(f'`{n}`' for n in names)}: {describe(names[0])}")
     lines.append("")
     return lines
 
