@@ -137,15 +137,13 @@ def _wrap(a: Array) -> Array:
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def as_shown(values: ArrayLike, names: Sequence[str] = ()) -> Array:
-    """What ``Rajagopal2016.osim`` shows of coordinates (..., 10) [rad] in
-    :data:`rhubm_qp.conventions.OPENSIM_NAMES` order (or ``names``): each value clamped onto
-    its range (``clamped = true``, as ``Coordinate.setValue`` and the AnalyzeTool do) and the
-    locked wrist at 0."""
-    from rhubm_qp.conventions import OPENSIM_NAMES
-
+def as_shown(values: ArrayLike, names: Sequence[str]) -> Array:
+    """What ``Rajagopal2016.osim`` shows of coordinates (..., K) [rad] named ``names`` (e.g.
+    :data:`rhubm_qp.conventions.OPENSIM_NAMES`): each value clamped onto its range
+    (``clamped = true``, as ``Coordinate.setValue`` and the AnalyzeTool do) and the locked
+    wrist at 0; columns without a range are kept."""
     v = np.array(values, dtype=float)
-    for j, name in enumerate(names or OPENSIM_NAMES):
+    for j, name in enumerate(names):
         if name in RAJAGOPAL_LOCKED:
             v[..., j] = 0.0
         elif name in RAJAGOPAL_RANGES:

@@ -178,8 +178,9 @@ def test_demo_wording(demo):
     assert "1 participants" not in text and "1 trials" not in text
     assert "2 trials of 1 participant evaluated" in text
     assert "measured arm black" not in text and "measured arm thick and grey" in text
-    for ref in re.findall(r"(?:eq\.|Table) \d+\.\d+[^|\n]{0,40}", text):
-        assert "Trivedi's dissertation" in ref or "of Trivedi" in text, ref
+    for ref in re.finditer(r"(?:eq\.|Tables?) \d+\.\d+", text):
+        near = text[max(0, ref.start() - 60) : ref.end() + 60]
+        assert "Trivedi" in near, near  # every equation and table number names the source
     assert "eq. 6.21 of Trivedi's dissertation" in text
     assert "Table 6.6 of Trivedi's dissertation" in text
     assert "a frame converges when the palm is within 1 mm" in text

@@ -44,7 +44,7 @@ def rajagopal_clamp_errors(model: Any, q: Array) -> tuple[Array, Array]:
     """Per frame (N,): the hand-orientation and forearm-direction errors [deg] that
     ``Rajagopal2016.osim``'s clamping and locked wrist cause (module docstring); NaN where ``q``
     is not finite."""
-    from rhubm_qp.conventions import from_opensim, to_opensim_array
+    from rhubm_qp.conventions import OPENSIM_NAMES, from_opensim, to_opensim_array
     from rhubm_qp.rajagopal import as_shown
 
     arr = np.atleast_2d(np.asarray(q, dtype=float))
@@ -54,7 +54,7 @@ def rajagopal_clamp_errors(model: Any, q: Array) -> tuple[Array, Array]:
     if not ok.any():
         return hand, forearm
     written = to_opensim_array(arr[ok])
-    shown = from_opensim(as_shown(written))
+    shown = from_opensim(as_shown(written, OPENSIM_NAMES))
     r_a = model.hand_pose(arr[ok])[:, :3, :3]
     r_b = model.hand_pose(shown)[:, :3, :3]
     cos = (np.einsum("nij,nij->n", r_a, r_b) - 1.0) / 2.0  # trace(R_a^T R_b) = 1 + 2 cos

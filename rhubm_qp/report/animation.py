@@ -126,7 +126,11 @@ def render_animation(
         frames = frames[: max(1, int(max_frames))]
     video_fps = rate / stride
 
-    series = [("measured", outcome.q_measured)] + [(m.label, m.q) for m in outcome.methods]
+    from rhubm_qp.report.figures import series_label
+
+    series = [("measured", outcome.q_measured)] + [
+        (series_label(outcome, m), m.q) for m in outcome.methods
+    ]
     left = outcome.key.side == "L"
     points = [_as_drawn(stick_points(model, q), left) for _, q in series]
     errors = [frame_errors_deg(q, outcome.q_measured) for _, q in series[1:]]
@@ -185,6 +189,13 @@ def render_animation(
     return out
 
 
+def _method_of(label: str) -> str:
+    """The method label of a series label (without its `` (training data)`` mark)."""
+    from rhubm_qp.report.measures_summary import TRAINING_DATA
+
+    return label.removesuffix(f" ({TRAINING_DATA})")
+
+
 def _as_drawn(points: Array, left: bool) -> Array:
     """Stick points (N, 9, 3) of a right-arm chain as drawn: a left arm (tracked mirrored)
     mirrored back through the sagittal plane (z negated), so it is drawn as a left arm."""
@@ -219,7 +230,7 @@ def _view_axes(
             [],
             marker="o",
             linestyle="-" if measured else series_style(k - 1)[0],
-            color=MEASURED_COLOUR if measured else method_colour(label),
+            color=MEASURED_COLOUR if measured else method_colour(_method_of(label)),
             lw=5.0 if measured else 2.0,
             ms=4 if measured else 2,
             alpha=0.45 if measured else 0.95,
@@ -245,7 +256,7 @@ def _error_strip(
     dots, values = [], []
     top = 1.0
     for k, (rms, _) in enumerate(errors):
-        color = method_colour(labels[k])
+        color = method_colour(_method_of(labels[k]))
         ax.plot(t, rms, color=color, lw=1.2)
         if np.isfinite(rms).any():
             top = max(top, float(np.nanmax(rms)))

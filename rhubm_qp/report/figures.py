@@ -40,6 +40,15 @@ IDENTICAL_DEG = 0.005
 IDENTICAL_TRAJECTORY_DEG = 1e-4
 
 
+def series_label(outcome: Any, method: Any) -> str:
+    """A method's label in a figure of one trial, with `` (training data)`` when the trial's
+    participant is one it learned from (the one rule of :mod:`rhubm_qp.report.measures_summary`)."""
+    from rhubm_qp.report.measures_summary import TRAINING_DATA
+
+    learned = outcome.key.participant in method.training_participants
+    return f"{method.label} ({TRAINING_DATA})" if learned else method.label
+
+
 def _pyplot() -> Any:
     import matplotlib
 
@@ -212,7 +221,7 @@ def trajectory_figure(outcome: TrialOutcome, joint_names: tuple[str, ...], path:
                 marker=marker,
                 markevery=(k % every, every),
                 markersize=3.5,
-                label=m.label,
+                label=series_label(outcome, m),
             )
             rms.append(f"{m.label} {m.rms_deg[j]:.1f}°")
         name = SHORT_NAMES.get(joint_names[j], joint_names[j])

@@ -41,7 +41,8 @@ FILE_KINDS: tuple[tuple[str, str], ...] = (
         "`rajagopal_hand_max_deg`, `rajagopal_forearm_median_deg`, "
         "`rajagopal_forearm_max_deg` (hand-orientation and forearm-direction error that "
         "Rajagopal2016.osim's clamping and locked wrist cause, median and max over the frames "
-        "[deg]); `limits` (the method's joint limits: Table 3.8, anatomical or subject); "
+        "[deg]); `limits` (the method's joint limits: `Table 3.8` of Trivedi's dissertation, "
+        "`anatomical` or `subject`); "
         "`training_data`, `included` (as in `rms.csv`).",
     ),
     (

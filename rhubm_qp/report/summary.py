@@ -337,8 +337,8 @@ def _intro(evaluation: Evaluation, timing: Mapping[str, float] | None = None) ->
         f"{evaluation.min_reliable:.0%} of their measured frames reliable. "
         f"{plural(len(evaluation.excluded), 'trial')} "
         f"{'has fewer and is' if len(evaluation.excluded) == 1 else 'have fewer and are'} left "
-        "out of every mean (listed below with the reason; in `rms.csv` with `included = 0`). Each table states "
-        "its trials and frames.",
+        "out of every mean (listed below with the reason; in `rms.csv` with `included = 0`). "
+        "Each table states its trials and frames.",
         "",
         f"Equation and table numbers refer to {DISSERTATION_REFERENCE}.",
         "",
@@ -383,8 +383,8 @@ def wall_time_lines(evaluation: Evaluation, timing: Mapping[str, float] | None) 
 LIMIT_WORDS = {
     "Table 3.8": f"Table 3.8 of {DISSERTATION} (the average ranges of motion of its 8 subjects)",
     "anatomical": (
-        "anatomical (`rhubm_qp.anatomical_ranges`: Table 3.8 reviewed against the clinical "
-        "literature, with a limit on the humerus' axial rotation)"
+        f"anatomical (`rhubm_qp.anatomical_ranges`: Table 3.8 of {DISSERTATION} reviewed "
+        "against the clinical literature, with a limit on the humerus' axial rotation)"
     ),
     "subject": (
         f"subject (Table 3.8 of {DISSERTATION} widened to each person's extremes in their "
@@ -409,9 +409,9 @@ def limits_lines(evaluation: Evaluation) -> list[str]:
         "joint limits* below, `frames_outside_limits` in `measures.csv` and the `_rhubm.mot` "
         "headers count against these. The `model_<participant>.osim` files carry the widest of "
         "them per joint, so that no method's motion is shown outside a range that is not its "
-        "own; this keeps Table 3.8's wrist flexion maximum of 154.8 deg as printed (its own "
-        "range-of-motion column implies 124.8, so it is likely a typo): it is the limit the "
-        "dissertation's methods ran with.",
+        "own; this keeps the wrist flexion maximum of Table 3.8 of Trivedi's dissertation, "
+        "154.8 deg, as printed (its own range-of-motion column implies 124.8, so it is likely a "
+        "typo): it is the limit the dissertation's methods ran with.",
         "",
     ]
 
