@@ -184,7 +184,8 @@ def _cmd_track(args: argparse.Namespace) -> int:
     if out.suffix.lower() == ".mot":  # Rajagopal coordinates, what they cannot show in the header
         from rhubm_qp.report.opensim_files import write_rajagopal_mot
 
-        write_rajagopal_mot(partial, outcome.time[ok], result.q[ok], out.stem)
+        # a left arm on the Rajagopal model's left arm (its _l coordinates, un-mirrored)
+        write_rajagopal_mot(partial, outcome.time[ok], result.q[ok], out.stem, outcome.key.side)
         unit = "Rajagopal coordinates [deg] (.mot, inDegrees=yes)"
     else:
         header = "time," + ",".join(trial.model.joint_names)

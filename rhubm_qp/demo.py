@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 import rhubm_qp
-from rhubm_qp.sample import SAMPLE_PARTICIPANT, sample_folder
+from rhubm_qp.sample import SAMPLE_PARTICIPANT
 
 
 def _print_model(model: rhubm_qp.UpperBodyModel) -> None:
@@ -91,6 +91,7 @@ def _run_demo(out: Path, shown: Path, specs: list[Any], started: float) -> None:
     from rhubm_qp.datasets import UEADL
     from rhubm_qp.evaluate import evaluate
     from rhubm_qp.report import write_report
+    from rhubm_qp.sample import sample_folder  # looked up per run (tests replace it)
 
     folder = sample_folder()
     dataset = UEADL(folder)

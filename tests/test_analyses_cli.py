@@ -72,7 +72,7 @@ def test_evaluate_uses_the_learned_schedule_with_each_trials_phases(dominance_ou
     )
     for outcome in ev.outcomes:
         shipped, learned = outcome.methods
-        assert shipped.segmentation is None and shipped.schedule.endswith("phases/drink.toml")
+        assert shipped.segmentation is None and shipped.schedule == "shipped:drink"
         assert learned.schedule == str(folder / "drink.toml")
         seg = learned.segmentation
         assert seg is not None and not seg.fallback and seg.n_frames == outcome.time.size
@@ -152,7 +152,8 @@ def test_crossval_learns_schedules_without_the_held_out_participant(tmp_path):
     assert main([*args, "--methods", "wln_cwm", "--learn", "schedules"]) == 0
     rows = _rows(out / "rms.csv")
     assert list(rows[0]) == [
-        "participant", "side", "task", "trial", "method", "joint", "rms_deg", "included", "fold"
+        "participant", "side", "task", "trial", "method", "joint", "rms_deg", "training_data",
+        "included", "fold"
     ]  # fmt: skip
     assert {r["method"] for r in rows} == {"wln_cwm", "wln_cwm+learned"}
     folds = {r["participant"]: r["fold"] for r in rows}

@@ -143,7 +143,10 @@ def test_evaluate_marks_training_data_and_reports_the_measures(tmp_path):
         ev, tmp_path, figures=False, mot=False, animations="none", trajectory_figures="none"
     ).read_text()
     assert "**Training data, not accuracy: `qp_human`.**" in summary
-    assert "qp_human *(training data)*" in summary
+    overview = summary.split("## Mean RMS of the 7 arm joints [deg]", 1)[1].split("\n## ")[0]
+    row = next(line for line in overview.splitlines() if line.startswith("| forward_reach |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert [c.endswith("*(training data)*") for c in cells[4:]] == [False, True, True]
     assert "Does qp_human beat wln_cwm?" in summary and "lookup does not track the hand" in summary
     assert "Largest per-frame joint change" in summary and "swivel" in summary
     frames = _rows(tmp_path / "frames.csv")

@@ -1,7 +1,8 @@
 """Writing an :class:`~rhubm_qp.evaluate.Evaluation` to a report folder.
 
-Files: ``rms.csv`` (one row per participant, side, task, trial, method, joint; ``included``
-1/0: whether the trial counts in the means, :mod:`rhubm_qp.evaluate.results`), ``frames.csv``
+Files: ``rms.csv`` (one row per participant, side, task, trial, method, joint; ``training_data``
+1/0: the participant is one the method learned from; ``included`` 1/0: whether the trial counts
+in the means, :mod:`rhubm_qp.evaluate.results`), ``frames.csv``
 (per-frame flags and tracking errors, the largest joint change from the previous frame, the
 speed ratio to the velocity limits, outside the method's limits), ``measures.csv`` (per trial
 and method: arm RMS, elbow-position and swivel-angle RMS, the largest per-frame joint change,
@@ -10,8 +11,10 @@ frames over the speed limits or outside the limits: :mod:`rhubm_qp.evaluate.meas
 row per trial), ``summary.md``, ``mot/<participant>_<task>_<n>_<side>_<method>.mot`` (predicted
 angles as OpenSim Rajagopal coordinates, plus ``..._measured.mot``), the same in the chain's
 own coordinates (``..._rhubm.mot``) with ``model_<participant>.osim`` to play them
-(:mod:`rhubm_qp.report.opensim_files`), ``figures/*.png`` and ``animations/*.mp4``
-(:mod:`rhubm_qp.report.animation`).
+(:mod:`rhubm_qp.report.opensim_files`), and ``model_<participant>.xml`` (MJCF) beside each
+``.osim`` in every report, ``figures/*.png`` and ``animations/*.mp4``
+(:mod:`rhubm_qp.report.animation`). ``summary.md`` ends with a *Files* section listing every
+file with its columns and units (:mod:`rhubm_qp.report.files`).
 """
 
 from __future__ import annotations
