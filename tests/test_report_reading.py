@@ -473,7 +473,7 @@ def test_a_method_keeps_its_colour_across_reports(known, tmp_path, monkeypatch):
     from matplotlib.colors import to_hex
 
     from rhubm_qp.report.figures import rms_figure, trajectory_figure
-    from rhubm_qp.report.styles import FALLBACK_COLOURS, method_colour
+    from rhubm_qp.report.styles import FALLBACK_COLOURS, METHOD_COLOURS, method_colour
 
     figures = _captured_figures(monkeypatch)
     colours = []
@@ -495,7 +495,7 @@ def test_a_method_keeps_its_colour_across_reports(known, tmp_path, monkeypatch):
         trajectory_figure(outcome, sub.joint_names, tmp_path / "t.png")
         line = next(x for x in figures[-1].axes[0].get_lines() if x.get_label() == "wln_cwm")
         colours.append(to_hex(line.get_color()))
-    assert len(set(colours)) == 1 and colours[0] == method_colour("wln_cwm")
+    assert len(set(colours)) == 1 and colours[0] == METHOD_COLOURS["wln_cwm"] == "#e69f00"
     # a user's method: a colour of its own from its name's hash, the same whatever else is drawn
     assert method_colour("mypkg.mod:recipe") in FALLBACK_COLOURS
     assert method_colour("mypkg.mod:recipe") == method_colour("mypkg.mod:recipe")
