@@ -118,6 +118,12 @@ def _run_demo(out: Path, shown: Path, specs: list[Any], started: float) -> None:
             print(f"      {name:30s} {q[:, j].min():7.1f} .. {q[:, j].max():7.1f}")
 
     evaluation = evaluate(folder, specs, participants=[SAMPLE_PARTICIPANT])
+    for spec in evaluation.methods:
+        ran = [o for o in evaluation.outcomes if o.ok]
+        learned = ran[0].method(spec.label).training_participants if ran else ()
+        if learned:
+            status = "training data" if SAMPLE_PARTICIPANT in learned else "held out"
+            print(f"\n{spec.label}: prior trained on {', '.join(learned)}: {status} here")
     print("\nRMS error per joint against the measured angles [deg]:")
     labels = [s.label for s in evaluation.methods]
     for outcome in evaluation.outcomes:
