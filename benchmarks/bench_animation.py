@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from rhubm_qp.datasets.sample import SAMPLE_PARTICIPANT, sample_folder
 from rhubm_qp.evaluate import evaluate
 from rhubm_qp.report import animation
 from rhubm_qp.report.stick import project, stick_points
-from rhubm_qp.sample import SAMPLE_PARTICIPANT, sample_folder
 
 
 def baseline(outcome, path: Path, fps: float = 20.0) -> None:

@@ -20,9 +20,9 @@ joint-limit and criterion-gradient weights (eq. 6.20) and the damped WLN solve (
 
 Goals: analytic >= 8x faster than numeric; the two steps ``dq`` equal to 1e-6 rad.
 
-For reference (no goal): the public, checked :func:`rhubm_qp.weights.combined_weights` alone,
-analytic vs ``numeric=True``, whose central differences stack the 20 perturbed postures into one
-(20, 10) batch through the batched model (vectorised differences: much cheaper than 20 single
+For reference (no goal): the public, checked :func:`rhubm_qp.criteria.weights.combined_weights`
+alone, analytic vs ``numeric=True``, whose central differences stack the 20 perturbed postures into
+one (20, 10) batch through the batched model (vectorised differences: much cheaper than 20 single
 evaluations, so that ratio is smaller), for one posture and for a batch of ``--batch``.
 """
 
@@ -37,10 +37,10 @@ from typing import Any
 import numpy as np
 
 import rhubm_qp
+from rhubm_qp.body.kinematics import PostureKinematics
 from rhubm_qp.criteria import AVR, LM, Criterion, CriterionContext
+from rhubm_qp.criteria.weights import combined_weights
 from rhubm_qp.ik import WLNCWM, StepState
-from rhubm_qp.kinematics import PostureKinematics
-from rhubm_qp.weights import combined_weights
 
 
 def seconds_per_call(function: Callable[[], Any], repeat: int) -> float:

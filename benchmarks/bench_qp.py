@@ -10,7 +10,7 @@ limits, as ours) and no limits (the barest step).
 
 Ours gets no kinematics from a tracker here (``StepState`` without ``jacobian`` or
 ``kinematics``): it computes the hand Jacobian with MuJoCo and the LM gradient weights from it
-through the single-posture fast path (``rhubm_qp.weights.CombinedWeights``).
+through the single-posture fast path (``rhubm_qp.criteria.weights.CombinedWeights``).
 
 Then where the time of our step goes, and the per-solver table: the full ``QPMethod("cwm")``
 step and the solve alone (a prebuilt problem) for each installed backend.
@@ -30,8 +30,8 @@ import numpy as np
 
 import rhubm_qp
 from rhubm_qp.criteria import LM
+from rhubm_qp.criteria.weights import CombinedWeights, combined_weights
 from rhubm_qp.ik import QPMethod, StepState, available_solvers, qp_method, solve_ik
-from rhubm_qp.weights import CombinedWeights, combined_weights
 
 POSTURES = 256
 CALLS = 2000

@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 from rhubm_qp.datasets import open_dataset
+from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.ik import get_method, track
-from rhubm_qp.sample import sample_folder
 
 METHODS = ("qp_cwm", "qp_human", "wln_cwm", "wln_human")
 

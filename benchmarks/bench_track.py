@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 import rhubm_qp
-from rhubm_qp.phases import load_schedule
+from rhubm_qp.ik.phases import load_schedule
 
 
 def main() -> None:

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rhubm_qp import conventions
-from rhubm_qp.conventions import OPENSIM_NAMES, to_opensim_array
+from rhubm_qp.body import conventions
+from rhubm_qp.body.conventions import OPENSIM_NAMES, to_opensim_array
+from rhubm_qp.body.rajagopal import RAJAGOPAL_LOCKED, RAJAGOPAL_RANGES
 from rhubm_qp.evaluate import evaluate
-from rhubm_qp.rajagopal import RAJAGOPAL_LOCKED, RAJAGOPAL_RANGES
 
 DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue_adl"
 LO = np.array([RAJAGOPAL_RANGES[n][0] for n in OPENSIM_NAMES])

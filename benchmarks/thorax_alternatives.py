@@ -1,4 +1,4 @@
-"""The thorax alternatives of :mod:`rhubm_qp.mocap.thorax`, measured on the shipped trials.
+"""The thorax alternatives of :mod:`rhubm_qp.datasets.mocap.thorax`, measured on the shipped trials.
 
 For every trial of both arms (markers gap-filled and low-passed as the pipeline does), each way
 of tracking the thorax gives a rotation per frame; printed per alternative, as medians over
@@ -30,11 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
+from rhubm_qp.datasets.mocap import calibrate, rigid_fit, trial_shape, ue_adl_markerset
+from rhubm_qp.datasets.mocap.filtering import lowpass
+from rhubm_qp.datasets.mocap.gaps import fill_gaps
+from rhubm_qp.datasets.mocap.quality import MAX_CLUSTER_RMS
 from rhubm_qp.datasets.ue_adl import UEADL, read_trial
-from rhubm_qp.mocap import calibrate, rigid_fit, trial_shape, ue_adl_markerset
-from rhubm_qp.mocap.filtering import lowpass
-from rhubm_qp.mocap.gaps import fill_gaps
-from rhubm_qp.mocap.quality import MAX_CLUSTER_RMS
 
 DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue_adl"
 START = 20

@@ -11,16 +11,13 @@ yours, or a method object): :mod:`rhubm_qp.ik`, the IK core.
 
 from __future__ import annotations
 
-# The module rhubm_qp.track (deprecated) is imported first so that the name rhubm_qp.track
-# is the function below, whatever imports that module later.
-from rhubm_qp import track as _track_module  # noqa: F401
+from rhubm_qp._plumbing.version import __version__
+from rhubm_qp.body.joint_ranges import JointRanges, default_ranges
+from rhubm_qp.body.joints import JOINT_NAMES
+from rhubm_qp.body.model import UpperBodyModel
+from rhubm_qp.body.subject import Subject, link_weights
 from rhubm_qp.exceptions import RhubmError
 from rhubm_qp.ik import TrackResult, track
-from rhubm_qp.joint_ranges import JointRanges, default_ranges
-from rhubm_qp.joints import JOINT_NAMES
-from rhubm_qp.model import UpperBodyModel
-from rhubm_qp.subject import Subject, link_weights
-from rhubm_qp.version import __version__
 
 __all__ = [
     "JOINT_NAMES",

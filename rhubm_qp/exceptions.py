@@ -77,7 +77,7 @@ class DatasetError(RhubmError, LookupError):
 
 class FitError(RhubmError, ValueError):
     """The model fit to measured motion cannot start: wrong shapes, or no frame with a measured
-    humerus (:func:`rhubm_qp.mocap.fit_model`)."""
+    humerus (:func:`rhubm_qp.datasets.mocap.fit_model`)."""
 
 
 class CriterionError(RhubmError, ValueError):
@@ -90,12 +90,12 @@ class ScheduleError(RhubmError, ValueError):
 
 class PhaseNotPlacedError(ScheduleError):
     """A phase-segmentation rule cannot place a boundary on a trial (the segmentation then
-    falls back to fractions of the trial, flagged; :mod:`rhubm_qp.phases.segmentation`)."""
+    falls back to fractions of the trial, flagged; :mod:`rhubm_qp.ik.phases.segmentation`)."""
 
 
 class AnalysisError(RhubmError, ValueError):
-    """An analysis (:mod:`rhubm_qp.analysis`) gets input it cannot use, e.g. curves on which the
-    SPM paired t-test cannot run."""
+    """An analysis (:mod:`rhubm_qp.evaluate.analysis`) gets input it cannot use, e.g. curves on
+    which the SPM paired t-test cannot run."""
 
 
 class TrackingError(RhubmError, RuntimeError):

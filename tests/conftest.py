@@ -38,7 +38,7 @@ def _measured_trial_cache(tmp_path_factory: pytest.TempPathFactory):
     """The measured-trial cache of the suite: a folder of its own, never the user's."""
     import os
 
-    from rhubm_qp._trial_cache import CACHE_ENV
+    from rhubm_qp._plumbing.trial_cache import CACHE_ENV
 
     old = os.environ.get(CACHE_ENV)
     os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("measured-cache"))

@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
+from rhubm_qp.body.model import JOINT_NAMES
+from rhubm_qp.datasets.io import write_mot
 from rhubm_qp.evaluate import MethodSpec
 from rhubm_qp.ik import StepResult
-from rhubm_qp.io import write_mot
-from rhubm_qp.model import JOINT_NAMES
 
 
 class OffsetStep:

@@ -13,11 +13,11 @@ from rhubm_testing import require_data
 
 from rhubm_qp.cli import main
 from rhubm_qp.criteria import CRITERIA
+from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.evaluate import evaluate
 from rhubm_qp.evaluate.crossval import crossval, lopo_folds
 from rhubm_qp.exceptions import RhubmError
-from rhubm_qp.phases import RULES, load_schedule
-from rhubm_qp.sample import sample_folder
+from rhubm_qp.ik.phases import RULES, load_schedule
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "ue_adl"
 
@@ -167,9 +167,9 @@ def test_crossval_learns_schedules_without_the_held_out_participant(tmp_path):
 
 
 def test_nullspace_of_a_measured_frame(tmp_path):
-    from rhubm_qp.analysis import null_space_configurations
     from rhubm_qp.criteria import CriterionContext
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.evaluate.analysis import null_space_configurations
 
     out = tmp_path / "ns"
     args = ["analyse", "nullspace", str(sample_folder()), "--participant", "ADL003"]
@@ -221,8 +221,8 @@ def test_extrema_survey_on_a_few_frames(tmp_path):
 
 
 def test_trials_kept_from_the_learning_pass_give_the_same_results(tmp_path, monkeypatch):
-    from rhubm_qp.analysis.trial_phases import collect_phase_trials
     from rhubm_qp.datasets import UEADL
+    from rhubm_qp.evaluate.analysis.trial_phases import collect_phase_trials
 
     data = require_data(DATA)
     people = dict(participants=["ADL003", "ADL004"], tasks=["reach_across"])

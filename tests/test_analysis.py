@@ -11,16 +11,16 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 import rhubm_qp
-from rhubm_qp.analysis import (
+from rhubm_qp.criteria import AVR, CRITERIA, LMA, LVR, CriterionContext
+from rhubm_qp.evaluate.analysis import (
     criterion_series,
     normalise_minmax,
     null_space_configurations,
     phase_dominance,
     time_normalise,
 )
-from rhubm_qp.criteria import AVR, CRITERIA, LMA, LVR, CriterionContext
 from rhubm_qp.exceptions import CriterionError, InvalidConfigurationError, ScheduleError
-from rhubm_qp.phases import Phase, Schedule
+from rhubm_qp.ik.phases import Phase, Schedule
 
 #: A natural pose near the mouth (drinking): plane of elevation 60, elevation 50, elbow 100 deg.
 Q_NATURAL = np.deg2rad([2.0, 10.0, 5.0, 60.0, 50.0, -20.0, 100.0, 30.0, 10.0, 5.0])
@@ -260,7 +260,7 @@ def test_criterion_series_direction_from_finite_differences(model, rng):
 
 def test_importing_the_analysis_loads_neither_spm1d_nor_matplotlib():
     code = (
-        "import sys, rhubm_qp, rhubm_qp.analysis; "
+        "import sys, rhubm_qp, rhubm_qp.evaluate.analysis; "
         "print(sorted(m for m in ('spm1d', 'matplotlib') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter1d
 
-from rhubm_qp.analysis._intervals import intersect, length, union
-from rhubm_qp.analysis.normalisation import prepare_series
-from rhubm_qp.analysis.schedule_learning import DominanceSettings, task_dominance
-from rhubm_qp.analysis.self_motion_survey import FramePath, summarise
-from rhubm_qp.analysis.trial_phases import PhaseTrial
-from rhubm_qp.phases import RULES, Segmentation
+from rhubm_qp.evaluate.analysis._intervals import intersect, length, union
+from rhubm_qp.evaluate.analysis.normalisation import prepare_series
+from rhubm_qp.evaluate.analysis.schedule_learning import DominanceSettings, task_dominance
+from rhubm_qp.evaluate.analysis.self_motion_survey import FramePath, summarise
+from rhubm_qp.evaluate.analysis.trial_phases import PhaseTrial
+from rhubm_qp.ik.phases import RULES, Segmentation
 
 
 def test_interval_union_intersection_and_length():
@@ -106,10 +106,10 @@ def test_extrema_survey_counts_and_percentiles():
 
 def test_phase_trial_carries_the_tasks_payload_into_gl():
     """The chapter-5 GL of a drink holds the cup (Table 3.3: 0.02 kg), its payload."""
-    from rhubm_qp.analysis.trial_phases import phase_trial
     from rhubm_qp.criteria import GL, CriterionContext
     from rhubm_qp.datasets import open_dataset
-    from rhubm_qp.sample import sample_folder
+    from rhubm_qp.datasets.sample import sample_folder
+    from rhubm_qp.evaluate.analysis.trial_phases import phase_trial
 
     trial = open_dataset(sample_folder()).load("ADL003", "drink", 1)
     found = phase_trial(trial)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rhubm_testing import random_q
 
-from rhubm_qp import conventions
+from rhubm_qp.body import conventions
 
 DEG = np.pi / 180.0
 

@@ -112,7 +112,7 @@ def test_cli_animate_writes_a_gif(tmp_path, capsys):
     from PIL import Image
 
     from rhubm_qp.cli import main
-    from rhubm_qp.sample import sample_folder
+    from rhubm_qp.datasets.sample import sample_folder
 
     out = tmp_path / "reach.gif"
     args = ["animate", str(sample_folder()), "--participant", "ADL003", "--task"]

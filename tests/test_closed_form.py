@@ -8,16 +8,8 @@ import numpy as np
 import pytest
 
 from rhubm_qp import Subject, UpperBodyModel
-from rhubm_qp.closed_form import (
-    DAMPING_MAX,
-    DAMPING_THRESHOLD,
-    VARIABLE_DAMPING,
-    Damping,
-    ln_step,
-    solve_step,
-    wln_step,
-)
 from rhubm_qp.criteria import LM, CriterionContext
+from rhubm_qp.criteria.weights import combined_weights
 from rhubm_qp.exceptions import MethodError, TrackingError
 from rhubm_qp.ik import (
     LN,
@@ -29,7 +21,15 @@ from rhubm_qp.ik import (
     StepState,
     get_method,
 )
-from rhubm_qp.weights import combined_weights
+from rhubm_qp.ik.least_norm import (
+    DAMPING_MAX,
+    DAMPING_THRESHOLD,
+    VARIABLE_DAMPING,
+    Damping,
+    ln_step,
+    solve_step,
+    wln_step,
+)
 
 RNG = np.random.default_rng(7)
 

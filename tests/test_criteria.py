@@ -8,6 +8,8 @@ import pytest
 from rhubm_testing import random_q, rtb_robot
 
 import rhubm_qp
+from rhubm_qp.body.geometry import ChainGeometry
+from rhubm_qp.body.kinematics import dh_frames
 from rhubm_qp.criteria import (
     AM,
     AMA,
@@ -24,8 +26,6 @@ from rhubm_qp.criteria import (
     gravity_torques,
 )
 from rhubm_qp.exceptions import CriterionError
-from rhubm_qp.geometry import ChainGeometry
-from rhubm_qp.kinematics import dh_frames
 
 DIRECTIONAL = (LVR, AVR, LMA, AMA)
 ALL = tuple(CRITERIA.values())  # a new criterion in CRITERIA is tested automatically
@@ -279,4 +279,4 @@ def test_a_value_only_criterion_gets_the_numeric_gradient(model, rng):
         np.testing.assert_allclose(
             criterion.gradient(model, q), model.jacobian(q)[1], rtol=1e-7, atol=1e-9
         )
-    assert isinstance(rhubm_qp.weights.gradient_weights(model, q, criterion), np.ndarray)
+    assert isinstance(rhubm_qp.criteria.weights.gradient_weights(model, q, criterion), np.ndarray)

@@ -7,11 +7,15 @@ import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter1d
 
-from rhubm_qp.analysis import phase_dominance
-from rhubm_qp.analysis._spm import critical_threshold
-from rhubm_qp.analysis.schedule_learning import DominanceSettings, learned_schedule, task_dominance
-from rhubm_qp.analysis.trial_phases import PhaseTrial
-from rhubm_qp.phases import (
+from rhubm_qp.evaluate.analysis import phase_dominance
+from rhubm_qp.evaluate.analysis._spm import critical_threshold
+from rhubm_qp.evaluate.analysis.schedule_learning import (
+    DominanceSettings,
+    learned_schedule,
+    task_dominance,
+)
+from rhubm_qp.evaluate.analysis.trial_phases import PhaseTrial
+from rhubm_qp.ik.phases import (
     RULES,
     Phase,
     Schedule,

@@ -10,10 +10,10 @@ import pytest
 from rhubm_testing import UE_ADL, require_data
 
 from rhubm_qp.cli import main
+from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.evaluate import MethodSpec, evaluate, parse_methods, rms_per_joint
 from rhubm_qp.exceptions import RhubmError
 from rhubm_qp.report import write_report
-from rhubm_qp.sample import sample_folder
 
 FAST = dict(participants=["ADL003"], tasks=["forward_reach"])
 
@@ -101,7 +101,7 @@ def test_report_files(evaluation, tmp_path):
     assert sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
     mot = sorted((tmp_path / "mot").glob("*.mot"))
     assert len(mot) == 10  # measured + 4 methods, Rajagopal and the chain's own coordinates
-    from rhubm_qp.io import read_mot
+    from rhubm_qp.datasets.io import read_mot
 
     table = read_mot(mot[0])
     assert table.values.shape[1] == 10
@@ -151,7 +151,7 @@ def test_parallel_and_dask_give_identical_results_and_reports(tmp_path):
     a warm cache: the same tables byte for byte, and the report files rendered on the workers
     (written there, or sent back as bytes by dask) are those rendered in this process."""
     distributed = pytest.importorskip("distributed")
-    from rhubm_qp._parallel import Workers
+    from rhubm_qp._plumbing.parallel import Workers
 
     cache = tmp_path / "cache"
     kwargs = dict(participants=["ADL003"], methods="ln,qp_cwm")
@@ -185,7 +185,7 @@ def test_parallel_and_dask_give_identical_results_and_reports(tmp_path):
 
 
 def test_progress_moves_per_trial(monkeypatch):
-    from rhubm_qp._parallel import Workers
+    from rhubm_qp._plumbing.parallel import Workers
 
     handed: list[int] = []
     start = Workers.start
@@ -261,7 +261,7 @@ def test_cli_track_writes_mot(tmp_path):
         )
         == 0
     )
-    from rhubm_qp.io import read_mot
+    from rhubm_qp.datasets.io import read_mot
 
     assert read_mot(out).values.shape[1] == 10
 
@@ -290,8 +290,8 @@ def test_evaluation_with_subject_limits_runs_leave_one_out():
 
 
 def _mot_folder(tmp_path, q, subjects="participant,height,mass\nP01,1.75,70\n", more=()):
-    from rhubm_qp.io import write_mot
-    from rhubm_qp.model import JOINT_NAMES
+    from rhubm_qp.body.model import JOINT_NAMES
+    from rhubm_qp.datasets.io import write_mot
 
     folder = tmp_path / "mot"
     folder.mkdir()

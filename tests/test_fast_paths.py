@@ -12,12 +12,12 @@ import pytest
 from rhubm_testing import random_q
 
 import rhubm_qp
-from rhubm_qp.closed_form import VARIABLE_DAMPING, wln_step
+from rhubm_qp.body.kinematics import dh_frames
 from rhubm_qp.criteria import AVR, CRITERIA, GL, LM, LVR, PAYLOADS, Criterion, CriterionContext
+from rhubm_qp.criteria.weights import CombinedWeights, combined_weights
 from rhubm_qp.exceptions import CriterionError, InvalidConfigurationError, JointLimitError
 from rhubm_qp.ik import WLNCWM, StepState, qp_method
-from rhubm_qp.kinematics import dh_frames
-from rhubm_qp.weights import CombinedWeights, combined_weights
+from rhubm_qp.ik.least_norm import VARIABLE_DAMPING, wln_step
 
 ALL = tuple(CRITERIA.values())  # a new criterion in CRITERIA is tested automatically
 DIRECTIONAL = (LVR, AVR, rhubm_qp.criteria.LMA, rhubm_qp.criteria.AMA)

@@ -12,9 +12,9 @@ import pytest
 from known_answers import OFFSETS, expected_rms, sample_std, specs, task_keys, write_dataset
 from scipy.ndimage import gaussian_filter1d
 
-from rhubm_qp.analysis import phase_dominance
+from rhubm_qp.body.model import JOINT_NAMES
 from rhubm_qp.evaluate import evaluate
-from rhubm_qp.model import JOINT_NAMES
+from rhubm_qp.evaluate.analysis import phase_dominance
 
 
 @pytest.fixture

@@ -15,18 +15,18 @@ import pytest
 from rhubm_testing import tiny_prior
 
 import rhubm_qp
-from rhubm_qp.anatomical_ranges import (
+from rhubm_qp.body.anatomical_ranges import (
     ANATOMICAL_RANGES_DEG,
     AXIAL_ROTATION_DEG,
     anatomical_ranges,
     axial_rotation,
 )
+from rhubm_qp.body.joint_ranges import default_ranges
+from rhubm_qp.body.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S, joint_speeds, speed_limits
+from rhubm_qp.body.kinematics.multi import MultiChain
 from rhubm_qp.exceptions import MethodError, PriorError, TaskDefinitionError
 from rhubm_qp.ik import StepState, get_method, track
 from rhubm_qp.ik.null_space import NullSpaceMethod
-from rhubm_qp.joint_ranges import default_ranges
-from rhubm_qp.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S, joint_speeds, speed_limits
-from rhubm_qp.kinematics.multi import MultiChain
 from rhubm_qp.limits import FrameVelocityLimit, LinearJointLimit, axial_rotation_limit
 from rhubm_qp.prior.gains import DEFAULT_GAINS, IKGains
 from rhubm_qp.prior.lookup import lookup_features

@@ -11,17 +11,17 @@ import numpy as np
 import pytest
 from rhubm_testing import UE_ADL, require_data
 
+from rhubm_qp._plumbing.version import __version__
+from rhubm_qp.body.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
 from rhubm_qp.cli import main
 from rhubm_qp.evaluate import evaluate
 from rhubm_qp.evaluate.crossval import crossval
 from rhubm_qp.evaluate.priors import with_prior
 from rhubm_qp.exceptions import PriorError, RhubmError
-from rhubm_qp.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
 from rhubm_qp.prior import load_prior
 from rhubm_qp.prior.shipped import SHIPPED_PRIOR, cached_prior
 from rhubm_qp.report import write_report
 from rhubm_qp.report.writers import MEASURE_COLUMNS, RMS_COLUMNS
-from rhubm_qp.version import __version__
 
 SHIPPED_PEOPLE = tuple(f"ADL00{k}" for k in range(1, 9))
 FAST = ["--stride", "20", "--centres", "30", "--quiet"]
@@ -155,7 +155,7 @@ def test_evaluate_marks_training_data_and_reports_the_measures(tmp_path):
         measures["qp_human"]["training_data"] == "1" and measures["wln_cwm"]["training_data"] == "0"
     )
     # the measures against the measured posture, recomputed from the predicted angles
-    from rhubm_qp.swivel import arm_landmarks, elbow_error
+    from rhubm_qp.body.swivel import arm_landmarks, elbow_error
 
     outcome = next(o for o in ev.outcomes if o.key.number == 1)
     m = outcome.method("qp_human")

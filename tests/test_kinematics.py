@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 from rhubm_testing import random_q
 
+from rhubm_qp.body.kinematics import PostureKinematics, chain_hessian, cross_rows, dh_frames
 from rhubm_qp.criteria._kinematics import hand_axes_columns, hessian
-from rhubm_qp.kinematics import PostureKinematics, chain_hessian, cross_rows, dh_frames
 from rhubm_qp.tasks import HAND_SITE, configuration_for
 
 

@@ -1,10 +1,12 @@
-"""The package's layout promises: the old public names still work (deprecated, warned), no
-private name is used across packages, ``import rhubm_qp`` stays light, the layers hold."""
+"""The package's layout promises: concepts as folders (at most 12 entries at the top), no
+deprecated alias left, no import circle (lazy imports included), no private name used across
+packages, ``import rhubm_qp`` stays light, the layers hold (annotations included)."""
 
 from __future__ import annotations
 
 import ast
 import importlib
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -17,80 +19,81 @@ from rhubm_qp import ik
 
 PACKAGE = Path(rhubm_qp.__file__).resolve().parent
 
-#: (old module, name, the object it must be now)
-MOVED = [
-    ("rhubm_qp.track", "TrackResult", ik.TrackResult),
-    ("rhubm_qp.track", "track", ik.track),
-    ("rhubm_qp.track_result", "TrackResult", ik.TrackResult),
-    ("rhubm_qp.steps", "StepState", ik.StepState),
-    ("rhubm_qp.steps", "StepResult", ik.StepResult),
-    ("rhubm_qp.steps", "StepMethod", ik.StepMethod),
-    ("rhubm_qp.methods", "get_method", ik.get_method),
-    ("rhubm_qp.methods", "METHOD_NAMES", ik.METHOD_NAMES),
-    ("rhubm_qp.closed_form", "LN", ik.LN),
-    ("rhubm_qp.closed_form", "WLN", ik.WLN),
-    ("rhubm_qp.closed_form", "WLNCWM", ik.WLNCWM),
-    ("rhubm_qp.closed_form", "StepState", ik.StepState),
-    ("rhubm_qp.closed_form.method", "WLNCWM", ik.WLNCWM),
-    ("rhubm_qp.qp", "build_ik", ik.build_ik),
-    ("rhubm_qp.qp", "solve_ik", ik.solve_ik),
-    ("rhubm_qp.qp", "SOLVER_TOLERANCES", ik.SOLVER_TOLERANCES),
-    ("rhubm_qp.qp", "available_solvers", ik.available_solvers),
-    ("rhubm_qp.qp.solve", "build_ik", ik.build_ik),
+#: What ``ls rhubm_qp`` shows besides __init__.py and py.typed (docs/internals.md draws it).
+TOP_LEVEL = {
+    "_plumbing",
+    "body",
+    "cli",
+    "criteria",
+    "datasets",
+    "evaluate",
+    "exceptions.py",
+    "ik",
+    "limits",
+    "prior",
+    "report",
+    "tasks",
+}
+
+#: The deprecated aliases removed in 0.1.0 (never released with them).
+REMOVED = [
+    "rhubm_qp.qp",  # relayout: keep
+    "rhubm_qp.qp.solve",  # relayout: keep
+    "rhubm_qp.methods",  # relayout: keep
+    "rhubm_qp.steps",  # relayout: keep
+    "rhubm_qp.track_result",  # relayout: keep
+    "rhubm_qp.closed_form",  # relayout: keep (its math is rhubm_qp.ik.least_norm now)
+    "rhubm_qp.closed_form.method",  # relayout: keep
+    "rhubm_qp._deprecation",  # relayout: keep
+    "rhubm_qp.tasks._deprecated",  # relayout: keep
 ]
 
 
-@pytest.mark.parametrize(("module", "name", "now"), MOVED, ids=[f"{m}.{n}" for m, n, _ in MOVED])
-def test_moved_names_keep_working_with_a_warning(module, name, now):
-    with pytest.warns(DeprecationWarning, match=rf"\.{name} is deprecated"):
-        assert getattr(importlib.import_module(module), name) is now
+def test_the_top_level_shows_the_concepts():
+    entries = {p.name for p in PACKAGE.iterdir() if p.name != "__pycache__"}
+    entries -= {"__init__.py", "py.typed"}
+    assert entries == TOP_LEVEL
+    assert len(entries) <= 12
 
 
-def test_readme_names_keep_working():
-    """rhubm_qp.track stays the function; the former QPMethod signature still builds the
-    same method as its recipe; the package's top-level names are unchanged."""
+@pytest.mark.parametrize("module", REMOVED)
+def test_the_deprecated_aliases_are_gone(module):
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(module)
+
+
+def test_top_level_names():
+    """rhubm_qp.track is the function (no module of that name is left); the package's
+    top-level names are unchanged."""
     assert rhubm_qp.track is ik.track and callable(rhubm_qp.track)
-    with pytest.warns(DeprecationWarning):
-        from rhubm_qp.track import TrackResult
-    assert TrackResult is ik.TrackResult and rhubm_qp.track is ik.track
+    assert not (PACKAGE / "track.py").exists()
     for name in ("JOINT_NAMES", "JointRanges", "RhubmError", "Subject", "TrackResult"):
         assert hasattr(rhubm_qp, name)
-    assert rhubm_qp.link_weights is rhubm_qp.weights.link_weights
-    assert rhubm_qp.JOINT_NAMES is rhubm_qp.model.JOINT_NAMES is rhubm_qp.joints.JOINT_NAMES
-    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.75, mass=70.0))
-    with pytest.warns(DeprecationWarning):
-        from rhubm_qp.qp import QPMethod
-    with pytest.warns(DeprecationWarning):
-        from rhubm_qp.methods import get_method
-    legacy = QPMethod("cwm", solver="daqp", A=2.0)
-    assert isinstance(legacy, ik.QPMethod) and legacy.name == "qp_cwm" and legacy.A == 2.0
-    q = 0.5 * (model.lower + model.upper)
-    error6 = np.r_[0.003, -0.002, 0.001, 0.01, 0.0, -0.01]
-    state = ik.StepState(q_prev=q - 0.01)
-    np.testing.assert_array_equal(
-        legacy.step(model, q, error6, state).dq,
-        get_method("qp_cwm", A=2.0).step(model, q, error6, state).dq,
-    )
+    from rhubm_qp.body import joints, model
+    from rhubm_qp.criteria import weights
+
+    assert rhubm_qp.link_weights is weights.link_weights
+    assert rhubm_qp.JOINT_NAMES is model.JOINT_NAMES is joints.JOINT_NAMES
+    assert ik.StepState is importlib.import_module("rhubm_qp.criteria.step_state").StepState
 
 
-def test_old_term_signatures_keep_working(model):
-    """A user's Task/Limit written for the former signatures (no state argument) and a
-    criterion overriding _value_single still work, warned; so does tasks.Kinematics."""
-    from rhubm_qp.criteria import LM, Criterion
-    from rhubm_qp.limits import Constraint, Limit
+def test_a_term_without_the_state_argument_is_refused_by_python(model):
+    """The former signatures (no ``state``) are no longer adapted: Python's own TypeError."""
     from rhubm_qp.tasks import Task
 
-    with pytest.warns(DeprecationWarning, match="takes no state argument"):
+    class Old(Task):
+        def error_and_jacobian(self, kinematics):
+            return np.zeros(1), kinematics.jacobian[:1]
 
-        class Old(Task):
-            def error_and_jacobian(self, kinematics):
-                return np.zeros(1), kinematics.jacobian[:1]
+    kinematics = model.single_kinematics().at(0.5 * (model.lower + model.upper))
+    with pytest.raises(TypeError):
+        Old().objective(kinematics, ik.StepState())
 
-    with pytest.warns(DeprecationWarning, match="takes no state argument"):
 
-        class OldLimit(Limit):
-            def inequalities(self, kinematics, dt):
-                return Constraint(G=np.zeros((1, 10)), h=np.ones(1))
+def test_old_criterion_override_still_works(model):
+    """A criterion overriding _value_single still works, warned (the criteria's own
+    deprecation, not an alias module)."""
+    from rhubm_qp.criteria import LM, Criterion
 
     with pytest.warns(DeprecationWarning, match="_value_single is deprecated"):
 
@@ -103,16 +106,113 @@ def test_old_term_signatures_keep_working(model):
             def _value_single(self, model, kinematics, context):
                 return 42.0
 
-    q = 0.5 * (model.lower + model.upper)
-    kinematics = model.single_kinematics().at(q)
-    assert Old().objective(kinematics, ik.StepState()).H.shape == (10, 10)
-    assert OldLimit().inequalities(kinematics, 1.0, ik.StepState()).h[0] == 1.0
+    kinematics = model.single_kinematics().at(0.5 * (model.lower + model.upper))
     assert OldCriterion().value_at(model, kinematics) == 42.0
-    with pytest.warns(DeprecationWarning, match="tasks.Kinematics"):
-        from rhubm_qp.tasks import Kinematics
 
-        record = Kinematics.from_model(model, q)
-    np.testing.assert_array_equal(record.jacobian, model.jacobian(q))
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        relative = path.relative_to(PACKAGE.parent).with_suffix("")
+        out[".".join(relative.parts).removesuffix(".__init__")] = path
+    return out
+
+
+def _type_checking_nodes(tree: ast.AST) -> set[int]:
+    inside: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for child in node.body:
+                inside.update(id(sub) for sub in ast.walk(child))
+    return inside
+
+
+def import_graph(type_checking: bool) -> dict[str, set[str]]:
+    """Module -> the package modules it imports, from every import statement (in functions
+    too); with ``type_checking`` also those under ``if TYPE_CHECKING:``. ``from a import b``
+    is an import of ``a.b`` when that is a module, else of ``a`` (as grimp counts them)."""
+    modules = _modules()
+    graph: dict[str, set[str]] = {name: set() for name in modules}
+    for name, path in modules.items():
+        tree = ast.parse(path.read_text())
+        skip = set() if type_checking else _type_checking_nodes(tree)
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(tree):
+            if id(node) in skip:
+                continue
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    parts = package.split(".")
+                    parts = parts[: len(parts) - node.level + 1]
+                    base = ".".join([*parts, *([node.module] if node.module else [])])
+                targets = [
+                    f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
+                    for a in node.names
+                ]
+            for target in targets:
+                while target and target not in modules:
+                    target = target.rpartition(".")[0]
+                if target and target != name:
+                    graph[name].add(target)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+    sys.setrecursionlimit(max(10000, sys.getrecursionlimit()))
+
+    def visit(node: str) -> None:
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        for nxt in graph[node]:
+            if nxt not in index:
+                visit(nxt)
+                low[node] = min(low[node], low[nxt])
+            elif nxt in stack:
+                low[node] = min(low[node], index[nxt])
+        if low[node] == index[node]:
+            component = []
+            while True:
+                member = stack.pop()
+                component.append(member)
+                if member == node:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    return found
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+@pytest.mark.parametrize("type_checking", [False, True], ids=["runtime", "with-annotations"])
+def test_no_import_cycles(type_checking):
+    """No two modules import each other, directly or not, through any import statement
+    (the lazy ones inside functions included; with the annotation-only ones too)."""
+    graph = import_graph(type_checking)
+    assert sum(map(len, graph.values())) > 500  # the graph is read, not empty
+    assert cycles(graph) == []
+
+
+def test_annotation_imports_count_for_the_layers():
+    """lint-imports reads the ``if TYPE_CHECKING:`` imports too: an annotation naming a layer
+    above is a back-reference (test_layers_contract_holds then fails on it)."""
+    config = (PACKAGE.parent / "pyproject.toml").read_text()
+    assert re.search(r"^exclude_type_checking_imports = false$", config, re.MULTILINE)
 
 
 def _package_of(module: str) -> str:
@@ -156,12 +256,12 @@ def test_import_stays_light():
 
 
 def test_no_internal_use_of_deprecated_names():
-    """The package itself never goes through a deprecated alias (a warning would show)."""
+    """The package itself never goes through a deprecated name (a warning would show)."""
     code = (
         "import warnings; warnings.simplefilter('error', DeprecationWarning); "
-        "import rhubm_qp, rhubm_qp.ik, rhubm_qp.evaluate, rhubm_qp.report, rhubm_qp.analysis, "
-        "rhubm_qp.datasets, rhubm_qp.cli; from rhubm_qp.ik import QPMethod, get_method; "
-        "get_method('qp_cwm')"
+        "import rhubm_qp, rhubm_qp.ik, rhubm_qp.evaluate, rhubm_qp.report, "
+        "rhubm_qp.evaluate.analysis, rhubm_qp.datasets, rhubm_qp.cli; "
+        "from rhubm_qp.ik import QPMethod, get_method; get_method('qp_cwm')"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -175,7 +275,7 @@ def test_layers_contract_holds():
         [str(executable), "--no-cache"], cwd=PACKAGE.parent, capture_output=True, text=True
     )
     assert run.returncode == 0, run.stdout[-2000:]
-    assert "2 kept, 0 broken" in run.stdout
+    assert "5 kept, 0 broken" in run.stdout
 
 
 def test_every_exception_lives_in_exceptions_py():

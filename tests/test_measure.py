@@ -13,8 +13,8 @@ from rhubm_testing import UE_ADL
 
 from rhubm_qp.cli import main
 from rhubm_qp.datasets import UEADL, MotFolder, open_dataset
+from rhubm_qp.datasets.io import read_mot
 from rhubm_qp.exceptions import RhubmError
-from rhubm_qp.io import read_mot
 
 ARGS = ["--participants", "ADL003", "--tasks", "forward_reach"]
 

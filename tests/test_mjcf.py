@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from rhubm_testing import random_q
 
-from rhubm_qp._mjcf import CAPSULE_RADIUS
+from rhubm_qp.body.mjcf import CAPSULE_RADIUS
 
 #: capsule -> (length in Subject.lengths, first and last landmark)
 SEGMENTS = {

@@ -1,5 +1,5 @@
-"""The worker pool's scheduling (:mod:`rhubm_qp._parallel`): jobs grouped by arm stay on one
-worker, the results come back in job order, and the last groups are shared out.
+"""The worker pool's scheduling (:mod:`rhubm_qp._plumbing.parallel`): jobs grouped by arm stay on
+one worker, the results come back in job order, and the last groups are shared out.
 
 The policy is checked on a simulated pool (a clock, job durations, and the rule of a process
 pool with one job per worker: the worker that finished is the one that takes the next job),
@@ -15,7 +15,7 @@ from concurrent.futures import Future
 
 import pytest
 
-from rhubm_qp._parallel import Workers, _grouped_completed
+from rhubm_qp._plumbing.parallel import Workers, _grouped_completed
 from rhubm_qp.exceptions import RhubmError
 
 
@@ -157,7 +157,7 @@ def test_an_unknown_start_method_is_refused(monkeypatch):
 
 
 def _fingerprint_job(_):
-    from rhubm_qp._fingerprint import source_fingerprint
+    from rhubm_qp._plumbing.fingerprint import source_fingerprint
 
     return [source_fingerprint.cache_info().currsize]
 
@@ -176,7 +176,7 @@ def test_fork_server_workers_start_with_the_code_fingerprint_pinned(monkeypatch)
 
 
 SCRIPT = """
-from rhubm_qp._parallel import Workers
+from rhubm_qp._plumbing.parallel import Workers
 
 
 def twice(job):  # defined in the script's __main__, pickled by reference
@@ -212,7 +212,7 @@ def test_a_function_of_the_callers_script_reaches_the_workers(tmp_path, method):
 SHADOW_SCRIPT = """
 import os, sys
 os.chdir(sys.argv[1])  # a folder holding another "rhubm_qp" (a checkout, a worktree)
-from rhubm_qp._parallel import Workers
+from rhubm_qp._plumbing.parallel import Workers
 
 
 def where(job):
@@ -234,7 +234,7 @@ def test_the_workers_import_the_package_this_process_runs(tmp_path):
     import sys
 
     import rhubm_qp
-    from rhubm_qp._parallel import _call
+    from rhubm_qp._plumbing.parallel import _call
 
     other = tmp_path / "checkout"
     (other / "rhubm_qp").mkdir(parents=True)

@@ -10,7 +10,7 @@ import pytest
 
 from rhubm_qp.criteria import CRITERIA, PAYLOADS
 from rhubm_qp.exceptions import ScheduleError
-from rhubm_qp.phases import Schedule, available_schedules, load_schedule
+from rhubm_qp.ik.phases import Schedule, available_schedules, load_schedule
 
 SHIPPED = {
     "brushing_hair",

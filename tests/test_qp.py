@@ -11,6 +11,8 @@ import pytest
 from rhubm_testing import random_q
 
 import rhubm_qp
+from rhubm_qp.body.kinematics import dh_frames
+from rhubm_qp.body.rotations import pose_error
 from rhubm_qp.criteria import LM, Criterion, CriterionContext
 from rhubm_qp.exceptions import QPError
 from rhubm_qp.ik import (
@@ -27,9 +29,7 @@ from rhubm_qp.ik import (
     track,
 )
 from rhubm_qp.ik import qp_method as recipe
-from rhubm_qp.kinematics import dh_frames
 from rhubm_qp.limits import JointPositionLimit, JointVelocityLimit
-from rhubm_qp.rotations import pose_error
 from rhubm_qp.tasks import (
     CriterionTask,
     HandPoseTask,

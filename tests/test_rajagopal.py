@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from rhubm_testing import random_q
 
-from rhubm_qp import conventions
-from rhubm_qp.conventions import OPENSIM_NAMES, to_opensim_array
-from rhubm_qp.rajagopal import (
+from rhubm_qp.body import conventions
+from rhubm_qp.body.conventions import OPENSIM_NAMES, to_opensim_array
+from rhubm_qp.body.rajagopal import (
     RAJAGOPAL_LOCKED,
     RAJAGOPAL_RANGES,
     in_range_zxy,
@@ -97,7 +97,7 @@ def test_out_of_range_frames_are_listed_with_times():
 
 
 def test_rajagopal_mot_header_names_what_the_stock_model_cannot_show(model, tmp_path):
-    from rhubm_qp.io import read_mot
+    from rhubm_qp.datasets.io import read_mot
     from rhubm_qp.report.opensim_files import write_rajagopal_mot
 
     q = np.tile(model.ranges.middle, (20, 1))

@@ -8,6 +8,7 @@ import pytest
 from rhubm_testing import random_q
 
 import rhubm_qp
+from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.evaluate import MethodSpec, evaluate
 from rhubm_qp.exceptions import MethodError, RhubmError, TrackingError
 from rhubm_qp.ik import (
@@ -25,7 +26,6 @@ from rhubm_qp.ik import (
 )
 from rhubm_qp.ik.registry import typed_options
 from rhubm_qp.limits import JointPositionLimit
-from rhubm_qp.sample import sample_folder
 from rhubm_qp.tasks import HandPoseTask, JointWeightTask
 
 

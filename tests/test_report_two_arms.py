@@ -26,8 +26,8 @@ from known_answers import (
     write_dataset,
 )
 
+from rhubm_qp.body.model import JOINT_NAMES
 from rhubm_qp.evaluate import evaluate
-from rhubm_qp.model import JOINT_NAMES
 
 #: (participant, task, trial) of the left arm -> (the jump at K [deg] per joint, flagged frames)
 LEFT: dict[tuple[str, str, int], tuple[list[float], list[int]]] = {

@@ -39,10 +39,10 @@ from known_answers import (
 )
 from scipy.spatial.transform import Rotation
 
+from rhubm_qp.body.model import JOINT_NAMES, UpperBodyModel
+from rhubm_qp.body.subject import Subject
+from rhubm_qp.datasets.io import write_mot
 from rhubm_qp.evaluate import MethodSpec, evaluate
-from rhubm_qp.io import write_mot
-from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
-from rhubm_qp.subject import Subject
 
 
 @dataclass(frozen=True)
@@ -239,7 +239,7 @@ FRAMES_COLUMNS = [
 
 
 def test_frames_csv_flags_and_errors_frame_by_frame(report):
-    from rhubm_qp.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
+    from rhubm_qp.body.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
 
     with (report.out / "frames.csv").open() as handle:
         assert next(csv.reader(handle)) == FRAMES_COLUMNS  # the names users' scripts read
@@ -375,7 +375,7 @@ def test_rajagopal_mot_files_give_the_same_segment_orientations(report):
     """The Rajagopal coordinates (Z-X-Y torso and humerus, the distal joints one to one) put
     the torso and the humerus where the model's own angles (X-Z-Y torso ``Rx(q1) Rz(-q2)
     Ry(q3)``, Y-X-Y shoulder ``Ry(q4) Rx(-q5) Ry(q6)``) put them: rotations built here."""
-    from rhubm_qp.conventions import OPENSIM_NAMES
+    from rhubm_qp.body.conventions import OPENSIM_NAMES
 
     for key, label in (
         (("P01", "reach", 2), "measured"),  # a gap in the middle
@@ -403,7 +403,7 @@ def test_rajagopal_mot_files_give_the_same_segment_orientations(report):
 def test_subject_limits_leave_the_scored_trial_out(tmp_path):
     """``limits="subject"`` widens a trial's limits to the person's *other* trials (+5 deg):
     trial 2 bends the wrist 12 deg past the table's ulnar limit, trial 1 stays inside."""
-    from rhubm_qp.joint_ranges import default_ranges
+    from rhubm_qp.body.joint_ranges import default_ranges
 
     folder = tmp_path / "data"
     folder.mkdir()
@@ -468,7 +468,7 @@ def test_measures_csv_counts_and_largest_changes_are_the_closed_form(report):
     reliable one), those not converged (the jump's, from K on), the largest per-frame change
     (the offset's largest joint, at K), the frames over the human speed limits, none outside
     the limits, no training data (the test's methods learned from nobody), and included."""
-    from rhubm_qp.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
+    from rhubm_qp.body.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
 
     rows = report.rows("measures.csv")
     assert len(rows) == len(TRIALS) * len(OFFSETS)
@@ -693,8 +693,8 @@ class _Flagged:
 
 def test_a_real_trial_with_frames_flagged_on_purpose():
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.sample import sample_folder
     from rhubm_qp.evaluate import evaluate_trial
-    from rhubm_qp.sample import sample_folder
 
     trial = open_dataset(sample_folder()).load("ADL003", "forward_reach", 1)
     n = trial.q.shape[0]
@@ -725,8 +725,8 @@ def test_fit_csv_of_a_real_trial_is_its_marker_residuals(tmp_path):
     forward kinematics of the measured angles) minus the marker-based centres it was fitted to,
     and the hand's rotation angle (scipy), in mm and deg."""
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.sample import sample_folder
     from rhubm_qp.report import write_report
-    from rhubm_qp.sample import sample_folder
 
     evaluation = evaluate(sample_folder(), "ln", tasks=["forward_reach"])
     write_report(evaluation, tmp_path, figures=False, mot=False, animations="none")
@@ -787,7 +787,7 @@ def test_published_numbers_are_the_dissertations_tables():
 # ---------------------------------------------------------------- Table 3.8 limits
 def test_default_limits_are_table_3_8_converted_by_hand():
     """Table 3.8 (the "MATLAB" space, method.md section 2), converted here joint by joint with
-    the conventions stated in rhubm_qp.joint_ranges and rhubm_qp.conventions:
+    the conventions stated in rhubm_qp.body.joint_ranges and rhubm_qp.body.conventions:
     lateral flexion = bending = 90 - M; flexion = -extension = -(M - 90); torso rotation:
     +-ROM/2 = +-146.69/2 (the max 341.1 is a wrapped outlier); plane of elevation = M;
     elevation = -arm_add = -M; shoulder rotation: +-109.8/2 about q6 = -q4 over the plane's

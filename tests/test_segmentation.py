@@ -10,7 +10,7 @@ import pytest
 from rhubm_testing import require_data
 
 from rhubm_qp.exceptions import ScheduleError
-from rhubm_qp.phases import (
+from rhubm_qp.ik.phases import (
     RULES,
     Schedule,
     Segmentation,
@@ -19,7 +19,7 @@ from rhubm_qp.phases import (
     schedule_for_trial,
     segment,
 )
-from rhubm_qp.phases.segmentation import fallback_segmentation
+from rhubm_qp.ik.phases.segmentation import fallback_segmentation
 
 RATE = 100.0
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "ue_adl"
@@ -192,7 +192,7 @@ def test_a_schedule_with_a_rule_carries_each_trials_phases(tmp_path):
 
 @pytest.mark.slow
 def test_every_shipped_drink_trial_gets_its_phases():
-    from rhubm_qp.analysis.trial_phases import collect_phase_trials
+    from rhubm_qp.evaluate.analysis.trial_phases import collect_phase_trials
 
     trials = collect_phase_trials(require_data(DATA), tasks=["drink"])
     assert len(trials) == 16 and all(t.ok for t in trials)

@@ -16,7 +16,7 @@ import pytest
 from rhubm_testing import UE_ADL, require_data
 
 import rhubm_qp
-from rhubm_qp.io import read_vicon_csv
+from rhubm_qp.datasets.io import read_vicon_csv
 
 PARTICIPANTS = [f"ADL00{i}" for i in range(1, 9)]
 TAPE_DISAGREES = {"ADL005", "ADL006"}

@@ -1,12 +1,12 @@
-"""Swivel angle and elbow error (rhubm_qp.swivel) against constructions with known answers."""
+"""Swivel angle and elbow error (rhubm_qp.body.swivel) against constructions with known answers."""
 
 from __future__ import annotations
 
 import numpy as np
 from rhubm_testing import random_q
 
-from rhubm_qp.rotations import exp_so3
-from rhubm_qp.swivel import arm_landmarks, elbow_error, swivel_angle, swivel_error
+from rhubm_qp.body.rotations import exp_so3
+from rhubm_qp.body.swivel import arm_landmarks, elbow_error, swivel_angle, swivel_error
 
 
 def _rotate_elbow(s, e, w, theta):

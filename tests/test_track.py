@@ -11,16 +11,16 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rhubm_qp import Subject, UpperBodyModel
-from rhubm_qp.exceptions import TrackingError
-from rhubm_qp.ik import LN, MAX_STEP_POSITION_M, StepResult, StepState, TrackResult, track
-from rhubm_qp.rotations import (
+from rhubm_qp.body.rotations import (
     _log_so3_single,
-    _pose_error_single,
     exp_so3,
     log_so3,
     pose_error,
+    pose_error_single,
     rotation_error,
 )
+from rhubm_qp.exceptions import TrackingError
+from rhubm_qp.ik import LN, MAX_STEP_POSITION_M, StepResult, StepState, TrackResult, track
 
 RNG = np.random.default_rng(11)
 TOL_M, TOL_RAD = 1e-3, math.radians(1.0)
@@ -95,7 +95,7 @@ def test_pose_error_is_base_frame_and_current_to_target() -> None:
     np.testing.assert_allclose(np.einsum("nij,nj->ni", rc, body), err.error6[:, 3:], atol=1e-12)
     np.testing.assert_allclose(err.angle_error, np.linalg.norm(rotation_error(rc, rt), axis=1))
     out = np.empty(6)
-    pos, ang = _pose_error_single(tc[0], tt[0], out)
+    pos, ang = pose_error_single(tc[0], tt[0], out)
     np.testing.assert_allclose(out, err.error6[0], atol=1e-14)
     assert pos == pytest.approx(err.position_error[0]) and ang == pytest.approx(err.angle_error[0])
 
@@ -117,7 +117,7 @@ def test_one_forward_kinematics_per_posture(
     """The tracker computes the chain once per posture it reaches: the start, then one per
     step (a point begins where the previous one ended, whose kinematics are known), and the
     postures it reports are those of an independent forward kinematics."""
-    from rhubm_qp.kinematics import PostureKinematics
+    from rhubm_qp.body.kinematics import PostureKinematics
 
     seen: list[bytes] = []
     call = PostureKinematics.__call__

@@ -15,11 +15,11 @@ import shutil
 import numpy as np
 import pytest
 
-from rhubm_qp import _fingerprint
-from rhubm_qp._trial_cache import CachedTrial, TrialCache, default_cache_dir, load_trial
+from rhubm_qp._plumbing import fingerprint as _fingerprint
+from rhubm_qp._plumbing.trial_cache import CachedTrial, TrialCache, default_cache_dir, load_trial
 from rhubm_qp.datasets import UEADL
+from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.evaluate import evaluate
-from rhubm_qp.sample import sample_folder
 
 POISON_RAD = 0.1
 TRIAL = ("ADL003", "forward_reach", 1, "R")
@@ -114,7 +114,7 @@ def test_the_code_fingerprint_covers_every_module_the_measurement_imports():
     graph = grimp.build_graph("rhubm_qp")
     upstream = graph.find_upstream_modules("rhubm_qp.datasets.ue_adl.view")
     covered = set(_fingerprint.source_modules("rhubm_qp.datasets.ue_adl.view"))
-    assert "rhubm_qp.mocap.fit" in covered and "rhubm_qp.ik" not in covered
+    assert "rhubm_qp.datasets.mocap.fit" in covered and "rhubm_qp.ik" not in covered
     assert upstream - {"rhubm_qp"} <= covered
 
 

@@ -26,10 +26,10 @@ import user_terms
 
 import rhubm_qp
 from rhubm_qp.datasets import UEADL
+from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.evaluate import evaluate
 from rhubm_qp.exceptions import MethodError
 from rhubm_qp.ik import Status, get_method, register_method
-from rhubm_qp.sample import sample_folder
 
 TESTS = Path(__file__).resolve().parent
 #: The table plane [m] (base frame y, up): the hand rests on the real table at about 0.271 m

@@ -8,8 +8,7 @@ from rhubm_testing import random_q
 
 import rhubm_qp
 from rhubm_qp.criteria import GL, LM, LVR, CriterionContext
-from rhubm_qp.exceptions import CriterionError, JointLimitError
-from rhubm_qp.weights import (
+from rhubm_qp.criteria.weights import (
     JOINT_LIMIT_WEIGHT_CAP,
     WeightComponents,
     combined_weights,
@@ -18,6 +17,7 @@ from rhubm_qp.weights import (
     joint_limit_weights,
     link_weights,
 )
+from rhubm_qp.exceptions import CriterionError, JointLimitError
 
 LOWER = np.deg2rad([-45.0, -26.0, -73.0, -74.0, 5.0, -175.0, 15.0, -60.0, -70.0, -10.0])
 UPPER = np.deg2rad([39.0, 76.0, 73.0, 120.0, 150.0, 129.0, 140.0, 179.0, 155.0, 25.0])
@@ -105,7 +105,7 @@ def test_a_joint_that_stays_put_near_its_limit_keeps_its_weight(subject):
     """Eq. 6.15 covers a joint approaching its limit *or staying put*: only a joint whose
     |dH/dq| shrinks is moving away (eq. 6.16, weight 0). The elbow 3 deg below its 140 deg
     limit, unmoved: w = (qmax - qmin)^2 (2q - qmax - qmin) / (4 (qmax - q)^2 (q - qmin)^2)."""
-    from rhubm_qp.weights import CombinedWeights
+    from rhubm_qp.criteria.weights import CombinedWeights
 
     q = MID.copy()
     q[6] = UPPER[6] - np.deg2rad(3.0)

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from rhubm_qp.body.joints import LANDMARK_FRAME, SEGMENT_FRAME
 from rhubm_qp.ik import QPMethod
-from rhubm_qp.joints import LANDMARK_FRAME, SEGMENT_FRAME
 from rhubm_qp.limits import Constraint, JointPositionLimit, Limit
 from rhubm_qp.tasks import HandPoseTask, JointWeightTask, Task
 

@@ -14,43 +14,20 @@ GL     norm of the gravity and payload torques             minimise    ``gravity
 
 Every criterion has an analytic gradient (from the kinematic Hessian) and the central-difference
 one of eq. 6.19 (:meth:`Criterion.numeric_gradient`), for batches (``value``, ``gradient``) and
-for the one posture a :class:`~rhubm_qp.kinematics.PostureKinematics` holds (``value_at``,
+for the one posture a :class:`~rhubm_qp.body.kinematics.PostureKinematics` holds (``value_at``,
 ``gradient_at``). To add a criterion: subclass :class:`Criterion` (in your own module; in the
-package, add its instance to :data:`CRITERIA` below).
+package, add its instance to :data:`CRITERIA` in :mod:`rhubm_qp.criteria.registry`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from types import MappingProxyType
-
 from rhubm_qp.criteria.context import PAYLOADS, CriterionContext
-from rhubm_qp.criteria.criterion import Criterion, as_criterion
+from rhubm_qp.criteria.criterion import Criterion
 from rhubm_qp.criteria.gravity_load import GL, GravityLoad, gravity_torques
 from rhubm_qp.criteria.manipulability import AM, LM, Manipulability
 from rhubm_qp.criteria.mechanical_advantage import AMA, LMA, MechanicalAdvantage
+from rhubm_qp.criteria.registry import CRITERIA, as_criterion, get_criterion
 from rhubm_qp.criteria.velocity_ratio import AVR, LVR, VelocityRatio
-from rhubm_qp.exceptions import CriterionError
-
-#: The criteria by name.
-CRITERIA: Mapping[str, Criterion] = MappingProxyType(
-    {c.name: c for c in (LM, AM, LVR, AVR, LMA, AMA, GL)}
-)
-
-
-def get_criterion(name: str | Criterion) -> Criterion:
-    """The criterion called ``name`` (case-insensitive); a :class:`Criterion` passes through.
-
-    Raises:
-        CriterionError: Unknown name; the message lists the valid ones.
-    """
-    if isinstance(name, Criterion):
-        return name
-    key = str(name).strip().upper()
-    if key not in CRITERIA:
-        raise CriterionError(f"unknown criterion {name!r}; expected one of: {', '.join(CRITERIA)}")
-    return CRITERIA[key]
-
 
 __all__ = [
     "AM",

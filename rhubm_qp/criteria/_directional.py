@@ -20,8 +20,8 @@ from rhubm_qp.criteria.context import CriterionContext, Part
 from rhubm_qp.criteria.criterion import Criterion
 
 if TYPE_CHECKING:
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 

@@ -21,10 +21,10 @@ n x n Hessian, by the triple-product identity ``a . (b x c) = b . (c x a)``::
 :func:`hessian` forms the full tensor (for reference and tests).
 
 **One posture** (the criteria's ``value_at`` / ``gradient_at`` on a
-:class:`~rhubm_qp.kinematics.PostureKinematics`): there numpy's per-call cost, not the
+:class:`~rhubm_qp.body.kinematics.PostureKinematics`): there numpy's per-call cost, not the
 arithmetic, sets the time, and the full Hessian in the layout of
-:func:`rhubm_qp.kinematics.chain_hessian` (four numpy calls, cached per posture) makes every
-contraction two matrix-vector products (:meth:`rhubm_qp.kinematics.ChainHessian.contract`).
+:func:`rhubm_qp.body.kinematics.chain_hessian` (four numpy calls, cached per posture) makes every
+contraction two matrix-vector products (:meth:`rhubm_qp.body.kinematics.ChainHessian.contract`).
 The Gram matrices of one posture are inverted by cofactors (:func:`gram_adjugate_single`).
 
 Layout: ``columns[n, i, :]`` is column i of the 3 x 10 block, ``hessian[n, j, i, :]`` is
@@ -38,13 +38,13 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.joints import NUM_JOINTS
+from rhubm_qp.body.kinematics import LEVI_CIVITA_9, dh_frames
 from rhubm_qp.criteria.context import Part
-from rhubm_qp.joints import NUM_JOINTS
-from rhubm_qp.kinematics import LEVI_CIVITA_9, dh_frames
 
 if TYPE_CHECKING:
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 

@@ -15,8 +15,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.exceptions import CriterionError
-from rhubm_qp.joints import NUM_JOINTS
 
 Array = NDArray[np.float64]
 Part = Literal["linear", "angular"]

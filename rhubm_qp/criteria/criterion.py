@@ -13,7 +13,7 @@ from central differences (eq. 6.19) until you also write :meth:`Criterion.evalua
             return model.landmarks(q)["hand"][:, 1]  # q: a float (N, 10) array
 
 The hot paths (tracking, the WLN_CWM weights, the QP tasks) evaluate one posture at a time on
-the kinematics they already computed (:class:`~rhubm_qp.kinematics.PostureKinematics`, the one
+the kinematics they already computed (:class:`~rhubm_qp.body.kinematics.PostureKinematics`, the one
 per-posture record) through the public single-posture API :meth:`Criterion.value_at` and
 :meth:`Criterion.gradient_at`. These fall back to the batched methods; override them for speed
 (the built-in criteria do, with one-posture versions of the same formulas, equal to the batched
@@ -22,8 +22,9 @@ ones to rounding; the tests hold them to 1e-12).
 This base class is the one criterion protocol: the tasks, limits, weights and analyses take a
 :class:`Criterion` (or a name, :func:`~rhubm_qp.criteria.get_criterion`). An object that only
 duck-types ``name``, ``maximize`` and ``value(model, q, context)`` is wrapped by
-:func:`as_criterion` (deprecated; its gradient then comes from this class's central
-differences).
+:func:`~rhubm_qp.criteria.as_criterion` (deprecated; its gradient then comes from this class's
+central differences). The names are resolved in :mod:`rhubm_qp.criteria.registry`, above the
+criteria: this module imports none of them.
 """
 
 from __future__ import annotations
@@ -35,14 +36,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import as_configuration
+from rhubm_qp.body.joints import NUM_JOINTS
+from rhubm_qp.body.validation import as_configuration
 from rhubm_qp.criteria.context import CriterionContext
 from rhubm_qp.exceptions import CriterionError, RhubmError
-from rhubm_qp.joints import NUM_JOINTS
 
 if TYPE_CHECKING:
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 
@@ -88,7 +89,7 @@ class Criterion(ABC):
         context: CriterionContext | None = None,
     ) -> float:
         """``f`` at the posture ``kinematics`` holds (a
-        :class:`~rhubm_qp.kinematics.PostureKinematics` of ``model``: its frames and Jacobian
+        :class:`~rhubm_qp.body.kinematics.PostureKinematics` of ``model``: its frames and Jacobian
         are reused; no input validation). Default: :meth:`evaluate` of that posture."""
         return float(self.evaluate(model, kinematics.q[None, :], context)[0])
 
@@ -245,32 +246,3 @@ class _DuckCriterion(Criterion):
                 f"shape {out.shape}"
             )
         return out
-
-
-def as_criterion(criterion: Any) -> Criterion:
-    """A :class:`Criterion` for ``criterion``: a Criterion passes through, a name resolves
-    through :func:`~rhubm_qp.criteria.get_criterion`; an object with only ``name``,
-    ``maximize`` and ``value(model, q, context)`` (the former duck-typed protocol) is wrapped
-    (deprecated: subclass :class:`Criterion` and write ``evaluate``).
-
-    Raises:
-        CriterionError: Not a criterion, a name or an object with ``value``.
-    """
-    if isinstance(criterion, Criterion):
-        return criterion
-    if isinstance(criterion, str):
-        from rhubm_qp.criteria import get_criterion
-
-        return get_criterion(criterion)
-    if not callable(getattr(criterion, "value", None)):
-        raise CriterionError(
-            f"expected a Criterion (rhubm_qp.criteria.Criterion) or a criterion name, got "
-            f"{type(criterion).__name__}"
-        )
-    warnings.warn(
-        f"a duck-typed criterion ({type(criterion).__name__} with value()) is deprecated: "
-        "subclass rhubm_qp.criteria.Criterion and write evaluate(model, q, context)",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    return _DuckCriterion(criterion)

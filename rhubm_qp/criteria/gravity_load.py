@@ -3,7 +3,7 @@
     GL = sqrt(sum_i (tau_LW,i + tau_PL,i)^2)   [N m]
 
 ``tau_LW`` are the static joint torques that hold the segment masses (Table 3.4 fractions of
-body mass) at their centres of mass (Winter 2009, Table 4.1: see :mod:`rhubm_qp.subject`),
+body mass) at their centres of mass (Winter 2009, Table 4.1: see :mod:`rhubm_qp.body.subject`),
 ``tau_PL`` those that hold the payload (``context.payload`` [kg], Table 3.3) at the palm
 centre; gravity is ``GRAVITY`` along the base frame's -y. The torques are the ones MuJoCo
 reports as ``qfrc_bias`` at rest for ``model.mjcf(payload_mass=...)``.
@@ -23,16 +23,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import as_configuration
+from rhubm_qp.body.joints import NUM_JOINTS
+from rhubm_qp.body.kinematics import chain_hessian, cross_rows, dh_frames
+from rhubm_qp.body.validation import as_configuration
 from rhubm_qp.criteria._kinematics import axes_origins, contract_hessian, cross
 from rhubm_qp.criteria.context import CriterionContext
 from rhubm_qp.criteria.criterion import Criterion
-from rhubm_qp.joints import NUM_JOINTS
-from rhubm_qp.kinematics import chain_hessian, cross_rows, dh_frames
 
 if TYPE_CHECKING:
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 
@@ -40,12 +40,12 @@ Array = NDArray[np.float64]
 GRAVITY = 9.81
 _G = np.array([0.0, -GRAVITY, 0.0])
 
-_CACHE: weakref.WeakKeyDictionary[Any, tuple[Any, Array, Array, Array]] = (
+_CACHE: weakref.WeakKeyDictionary[Any, tuple[Any, NDArray[np.intp], Array, Array]] = (
     weakref.WeakKeyDictionary()
 )
 
 
-def _mass_points(model: UpperBodyModel) -> tuple[Array, Array, Array]:
+def _mass_points(model: UpperBodyModel) -> tuple[NDArray[np.intp], Array, Array]:
     """DH body indices (P,), masses [kg] (P,), points in their body frames [m] (P, 3).
 
     The last point is the payload at the palm centre, with mass 0 (set per call).
@@ -54,7 +54,7 @@ def _mass_points(model: UpperBodyModel) -> tuple[Array, Array, Array]:
     if cached is not None and cached[0] is model.subject:
         return cached[1], cached[2], cached[3]
     inertials = model.segment_inertials()
-    bodies = np.array([b for b, _, _, _ in inertials] + [NUM_JOINTS])
+    bodies = np.array([b for b, _, _, _ in inertials] + [NUM_JOINTS], dtype=np.intp)
     masses = np.array([m for _, m, _, _ in inertials] + [0.0])
     points = np.array([c for _, _, c, _ in inertials] + [model.transform_10_to_hand[:3, 3]])
     _CACHE[model] = (model.subject, bodies, masses, points)

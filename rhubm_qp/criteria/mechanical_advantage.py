@@ -45,8 +45,8 @@ from rhubm_qp.criteria.context import (
 )
 
 if TYPE_CHECKING:
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 

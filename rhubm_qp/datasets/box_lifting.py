@@ -2,18 +2,18 @@
 
 One standing participant lifting a box (``markers_analogs.c3d``, 580 frames at 100 Hz), with
 pelvis and thorax markers: the torso joints are the thorax relative to the pelvis, computed from
-them (:mod:`rhubm_qp.mocap.anatomical`); no static trial, no anthropometrics (lengths from the
-trial's joint centres, height and mass defaults, stated in ``motion.subject_info``).
+them (:mod:`rhubm_qp.datasets.mocap.anatomical`); no static trial, no anthropometrics (lengths from
+the trial's joint centres, height and mass defaults, stated in ``motion.subject_info``).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from rhubm_qp.io import read_c3d
-from rhubm_qp.mocap import BOX_LIFTING, FitWeights
-from rhubm_qp.mocap.anatomical import AnatomicalMotion, measure_anatomical
-from rhubm_qp.mocap.fit import TorsoMode
+from rhubm_qp.datasets.io import read_c3d
+from rhubm_qp.datasets.mocap import BOX_LIFTING, FitWeights
+from rhubm_qp.datasets.mocap.anatomical import AnatomicalMotion, measure_anatomical
+from rhubm_qp.datasets.mocap.fit import TorsoMode
 
 #: The trial's file name in the shared data folder.
 C3D_NAME = "markers_analogs.c3d"

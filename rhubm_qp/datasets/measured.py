@@ -33,8 +33,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.subject import LENGTH_FIELDS, Subject
 from rhubm_qp.exceptions import DataFormatError
-from rhubm_qp.subject import LENGTH_FIELDS, Subject
 
 Array = NDArray[np.float64]
 
@@ -134,8 +134,8 @@ class MeasuredWriter:
         ``trial``: a measured trial (``participant``, ``task``, ``number``, ``side``,
         ``subject``, ``time``, ``q``, ``flags``, ``fit``, ``metadata``).
         """
-        from rhubm_qp.io import write_mot
-        from rhubm_qp.model import JOINT_NAMES
+        from rhubm_qp.body.model import JOINT_NAMES
+        from rhubm_qp.datasets.io import write_mot
 
         side = str(getattr(trial, "side", "R"))
         ident = (str(trial.participant), side, str(trial.task), int(trial.number))

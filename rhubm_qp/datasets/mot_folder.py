@@ -12,13 +12,13 @@ Layout (``folder``)::
 
 Each ``.mot`` holds either the model's joint names (``torso_lateral_flexion`` ...) or OpenSim
 Rajagopal coordinates (``lumbar_extension``, ``arm_flex_r`` ...; converted through segment
-orientations, :mod:`rhubm_qp.conventions`). Angles are read as the file declares
-(``inDegrees``), and checked (:func:`~rhubm_qp.io.mot.check_angle_units`): a file without an
-``inDegrees`` line is refused, since the values cannot tell degrees from radians. A row with a
+orientations, :mod:`rhubm_qp.body.conventions`). Angles are read as the file declares
+(``inDegrees``), and checked (:func:`~rhubm_qp.datasets.io.mot.check_angle_units`): a file without
+an ``inDegrees`` line is refused, since the values cannot tell degrees from radians. A row with a
 non-finite angle is flagged; frames missing from the time grid are inserted as flagged rows
 (:func:`_regular_frames`); duplicated and swapped rows are repaired on reading
-(:func:`~rhubm_qp.io.read_mot`). Every repair is a note in ``trial.metadata["notes"]``. A frame
-``fit.csv`` flags is flagged too; without ``fit.csv`` the trial's ``fit`` residuals are NaN.
+(:func:`~rhubm_qp.datasets.io.read_mot`). Every repair is a note in ``trial.metadata["notes"]``. A
+frame ``fit.csv`` flags is flagged too; without ``fit.csv`` the trial's ``fit`` residuals are NaN.
 
 ``rhubm-qp measure`` writes such a folder from raw markers (:mod:`~.measured`: every number
 exact, so that evaluating it gives the numbers of evaluating the markers); a ``subjects.csv``
@@ -39,11 +39,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.conventions import OPENSIM_NAMES, from_opensim
+from rhubm_qp.body.conventions import OPENSIM_NAMES, from_opensim
+from rhubm_qp.body.model import JOINT_NAMES, UpperBodyModel
+from rhubm_qp.body.subject import Subject
+from rhubm_qp.datasets.io import check_angle_units, read_mot
 from rhubm_qp.exceptions import DataFormatError, DataWarning
-from rhubm_qp.io import check_angle_units, read_mot
-from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
-from rhubm_qp.subject import Subject
 
 from .measured import FrameFit, FrameRecord, read_fit, read_subjects, read_trials, subject_for
 from .trials import DatasetError, TrialFile

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.datasets.io import AngleTable, MarkerTrial
+from rhubm_qp.datasets.mocap.initial import fill_invalid
 from rhubm_qp.exceptions import DataFormatError
-from rhubm_qp.io import AngleTable, MarkerTrial
-from rhubm_qp.mocap.initial import fill_invalid
 
 Array = NDArray[np.float64]
 

@@ -53,7 +53,7 @@ def _open(folder: str, stamp: tuple[tuple[str, int, int], ...] = ()) -> Any:
     path = Path(folder)
     if not path.is_dir():
         raise DatasetError(f"{path}: not a folder")
-    # the same rule in rhubm_qp.cli_common.measurement_modules (before the data sets import)
+    # the same rule in rhubm_qp.cli.common.measurement_modules (before the data sets import)
     if (path / "subjects.csv").is_file() and (any(path.glob("*.mot")) or any(path.glob("*.sto"))):
         return MotFolder(path)
     dataset = UEADL(path)

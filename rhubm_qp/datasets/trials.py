@@ -11,13 +11,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.model import UpperBodyModel
+from rhubm_qp.body.subject import Subject
+from rhubm_qp.body.subject_from_data import SubjectFromData
+from rhubm_qp.datasets.io import AngleTable, MarkerTrial, read_angles_csv
+from rhubm_qp.datasets.mocap import Calibration, MeasuredMotion, ModelFit
 from rhubm_qp.exceptions import DatasetError as DatasetError  # re-exported (defined there)
 from rhubm_qp.exceptions import MissingStaticTrialError as MissingStaticTrialError
-from rhubm_qp.io import AngleTable, MarkerTrial, read_angles_csv
-from rhubm_qp.mocap import Calibration, MeasuredMotion, ModelFit
-from rhubm_qp.model import UpperBodyModel
-from rhubm_qp.subject import Subject
-from rhubm_qp.subject_from_data import SubjectFromData
 
 from .processed import Alignment, elbow_correlation
 

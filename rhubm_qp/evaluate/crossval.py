@@ -120,11 +120,11 @@ def crossval(
         tasks, sides, jobs, scheduler, progress, tol_mm, tol_deg, limits, schedules: As
             :func:`~rhubm_qp.evaluate.evaluate` (``sides`` None: every side present; a
             person's two arms are in the same fold). ``side``: one side (the former argument).
-        cache: The measured-trial cache (:mod:`rhubm_qp._trial_cache`; as
+        cache: The measured-trial cache (:mod:`rhubm_qp._plumbing.trial_cache`; as
             :func:`~rhubm_qp.evaluate.evaluate`: None the default folder, False none, or a
             folder, e.g. the one filled while collecting what the callback learns from); trials
             found there are not read again.
-        workers: A :class:`rhubm_qp._parallel.Workers` to track on (e.g. those the training
+        workers: A :class:`rhubm_qp._plumbing.parallel.Workers` to track on (e.g. those the training
             data were read on); overrides ``jobs`` and ``scheduler``.
 
     Raises:
@@ -132,9 +132,9 @@ def crossval(
             labels differ between folds, or a method that learned from the participant it is
             evaluated on (a leak).
     """
+    from rhubm_qp.body.model import JOINT_NAMES
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate.run import _sides
-    from rhubm_qp.model import JOINT_NAMES
 
     if limits not in ("table", "subject"):
         raise RhubmError(f"limits: expected 'table' or 'subject', got {limits!r}")

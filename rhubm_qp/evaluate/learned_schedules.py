@@ -1,13 +1,14 @@
 """A cross-validation training callback that learns phase schedules (dissertation ch. 5 -> 6).
 
 :class:`ScheduleLearner` is a :data:`~rhubm_qp.evaluate.crossval.Train` callback: for a fold
-it runs the chapter-5 analysis (:func:`~rhubm_qp.analysis.schedule_learning.task_dominance`) on
-the *training* participants' trials only, writes the learned schedules to
-``<out>/<fold>_<held out>/<variant>/<task>.toml``, and returns the given methods twice: as they
-are (the shipped equal-fraction schedules) and with the learned schedules (label
-``<method>+learned`` or ``<method>+learned[<variant>]``, option ``schedules`` = that folder).
-A task the analysis cannot learn in a fold (fewer than two training participants with placed
-phases) gets no file there, so it keeps its shipped schedule (the fold's ``notes`` say so).
+it runs the chapter-5 analysis
+(:func:`~rhubm_qp.evaluate.analysis.schedule_learning.task_dominance`) on the *training*
+participants' trials only, writes the learned schedules to ``<out>/<fold>_<held
+out>/<variant>/<task>.toml``, and returns the given methods twice: as they are (the shipped
+equal-fraction schedules) and with the learned schedules (label ``<method>+learned`` or
+``<method>+learned[<variant>]``, option ``schedules`` = that folder). A task the analysis cannot
+learn in a fold (fewer than two training participants with placed phases) gets no file there, so it
+keeps its shipped schedule (the fold's ``notes`` say so).
 """
 
 from __future__ import annotations
@@ -28,11 +29,11 @@ class ScheduleLearner:
 
     Attributes:
         trials: Phase trials of every participant
-            (:func:`~rhubm_qp.analysis.trial_phases.collect_phase_trials`); only the
+            (:func:`~rhubm_qp.evaluate.analysis.trial_phases.collect_phase_trials`); only the
             training participants' are used in a fold.
         out: Folder for the learned schedules of every fold.
         methods: The methods to evaluate (each also with the learned schedules).
-        variants: Name -> :class:`~rhubm_qp.analysis.schedule_learning.DominanceSettings`;
+        variants: Name -> :class:`~rhubm_qp.evaluate.analysis.schedule_learning.DominanceSettings`;
             one learned variant per entry (one entry: label ``+learned``).
         tasks: The tasks to learn (default: those of the trials).
         notes: Per fold number, what could not be learned.
@@ -46,8 +47,8 @@ class ScheduleLearner:
     notes: dict[int, list[str]] = field(default_factory=dict)
 
     def __call__(self, fold: Fold) -> list[MethodSpec]:
-        from rhubm_qp.analysis.schedule_learning import learned_schedule, task_dominance
-        from rhubm_qp.phases import write_schedule
+        from rhubm_qp.evaluate.analysis.schedule_learning import learned_schedule, task_dominance
+        from rhubm_qp.ik.phases import write_schedule
 
         tasks = self.tasks or list(dict.fromkeys(t.task for t in self.trials))  # type: ignore[attr-defined]
         base = parse_methods(self.methods if isinstance(self.methods, str) else list(self.methods))

@@ -5,8 +5,8 @@ The folder (:mod:`rhubm_qp.datasets.measured`) is a data set of its own: ``rhubm
 MEASURED`` reads it as :class:`~rhubm_qp.datasets.MotFolder` and gives the numbers of
 ``rhubm-qp evaluate DATA``, bit for bit (the angles, subjects, flags and fit residuals are
 written exactly), at the cost of the IK only. The trials are measured one per job, in this
-process, in worker processes or on dask (:mod:`rhubm_qp._parallel`), through the
-measured-trial cache (:mod:`rhubm_qp._trial_cache`).
+process, in worker processes or on dask (:mod:`rhubm_qp._plumbing.parallel`), through the
+measured-trial cache (:mod:`rhubm_qp._plumbing.trial_cache`).
 
 The folder is written whole: into a temporary folder beside it, then moved into place, so that
 a failed run leaves no half-written folder and a previous one is replaced only by a complete
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp._parallel import failure_message
+from rhubm_qp._plumbing.parallel import failure_message
 from rhubm_qp.evaluate.results import TrialKey
 from rhubm_qp.exceptions import RhubmError
 
@@ -41,7 +41,8 @@ class MeasureJob:
 
 @dataclass(frozen=True)
 class MeasuredTrial:
-    """One trial's measurement (:class:`~rhubm_qp._trial_cache.CachedTrial`), or why not."""
+    """One trial's measurement (:class:`~rhubm_qp._plumbing.trial_cache.CachedTrial`), or why
+    not."""
 
     key: TrialKey
     trial: Any = None
@@ -67,7 +68,7 @@ class Measurement:
 
 def run_measure_job(job: MeasureJob) -> list[MeasuredTrial]:
     """The job's trial measured (or read from the cache); a failure becomes its ``error``."""
-    from rhubm_qp._trial_cache import CachedTrial, load_trial
+    from rhubm_qp._plumbing.trial_cache import CachedTrial, load_trial
     from rhubm_qp.datasets import open_dataset
 
     key = job.key
@@ -108,8 +109,8 @@ def measure(
         RhubmError: ``out`` is not empty (and not a measured folder with ``overwrite``), bad
             arguments, no trial matches, or no trial could be measured.
     """
-    from rhubm_qp._parallel import Workers
-    from rhubm_qp._trial_cache import resolve_cache
+    from rhubm_qp._plumbing.parallel import Workers
+    from rhubm_qp._plumbing.trial_cache import resolve_cache
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.datasets.measured import MeasuredWriter
     from rhubm_qp.evaluate.run import _sides
@@ -177,7 +178,7 @@ def _relative(path: Path, root: Path) -> str:
 def _check_out(out: Path, overwrite: bool) -> None:
     """Before any work: ``out`` is a new, empty or measured folder whose place can be written
     (creates nothing)."""
-    from rhubm_qp._validation import check_can_create
+    from rhubm_qp.body.validation import check_can_create
 
     if out.exists() and not out.is_dir():
         raise RhubmError(f"--out {out}: a file, not a folder")

@@ -2,9 +2,9 @@
 motion's smoothness.
 
 * **Elbow position error** [mm]: the RMS over the reliable frames of the distance between the
-  predicted and the measured elbow centres (:func:`rhubm_qp.swivel.elbow_error`).
+  predicted and the measured elbow centres (:func:`rhubm_qp.body.swivel.elbow_error`).
 * **Swivel-angle error** [deg]: the RMS of the rotation of the predicted arm plane about the
-  measured shoulder-wrist axis (:func:`rhubm_qp.swivel.swivel_error`; Kim and Rosen's
+  measured shoulder-wrist axis (:func:`rhubm_qp.body.swivel.swivel_error`; Kim and Rosen's
   redundancy parameter). Neither depends on the joint-angle convention, and neither blows up
   at the shoulder's hanging-arm singularity; the swivel is undefined (left out) on the frames
   where the arm is straight.
@@ -12,7 +12,7 @@ motion's smoothness.
   joints; per trial its maximum, the joint and frame.
 * **Speed ratio**: per frame, the largest ``|q_k - q_{k-1}| / (v_j dt)`` over the joints, with
   ``v`` the method's own velocity limits (``qp_human``'s) or the human limits of
-  :mod:`rhubm_qp.joint_speeds` for the others; above 1 a joint moved faster than that limit.
+  :mod:`rhubm_qp.body.joint_speeds` for the others; above 1 a joint moved faster than that limit.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.joint_speeds import human_speed_limits
+from rhubm_qp.body.joint_speeds import human_speed_limits
 
 Array = NDArray[np.float64]
 
@@ -34,7 +34,7 @@ SPEED_RATIO_TOL = 1e-6
 def posture_errors(model: Any, q_sim: Array, q_meas: Array, valid: Any) -> tuple[float, float]:
     """``(elbow RMS [mm], swivel RMS [deg])`` over the frames ``valid`` where both postures are
     finite (NaN where there are none)."""
-    from rhubm_qp.swivel import arm_landmarks, elbow_error, swivel_error
+    from rhubm_qp.body.swivel import arm_landmarks, elbow_error, swivel_error
 
     keep = np.asarray(valid, bool) & np.all(np.isfinite(q_sim), axis=1)
     if not keep.any():

@@ -127,7 +127,7 @@ class MeanRMS(NamedTuple):
 @dataclass(frozen=True)
 class TrialOutcome:
     """All methods on one trial, or the error that stopped it (``model``: the
-    :class:`~rhubm_qp.model.UpperBodyModel` tracked with, None for a failed trial)."""
+    :class:`~rhubm_qp.body.model.UpperBodyModel` tracked with, None for a failed trial)."""
 
     key: TrialKey
     time: Array = field(default_factory=lambda: np.zeros(0))

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._parallel import failure_message
-from rhubm_qp._validation import check_scheduler_address, check_tolerances
+from rhubm_qp._plumbing.parallel import failure_message
+from rhubm_qp.body.validation import check_scheduler_address, check_tolerances
 from rhubm_qp.evaluate.results import MIN_RELIABLE_SHARE, Evaluation, TrialKey, TrialOutcome
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
 from rhubm_qp.evaluate.trial import SUBJECT_LIMIT_MARGIN_DEG, evaluate_trial, subject_ranges
@@ -30,7 +30,7 @@ class TrialJob:
 
     :func:`evaluate` gives each job one trial, so that the trials are scheduled one by one
     (the progress moves per trial, and the workers stay busy to the end), grouped by arm
-    (:meth:`~rhubm_qp._parallel.Workers.start`): a worker that ends a trial of an arm gets
+    (:meth:`~rhubm_qp._plumbing.parallel.Workers.start`): a worker that ends a trial of an arm gets
     the arm's next one, and the data set view, cached per process, calibrates the arm there
     once. The results do not depend on the grouping or on which worker runs a trial.
 
@@ -39,7 +39,7 @@ class TrialJob:
         keys: The trials (all of one participant and side).
         methods: What to run.
         tol_mm, tol_deg, limits, schedules: As :func:`evaluate`.
-        cache: A measured-trial cache folder (:mod:`rhubm_qp._trial_cache`), or None.
+        cache: A measured-trial cache folder (:mod:`rhubm_qp._plumbing.trial_cache`), or None.
         others: With ``limits="subject"``: the reliable measured angles of the participant's
             other trials of that arm, by (task, number); None: read them here.
     """
@@ -117,8 +117,9 @@ def _observed_ranges(job: TrialJob, loaded: dict[tuple[str, int], Any]) -> dict[
 
 
 def _load(folder: str, key: TrialKey, cache: str | None, dataset: Any) -> Any:
-    """The trial, from the measured-trial cache when it holds it (:mod:`rhubm_qp._trial_cache`)."""
-    from rhubm_qp._trial_cache import load_trial
+    """The trial, from the measured-trial cache when it holds it
+    (:mod:`rhubm_qp._plumbing.trial_cache`)."""
+    from rhubm_qp._plumbing.trial_cache import load_trial
 
     return load_trial(dataset, key.participant, key.task, key.number, key.side, cache)
 
@@ -149,8 +150,8 @@ def _run_one_unwarned(
     loaded: dict[tuple[str, int], Any],
 ) -> TrialOutcome:
     try:
+        from rhubm_qp.body.model import UpperBodyModel
         from rhubm_qp.datasets import open_dataset
-        from rhubm_qp.model import UpperBodyModel
 
         trial = loaded.pop((key.task, key.number), None)
         if trial is None:
@@ -218,11 +219,12 @@ def evaluate(
         schedules: A folder of ``<task>.toml`` phase schedules used instead of the shipped
             ones (e.g. the learned schedules of ``rhubm-qp analyse dominance``); a method's
             own ``schedules`` option overrides it (:mod:`rhubm_qp.evaluate.schedules`).
-        cache: Measured trials kept between runs (:mod:`rhubm_qp._trial_cache`): None or
+        cache: Measured trials kept between runs (:mod:`rhubm_qp._plumbing.trial_cache`): None or
             True the default folder (``$RHUBM_QP_CACHE``, else ``~/.cache/rhubm-qp/measured``),
             False none, or a folder. A trial is read from there only when its raw files, the
             pipeline's code and the options are those it was measured with.
-        workers: A :class:`rhubm_qp._parallel.Workers` to run on (kept for the report after);
+        workers: A :class:`rhubm_qp._plumbing.parallel.Workers` to run on (kept for the report
+        after);
             overrides ``jobs`` and ``scheduler``.
 
     Each trial is one job (:class:`TrialJob`): the progress moves per trial, and which worker
@@ -230,7 +232,7 @@ def evaluate(
 
     Raises:
         RhubmError: Bad methods, tolerances (bounds of
-            :func:`~rhubm_qp._validation.check_tolerances`), jobs, scheduler address, sides or
+            :func:`~rhubm_qp.body.validation.check_tolerances`), jobs, scheduler address, sides or
             share; no trial matches; the scheduler cannot be reached.
     """
     from rhubm_qp.datasets import open_dataset
@@ -275,7 +277,7 @@ def evaluate(
         scheduler=scheduler,
         progress=progress,
     )
-    from rhubm_qp.joints import JOINT_NAMES
+    from rhubm_qp.body.joints import JOINT_NAMES
 
     return Evaluation(
         tuple(outcomes),
@@ -305,8 +307,8 @@ def run_trials(
 ) -> list[TrialOutcome]:
     """Each trial of ``plan`` with its methods, one :class:`TrialJob` per trial, on
     ``workers`` (or on new ones from ``jobs``/``scheduler``); outcomes in plan order."""
-    from rhubm_qp._parallel import Workers
-    from rhubm_qp._trial_cache import resolve_cache
+    from rhubm_qp._plumbing.parallel import Workers
+    from rhubm_qp._plumbing.trial_cache import resolve_cache
 
     # absolute paths: a dask worker runs elsewhere, in a folder of its own
     folder = str(Path(folder).absolute())

@@ -1,6 +1,6 @@
 """Which phase schedule each method tracks a trial with.
 
-By default the shipped schedule of the trial's task (:mod:`rhubm_qp.phases`). A *schedules
+By default the shipped schedule of the trial's task (:mod:`rhubm_qp.ik.phases`). A *schedules
 folder* (``evaluate(..., schedules=DIR)``, ``rhubm-qp evaluate --schedules DIR``) holds
 ``<task>.toml`` files, e.g. the learned ones ``rhubm-qp analyse dominance`` writes; a task
 without a file there keeps its shipped schedule. A method can carry its own folder as the
@@ -8,7 +8,7 @@ option ``schedules`` (``wln_cwm:schedules=OUT/schedules``), so that one evaluati
 the same method with two schedules; the option is taken off before the method is built.
 
 A schedule with a ``segmentation`` rule finds each trial's phases in its motion (the frames
-the method tracks), :func:`rhubm_qp.phases.schedule_for_trial`.
+the method tracks), :func:`rhubm_qp.ik.phases.schedule_for_trial`.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 
 from rhubm_qp.evaluate.specs import MethodSpec
 from rhubm_qp.exceptions import RhubmError, ScheduleError
-from rhubm_qp.phases import Schedule, Segmentation, schedule_for_trial
+from rhubm_qp.ik.phases import Schedule, Segmentation, schedule_for_trial
 
 #: The method option naming a schedules folder.
 SCHEDULES_OPTION = "schedules"  # one of rhubm_qp.evaluate.specs.EVALUATION_OPTIONS
@@ -37,7 +37,7 @@ def check_schedules_folder(folder: str | Path) -> None:
     Raises:
         RhubmError: Not a folder, or a schedule file with an error (the message names it).
     """
-    from rhubm_qp.phases import load_schedule
+    from rhubm_qp.ik.phases import load_schedule
 
     path = Path(folder)
     if not path.is_dir():
@@ -52,7 +52,7 @@ def check_schedules_folder(folder: str | Path) -> None:
 def schedule_for(task: str, folder: str | Path | None) -> Schedule | None:
     """The schedule of ``task``: ``folder/<task>.toml`` if there is one, else the shipped one
     (None if the task has none)."""
-    from rhubm_qp.phases import available_schedules, load_schedule
+    from rhubm_qp.ik.phases import available_schedules, load_schedule
 
     if folder is not None:
         path = Path(folder) / f"{task}.toml"

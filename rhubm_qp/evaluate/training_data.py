@@ -7,7 +7,7 @@ the measured angles, the reliable frames (not flagged by the marker pipeline), t
 side and number. A person's two arms are the same cross-validation group (their participant
 id); a left arm is read mirrored into the right-arm model, as the data sets do. A trial that
 cannot be read is reported, not trained on. With ``cache`` (the measured-trial cache,
-:mod:`rhubm_qp._trial_cache`) a trial measured before with the same raw files, code and
+:mod:`rhubm_qp._plumbing.trial_cache`) a trial measured before with the same raw files, code and
 options is read from there, and a trial measured here is kept there for the tracking pass.
 """
 
@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from rhubm_qp._parallel import failure_message
+from rhubm_qp._plumbing.parallel import failure_message
 from rhubm_qp.exceptions import RhubmError
 
 
@@ -46,7 +46,7 @@ class LoadedTrial:
 
 def run_training_job(job: TrainingJob) -> list[LoadedTrial]:
     """Read the job's trials as training trials; a failure becomes that trial's ``error``."""
-    from rhubm_qp._trial_cache import load_trial
+    from rhubm_qp._plumbing.trial_cache import load_trial
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.prior import TrainingTrial
 
@@ -92,14 +92,14 @@ def collect_training_trials(
 
     ``cache``: the measured-trial cache, as :func:`~rhubm_qp.evaluate.evaluate` reads it (None
     or True the default folder, False none, or a folder). ``workers``: a
-    :class:`rhubm_qp._parallel.Workers` to read on (e.g. the cross-validation's, which tracks
-    on them after), instead of new ones from ``jobs``/``scheduler``.
+    :class:`rhubm_qp._plumbing.parallel.Workers` to read on (e.g. the cross-validation's, which
+    tracks on them after), instead of new ones from ``jobs``/``scheduler``.
 
     Raises:
         RhubmError: Bad sides or jobs; no trial matches.
     """
-    from rhubm_qp._parallel import run_in_parallel
-    from rhubm_qp._trial_cache import resolve_cache
+    from rhubm_qp._plumbing.parallel import run_in_parallel
+    from rhubm_qp._plumbing.trial_cache import resolve_cache
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate.run import _sides
 

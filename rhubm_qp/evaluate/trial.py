@@ -21,7 +21,7 @@ from rhubm_qp.evaluate.results import (
 from rhubm_qp.evaluate.schedules import method_options, schedule_for, trial_schedule
 from rhubm_qp.evaluate.specs import MethodSpec
 from rhubm_qp.exceptions import RhubmError
-from rhubm_qp.phases import load_schedule
+from rhubm_qp.ik.phases import load_schedule
 
 Array = NDArray[np.float64]
 
@@ -161,8 +161,8 @@ def _measures(
     n: int,
 ) -> dict[str, Any]:
     """The :class:`MethodOutcome` fields of :mod:`rhubm_qp.evaluate.measures`."""
+    from rhubm_qp.body.joint_speeds import human_speed_limits
     from rhubm_qp.evaluate.measures import joint_changes, posture_errors
-    from rhubm_qp.joint_speeds import human_speed_limits
 
     elbow_mm, swivel_deg = posture_errors(trial.model, q_sim, q_meas, valid)
     own = getattr(method, "velocity_limits", None)
@@ -208,7 +208,7 @@ def _pad(values: Any, n: int, start: int, fill: Any, dtype: Any = float) -> Any:
 
 
 def _schedule_for(task: str) -> Any:
-    from rhubm_qp.phases import available_schedules, load_schedule
+    from rhubm_qp.ik.phases import available_schedules, load_schedule
 
     return load_schedule(task) if task in available_schedules() else None
 
@@ -220,7 +220,7 @@ def subject_ranges(model: Any, others: Sequence[Array], margin_rad: float) -> An
     are activities, not range-of-motion trials, so they can only widen the table, never
     narrow it. Without other trials the table is returned unchanged.
     """
-    from rhubm_qp.joint_ranges import JointRanges
+    from rhubm_qp.body.joint_ranges import JointRanges
 
     frames = [o for o in others if o.shape[0]]
     if not frames:

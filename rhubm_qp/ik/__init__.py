@@ -6,7 +6,7 @@ module                     contents
 ``ik.state``               the step protocol :class:`StepMethod` (every attribute the tracker
                            reads), :class:`StepState`, :class:`StepResult`, :class:`Status`
 ``ik.closed_form``         the closed-form methods :class:`LN`, :class:`WLN`, :class:`WLNCWM`
-                           (their math: :mod:`rhubm_qp.closed_form`)
+                           (their math: :mod:`rhubm_qp.ik.least_norm`)
 ``ik.qp``                  :class:`QPMethod`: a QP of any tasks and limits, with its fallback
 ``ik.solve``               :func:`build_ik`, :func:`solve_ik`, :data:`SOLVER_TOLERANCES`
 ``ik.recipes``             the named methods as recipes: ``ln``, ``wln``, ``wln_cwm``, ``qp``,
@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from rhubm_qp.criteria.step_state import StepState
 from rhubm_qp.ik.closed_form import LN, WLN, WLNCWM
 from rhubm_qp.ik.recipes import SOFT_HAND_SCALE, qp_method
 from rhubm_qp.ik.registry import (
@@ -39,7 +40,7 @@ from rhubm_qp.ik.registry import (
     resolve_recipe,
 )
 from rhubm_qp.ik.result import TrackResult
-from rhubm_qp.ik.state import Status, StepMethod, StepResult, StepState
+from rhubm_qp.ik.state import Status, StepMethod, StepResult
 from rhubm_qp.ik.tracking import MAX_STEP_ANGLE_RAD, MAX_STEP_POSITION_M, track
 
 if TYPE_CHECKING:  # the lazy names below, for the type checker

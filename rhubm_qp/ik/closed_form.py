@@ -2,7 +2,7 @@
 sections 6.1.1-6.1.2).
 
 The math (the damped, weighted least-norm step and its damping) is in
-:mod:`rhubm_qp.closed_form`; these classes implement :class:`~rhubm_qp.ik.StepMethod` on it:
+:mod:`rhubm_qp.ik.least_norm`; these classes implement :class:`~rhubm_qp.ik.StepMethod` on it:
 the Jacobian from the tracker's state, the weights per step, the step's status.
 """
 
@@ -13,20 +13,21 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import damping_option, joint_weights, nonnegative
-from rhubm_qp.closed_form.solve import (
+from rhubm_qp.body.validation import damping_option, joint_weights, nonnegative
+from rhubm_qp.criteria.step_state import StepState
+from rhubm_qp.criteria.weights import CombinedWeights, WeightComponents
+from rhubm_qp.exceptions import TrackingError
+from rhubm_qp.ik.least_norm import (
     VARIABLE_DAMPING,
     DampingSpec,
     StepSolution,
     inverse_weights,
     solve_unchecked,
 )
-from rhubm_qp.exceptions import TrackingError
-from rhubm_qp.ik.state import Status, StepResult, StepState, jacobian_at
-from rhubm_qp.weights import CombinedWeights, WeightComponents
+from rhubm_qp.ik.state import Status, StepResult, jacobian_at
 
 if TYPE_CHECKING:
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 
@@ -51,8 +52,8 @@ class LN:
 
     Args:
         damping: None (exact eq. 6.4, raising at a singularity), a constant damping factor
-            lambda >= 0, or a :class:`~rhubm_qp.closed_form.Damping` (variable, the default);
-            see :func:`~rhubm_qp.closed_form.solve_step`.
+            lambda >= 0, or a :class:`~rhubm_qp.ik.least_norm.Damping` (variable, the default);
+            see :func:`~rhubm_qp.ik.least_norm.solve_step`.
     """
 
     name = "ln"
@@ -128,8 +129,8 @@ class WLNCWM:
     gradient weights (eq. 6.19) the phase's dominant criterion ``state.criterion`` with
     ``state.context`` (none in a phase without a criterion).
 
-    The weights come from :class:`~rhubm_qp.weights.CombinedWeights` (equal to
-    :func:`~rhubm_qp.weights.combined_weights` to rounding), reusing ``state.kinematics``.
+    The weights come from :class:`~rhubm_qp.criteria.weights.CombinedWeights` (equal to
+    :func:`~rhubm_qp.criteria.weights.combined_weights` to rounding), reusing ``state.kinematics``.
 
     Args:
         A: Tuning factor of the joint-limit weights (1 in the study), >= 0.
@@ -141,7 +142,7 @@ class WLNCWM:
 
     Raises:
         MethodError: ``A``, ``B``, ``k`` or ``damping`` negative or not finite (the rule the
-            QP twin ``qp_cwm`` shares: :func:`rhubm_qp._validation.nonnegative`).
+            QP twin ``qp_cwm`` shares: :func:`rhubm_qp.body.validation.nonnegative`).
     """
 
     name = "wln_cwm"

@@ -7,7 +7,7 @@ name           method
 qp_human       QP: the hand task hard; in its null space the posture-prior task (the
                prior's posture for the point's target hand pose, blended per point,
                per-joint weights) and the elbow-prior task; anatomical joint limits
-               (:func:`~rhubm_qp.anatomical_ranges.anatomical_ranges`) with the linear
+               (:func:`~rhubm_qp.body.anatomical_ranges.anatomical_ranges`) with the linear
                limit on the shoulder's axial rotation ``q4 + q6``; joint speed limits on each
                point's total change. Fallback (hand target out of reach within the limits):
                the hand task relaxed to a stiff cost *inside the same limits*, so the
@@ -33,9 +33,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp._validation import positive
-from rhubm_qp.closed_form.solve import VARIABLE_DAMPING, DampingSpec
+from rhubm_qp.body.validation import positive
 from rhubm_qp.exceptions import MethodError
+from rhubm_qp.ik.least_norm import VARIABLE_DAMPING, DampingSpec
 from rhubm_qp.ik.recipes import SOFT_HAND_SCALE
 
 if TYPE_CHECKING:
@@ -115,7 +115,7 @@ def qp_human(
         weights: Posture weights (10,) >= 0 [1/rad^2], or text ``a/b/.../j`` (None: the file's).
         elbow_cost: Elbow-position cost >= 0 [1/m^2] (0: no elbow term; None: the file's).
         max_velocity: Joint speed limits [rad/s] (number, (10,), by joint name; None: the
-            file's, :mod:`rhubm_qp.joint_speeds`).
+            file's, :mod:`rhubm_qp.body.joint_speeds`).
         velocity_scale: Factor > 0 on the speed limits.
         velocity: Apply the speed limits.
         anatomical: The anatomical limits and the axial-rotation limit (False: the model's
@@ -125,7 +125,7 @@ def qp_human(
         soft_hand_weight: Weight > 0 of the relaxed hand task in the fallback.
         fallback: Relax the hand task when the QP is infeasible.
     """
-    from rhubm_qp.anatomical_ranges import anatomical_ranges
+    from rhubm_qp.body.anatomical_ranges import anatomical_ranges
     from rhubm_qp.ik.qp import QPMethod
     from rhubm_qp.limits import FrameVelocityLimit, JointPositionLimit, axial_rotation_limit
     from rhubm_qp.prior.gains import IKGains
@@ -180,7 +180,7 @@ def wln_human(
 ) -> NullSpaceMethod:
     """``wln_human``: ``qp_human``'s costs in closed form, no inequality limits (module
     docstring). Options as :func:`qp_human`; ``damping`` as WLN's."""
-    from rhubm_qp.anatomical_ranges import anatomical_ranges
+    from rhubm_qp.body.anatomical_ranges import anatomical_ranges
     from rhubm_qp.ik.null_space import NullSpaceMethod
 
     loaded = load_method_prior(prior)

@@ -14,14 +14,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.rotations import pose_error
+from rhubm_qp.criteria.step_state import StepState
 from rhubm_qp.exceptions import TrackingError
 from rhubm_qp.ik.result import TrackResult
-from rhubm_qp.ik.state import Status, StepResult, StepState
+from rhubm_qp.ik.state import Status, StepResult
 from rhubm_qp.prior.lookup import LOOKUP_NEIGHBOURS, LookupTable
-from rhubm_qp.rotations import pose_error
 
 if TYPE_CHECKING:
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 

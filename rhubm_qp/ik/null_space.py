@@ -7,7 +7,7 @@ held exactly, ``J dq = e``, the step is (the KKT system solved in closed form)::
     dq = n + H^-1 J^T (J H^-1 J^T + lambda^2 I)^-1 (e - J n)
 
 with the damping ``lambda^2`` of the dissertation's closed forms
-(:class:`~rhubm_qp.closed_form.Damping`, on the singular values of ``J H^-1/2``). With no
+(:class:`~rhubm_qp.ik.least_norm.Damping`, on the singular values of ``J H^-1/2``). With no
 damping it is exactly the QP of the same tasks when no inequality binds: ``wln_human`` is this
 method on ``qp_human``'s tasks, so a comparison of the two shows what the limits do, and
 nothing else. For ``H = W`` diagonal and ``c = 0`` it is the WLN step (eq. 6.10).
@@ -21,15 +21,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import damping_option
-from rhubm_qp.closed_form.solve import VARIABLE_DAMPING, Damping, DampingSpec
+from rhubm_qp.body.validation import damping_option
+from rhubm_qp.criteria.step_state import StepState
 from rhubm_qp.exceptions import TaskDefinitionError, TrackingError
-from rhubm_qp.ik.state import Status, StepResult, StepState, jacobian_at
+from rhubm_qp.ik.least_norm import VARIABLE_DAMPING, Damping, DampingSpec
+from rhubm_qp.ik.state import Status, StepResult, jacobian_at
 from rhubm_qp.tasks import Task
 
 if TYPE_CHECKING:
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 
@@ -46,7 +47,7 @@ class NullSpaceMethod:
         tasks: Cost tasks (:class:`~rhubm_qp.tasks.Task`, not equalities: the hand task is
             the step's own).
         name: The method's name.
-        damping: None (exact), a constant lambda, or a :class:`~rhubm_qp.closed_form.Damping`.
+        damping: None (exact), a constant lambda, or a :class:`~rhubm_qp.ik.least_norm.Damping`.
         step_every_frame: Take at least one step at every trajectory point (the tasks' targets
             move with the point even where the hand is already on target).
     """

@@ -16,7 +16,7 @@ The named methods ``qp``, ``qp_wln``, ``qp_cwm`` are recipes building such a met
 
 The hand Jacobian comes from the tracker's state (``state.kinematics`` / ``state.jacobian``),
 else from MuJoCo (``mj_jacSite`` on ``model.mjcf()``, about 3 us), adopted by the method's own
-:class:`~rhubm_qp.kinematics.PostureKinematics` (which computes the DH frames only if a term
+:class:`~rhubm_qp.body.kinematics.PostureKinematics` (which computes the DH frames only if a term
 reads them), so a ``qp_cwm`` step costs about as much as one ``mink.solve_ik`` with prebuilt
 limits.
 
@@ -41,16 +41,17 @@ import numpy as np
 import qpsolvers
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import nonnegative, positive
+from rhubm_qp.body.validation import nonnegative, positive
+from rhubm_qp.criteria.step_state import StepState
 from rhubm_qp.exceptions import QPError, TaskDefinitionError
 from rhubm_qp.ik.solve import RELAXED_WEIGHT, build_ik, check_solver, solve_ik
-from rhubm_qp.ik.state import Status, StepResult, StepState
+from rhubm_qp.ik.state import Status, StepResult
 from rhubm_qp.limits import Limit
 from rhubm_qp.tasks import HAND_SITE, Task, configuration_for
 
 if TYPE_CHECKING:
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
 

@@ -15,8 +15,8 @@ The QP twins are :func:`qp_method` with the joint weights of their closed form: 
 ``JointWeightTask(weights=...)``, ``HandPoseTask(hard=True)`` (and, on request, criterion and
 joint-limit-potential tasks), limits ``JointPositionLimit()`` (and velocity bounds, criterion
 floors); ``tasks=`` and ``limits=`` add yours. A closed form and its QP twin check their shared
-options with one rule each (:func:`rhubm_qp._validation.nonnegative` for ``A``, ``B``, ``k``,
-``damping``, ``joint_limit_potential``; :func:`~rhubm_qp._validation.positive` for ``dt`` and
+options with one rule each (:func:`rhubm_qp.body.validation.nonnegative` for ``A``, ``B``, ``k``,
+``damping``, ``joint_limit_potential``; :func:`~rhubm_qp.body.validation.positive` for ``dt`` and
 ``soft_hand_weight``), before any step. The QP modules (mink, qpsolvers) are imported only
 when a QP recipe runs.
 
@@ -31,9 +31,9 @@ import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
-from rhubm_qp._validation import nonnegative, positive
-from rhubm_qp.closed_form.solve import VARIABLE_DAMPING, DampingSpec
+from rhubm_qp.body.validation import nonnegative, positive
 from rhubm_qp.ik.closed_form import LN, WLN, WLNCWM
+from rhubm_qp.ik.least_norm import VARIABLE_DAMPING, DampingSpec
 
 if TYPE_CHECKING:
     from rhubm_qp.ik.qp import QPMethod

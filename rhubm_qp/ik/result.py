@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.joints import NUM_JOINTS
+from rhubm_qp.body.joints import NUM_JOINTS
 
 Array = NDArray[np.float64]
 

@@ -30,8 +30,8 @@ from rhubm_qp.limits import Limit
 from rhubm_qp.tasks import Task, least_squares
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik.state import StepState
-    from rhubm_qp.kinematics import PostureKinematics
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.criteria.step_state import StepState
 
 Array = NDArray[np.float64]
 SolverName = Literal["daqp", "osqp", "proxqp", "quadprog"]
@@ -104,7 +104,7 @@ def build_ik(
     """The step's QP ``(P, q, G, h, A, b, lb, ub)`` at ``kinematics``.
 
     Args:
-        kinematics: The posture's kinematics (:class:`~rhubm_qp.kinematics.PostureKinematics`).
+        kinematics: The posture's kinematics (:class:`~rhubm_qp.body.kinematics.PostureKinematics`).
         tasks: The terms: a task that is an equality (``task.is_equality()``) is held exactly,
             the others are costs (their :meth:`~rhubm_qp.tasks.Task.objective`).
         constraints: Tasks held exactly whatever they say (mink's ``constraints=``).

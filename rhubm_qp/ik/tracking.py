@@ -27,14 +27,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._validation import as_configuration, check_hand_poses, check_tolerances
+from rhubm_qp.body.joints import NUM_JOINTS
+from rhubm_qp.body.rotations import pose_error, pose_error_single
+from rhubm_qp.body.validation import as_configuration, check_hand_poses, check_tolerances
+from rhubm_qp.criteria.step_state import StepState
 from rhubm_qp.exceptions import RhubmError, TrackingError
+from rhubm_qp.ik.phases import Schedule, load_schedule
 from rhubm_qp.ik.registry import get_method
 from rhubm_qp.ik.result import TrackResult, summary, weight_rows
-from rhubm_qp.ik.state import Status, StepState
-from rhubm_qp.joints import NUM_JOINTS
-from rhubm_qp.phases import Schedule, load_schedule
-from rhubm_qp.rotations import pose_error, pose_error_single
+from rhubm_qp.ik.state import Status
 
 Array = NDArray[np.float64]
 
@@ -86,7 +87,7 @@ def track(
     """Track hand poses with an IK step method, point by point (module docstring).
 
     Args:
-        model: The :class:`~rhubm_qp.model.UpperBodyModel`.
+        model: The :class:`~rhubm_qp.body.model.UpperBodyModel`.
         hand: Target hand (palm-centre) poses in the base frame, (N, 4, 4) [m].
         q0: Start posture [rad], (10,). Outside the limits is allowed and reported
             (``start_violations``). A method with hard joint limits (``hard_limits`` True, the
@@ -96,10 +97,10 @@ def track(
         method: A registered name (``"ln"``, ``"qp_cwm"``, ...: :func:`rhubm_qp.ik.method_names`),
             ``"module.path:recipe"``, either with ``":options"`` (see :mod:`rhubm_qp.ik.registry`),
             or a method object (:class:`~rhubm_qp.ik.StepMethod`).
-        schedule: A phase schedule (name, path or :class:`~rhubm_qp.phases.Schedule`): the
+        schedule: A phase schedule (name, path or :class:`~rhubm_qp.ik.phases.Schedule`): the
             dominant criterion per point for the gradient weights, and the payload.
         tol_mm: Position tolerance [mm] (1 mm in the dissertation), in (0, 50]
-            (:data:`rhubm_qp._validation.MAX_TOL_MM`).
+            (:data:`rhubm_qp.body.validation.MAX_TOL_MM`).
         tol_deg: Orientation tolerance [deg] (1 deg in the dissertation), in (0, 45].
         max_iter: Most steps per trajectory point, in [0, :data:`MAX_ITERATIONS`].
         solver: QP solver name (QP methods only).
@@ -316,7 +317,7 @@ def _frame_times(time: Any, n: int) -> Array | None:
 
 
 def _violations(ranges: Any, q0: Array) -> list[str]:
-    from rhubm_qp.joints import JOINT_NAMES
+    from rhubm_qp.body.joints import JOINT_NAMES
 
     return list(ranges.violations(q0, JOINT_NAMES))
 

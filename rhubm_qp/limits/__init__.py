@@ -4,7 +4,7 @@
 * :class:`JointVelocityLimit`: maximum joint speeds (a box on ``dq``);
 * :class:`CriterionFloorLimit`: a criterion kept above a floor (a barrier inequality);
 * :class:`FrameVelocityLimit`: maximum joint speeds over a trajectory point's total change
-  (a box on ``dq``, the human limits of :mod:`rhubm_qp.joint_speeds` by default);
+  (a box on ``dq``, the human limits of :mod:`rhubm_qp.body.joint_speeds` by default);
 * :class:`LinearJointLimit`: ``lower <= c . q <= upper`` (:func:`axial_rotation_limit`: the
   shoulder's axial rotation ``q4 + q6``).
 """

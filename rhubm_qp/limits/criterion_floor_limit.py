@@ -7,15 +7,16 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from rhubm_qp.criteria.criterion import Criterion, as_criterion
+from rhubm_qp.criteria.criterion import Criterion
+from rhubm_qp.criteria.registry import as_criterion
 from rhubm_qp.exceptions import CriterionError, QPError, TaskDefinitionError
 from rhubm_qp.limits.limit import Array, Constraint, Limit
 
 if TYPE_CHECKING:
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
     from rhubm_qp.criteria import CriterionContext
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 
 class CriterionFloorLimit(Limit):

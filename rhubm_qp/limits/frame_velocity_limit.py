@@ -7,15 +7,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rhubm_qp.body.joint_speeds import human_speed_limits
+from rhubm_qp.body.joints import JOINT_NAMES, NUM_JOINTS
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.joint_speeds import human_speed_limits
-from rhubm_qp.joints import JOINT_NAMES, NUM_JOINTS
 from rhubm_qp.limits.limit import Array, Bounds, Constraint, Limit, box_constraint
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 #: The frame rate [Hz] assumed when the tracker has no times (the UE ADL data: 100 Hz).
 DEFAULT_FRAME_RATE_HZ = 100.0
@@ -67,7 +67,7 @@ class FrameVelocityLimit(Limit):
     Args:
         model: The model, for :func:`mink.solve_ik` only (see :class:`~rhubm_qp.limits.Limit`).
         max_velocity: Maximum joint speeds [rad/s] > 0: a number, (10,), a mapping by joint
-            name, or None: the human limits of :mod:`rhubm_qp.joint_speeds`.
+            name, or None: the human limits of :mod:`rhubm_qp.body.joint_speeds`.
         frame_rate: Points per second [Hz] > 0 when the tracker has no times.
     """
 

@@ -6,15 +6,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp._validation import nonnegative
+from rhubm_qp.body.validation import nonnegative
 from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.limits.limit import Array, Bounds, Constraint, Limit, box_constraint
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.joint_ranges import JointRanges
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.joint_ranges import JointRanges
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 
 class JointPositionLimit(Limit):
@@ -31,13 +31,13 @@ class JointPositionLimit(Limit):
     or move back toward the range, never further out, and the box always contains ``dq = 0``,
     so the limit alone can never make the QP infeasible. The ranges are those of the step's
     model (``kinematics.model``), or the limit's own (``ranges=``, e.g.
-    :func:`rhubm_qp.anatomical_ranges.anatomical_ranges` for ``qp_human``).
+    :func:`rhubm_qp.body.anatomical_ranges.anatomical_ranges` for ``qp_human``).
 
     Args:
         model: The model, for :func:`mink.solve_ik` only (see :class:`~rhubm_qp.limits.Limit`).
         gain: Fraction of the distance to a limit one step may cover, in (0, 1].
         margin: Distance [rad] >= 0 kept from each limit (below half of every range).
-        ranges: The limit's own joint ranges (a :class:`~rhubm_qp.joint_ranges.JointRanges`),
+        ranges: The limit's own joint ranges (a :class:`~rhubm_qp.body.joint_ranges.JointRanges`),
             or None: the model's.
     """
 

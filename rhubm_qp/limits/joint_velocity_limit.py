@@ -7,14 +7,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rhubm_qp.body.joints import JOINT_INDEX, JOINT_NAMES, NUM_JOINTS
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.joints import JOINT_INDEX, JOINT_NAMES, NUM_JOINTS
 from rhubm_qp.limits.limit import Bounds, Constraint, Limit, box_constraint
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 
 class JointVelocityLimit(Limit):

@@ -7,7 +7,7 @@ passes to the solver as ``lb <= dq <= ub`` (DAQP treats those as simple bounds);
 form is the same box written as ``[I; -I] dq <= [ub; -lb]``.
 
 Like a task (:mod:`rhubm_qp.tasks`), a limit reads the posture from the one per-posture
-kinematics record (:class:`~rhubm_qp.kinematics.PostureKinematics`, with ``kinematics.model``)
+kinematics record (:class:`~rhubm_qp.body.kinematics.PostureKinematics`, with ``kinematics.model``)
 and the step's :class:`~rhubm_qp.ik.StepState` as an argument, needs no model to be built, and
 is a :class:`mink.Limit` (for :func:`mink.solve_ik` it needs ``model=``). mink: public API only
 (``mink.Limit``, ``mink.Constraint``, ``mink.Configuration``).
@@ -22,14 +22,13 @@ import mink
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._deprecation import drop_state
+from rhubm_qp.body.kinematics.posture import configuration_kinematics
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.kinematics.posture import configuration_kinematics
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 Array = NDArray[np.float64]
 Constraint = mink.Constraint
@@ -70,12 +69,6 @@ class Limit(mink.Limit):
 
     keeps_joint_ranges: bool = False
     uses_criterion: bool = False
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        # Limits written for the former signatures (no state argument) keep working, warned.
-        for name in ("inequalities", "bounds"):
-            drop_state(cls, name, 2)
 
     def __init__(self, model: UpperBodyModel | None = None) -> None:
         if model is not None and not hasattr(model, "geometry"):

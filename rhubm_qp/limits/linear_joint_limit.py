@@ -8,15 +8,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp.anatomical_ranges import AXIAL_ROTATION_DEG, AXIAL_ROTATION_JOINTS
+from rhubm_qp.body.anatomical_ranges import AXIAL_ROTATION_DEG, AXIAL_ROTATION_JOINTS
+from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.limits.limit import Array, Constraint, Limit, empty_constraint
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 #: Slack [rad] on the linear limit when counting postures outside it (the solver's tolerance).
 LINEAR_LIMIT_TOL = 1e-9
@@ -117,7 +117,7 @@ def axial_rotation_limit(
     activation: float | None = None,
 ) -> LinearJointLimit:
     """The humeral axial rotation ``q4 + q6`` kept in [lower, upper] [deg] (default: AAOS
-    external 90, internal 70; :mod:`rhubm_qp.anatomical_ranges`); ``activation`` as
+    external 90, internal 70; :mod:`rhubm_qp.body.anatomical_ranges`); ``activation`` as
     :class:`LinearJointLimit`'s [rad]."""
     c = np.zeros(NUM_JOINTS)
     c[list(AXIAL_ROTATION_JOINTS)] = 1.0

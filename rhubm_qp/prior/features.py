@@ -121,7 +121,7 @@ class PriorFeatures:
         """Features (N, size) of hand poses (N, 4, 4) or (4, 4) [m] in the base frame.
 
         Args:
-            model: The person's :class:`~rhubm_qp.model.UpperBodyModel`.
+            model: The person's :class:`~rhubm_qp.body.model.UpperBodyModel`.
             hand: Hand (palm-centre) poses in the base frame.
             phase: Phase per pose in [0, 1], (N,) or a number; None: ``linspace(0, 1, N)``
                 (the poses are one whole trial). Used only when ``w_phase > 0``.

@@ -16,7 +16,7 @@ it):
    the closed-form surrogate of the QP (:mod:`rhubm_qp.prior.surrogate`) over the training
    trials with their out-of-fold priors, from the defaults; ``gains="default"`` keeps the
    defaults (the research found fixed gains as good as fitted ones);
-4. **the velocity limits** (:func:`rhubm_qp.joint_speeds.speed_limits`: 1.5 x the peak speed,
+4. **the velocity limits** (:func:`rhubm_qp.body.joint_speeds.speed_limits`: 1.5 x the peak speed,
    torso floor 60 deg/s) from the trials' times;
 5. **the lookup table** (:func:`~rhubm_qp.prior.lookup.build_lookup`) of the same trials, for
    the ``lookup`` reference method.
@@ -37,8 +37,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from rhubm_qp.body.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S, speed_limits
 from rhubm_qp.exceptions import PriorError
-from rhubm_qp.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S, speed_limits
 from rhubm_qp.prior.gains import DEFAULT_GAINS, IKGains
 from rhubm_qp.prior.lookup import LOOKUP_STRIDE, build_lookup
 from rhubm_qp.prior.posture_prior import PosturePrior, TrainingTrial, train_prior
@@ -215,7 +215,7 @@ def fit_human_prior(
         velocity = {"note": "no frame times: the package's default limits"}
     gains = IKGains(gains.alpha, gains.weights, gains.elbow_cost, tuple(limits.tolist()))
     lookup = build_lookup(trials, settings.lookup_stride) if settings.lookup else None
-    from rhubm_qp.version import __version__
+    from rhubm_qp._plumbing.version import __version__
 
     sides = sorted({t.side for t in trials if t.side is not None})
     out = prior.with_ik(**gains.to_dict(), fit=gain_record, velocity=velocity)

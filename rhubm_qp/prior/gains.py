@@ -12,7 +12,7 @@ key                    meaning
 ``weights``            per-joint weights ``w`` (10,) of the posture cost [1/rad^2], relative
                        to the shoulder joints' (1)
 ``elbow_cost``         ``c_E`` of the elbow-position cost [1/m^2] in the same units
-``velocity_limits_deg_s``  the joint speed limits (10,) [deg/s] (:mod:`rhubm_qp.joint_speeds`)
+``velocity_limits_deg_s``  the joint speed limits (10,) [deg/s] (:mod:`rhubm_qp.body.joint_speeds`)
 =====================  ======================================================================
 
 Defaults (the issue-11 research, nested leave-one-participant-out on the shipped right arms):
@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from rhubm_qp.body.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
 from rhubm_qp.exceptions import PriorError
-from rhubm_qp.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S
 
 IK_FORM = "blend-per-frame/1"
 

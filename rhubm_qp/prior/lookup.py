@@ -40,7 +40,7 @@ LOOKUP_NEIGHBOURS = 5
 LOOKUP_STRIDE = 16
 #: Storage unit of the angles [deg].
 ANGLE_QUANTUM_DEG = 0.1
-#: The body measurements stored per person (:class:`~rhubm_qp.subject.Subject` fields).
+#: The body measurements stored per person (:class:`~rhubm_qp.body.subject.Subject` fields).
 SUBJECT_FIELDS = (
     "height",
     "mass",
@@ -159,8 +159,8 @@ class LookupTable:
     def from_file(cls, meta: dict[str, Any], arrays: dict[str, Array]) -> LookupTable:
         if meta.get("definition") != LOOKUP_DEFINITION:
             raise PriorError(f"unknown lookup definition {meta.get('definition')!r}")
-        from rhubm_qp.model import UpperBodyModel
-        from rhubm_qp.subject import Subject
+        from rhubm_qp.body.model import UpperBodyModel
+        from rhubm_qp.body.subject import Subject
 
         q = np.deg2rad(np.asarray(arrays["lookup_q"], float) * ANGLE_QUANTUM_DEG)
         person = np.asarray(arrays["lookup_person"]).astype(int)

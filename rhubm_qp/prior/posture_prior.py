@@ -25,8 +25,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.joints import JOINT_NAMES
 from rhubm_qp.exceptions import PriorError
-from rhubm_qp.joints import JOINT_NAMES
 from rhubm_qp.prior.features import PriorFeatures
 from rhubm_qp.prior.io import read_prior_file, write_prior_file
 from rhubm_qp.prior.lookup import LookupTable
@@ -227,7 +227,7 @@ def train_prior(
         PriorError: No usable frame, a trial of the wrong shape, or a task the feature map
             does not know.
     """
-    from rhubm_qp.version import __version__
+    from rhubm_qp._plumbing.version import __version__
 
     features = PriorFeatures() if features is None else features
     xs, ys, gs = [], [], []
@@ -289,7 +289,7 @@ def train_prior(
 
 def save_prior(prior: PosturePrior, path: Any) -> None:
     """Write ``prior`` to ``path`` (``.npz``; format: :mod:`rhubm_qp.prior.io`)."""
-    from rhubm_qp.version import __version__
+    from rhubm_qp._plumbing.version import __version__
 
     meta = {
         "package_version": __version__,

@@ -1,10 +1,10 @@
 """The prior shipped with the package, and priors read once per process.
 
-``rhubm_qp/data/human_prior.npz`` is trained on the 8 UE ADL participants of
+``rhubm_qp/prior/human_prior.npz`` is trained on the 8 UE ADL participants of
 ``/work/shared/data/ue_adl`` (both arms, trials 1-2 of reach across, comb hair, drink and
 forward reach) by the documented command (README, "The learned posture prior")::
 
-    rhubm-qp fit ../shared/data/ue_adl --out rhubm_qp/data/human_prior.npz
+    rhubm-qp fit ../shared/data/ue_adl --out rhubm_qp/prior/human_prior.npz
 
 so ``qp_human``, ``wln_human`` and ``lookup`` work out of the box on anyone's data; its
 ``metadata`` lists the training participants, which an evaluation on those same people marks as
@@ -20,7 +20,7 @@ from typing import Any
 from rhubm_qp.exceptions import PriorError
 
 #: The shipped prior's path inside the package.
-SHIPPED_PRIOR = Path(__file__).resolve().parent.parent / "data" / "human_prior.npz"
+SHIPPED_PRIOR = Path(__file__).resolve().parent / "human_prior.npz"
 
 
 def shipped_prior_path() -> Path:
@@ -32,7 +32,7 @@ def shipped_prior_path() -> Path:
     if not SHIPPED_PRIOR.is_file():
         raise PriorError(
             "the shipped posture prior is missing; regenerate it with "
-            "'rhubm-qp fit DATA --out rhubm_qp/data/human_prior.npz' or give --prior",
+            "'rhubm-qp fit DATA --out rhubm_qp/prior/human_prior.npz' or give --prior",
             SHIPPED_PRIOR,
         )
     return SHIPPED_PRIOR

@@ -10,7 +10,7 @@ the equality-constrained least-squares step
     \\min_{dq}\\ \\tfrac12 \\sum_j w_j (q_j + dq_j - q_{t,j})^2
         + \\tfrac12 c_E |E(q) + J_E dq - E_t|^2 \\quad \\text{s.t.}\\quad J dq = e
 
-solved here through its KKT system for all rows at once (:class:`~rhubm_qp.kinematics.multi.
+solved here through its KKT system for all rows at once (:class:`~rhubm_qp.body.kinematics.multi.
 MultiChain`), with the tracker's rules: the error subdivided to 10 mm / 5 deg per iteration,
 at least one step per point (the prior moves the posture even where the hand is already on
 target), iterations until 1 mm / 1 deg or ``max_iter``. What it leaves out are the velocity
@@ -28,10 +28,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.joints import LANDMARK_FRAME, NUM_JOINTS
-from rhubm_qp.kinematics.multi import MultiChain
+from rhubm_qp.body.joints import LANDMARK_FRAME, NUM_JOINTS
+from rhubm_qp.body.kinematics.multi import MultiChain
+from rhubm_qp.body.rotations import log_so3
 from rhubm_qp.prior.gains import IKGains
-from rhubm_qp.rotations import log_so3
 
 Array = NDArray[np.float64]
 

@@ -18,7 +18,7 @@ import numpy as np
 from rhubm_qp.report.figures import _pyplot
 
 if TYPE_CHECKING:
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.model import UpperBodyModel
 
 
 def stick_points(model: UpperBodyModel, q: Any) -> np.ndarray:

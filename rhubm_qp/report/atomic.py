@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp._validation import check_can_create
+from rhubm_qp.body.validation import check_can_create
 from rhubm_qp.exceptions import RhubmError
 
 #: Files one of which a folder must hold to be replaced as a previous report (``--overwrite``).

@@ -25,8 +25,8 @@ from typing import TYPE_CHECKING
 from rhubm_qp.report.writers import _write_csv
 
 if TYPE_CHECKING:
-    from rhubm_qp.analysis.schedule_learning import TaskDominance
-    from rhubm_qp.analysis.trial_phases import PhaseTrial
+    from rhubm_qp.evaluate.analysis.schedule_learning import TaskDominance
+    from rhubm_qp.evaluate.analysis.trial_phases import PhaseTrial
 
 
 def write_dominance_csv(results: Mapping[str, TaskDominance], path: Path) -> None:
@@ -173,8 +173,8 @@ def write_dominance_report(
     figures: bool = True,
 ) -> Path:
     """Write the files of the module docstring; returns the path of ``dominance.md``."""
-    from rhubm_qp.analysis.schedule_learning import learned_schedule
-    from rhubm_qp.phases import write_schedule
+    from rhubm_qp.evaluate.analysis.schedule_learning import learned_schedule
+    from rhubm_qp.ik.phases import write_schedule
 
     out.mkdir(parents=True, exist_ok=True)
     write_dominance_csv(results, out / "dominance.csv")

@@ -103,9 +103,8 @@ def motion_lines(evaluation: Evaluation, task: str) -> list[str]:
         return []
     return [
         "Largest per-frame joint change (velocity limits: the method's own, else the human "
-        "limits of `rhubm_qp.joint_speeds`; joint limits: the method's own, else the model's): "
-        + "; ".join(parts)
-        + ".",
+        "limits of `rhubm_qp.body.joint_speeds`; joint limits: the method's own, else the "
+        "model's): " + "; ".join(parts) + ".",
         "",
     ]
 

@@ -24,9 +24,9 @@ import numpy as np
 from rhubm_qp.report.writers import _write_csv
 
 if TYPE_CHECKING:
-    from rhubm_qp.analysis.null_space import NullSpaceConfigurations
-    from rhubm_qp.analysis.self_motion_survey import CriterionExtrema, FramePath
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.evaluate.analysis.null_space import NullSpaceConfigurations
+    from rhubm_qp.evaluate.analysis.self_motion_survey import CriterionExtrema, FramePath
 
 
 def _local(values: np.ndarray, i: int) -> str:
@@ -119,7 +119,7 @@ def write_extrema_report(
     paths: Sequence[FramePath], out: Path, title: str, errors: Sequence[str] = ()
 ) -> Path:
     """The files of the module docstring for many frames; returns ``extrema.md``'s path."""
-    from rhubm_qp.analysis.self_motion_survey import summarise
+    from rhubm_qp.evaluate.analysis.self_motion_survey import summarise
 
     out.mkdir(parents=True, exist_ok=True)
     names = list(paths[0].values) if paths else []

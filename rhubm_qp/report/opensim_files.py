@@ -2,11 +2,11 @@
 and series (measured, each method).
 
 - ``mot/<stem>_<label>.mot``: Rajagopal 2016 coordinates, the in-range equivalent where one
-  exists (:func:`rhubm_qp.conventions.to_opensim_array`); its header lists the coordinates and
-  times outside the Rajagopal ranges (:mod:`rhubm_qp.rajagopal`), which the stock model clamps
+  exists (:func:`rhubm_qp.body.conventions.to_opensim_array`); its header lists the coordinates and
+  times outside the Rajagopal ranges (:mod:`rhubm_qp.body.rajagopal`), which the stock model clamps
   or, for the locked wrist, does not show.
 - ``mot/<stem>_<label>_rhubm.mot``: the model's own joint angles, which
-  ``model_<participant>.osim`` (:mod:`rhubm_qp.osim`) plays back exactly; its header lists the
+  ``model_<participant>.osim`` (:mod:`rhubm_qp.body.osim`) plays back exactly; its header lists the
   frames outside that model's limits (shown as written: the coordinates are unclamped).
 """
 
@@ -20,8 +20,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rhubm_qp.conventions import OPENSIM_NAMES
-from rhubm_qp.rajagopal import RAJAGOPAL_LOCKED, RAJAGOPAL_RANGES, RangeExcursion, range_excursions
+from rhubm_qp.body.conventions import OPENSIM_NAMES
+from rhubm_qp.body.rajagopal import (
+    RAJAGOPAL_LOCKED,
+    RAJAGOPAL_RANGES,
+    RangeExcursion,
+    range_excursions,
+)
 
 if TYPE_CHECKING:
     from rhubm_qp.evaluate import Evaluation
@@ -36,8 +41,8 @@ def write_rajagopal_mot(
     path: str | Path, time: ArrayLike, q: ArrayLike, name: str
 ) -> list[RangeExcursion]:
     """Write ``q`` [rad] (N, 10) as Rajagopal coordinates; returns what stays outside."""
-    from rhubm_qp.conventions import to_opensim_array
-    from rhubm_qp.io import write_mot
+    from rhubm_qp.body.conventions import to_opensim_array
+    from rhubm_qp.datasets.io import write_mot
 
     angles = to_opensim_array(q)
     excursions = range_excursions(
@@ -60,7 +65,7 @@ def write_model_mot(
     path: str | Path, time: ArrayLike, q: ArrayLike, model: Any, name: str, osim_file: str
 ) -> list[RangeExcursion]:
     """Write ``q`` [rad] (N, 10) in the model's own coordinates (``model.joint_names``)."""
-    from rhubm_qp.io import write_mot
+    from rhubm_qp.datasets.io import write_mot
 
     names = list(model.joint_names)
     bounds = zip(names, model.lower, model.upper, strict=True)

@@ -21,8 +21,8 @@ import numpy as np
 from rhubm_qp.report.figures import _pyplot
 
 if TYPE_CHECKING:
-    from rhubm_qp.analysis.dominance_results import PhaseDominance
-    from rhubm_qp.analysis.trial_phases import PhaseTrial
+    from rhubm_qp.evaluate.analysis.dominance_results import PhaseDominance
+    from rhubm_qp.evaluate.analysis.trial_phases import PhaseTrial
 
 CRITERION_COLORS = {
     "LM": "#1b9e77",

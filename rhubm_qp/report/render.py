@@ -2,8 +2,8 @@
 
 :func:`~rhubm_qp.report.writers.write_report` plans one :class:`RenderJob` per file group (an
 RMS figure per task, a trajectory figure or an animation per trial, a trial's ``.mot`` files)
-and hands them to the workers of the evaluation (:mod:`rhubm_qp._parallel`) while it writes the
-tables itself. Each job is picklable and carries only what it draws (an outcome without its
+and hands them to the workers of the evaluation (:mod:`rhubm_qp._plumbing.parallel`) while it writes
+the tables itself. Each job is picklable and carries only what it draws (an outcome without its
 per-frame weight components). Workers on this machine write into the report folder they are
 given; dask workers, which may run on other machines, render into a folder of their own and
 return the files' bytes, which are written here. The files are the same bytes either way.

@@ -302,7 +302,7 @@ def write_report(
         animation_options: Passed to :func:`rhubm_qp.report.animation.render_animation`
             (``fps``, ``dpi``, ``max_frames``, ``views``).
         jobs, scheduler: Where to render (as :func:`rhubm_qp.evaluate.evaluate`).
-        workers: A :class:`rhubm_qp._parallel.Workers` (e.g. the evaluation's); overrides
+        workers: A :class:`rhubm_qp._plumbing.parallel.Workers` (e.g. the evaluation's); overrides
             ``jobs`` and ``scheduler``.
         progress: A progress bar of the rendering.
 
@@ -311,7 +311,7 @@ def write_report(
     """
     import contextlib
 
-    from rhubm_qp._parallel import Workers
+    from rhubm_qp._plumbing.parallel import Workers
     from rhubm_qp.report.opensim_files import OpenSimFiles, summary_section, write_models
     from rhubm_qp.report.render import run_render_job
     from rhubm_qp.report.summary import write_summary

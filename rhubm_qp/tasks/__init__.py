@@ -15,8 +15,6 @@ a task") and hand it to :class:`rhubm_qp.ik.QPMethod` in a recipe.
 
 from __future__ import annotations
 
-from typing import Any
-
 from rhubm_qp.tasks.criterion_task import CriterionTask
 from rhubm_qp.tasks.elbow_prior_task import ElbowPriorTask
 from rhubm_qp.tasks.frame_prior import FramePrior
@@ -48,11 +46,3 @@ __all__ = [
     "configuration_for",
     "least_squares",
 ]
-
-
-def __getattr__(name: str) -> Any:
-    if name == "Kinematics":  # deprecated: merged into the one per-posture record
-        from rhubm_qp.tasks._deprecated import Kinematics
-
-        return Kinematics
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

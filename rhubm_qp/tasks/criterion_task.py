@@ -6,16 +6,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp._validation import nonnegative
-from rhubm_qp.criteria.criterion import Criterion, as_criterion
+from rhubm_qp.body.validation import nonnegative
+from rhubm_qp.criteria.criterion import Criterion
+from rhubm_qp.criteria.registry import as_criterion
 from rhubm_qp.exceptions import CriterionError, QPError, TaskDefinitionError
 from rhubm_qp.tasks.task import Array, Objective, Task
 
 if TYPE_CHECKING:
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
     from rhubm_qp.criteria import CriterionContext
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
     from rhubm_qp.tasks.joint_weight_task import JointWeightTask
 
 

@@ -7,17 +7,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rhubm_qp.body.joints import LANDMARK_FRAME
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.joints import LANDMARK_FRAME
 from rhubm_qp.prior.gains import DEFAULT_GAINS
 from rhubm_qp.tasks.frame_prior import FramePrior, as_frame_prior
 from rhubm_qp.tasks.posture_prior_task import DEFAULT_ALPHA
 from rhubm_qp.tasks.task import Array, Task
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 #: Default elbow cost [1/m^2] in units where the shoulder joints' prior weight is 1 [1/rad^2].
 DEFAULT_ELBOW_COST = DEFAULT_GAINS.elbow_cost
@@ -94,7 +94,7 @@ class ElbowPriorTask(Task):
 def elbow_jacobian(kinematics: PostureKinematics, elbow: Array) -> Array:
     """Linear Jacobian [m/rad] (3, 10) of the elbow centre ``elbow`` (3,): column ``j`` is
     ``z_j x (E - o_j)`` for the joints that move it (``j < 6``), else 0 (what
-    :meth:`~rhubm_qp.kinematics.PostureKinematics.point_jacobian` gives, the cross product
+    :meth:`~rhubm_qp.body.kinematics.PostureKinematics.point_jacobian` gives, the cross product
     written out: numpy's ``cross`` costs more than the rest of the task)."""
     axes = kinematics.axes[:_ELBOW]
     lever = elbow - kinematics.origins[:_ELBOW]

@@ -8,12 +8,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rhubm_qp.body.joints import LANDMARK_FRAME
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.joints import LANDMARK_FRAME
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.criteria.step_state import StepState
     from rhubm_qp.prior import ModelPrior, PosturePrior
 
 Array = np.ndarray

@@ -6,22 +6,22 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp._validation import as_vector
+from rhubm_qp.body.rotations import pose_error
+from rhubm_qp.body.validation import as_vector
 from rhubm_qp.exceptions import QPError, TaskDefinitionError
-from rhubm_qp.rotations import pose_error
 from rhubm_qp.tasks.task import Array, Task
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 
 class HandPoseTask(Task):
     r"""The hand's pose error, as a soft cost or (``hard=True``) an equality the QP holds exactly.
 
     The error is the negative of the base-frame pose error that the step should remove,
-    ``e = -[p_T - p_C; log(R_T R_C^T)]`` [m; rad] (:func:`rhubm_qp.rotations.pose_error`), and
+    ``e = -[p_T - p_C; log(R_T R_C^T)]`` [m; rad] (:func:`rhubm_qp.body.rotations.pose_error`), and
     ``J`` is the hand's geometric Jacobian (6, 10) in the base frame, so that the first-order
     step ``J dq = -gain e`` moves the hand onto the target. Used
 

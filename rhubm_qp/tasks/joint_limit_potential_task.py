@@ -6,15 +6,15 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from rhubm_qp._validation import nonnegative
+from rhubm_qp.body.validation import nonnegative
 from rhubm_qp.exceptions import TaskDefinitionError
 from rhubm_qp.tasks.task import Array, Objective, Task
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.joint_ranges import JointRanges
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.joint_ranges import JointRanges
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 
 class PotentialDerivatives(NamedTuple):

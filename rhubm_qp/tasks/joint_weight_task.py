@@ -7,23 +7,24 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from rhubm_qp._validation import joint_weights, nonnegative
+from rhubm_qp.body.validation import joint_weights, nonnegative
 from rhubm_qp.exceptions import QPError, TaskDefinitionError
 from rhubm_qp.tasks.task import Array, Objective, Task
 
 if TYPE_CHECKING:
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
     from rhubm_qp.criteria import Criterion, CriterionContext
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
-    from rhubm_qp.weights import CombinedWeights, WeightComponents
+    from rhubm_qp.criteria.step_state import StepState
+    from rhubm_qp.criteria.weights import CombinedWeights, WeightComponents
 
 WeightMode = Literal["identity", "link", "cwm"]
 WEIGHT_MODES: tuple[str, ...] = ("identity", "link", "cwm")
 
 
 class JointWeightTask(Task):
-    r"""The cost ``1/2 dq^T W dq``, ``W = diag(w)``, with ``w`` from :mod:`rhubm_qp.weights`.
+    r"""The cost ``1/2 dq^T W dq``, ``W = diag(w)``, with ``w`` from
+    :mod:`rhubm_qp.criteria.weights`.
 
     ``weights`` selects ``w``:
 
@@ -36,7 +37,7 @@ class JointWeightTask(Task):
     * an array (10,) > 0: fixed weights.
 
     With a hard hand task and no active inequality, this cost gives exactly the closed-form
-    WLN step with the same ``w`` (:mod:`rhubm_qp.closed_form`). As a mink task its error is
+    WLN step with the same ``w`` (:mod:`rhubm_qp.ik.least_norm`). As a mink task its error is
     ``0`` and its Jacobian ``W^1/2`` (cost 1), so mink's ``1/2 |J dq|^2`` is the same term (a
     metric, not the derivative of an error: ``jacobian_is_derivative`` is False).
 
@@ -126,7 +127,7 @@ class JointWeightTask(Task):
         model = kinematics.model
         combined = self._combined
         if combined is None or combined.model is not model:
-            from rhubm_qp.weights import CombinedWeights
+            from rhubm_qp.criteria.weights import CombinedWeights
 
             combined = self._combined = CombinedWeights(model, self.A, self.B, self.weight_factor)
         components = combined(kinematics.q, q_prev, criterion, context, kinematics)
@@ -160,7 +161,7 @@ class JointWeightTask(Task):
         return self.weights_and_components(kinematics, state)[1]
 
     def _static_weights(self, model: UpperBodyModel) -> tuple[Array, WeightComponents | None]:
-        from rhubm_qp.weights import WeightComponents
+        from rhubm_qp.criteria.weights import WeightComponents
 
         if self.mode == "identity":
             return np.ones(10), None

@@ -6,17 +6,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp._validation import as_vector
+from rhubm_qp.body.joints import NUM_JOINTS
+from rhubm_qp.body.validation import as_vector
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.prior.gains import DEFAULT_GAINS
 from rhubm_qp.tasks.frame_prior import FramePrior, as_frame_prior
 from rhubm_qp.tasks.posture_task import PostureTask, wrap
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 Array = np.ndarray
 

@@ -7,15 +7,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp._validation import as_vector
+from rhubm_qp.body.joints import NUM_JOINTS
+from rhubm_qp.body.validation import as_vector
 from rhubm_qp.exceptions import QPError, TaskDefinitionError
-from rhubm_qp.joints import NUM_JOINTS
 from rhubm_qp.tasks.task import Array, Objective, Task
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 _EYE = np.eye(NUM_JOINTS)
 _EYE.setflags(write=False)

@@ -4,7 +4,7 @@ A task is an error ``e(q)`` and its Jacobian ``J(q)`` (mink's convention: the st
 ``J dq = -gain e``), or, for the terms that are not least squares (a criterion's gradient, the
 joint-limit potential), directly a quadratic objective ``1/2 dq^T H dq + c^T dq``. It reads the
 posture from the one per-posture kinematics record,
-:class:`~rhubm_qp.kinematics.PostureKinematics` (``kinematics.q``, ``.jacobian``, ``.hand``,
+:class:`~rhubm_qp.body.kinematics.PostureKinematics` (``kinematics.q``, ``.jacobian``, ``.hand``,
 ``.frames``, ``.point_jacobian(frame)``, ... and ``kinematics.model``), and what the step
 brings from a :class:`~rhubm_qp.ik.StepState` passed as an argument (the previous posture, the
 phase's dominant criterion and its context, the error the step removes): a task is configured
@@ -35,16 +35,15 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp._deprecation import drop_state
-from rhubm_qp._validation import as_vector
+from rhubm_qp.body.joints import NUM_JOINTS
+from rhubm_qp.body.kinematics.posture import configuration_kinematics
+from rhubm_qp.body.validation import as_vector
 from rhubm_qp.exceptions import TaskDefinitionError
-from rhubm_qp.joints import NUM_JOINTS
-from rhubm_qp.kinematics.posture import configuration_kinematics
 
 if TYPE_CHECKING:
-    from rhubm_qp.ik import StepState
-    from rhubm_qp.kinematics import PostureKinematics
-    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.body.kinematics import PostureKinematics
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.criteria.step_state import StepState
 
 Array = NDArray[np.float64]
 Objective = mink.Objective
@@ -139,12 +138,6 @@ class Task(mink.Task):
     jacobian_is_derivative: bool = True
     uses_criterion: bool = False
 
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        # Tasks written for the former signatures (no state argument) keep working, warned.
-        for name in ("error_and_jacobian", "objective", "equality"):
-            drop_state(cls, name, 1)
-
     def __init__(
         self,
         model: UpperBodyModel | None = None,
@@ -195,8 +188,9 @@ class Task(mink.Task):
     def weight_components(
         self, kinematics: PostureKinematics, state: StepState | None = None
     ) -> Any:
-        """The joint weights (:class:`~rhubm_qp.weights.WeightComponents`) this task applies at
-        ``kinematics``, or None (only the joint-weight task has them); recorded per frame."""
+        """The joint weights (:class:`~rhubm_qp.criteria.weights.WeightComponents`) this task
+        applies at ``kinematics``, or None (only the joint-weight task has them); recorded per
+        frame."""
         return None
 
     # --------------------------------------------------------------- mink API

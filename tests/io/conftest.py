@@ -1,4 +1,5 @@
-"""Fixtures of the rhubm_qp.io tests: the shared data folder and writers of small test files.
+"""Fixtures of the rhubm_qp.datasets.io tests: the shared data folder and writers of small test
+files.
 
 No ``__init__.py`` here on purpose: it would make this folder a package named ``io`` and
 shadow the standard library's ``io`` module.

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rhubm_qp.datasets.io import read_c3d, read_markers, read_trc
 from rhubm_qp.exceptions import DataFormatError, UnitError
-from rhubm_qp.io import read_c3d, read_markers, read_trc
 
 TRC_HEAD = (
     "PathFileType\t4\t(X/Y/Z)\tsmall.trc\n"

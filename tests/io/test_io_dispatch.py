@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import rhubm_qp.io as rio
+import rhubm_qp.datasets.io as rio
+from rhubm_qp.datasets.io import read_markers, read_vicon_csv
 from rhubm_qp.exceptions import DataFormatError, RhubmError
-from rhubm_qp.io import read_markers, read_vicon_csv
 
 
 def test_public_api_is_exported() -> None:

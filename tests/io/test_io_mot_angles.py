@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rhubm_qp.datasets.io import AngleTable, is_rotational, read_angles_csv, read_mot, write_mot
 from rhubm_qp.exceptions import DataFormatError, InvalidConfigurationError
-from rhubm_qp.io import AngleTable, is_rotational, read_angles_csv, read_mot, write_mot
 
 ADL_COLUMNS = (
     "Finger Velocity", "Scap_X", "Scap_Y", "Scap_Z", "Shoulder horiz abd-adduction",

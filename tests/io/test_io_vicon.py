@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rhubm_qp.datasets.io import MarkerTrial, read_markers, read_vicon_csv
 from rhubm_qp.exceptions import DataFormatError, MissingMarkerError, RhubmError, UnitError
-from rhubm_qp.io import MarkerTrial, read_markers, read_vicon_csv
 
 ANATOMICAL = ("RGTH", "RLEP", "RMEP", "RSPR", "RSPU", "LGTH", "LLEP", "LMEP", "LSPR", "LSPU")
 CLUSTERS = tuple(

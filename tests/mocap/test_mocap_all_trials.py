@@ -25,9 +25,9 @@ import numpy as np
 import pytest
 from rhubm_testing import require_data
 
+from rhubm_qp.body.model import JOINT_NAMES
 from rhubm_qp.datasets import UEADL, align_processed
-from rhubm_qp.mocap import cluster_fits
-from rhubm_qp.model import JOINT_NAMES
+from rhubm_qp.datasets.mocap import cluster_fits
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "ue_adl"
 NOT_MATCHING = {("ADL004", "comb_hair", 1, "R")}

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import rhubm_qp
-from rhubm_qp.mocap import FitError, FitTargets, FitWeights, fit_model
-from rhubm_qp.mocap.initial import fill_unwrapped, unwrap_columns
-from rhubm_qp.mocap.residuals import FitResiduals
+from rhubm_qp.datasets.mocap import FitError, FitTargets, FitWeights, fit_model
+from rhubm_qp.datasets.mocap.initial import fill_unwrapped, unwrap_columns
+from rhubm_qp.datasets.mocap.residuals import FitResiduals
 
 DEG = np.pi / 180.0
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from rhubm_qp.datasets.mocap import MAX_GAP_FRAMES, fill_gaps, rigid_fit
+from rhubm_qp.datasets.mocap.gaps import gap_runs
 from rhubm_qp.exceptions import DataFormatError, RhubmError
-from rhubm_qp.mocap import MAX_GAP_FRAMES, fill_gaps, rigid_fit
-from rhubm_qp.mocap.gaps import gap_runs
 
 
 def cluster_motion(rng: np.random.Generator, n: int = 50, m: int = 4):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from rhubm_qp.datasets.mocap import score_centre
 from rhubm_qp.exceptions import DataFormatError
-from rhubm_qp.mocap import score_centre
 
 
 def ball_joint(rng: np.random.Generator, axes: str = "xyz", n: int = 300):

@@ -13,9 +13,9 @@ from rhubm_testing import require_data
 from scipy.spatial.transform import Rotation
 
 from rhubm_qp import UpperBodyModel
-from rhubm_qp.exceptions import ClusterTrackingError, DataFormatError
-from rhubm_qp.io import MarkerTrial, read_vicon_csv
-from rhubm_qp.mocap import (
+from rhubm_qp.body.subject_from_data import subject_from_static
+from rhubm_qp.datasets.io import MarkerTrial, read_vicon_csv
+from rhubm_qp.datasets.mocap import (
     MAX_CLUSTER_RMS,
     calibrate,
     checked_fit,
@@ -27,8 +27,8 @@ from rhubm_qp.mocap import (
     trial_shape,
     ue_adl_markerset,
 )
-from rhubm_qp.mocap.quality import MIN_EXCESS, OUTLIER_SPREADS
-from rhubm_qp.subject_from_data import subject_from_static
+from rhubm_qp.datasets.mocap.quality import MIN_EXCESS, OUTLIER_SPREADS
+from rhubm_qp.exceptions import ClusterTrackingError, DataFormatError
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "ue_adl"
 SHAPE = np.array(

@@ -10,16 +10,16 @@ import pytest
 from rhubm_testing import hand_cluster_spread, require_data
 
 from rhubm_qp import UpperBodyModel
+from rhubm_qp.body.subject_from_data import subject_from_static
 from rhubm_qp.datasets import UEADL, align_processed
-from rhubm_qp.io import MarkerTrial, read_vicon_csv
-from rhubm_qp.mocap import (
+from rhubm_qp.datasets.io import MarkerTrial, read_vicon_csv
+from rhubm_qp.datasets.mocap import (
     calibrate,
     cluster_fits,
     functional_shoulder,
     measure_motion,
     ue_adl_markerset,
 )
-from rhubm_qp.subject_from_data import subject_from_static
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "ue_adl"
 HAND = ("RHAN1", "RHAN2", "RHAN3", "RHAN4")

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import rhubm_qp
-from rhubm_qp.joints import JOINT_NAMES
+from rhubm_qp.body.joints import JOINT_NAMES
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 UE_ADL = SHARED / "ue_adl"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import rhubm_qp
-from rhubm_qp.conventions import from_opensim
+from rhubm_qp.body.conventions import from_opensim
 from rhubm_qp.exceptions import (
     ConventionError,
     InvalidConfigurationError,
@@ -94,7 +94,7 @@ def test_track_iterations_are_bounded() -> None:
 
 
 def test_null_space_walk_is_bounded() -> None:
-    from rhubm_qp.analysis import null_space_configurations
+    from rhubm_qp.evaluate.analysis import null_space_configurations
 
     model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.75, mass=70.0))
     q = np.deg2rad([0, 0, 0, 30, 40, 10, 60, 10, 0, 0])
@@ -107,9 +107,9 @@ def test_null_space_walk_is_bounded() -> None:
 
 def test_paths_methods_and_limits_of_the_wrong_type_are_project_errors() -> None:
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.io import read_mot
     from rhubm_qp.evaluate import evaluate
     from rhubm_qp.exceptions import DataFormatError, DatasetError
-    from rhubm_qp.io import read_mot
 
     with pytest.raises(DatasetError, match="folder: expected a path"):
         evaluate(None)  # type: ignore[arg-type]

@@ -150,12 +150,12 @@ def test_a_run_where_every_trial_fails_keeps_the_previous_report(
 def test_demo_refuses_a_bad_method_before_loading(
     tmp_path: Path, cli: Cli, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import rhubm_qp.sample
+    import rhubm_qp.datasets.sample
 
     def no_loading() -> Path:
         raise AssertionError("the sample was loaded before the methods were checked")
 
-    monkeypatch.setattr(rhubm_qp.sample, "sample_folder", no_loading)
+    monkeypatch.setattr(rhubm_qp.datasets.sample, "sample_folder", no_loading)
     code, _, err = cli("demo", "--out", tmp_path / "demo", "--methods", "nope")
     assert code == 2 and "unknown method 'nope'" in err
     assert not (tmp_path / "demo").exists()

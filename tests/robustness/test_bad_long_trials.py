@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from conftest import PID
 
-import rhubm_qp.io._text as text
-import rhubm_qp.mocap.fit as fit
+import rhubm_qp.datasets.io._text as text
+import rhubm_qp.datasets.mocap.fit as fit
 from rhubm_qp.datasets import UEADL
 from rhubm_qp.exceptions import DataFormatError
 

@@ -13,9 +13,9 @@ import pytest
 from conftest import PID, edit_vicon, mot_text, smooth_q
 
 from rhubm_qp.datasets import open_dataset
+from rhubm_qp.datasets.io import read_mot, read_vicon_csv
 from rhubm_qp.evaluate import evaluate
 from rhubm_qp.exceptions import DataFormatError, DataWarning, UnitError
-from rhubm_qp.io import read_mot, read_vicon_csv
 
 Q_DEG = np.degrees(smooth_q())
 
@@ -150,7 +150,7 @@ TRC_HEAD = (
 
 
 def test_trc_duplicated_swapped_and_missing_frames_are_repaired(tmp_path: Path) -> None:
-    from rhubm_qp.io import read_trc
+    from rhubm_qp.datasets.io import read_trc
 
     def row(k: int) -> str:
         return f"{k}\t{(k - 1) / 100:g}\t{k}\t0\t0\t{k}\t100\t0"

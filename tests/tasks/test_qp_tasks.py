@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from rhubm_testing import random_q
 
+from rhubm_qp.body.rotations import pose_error
 from rhubm_qp.criteria import Criterion
 from rhubm_qp.exceptions import QPError
 from rhubm_qp.ik import StepState
-from rhubm_qp.rotations import pose_error
 from rhubm_qp.tasks import (
     HAND_SITE,
     CriterionTask,
@@ -157,7 +157,7 @@ def test_joint_weight_task_static(model, configuration, mode):
 
 def test_joint_weight_task_combined_follows_state(model, configuration):
     from rhubm_qp.criteria import LM
-    from rhubm_qp.weights import combined_weights
+    from rhubm_qp.criteria.weights import combined_weights
 
     task = JointWeightTask(weights="cwm")  # no model: it reads the kinematics' model
     q = model.upper - 0.05 * (model.upper - model.lower)  # near the upper limits
@@ -296,7 +296,7 @@ def test_potential_derivatives_finite_differences(model, rng):
 
 
 def test_potential_matches_weights_module(model, rng):
-    from rhubm_qp.weights import joint_limit_potential
+    from rhubm_qp.criteria.weights import joint_limit_potential
 
     for q in random_q(model, rng, 3):
         ours = potential_derivatives(q, model.lower, model.upper)

@@ -1,13 +1,13 @@
 """The key of a measured UE ADL trial: what its measurement read and ran (the cache's key,
-:mod:`rhubm_qp._trial_cache`).
+:mod:`rhubm_qp._plumbing.trial_cache`).
 
 A trial's measured angles depend on its own file, on the participant's static trial (the
 calibration), on every movement trial of that arm (the pooled SCoRE shoulder centre), on
 ``ADLinfo.xlsx`` (height, mass, tapes: the subject), on the view's options (filter, gap cap, fit
-weights, thorax shape) and on the code (:func:`~rhubm_qp._fingerprint.source_fingerprint` of
-this package's view, the pipeline version, numpy and scipy). The key hashes all of them, the
-files by content (:mod:`rhubm_qp._fingerprint`). The folder's own path is not in it: a copy of
-the data hits the same entries.
+weights, thorax shape) and on the code (:func:`~rhubm_qp._plumbing.fingerprint.source_fingerprint`
+of this package's view, the pipeline version, numpy and scipy). The key hashes all of them, the
+files by content (:mod:`rhubm_qp._plumbing.fingerprint`). The folder's own path is not in it: a copy
+of the data hits the same entries.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp._fingerprint import (
+from rhubm_qp._plumbing.fingerprint import (
     digest,
     file_digest,
     library_versions,

@@ -8,9 +8,9 @@ the marker roles are those of the left set. Joint angles of a left arm are there
 same anatomical sense as a right arm's (flexion, abduction, pronation positive alike).
 
 **Setup** (:func:`build_setup`): calibrate the static trial
-(:func:`~rhubm_qp.mocap.calibration.calibrate`), pool the SCoRE GH centre over all the
+(:func:`~rhubm_qp.datasets.mocap.calibration.calibrate`), pool the SCoRE GH centre over all the
 participant's movement trials of that side (prior only, with a note, if SCoRE cannot run),
-and build the subject (:func:`~rhubm_qp.subject_from_data.subject_from_static`: landmark
+and build the subject (:func:`~rhubm_qp.body.subject_from_data.subject_from_static`: landmark
 lengths win, tapes and defaults reported).
 """
 
@@ -22,11 +22,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from rhubm_qp.body.model import UpperBodyModel
+from rhubm_qp.body.subject_from_data import subject_from_static
+from rhubm_qp.datasets.io import MarkerTrial, read_vicon_csv
+from rhubm_qp.datasets.mocap import calibrate, cluster_fits, functional_shoulder, ue_adl_markerset
 from rhubm_qp.exceptions import DataFormatError, DataWarning, RhubmError
-from rhubm_qp.io import MarkerTrial, read_vicon_csv
-from rhubm_qp.mocap import calibrate, cluster_fits, functional_shoulder, ue_adl_markerset
-from rhubm_qp.model import UpperBodyModel
-from rhubm_qp.subject_from_data import subject_from_static
 
 from ..trials import ParticipantSetup, TrialFile
 from .layout import Side

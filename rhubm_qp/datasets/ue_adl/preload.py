@@ -1,8 +1,8 @@
-"""Imported last by the fork server of the worker processes (:mod:`rhubm_qp._parallel`), after
-the modules the workers run: it computes the fingerprint of the measurement's code there, so
+"""Imported last by the fork server of the worker processes (:mod:`rhubm_qp._plumbing.parallel`),
+after the modules the workers run: it computes the fingerprint of the measurement's code there, so
 that every worker forked from the server keys the measured-trial cache by the code it actually
 runs (imported when the server started), not by source files edited since
-(:func:`~rhubm_qp._fingerprint.source_fingerprint` is computed once per process and kept).
+(:func:`~rhubm_qp._plumbing.fingerprint.source_fingerprint` is computed once per process and kept).
 """
 
 from __future__ import annotations

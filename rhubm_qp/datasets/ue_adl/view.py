@@ -1,14 +1,14 @@
 """The UE ADL database as trials of measured joint angles, either arm.
 
 Per participant and side, once (cached): :func:`~.participant.build_setup` (calibration, pooled
-SCoRE centre, subject). Per trial: :func:`~rhubm_qp.mocap.pipeline.measure_motion`. A left arm
-is read mirrored, as a right arm (:mod:`~.participant`).
+SCoRE centre, subject). Per trial: :func:`~rhubm_qp.datasets.mocap.pipeline.measure_motion`. A left
+arm is read mirrored, as a right arm (:mod:`~.participant`).
 
 **Torso joints.** No trunk marker but the sternum: the torso joints are fitted with a weak prior
 (0.05 m/rad) toward the thorax cluster's rotation since the trial's start
-(:mod:`rhubm_qp.mocap.base`; the thorax cluster's shape is the trial's own,
-:mod:`rhubm_qp.mocap.thorax`), so that they carry the shoulder toward the girdle-displaced GH
-centre. Measured on the 64 right-arm trials shipped first (8 participants x 4 tasks x 2;
+(:mod:`rhubm_qp.datasets.mocap.base`; the thorax cluster's shape is the trial's own,
+:mod:`rhubm_qp.datasets.mocap.thorax`), so that they carry the shoulder toward the girdle-displaced
+GH centre. Measured on the 64 right-arm trials shipped first (8 participants x 4 tasks x 2;
 medians over trials of the per-trial median elbow/wrist error, worst trial in brackets):
 
 ============================================  ======================  =====================
@@ -24,9 +24,9 @@ held at zero                                  26 / 29 (82 / 83)       same
 
 The fitted torso angles stay within 0.75 degrees (median) of the thorax-cluster angles: a small
 turn about the lumbar base moves the shoulder by centimetres. The last row is the alternative
-weighting of :mod:`rhubm_qp.mocap.residuals` (positions instead of segment vectors): it fits the
-positions better but bends the arm's angles to absorb the girdle's displacement. The left arms
-(64 trials) fit alike: 5.5 / 9.7 mm.
+weighting of :mod:`rhubm_qp.datasets.mocap.residuals` (positions instead of segment vectors): it
+fits the positions better but bends the arm's angles to absorb the girdle's displacement. The left
+arms (64 trials) fit alike: 5.5 / 9.7 mm.
 
 **Timing.** The first trial of a participant's arm reads all of that arm's trials and fits
 their acromion and upper-arm clusters for SCoRE (about 0.5 s; the files read are kept for
@@ -41,11 +41,11 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from rhubm_qp.datasets.io import MarkerTrial
+from rhubm_qp.datasets.mocap import FitWeights, measure_motion
+from rhubm_qp.datasets.mocap.gaps import MAX_GAP_FRAMES
+from rhubm_qp.datasets.mocap.thorax import ThoraxShape
 from rhubm_qp.exceptions import RhubmError
-from rhubm_qp.io import MarkerTrial
-from rhubm_qp.mocap import FitWeights, measure_motion
-from rhubm_qp.mocap.gaps import MAX_GAP_FRAMES
-from rhubm_qp.mocap.thorax import ThoraxShape
 
 from ..trials import DatasetError, ParticipantSetup, TrialFile, UEADLTrial
 from .layout import Layout, Side, check_side
@@ -61,12 +61,12 @@ class UEADL:
     Args:
         folder: The folder holding ``ADLinfo.xlsx`` and the participant folders.
         side: Default arm, ``"R"`` or ``"L"``; every method also takes ``side``.
-        weights: Fit weights (default :class:`~rhubm_qp.mocap.residuals.FitWeights`).
+        weights: Fit weights (default :class:`~rhubm_qp.datasets.mocap.residuals.FitWeights`).
         max_gap: Gap-filling cap [frames].
         lowpass_hz: Marker low-pass cut-off [Hz]; default 10 Hz, the database's own filter
-            (:mod:`rhubm_qp.mocap.filtering`); None for raw markers.
+            (:mod:`rhubm_qp.datasets.mocap.filtering`); None for raw markers.
         thorax: The thorax cluster's shape, ``"trial"`` (default) or ``"static"`` (the former
-            behaviour; :mod:`rhubm_qp.mocap.thorax`).
+            behaviour; :mod:`rhubm_qp.datasets.mocap.thorax`).
 
     Raises:
         DatasetError: Not a folder, or an unknown side.
@@ -126,12 +126,12 @@ class UEADL:
     # ------------------------------------------------------------ participants
     def anthropometrics(self, participant: str) -> dict[str, Any]:
         """The participant's ``ADLinfo.xlsx`` row ({} if the file or the row is absent)."""
-        from rhubm_qp._fingerprint import file_digest
+        from rhubm_qp._plumbing.fingerprint import file_digest
 
         path = self.folder / "ADLinfo.xlsx"
         stamp = file_digest(path) if path.is_file() else None  # read again when it changed
         if self._info is None or self._info[0] != stamp:
-            from rhubm_qp._adlinfo import read_adlinfo
+            from rhubm_qp.body.adlinfo import read_adlinfo
 
             self._info = (stamp, read_adlinfo(path) if path.is_file() else {})
         return dict(self._info[1].get(participant, {}))

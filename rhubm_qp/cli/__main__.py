@@ -1,0 +1,5 @@
+"""``python -m rhubm_qp.cli``: the ``rhubm-qp`` command."""
+
+from rhubm_qp.cli.main import main
+
+raise SystemExit(main())
