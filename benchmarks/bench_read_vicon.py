@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rhubm_qp.io import read_vicon_csv
+from rhubm_qp.datasets.io import read_vicon_csv
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT = REPO.parent / "shared" / "data" / "ue_adl"
