@@ -59,7 +59,7 @@ def positive_finite(value: Any, field: str, error: type[Exception]) -> float:
 #: is no joint angle in radians; it can only be degrees. One rule for postures, Rajagopal
 #: coordinates and joint limits. (Degrees below it, such as a 10 deg elbow, cannot be told from
 #: radians by value: they are caught by the unit checks of the readers,
-#:mod:`rhubm_qp.datasets.io.mot`.)
+#: :mod:`rhubm_qp.datasets.io.mot`.)
 MAX_RADIANS = 4.0 * math.pi
 
 

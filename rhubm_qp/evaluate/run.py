@@ -223,9 +223,8 @@ def evaluate(
             True the default folder (``$RHUBM_QP_CACHE``, else ``~/.cache/rhubm-qp/measured``),
             False none, or a folder. A trial is read from there only when its raw files, the
             pipeline's code and the options are those it was measured with.
-        workers: A :class:`rhubm_qp._plumbing.parallel.Workers` to run on (kept for the report
-        after);
-            overrides ``jobs`` and ``scheduler``.
+        workers: A :class:`rhubm_qp._plumbing.parallel.Workers` to run on (kept for the
+            report after); overrides ``jobs`` and ``scheduler``.
 
     Each trial is one job (:class:`TrialJob`): the progress moves per trial, and which worker
     runs which trial changes no number.

@@ -116,9 +116,9 @@ def axial_rotation_limit(
     upper_deg: float = AXIAL_ROTATION_DEG[1],
     activation: float | None = None,
 ) -> LinearJointLimit:
-    """The humeral axial rotation ``q4 + q6`` kept in [lower, upper] [deg] (default: AAOS
-    external 90, internal 70; :mod:`rhubm_qp.body.anatomical_ranges`); ``activation`` as
-    :class:`LinearJointLimit`'s [rad]."""
+    """The humeral axial rotation ``q4 + q6`` kept between ``lower_deg`` and ``upper_deg``
+    (default: AAOS external 90, internal 70; :mod:`rhubm_qp.body.anatomical_ranges`);
+    ``activation`` as :class:`LinearJointLimit`'s [rad]."""
     c = np.zeros(NUM_JOINTS)
     c[list(AXIAL_ROTATION_JOINTS)] = 1.0
     return LinearJointLimit(

@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 Array = NDArray[np.float64]
 
 #: ``link_weights`` lives with the subject (:func:`rhubm_qp.body.subject.link_weights`);
-# re-exported.
+#: re-exported.
 __all__ = [
     "WeightComponents",
     "WeightShares",

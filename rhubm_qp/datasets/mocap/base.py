@@ -6,9 +6,8 @@ sternum of ADL003 starts up to 19 cm away from where it was in the static trial)
 gets its own base frame, fixed over the trial, from its first :data:`REFERENCE_FRAMES` frames
 with a tracked thorax (hands at the start position):
 
-* y: the vertical found in the static trial (:mod:`~rhubm_qp.datasets.mocap.calibration`), so that
-the
-  model's gravity (-y) is the lab's;
+* y: the vertical found in the static trial (:mod:`~rhubm_qp.datasets.mocap.calibration`), so
+  that the model's gravity (-y) is the lab's;
 * z: the horizontal part of the line from the contralateral to the ipsilateral acromion
   cluster (the participant's right for the right arm), x = y x z (forward);
 * origin: where the model's lumbar base must be for its shoulder (torso joints at the reference
