@@ -3,13 +3,15 @@
 ==================  ======================================================================
 module              what it holds
 ==================  ======================================================================
-``cli.main``        the parser, :func:`main` (the entry point), ``demo``, ``evaluate``,
-                    ``track`` and ``animate``
+``cli.main``        the parser and :func:`main`, the entry point
+``cli.evaluate``    ``evaluate``: every trial of a data set with each method, the report
+``cli.track``       ``track``: one trial, one method, the angles as ``.mot`` or ``.csv``
+``cli.animate``     ``animate``: a video of one trial, measured and predicted arms
 ``cli.measure``     ``measure``: the measured angles of a data set as ``.mot`` files
 ``cli.crossval``    ``crossval``: leave-one-participant-out cross-validation
 ``cli.fit``         ``fit``: train a posture prior
 ``cli.analyses``    ``analyse dominance | nullspace | extrema``
-``cli.demo``        the demo's pipeline on the bundled sample (:func:`~rhubm_qp.cli.demo.run_demo`)
+``cli.demo``        ``demo``: the bundled sample end to end (:func:`~rhubm_qp.cli.demo.run_demo`)
 ``cli.common``      the options and checks the commands share
 ==================  ======================================================================
 

@@ -1,4 +1,4 @@
-"""The README's main job: the bundled real sample, end to end.
+"""The ``rhubm-qp demo`` command and its pipeline: the bundled real sample, end to end.
 
 Markers of UE ADL participant ADL003 (static trial, forward reach, drink) -> the subject's
 model and measured joint angles -> LN, WLN_CWM and the QP tracking the measured hand
@@ -7,12 +7,13 @@ trajectory -> RMS per joint against the measured angles -> a report folder.
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import rhubm_qp
-from rhubm_qp.datasets.sample import SAMPLE_PARTICIPANT, sample_folder
 
 
 def _print_model(model: rhubm_qp.UpperBodyModel) -> None:
@@ -52,6 +53,7 @@ def run_demo(out: Path, methods: str = "ln,wln_cwm,qp_cwm", overwrite: bool = Fa
 def _run_demo(out: Path, shown: Path, methods: str) -> None:
     """The demo, written into ``out`` (a staging folder) and reported as ``shown``."""
     from rhubm_qp.datasets import UEADL
+    from rhubm_qp.datasets.sample import SAMPLE_PARTICIPANT, sample_folder
     from rhubm_qp.evaluate import evaluate
     from rhubm_qp.report import write_report
 
@@ -106,3 +108,28 @@ def _run_demo(out: Path, shown: Path, methods: str) -> None:
         f"\nReport: {shown / summary.name} (figures in {shown / 'figures'}, animations in "
         f"{shown / 'animations'}, OpenSim motions in {shown / 'mot'})"
     )
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from rhubm_qp.evaluate import parse_methods
+    from rhubm_qp.evaluate.run import check_methods
+    from rhubm_qp.report import check_report_target
+
+    check_methods(parse_methods(args.methods))  # before the sample is loaded
+    check_report_target(Path(args.out), overwrite=args.overwrite)
+    run_demo(Path(args.out), methods=args.methods, overwrite=args.overwrite)
+    return 0
+
+
+def add_demo_command(sub: Any) -> None:
+    """Add ``rhubm-qp demo`` to the subcommands ``sub``."""
+    demo = sub.add_parser(
+        "demo",
+        help="run the bundled real sample end to end and write a report folder",
+        description="Run the bundled UE ADL sample (participant ADL003: static, forward reach, "
+        "drink) end to end: markers -> measured angles -> LN, WLN_CWM and QP tracking -> report.",
+    )
+    demo.add_argument("--out", default="rhubm_report", help="report folder (default: %(default)s)")
+    demo.add_argument("--methods", default="ln,wln_cwm,qp_cwm", help="default: %(default)s")
+    demo.add_argument("--overwrite", action="store_true", help="replace a previous report in --out")
+    demo.set_defaults(func=_cmd_demo)
