@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from rhubm_qp.io import write_mot
-from rhubm_qp.model import JOINT_NAMES, UpperBodyModel
-from rhubm_qp.subject import Subject
+from rhubm_qp.body.model import JOINT_NAMES, UpperBodyModel
+from rhubm_qp.body.subject import Subject
+from rhubm_qp.datasets.io import write_mot
 
 RATE_HZ = 100.0
 N_FRAMES = 80

@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from rhubm_qp.phases import HandKinematics, Phase, Schedule, hand_kinematics, load_schedule
-from rhubm_qp.phases.rules import AT_MOUTH_FRACTION, RULES
+from rhubm_qp.ik.phases import HandKinematics, Phase, Schedule, hand_kinematics, load_schedule
+from rhubm_qp.ik.phases.rules import AT_MOUTH_FRACTION, RULES
 
 
 # ------------------------------------------------------------------- fraction schedules
@@ -41,7 +41,7 @@ def test_a_fraction_half_way_between_two_frames_starts_on_the_later_one():
 
 
 def test_a_fallback_segmentation_rounds_its_fractions_as_the_schedule_does():
-    from rhubm_qp.phases.segmentation import fallback_segmentation
+    from rhubm_qp.ik.phases.segmentation import fallback_segmentation
 
     names = ("reach", "forward_transport", "drink", "back_transport", "return")
     assert fallback_segmentation("drink", names, 9, "test").starts == (0, 2, 4, 5, 7)

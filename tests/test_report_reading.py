@@ -24,10 +24,10 @@ import pytest
 from known_answers import OFFSETS, specs, write_dataset
 
 import rhubm_qp
+from rhubm_qp.body.model import JOINT_NAMES
+from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.evaluate import evaluate
-from rhubm_qp.model import JOINT_NAMES
 from rhubm_qp.report import write_report
-from rhubm_qp.sample import sample_folder
 
 ROOT = Path(rhubm_qp.__file__).resolve().parents[1]
 LEFT = {("P01", "reach", 1): ([1, 2, -1, 3, 2, -2, 4, -3, 2, 1], [])}
@@ -138,8 +138,8 @@ def test_demo_wall_time_is_the_commands_own(demo):
 
 
 def test_demo_names_each_methods_limits_and_the_osim_carries_the_widest(demo):
-    from rhubm_qp.anatomical_ranges import anatomical_ranges
-    from rhubm_qp.joint_ranges import default_ranges
+    from rhubm_qp.body.anatomical_ranges import anatomical_ranges
+    from rhubm_qp.body.joint_ranges import default_ranges
 
     _, folder, _, _ = demo
     text = (folder / "summary.md").read_text()
@@ -321,8 +321,8 @@ def test_left_arm_mot_uses_the_left_coordinates_unmirrored(known, tmp_path):
     """Rajagopal2016.osim's left shoulder (acromial_l) turns about z, -x, -y for arm_flex_l,
     arm_add_l, arm_rot_l, and the torso (not mirrored) about z, x, y: the humerus written for
     the left arm is the mirror image (z -> -z) of the tracked right-arm humerus."""
-    from rhubm_qp.conventions import humerus_rotation_matrix, torso_rotation_matrix
-    from rhubm_qp.io import read_mot
+    from rhubm_qp.body.conventions import humerus_rotation_matrix, torso_rotation_matrix
+    from rhubm_qp.datasets.io import read_mot
 
     def rot(axis, a):
         c, s = np.cos(a), np.sin(a)
@@ -544,7 +544,7 @@ def test_wall_time_counts_from_the_commands_start(known, tmp_path):
 
 def test_schedule_names_shipped_and_as_given(tmp_path):
     from rhubm_qp.evaluate.schedules import as_given, schedule_label
-    from rhubm_qp.phases import load_schedule
+    from rhubm_qp.ik.phases import load_schedule
 
     assert schedule_label(load_schedule("drink")) == "shipped:drink"
     shutil.copy(load_schedule("drink").source, tmp_path / "drink.toml")

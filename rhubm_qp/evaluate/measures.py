@@ -2,9 +2,9 @@
 motion's smoothness.
 
 * **Elbow position error** [mm]: the RMS over the reliable frames of the distance between the
-  predicted and the measured elbow centres (:func:`rhubm_qp.swivel.elbow_error`).
+  predicted and the measured elbow centres (:func:`rhubm_qp.body.swivel.elbow_error`).
 * **Swivel-angle error** [deg]: the RMS of the rotation of the predicted arm plane about the
-  measured shoulder-wrist axis (:func:`rhubm_qp.swivel.swivel_error`; Kim and Rosen's
+  measured shoulder-wrist axis (:func:`rhubm_qp.body.swivel.swivel_error`; Kim and Rosen's
   redundancy parameter). Neither depends on the joint-angle convention, and neither blows up
   at the shoulder's hanging-arm singularity; the swivel is undefined (left out) on the frames
   where the arm is straight.
@@ -12,16 +12,17 @@ motion's smoothness.
   joints; per trial its maximum, the joint and frame.
 * **Speed ratio**: per frame, the largest ``|q_k - q_{k-1}| / (v_j dt)`` over the joints, with
   ``v`` the method's own velocity limits (``qp_human``'s) or the human limits of
-  :mod:`rhubm_qp.joint_speeds` for the others; above 1 a joint moved faster than that limit.
+  :mod:`rhubm_qp.body.joint_speeds` for the others; above 1 a joint moved faster than that limit.
 * **Rajagopal clamping error** [deg]: per frame, how far the hand's orientation and the
   forearm's direction (elbow to wrist) move when the posture is played on ``Rajagopal2016.osim``
-  from the report's ``.mot``: the written coordinates (:func:`rhubm_qp.conventions.
-  to_opensim_array`, in range where an equivalent exists) clamped onto the model's ranges and
-  the locked wrist at 0 (:func:`rhubm_qp.rajagopal.as_shown`), read back through the same
-  coordinate definitions (:func:`rhubm_qp.conventions.from_opensim`: Rajagopal's Z-X-Y torso and
+  from the report's ``.mot``: the written coordinates
+  (:func:`rhubm_qp.body.conventions.to_opensim_array`, in range where an equivalent exists)
+  clamped onto the model's ranges and the locked wrist at 0
+  (:func:`rhubm_qp.body.rajagopal.as_shown`), read back through the same coordinate
+  definitions (:func:`rhubm_qp.body.conventions.from_opensim`: Rajagopal's Z-X-Y torso and
   shoulder sequences, its elbow, pronation and wrist axes as one-to-one joints) onto the
   trial's chain. It is the error of the clamping and the locked wrist alone; the two models'
-  different elbow and pronation axes add to it (README, *Which OpenSim model*).
+  different elbow and pronation axes add to it (docs, *OpenSim and MuJoCo*).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.joint_speeds import human_speed_limits
+from rhubm_qp.body.joint_speeds import human_speed_limits
 
 Array = NDArray[np.float64]
 
@@ -44,8 +45,8 @@ def rajagopal_clamp_errors(model: Any, q: Array) -> tuple[Array, Array]:
     """Per frame (N,): the hand-orientation and forearm-direction errors [deg] that
     ``Rajagopal2016.osim``'s clamping and locked wrist cause (module docstring); NaN where ``q``
     is not finite."""
-    from rhubm_qp.conventions import OPENSIM_NAMES, from_opensim, to_opensim_array
-    from rhubm_qp.rajagopal import as_shown
+    from rhubm_qp.body.conventions import OPENSIM_NAMES, from_opensim, to_opensim_array
+    from rhubm_qp.body.rajagopal import as_shown
 
     arr = np.atleast_2d(np.asarray(q, dtype=float))
     hand = np.full(arr.shape[0], np.nan)
@@ -78,7 +79,7 @@ def median_and_max(values: Array) -> tuple[float, float]:
 def posture_errors(model: Any, q_sim: Array, q_meas: Array, valid: Any) -> tuple[float, float]:
     """``(elbow RMS [mm], swivel RMS [deg])`` over the frames ``valid`` where both postures are
     finite (NaN where there are none)."""
-    from rhubm_qp.swivel import arm_landmarks, elbow_error, swivel_error
+    from rhubm_qp.body.swivel import arm_landmarks, elbow_error, swivel_error
 
     keep = np.asarray(valid, bool) & np.all(np.isfinite(q_sim), axis=1)
     if not keep.any():

@@ -76,8 +76,8 @@ class MethodOutcome:
         limits: Which joint limits the method holds (and ``outside_limits`` counts against):
             ``"Table 3.8"``, ``"anatomical"`` or ``"subject"`` (Table 3.8 widened to the
             person's other trials), or another :attr:`JointRanges.source
-            <rhubm_qp.joint_ranges.JointRanges.source>`.
-        limit_ranges: Those limits (a :class:`~rhubm_qp.joint_ranges.JointRanges`), or None.
+            <rhubm_qp.body.joint_ranges.JointRanges.source>`.
+        limit_ranges: Those limits (a :class:`~rhubm_qp.body.joint_ranges.JointRanges`), or None.
         rajagopal_hand_deg, rajagopal_forearm_deg: (median, max) over the tracked frames of the
             hand-orientation and forearm-direction errors [deg] that ``Rajagopal2016.osim``'s
             clamping and locked wrist cause (:func:`rhubm_qp.evaluate.measures.
@@ -140,7 +140,7 @@ class MeanRMS(NamedTuple):
 @dataclass(frozen=True)
 class TrialOutcome:
     """All methods on one trial, or the error that stopped it (``model``: the
-    :class:`~rhubm_qp.model.UpperBodyModel` tracked with, None for a failed trial)."""
+    :class:`~rhubm_qp.body.model.UpperBodyModel` tracked with, None for a failed trial)."""
 
     key: TrialKey
     time: Array = field(default_factory=lambda: np.zeros(0))

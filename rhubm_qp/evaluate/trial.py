@@ -26,7 +26,7 @@ from rhubm_qp.evaluate.schedules import (
 )
 from rhubm_qp.evaluate.specs import MethodSpec
 from rhubm_qp.exceptions import RhubmError
-from rhubm_qp.phases import load_schedule
+from rhubm_qp.ik.phases import load_schedule
 
 Array = NDArray[np.float64]
 
@@ -168,13 +168,13 @@ def _measures(
 ) -> dict[str, Any]:
     """The :class:`MethodOutcome` fields of :mod:`rhubm_qp.evaluate.measures` (``model``: the
     one tracked with, None: the trial's)."""
+    from rhubm_qp.body.joint_speeds import human_speed_limits
     from rhubm_qp.evaluate.measures import (
         joint_changes,
         median_and_max,
         posture_errors,
         rajagopal_clamp_errors,
     )
-    from rhubm_qp.joint_speeds import human_speed_limits
 
     elbow_mm, swivel_deg = posture_errors(trial.model, q_sim, q_meas, valid)
     own = getattr(method, "velocity_limits", None)
@@ -201,8 +201,8 @@ def _measures(
 
 
 #: The names of joint-limit sets in the reports (:attr:`JointRanges.source
-#: <rhubm_qp.joint_ranges.JointRanges.source>`): Table 3.8 of Trivedi's dissertation, the
-#: anatomical ranges of :mod:`rhubm_qp.anatomical_ranges`, and Table 3.8 widened to the
+#: <rhubm_qp.body.joint_ranges.JointRanges.source>`): Table 3.8 of Trivedi's dissertation, the
+#: anatomical ranges of :mod:`rhubm_qp.body.anatomical_ranges`, and Table 3.8 widened to the
 #: person's own extremes in their other trials (``--limits subject``).
 LIMIT_NAMES = {"table-3.8": "Table 3.8", "anatomical": "anatomical", "table+subject": "subject"}
 
@@ -235,7 +235,7 @@ def _pad(values: Any, n: int, start: int, fill: Any, dtype: Any = float) -> Any:
 
 
 def _schedule_for(task: str) -> Any:
-    from rhubm_qp.phases import available_schedules, load_schedule
+    from rhubm_qp.ik.phases import available_schedules, load_schedule
 
     return load_schedule(task) if task in available_schedules() else None
 
@@ -247,7 +247,7 @@ def subject_ranges(model: Any, others: Sequence[Array], margin_rad: float) -> An
     are activities, not range-of-motion trials, so they can only widen the table, never
     narrow it. Without other trials the table is returned unchanged.
     """
-    from rhubm_qp.joint_ranges import JointRanges
+    from rhubm_qp.body.joint_ranges import JointRanges
 
     frames = [o for o in others if o.shape[0]]
     if not frames:

@@ -8,17 +8,17 @@
   ranges because of another method's limits; the coordinates are unclamped, so every frame
   plays as written anyway. The Table 3.8 wrist flexion of 154.8 deg (a typo of the
   dissertation's, its own range-of-motion column implies 124.8) is carried as printed: it is
-  the limit the dissertation's methods ran with (:mod:`rhubm_qp.joint_ranges`).
+  the limit the dissertation's methods ran with (:mod:`rhubm_qp.body.joint_ranges`).
 - ``mot/<stem>_<label>.mot``: Rajagopal 2016 coordinates, the in-range equivalent where one
-  exists (:func:`rhubm_qp.conventions.to_opensim_array`); its header lists the coordinates and
-  times outside the Rajagopal ranges (:mod:`rhubm_qp.rajagopal`), which the stock model clamps
+  exists (:func:`rhubm_qp.body.conventions.to_opensim_array`); its header lists the coordinates and
+  times outside the Rajagopal ranges (:mod:`rhubm_qp.body.rajagopal`), which the stock model clamps
   or, for the locked wrist, does not show. A **left arm** is written un-mirrored with the
   model's left-arm coordinates (``arm_flex_l`` ... ``wrist_dev_l``, whose axes mirror the right
   arm's, so the values are those of the mirrored arm) and ``lumbar_bending`` and
   ``lumbar_rotation`` negated (the torso is not mirrored in Rajagopal2016.osim), so it plays on
   that model's left arm.
 - ``mot/<stem>_<label>_rhubm.mot``: the model's own joint angles, which
-  ``model_<participant>.osim`` (:mod:`rhubm_qp.osim`) plays back exactly (a left arm mirrored
+  ``model_<participant>.osim`` (:mod:`rhubm_qp.body.osim`) plays back exactly (a left arm mirrored
   onto the chain's right arm, as it was tracked); its header names the limits of the series
   (the method's own) and lists the frames outside them (shown as written: the coordinates are
   unclamped).
@@ -34,8 +34,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rhubm_qp.conventions import OPENSIM_NAMES
-from rhubm_qp.rajagopal import RAJAGOPAL_LOCKED, RAJAGOPAL_RANGES, RangeExcursion, range_excursions
+from rhubm_qp.body.conventions import OPENSIM_NAMES
+from rhubm_qp.body.rajagopal import (
+    RAJAGOPAL_LOCKED,
+    RAJAGOPAL_RANGES,
+    RangeExcursion,
+    range_excursions,
+)
 
 if TYPE_CHECKING:
     from rhubm_qp.evaluate import Evaluation
@@ -61,7 +66,7 @@ def rajagopal_angles(q: ArrayLike, side: str = "R") -> tuple[Any, tuple[str, ...
     """The Rajagopal coordinates [rad] (N, 10) of postures ``q`` [rad] tracked as a right arm,
     and their names: for ``side="L"`` (a left arm measured mirrored) the left arm's coordinates,
     un-mirrored (module docstring)."""
-    from rhubm_qp.conventions import to_opensim_array
+    from rhubm_qp.body.conventions import to_opensim_array
 
     angles = to_opensim_array(q)
     if side != "L":
@@ -77,7 +82,7 @@ def write_rajagopal_mot(
     """Write ``q`` [rad] (N, 10) as Rajagopal coordinates (a left arm on the model's left arm:
     :func:`rajagopal_angles`); returns what stays outside, named by the right-arm coordinates
     (the left arm's ranges are the same)."""
-    from rhubm_qp.io import write_mot
+    from rhubm_qp.datasets.io import write_mot
 
     angles, names = rajagopal_angles(q, side)
     # the ranges are symmetric where the sign changed (lumbar: -90..90), so counts are side-free
@@ -115,9 +120,9 @@ def write_model_mot(
     side: str = "R",
 ) -> list[RangeExcursion]:
     """Write ``q`` [rad] (N, 10) in the model's own coordinates (``model.joint_names``); the
-    header counts the frames outside ``limits`` (a :class:`~rhubm_qp.joint_ranges.JointRanges`,
+    header counts the frames outside ``limits`` (a :class:`~rhubm_qp.body.joint_ranges.JointRanges`,
     the series' own; None: the model's), named ``limits_name``."""
-    from rhubm_qp.io import write_mot
+    from rhubm_qp.datasets.io import write_mot
 
     names = list(model.joint_names)
     lower, upper = (model.lower, model.upper) if limits is None else (limits.lower, limits.upper)

@@ -383,7 +383,7 @@ def wall_time_lines(evaluation: Evaluation, timing: Mapping[str, float] | None) 
 LIMIT_WORDS = {
     "Table 3.8": f"Table 3.8 of {DISSERTATION} (the average ranges of motion of its 8 subjects)",
     "anatomical": (
-        f"anatomical (`rhubm_qp.anatomical_ranges`: Table 3.8 of {DISSERTATION} reviewed "
+        f"anatomical (`rhubm_qp.body.anatomical_ranges`: Table 3.8 of {DISSERTATION} reviewed "
         "against the clinical literature, with a limit on the humerus' axial rotation)"
     ),
     "subject": (

@@ -1,0 +1,67 @@
+"""The ``rhubm-qp`` parser and its entry point :func:`main`; each command adds itself from its
+module (:mod:`rhubm_qp.cli.evaluate`, :mod:`rhubm_qp.cli.track` ...).
+
+Exit status: 0 on success; 1 when some trials of an evaluation failed (they are listed in the
+summary and on stderr; the others still ran and the report is written); 2 on bad input (a
+clear message on stderr, and nothing written: every option, method and the report folder are
+checked before any work).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from rhubm_qp.exceptions import RhubmError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="rhubm-qp",
+        description="Human-like arm motion: LN, WLN and QP inverse kinematics against motion "
+        "capture.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    from rhubm_qp.cli.analyses import add_analysis_commands
+    from rhubm_qp.cli.animate import add_animate_command
+    from rhubm_qp.cli.crossval import add_crossval_command
+    from rhubm_qp.cli.demo import add_demo_command
+    from rhubm_qp.cli.evaluate import add_evaluate_command
+    from rhubm_qp.cli.fit import add_fit_command
+    from rhubm_qp.cli.measure import add_measure_command
+    from rhubm_qp.cli.track import add_track_command
+
+    add_demo_command(sub)
+    add_evaluate_command(sub)
+    add_track_command(sub)
+    add_animate_command(sub)
+
+    add_measure_command(sub)
+    add_analysis_commands(sub)
+    add_crossval_command(sub)
+    add_fit_command(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``rhubm-qp`` command."""
+    import time
+
+    started = time.perf_counter()  # the command's own wall time starts here (demo, evaluate)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded by fit in its file
+    args.started = started
+    try:
+        return int(args.func(args))
+    except RhubmError as exc:
+        print(f"rhubm-qp: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file the command reads or writes, named by the OS
+        print(f"rhubm-qp: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rhubm-qp: interrupted", file=sys.stderr)
+        return 130
