@@ -118,7 +118,13 @@ def test_no_machine_path_in_the_demo_and_its_log(demo):
 def test_demo_has_no_duplicate_model_and_both_model_files(demo):
     _, folder, log, _ = demo
     names = sorted(p.name for p in folder.glob("model*"))
-    assert names == ["model_ADL003.osim", "model_ADL003.xml"]
+    assert names == ["model.xml", "model_ADL003.osim", "model_ADL003.xml"]
+    # model.xml is the one person's chain (the file MuJoCo users open first), and says so
+    assert (folder / "model.xml").read_bytes() == (folder / "model_ADL003.xml").read_bytes()
+    assert (
+        "`model.xml`: the chain of the report's first participant"
+        in (folder / "summary.md").read_text()
+    )
     assert "model_ADL003.xml" in log
 
 
@@ -235,6 +241,7 @@ def test_every_evaluate_report_holds_the_chain_as_osim_and_mjcf(evaluated):
     _, folder, _ = evaluated
     model = mujoco.MjModel.from_xml_path(str(folder / "model_ADL003.xml"))
     assert model.njnt == len(JOINT_NAMES)
+    assert mujoco.MjModel.from_xml_path(str(folder / "model.xml")).njnt == len(JOINT_NAMES)
     assert (folder / "model_ADL003.osim").is_file()
     files = (folder / "summary.md").read_text().split("\n## Files\n", 1)[1]
     assert "`model_ADL003.xml`: the same chain for MuJoCo" in files

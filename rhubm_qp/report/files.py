@@ -73,6 +73,12 @@ FILE_KINDS: tuple[tuple[str, str], ...] = (
         "joints, in radians; lengths in metres); plays the `mot/*_rhubm.mot` files exactly.",
     ),
     (
+        "model.xml",
+        "the chain of the report's first participant (sorted; the only one in a report of "
+        "one person) for MuJoCo, a copy of their `model_<participant>.xml`: "
+        "`python -m mujoco.viewer --mjcf=model.xml`.",
+    ),
+    (
         "model_*.xml",
         "the same chain for MuJoCo (MJCF: one hinge per joint, `qpos` = the joint angles "
         "[rad]; lengths in metres).",

@@ -179,7 +179,8 @@ def write_opensim_files(
 def write_models(evaluation: Evaluation, out: Path) -> list[Path]:
     """``out/model_<participant>.osim`` and ``out/model_<participant>.xml`` (MJCF) per
     participant with a trial that ran, with the widest of the limits its trials' methods held
-    (module docstring)."""
+    (module docstring), and ``out/model.xml``: the MJCF of the first participant (in sorted
+    order; the only one in a report of one person), the file a MuJoCo user opens first."""
     models: dict[str, list[Any]] = {}
     held: dict[str, list[Any]] = {}
     for o in evaluation.outcomes:
@@ -189,13 +190,19 @@ def write_models(evaluation: Evaluation, out: Path) -> list[Path]:
                 m.limit_ranges for m in o.methods if m.limit_ranges is not None
             )
     paths = []
-    for participant, tracked in models.items():
-        model = _widest(tracked, held[participant])
+    first = None
+    for participant in sorted(models):
+        model = _widest(models[participant], held[participant])
         path = out / f"model_{participant}.osim"
         path.write_text(model.osim(name=f"rhubm_{participant}"))
         mjcf = out / f"model_{participant}.xml"
-        mjcf.write_text(model.mjcf(name=f"rhubm_{participant}"))
+        text = model.mjcf(name=f"rhubm_{participant}")
+        mjcf.write_text(text)
         paths += [path, mjcf]
+        first = text if first is None else first
+    if first is not None:  # the name a viewer opens without choosing: the first participant's
+        (out / "model.xml").write_text(first)
+        paths.append(out / "model.xml")
     return paths
 
 
