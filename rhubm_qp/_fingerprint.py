@@ -13,16 +13,26 @@ hashes all of it:
 - the **options** and names, given by the caller as text (:func:`digest`).
 
 Nothing of the package is imported here: the fingerprint reads files only.
+
+**Regular files only.** Every file is opened by :func:`open_regular`: without blocking, and
+refused (an :class:`OSError` naming it) unless it is a regular file, so that a FIFO, a device
+(a link to ``/dev/zero``) or a socket in place of a trial ends in an error instead of a hang or
+an endless read. The readers of :mod:`rhubm_qp.io` and the measured-trial cache open their
+files the same way.
 """
 
 from __future__ import annotations
 
 import ast
+import errno
 import hashlib
+import os
+import stat
 import sys
 from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
+from typing import BinaryIO
 
 #: Bumped by hand when measured numbers change for a reason the hashed sources cannot show (a
 #: data file read by the pipeline, a change of behaviour in a dependency at the same version).
@@ -49,14 +59,59 @@ def digest(*parts: str | bytes) -> str:
     return h.hexdigest()
 
 
-def file_digest(path: str | Path) -> str:
-    """SHA-256 (hex) of a file's bytes.
+_KINDS = (
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def open_regular(path: str | Path) -> BinaryIO:
+    """A regular file opened for reading in binary (module docstring): opened without blocking
+    (a FIFO without a writer would block ``open`` itself), then checked on the open file.
 
     Raises:
-        OSError: The file cannot be read.
+        OSError: The file cannot be opened, or it is no regular file (``strerror`` says what it
+            is; ``filename`` names it).
+    """
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    fd = os.open(path, flags)
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+            raise OSError(errno.EINVAL, f"{kind}, expected a regular file", str(path))
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_regular(path: str | Path, limit: int | None = None) -> bytes:
+    """The bytes of a regular file (:func:`open_regular`), at most ``limit`` of them.
+
+    Raises:
+        OSError: As :func:`open_regular`; or the file holds more than ``limit`` bytes (EFBIG).
+    """
+    with open_regular(path) as handle:
+        data = handle.read() if limit is None else handle.read(limit + 1)
+    if limit is not None and len(data) > limit:
+        raise OSError(errno.EFBIG, f"larger than {limit} bytes", str(path))
+    return data
+
+
+def file_digest(path: str | Path) -> str:
+    """SHA-256 (hex) of a regular file's bytes (:func:`open_regular`).
+
+    Raises:
+        OSError: The file cannot be read, or is no regular file.
     """
     h = hashlib.sha256()
-    with open(path, "rb") as handle:
+    with open_regular(path) as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
@@ -153,7 +208,9 @@ __all__ = [
     "digest",
     "file_digest",
     "library_versions",
+    "open_regular",
     "pipeline_version",
+    "read_regular",
     "source_fingerprint",
     "source_modules",
 ]

@@ -1,11 +1,11 @@
-"""Measured trials kept on disk, keyed by what made them.
+"""Measured trials kept on disk, keyed by what made them, in files that hold no code.
 
 Reading a UE ADL trial (markers -> calibration -> fitted joint angles) costs more than tracking
 it with three methods. A user who compares methods re-runs ``evaluate`` on the same data many
 times, and ``rhubm-qp crossval --learn schedules`` reads every trial twice. So each measured
 trial is kept as a :class:`CachedTrial` (what tracking, scoring and the report read of it: the
 model, the measured angles and flags, the times, the fit residuals and the flag reasons; about
-200 kB per trial), a pickle named by its **key**.
+200 kB per trial), under its **key**.
 
 **The key** (:meth:`~rhubm_qp.datasets.UEADL.measure_key`) hashes everything the measurement
 read or ran: the bytes of the trial's file, of the participant's static trial and of every
@@ -13,24 +13,56 @@ movement trial of that arm (the SCoRE shoulder centre pools them), of ``ADLinfo.
 data set's options (filter, gap cap, fit weights, thorax shape); the source of every module of
 the measurement, :data:`~rhubm_qp._fingerprint.PIPELINE_VERSION` and the numpy/scipy versions
 (:mod:`rhubm_qp._fingerprint`). Any change gives another key, so a stale entry is never found;
-old entries are simply never read again (delete the folder to reclaim the space). A cached
-trial's numbers are those of the trial itself (pickled arrays, bit for bit).
+old entries are simply never read again (delete the folder to reclaim the space).
+
+**An entry holds data, never code.** An entry is two files: ``<key>.npz``, the arrays (times,
+angles, flags, fit residuals, the model's joint ranges) and one array of UTF-8 JSON text (the
+trial's names, the subject's numbers, the fit's scalars, the metadata), read with
+``numpy.load(allow_pickle=False)``; and ``<key>.json``, ``{"format", "key", "size",
+"sha256"}``: the key it was written for and the SHA-256 of the ``.npz`` file's bytes. An entry
+is used only when (in this order) both are regular files of bounded size, the stored key is the
+key asked for, the ``.npz`` bytes hash to the stored SHA-256, and every array has the dtype and
+shape of its trial (N frames; (N, 10) angles). Otherwise it counts as **absent**: the trial is
+measured afresh (and kept again), and a :class:`~rhubm_qp.exceptions.DataWarning` (a note of
+that trial in ``evaluate``'s summary) names the entry and why it was not used. Nothing read from
+the cache is ever unpickled or imported; the model is rebuilt from the subject's numbers and
+the stored joint ranges. Entries of the former pickle format (``<key>.pkl``) are never read.
+
+**What the hash does and does not do.** It catches a truncated, bit-flipped or edited entry
+(and an entry copied under another key). It is no signature: whoever can write the cache folder
+can write an entry *with* a matching hash, and so change the angles of a trial (never run code).
+A shared cache (``--cache /shared/cache`` on a cluster) must therefore be writable only by the
+people whose measurements every user of it accepts (a group folder, not a world-writable one;
+README, "Re-running fast").
+
+**The folder is checked before any work** (:func:`check_cache_dir`, called by
+:func:`resolve_cache`): a folder named on purpose (``--cache DIR``, ``cache=DIR``,
+``$RHUBM_QP_CACHE``) that is a file, or cannot be created or written in, is a
+:class:`~rhubm_qp.exceptions.RhubmError` naming it (the CLI's exit 2), before a trial is read;
+the default folder (``~/.cache/rhubm-qp/measured``) when unusable turns the cache off for that
+run with a :class:`~rhubm_qp.exceptions.DataWarning` saying so (the cache only saves time).
 
 **Where.** ``$RHUBM_QP_CACHE`` if set (a folder; ``off``, ``0``, ``no`` or ``false`` turns the
 cache off), else ``$XDG_CACHE_HOME/rhubm-qp/measured``, else ``~/.cache/rhubm-qp/measured``
 (:func:`default_cache_dir`). ``rhubm-qp evaluate --no-cache`` / ``evaluate(cache=False)``
 turn it off for one run, ``--cache DIR`` / ``cache=DIR`` put it elsewhere.
 
-**Safety.** A file is written whole (a temporary name, then a rename), so two processes racing
-on one key leave one complete file; an entry that cannot be read, or whose stored key differs
-from its name, counts as absent.
+**Safety of writing.** Each file is written whole (a temporary name, then a rename), the
+``.npz`` first; its bytes do not depend on when it was written (fixed zip member dates), so two
+processes racing on one key write the same bytes and leave a consistent entry. A cached trial's
+numbers are those of the trial itself, bit for bit (the arrays are stored as they are; the JSON
+numbers are written with ``repr`` precision).
 """
 
 from __future__ import annotations
 
+import hashlib
+import io
+import json
 import os
-import pickle
-from dataclasses import dataclass, field
+import warnings
+import zipfile
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -38,11 +70,31 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp._fingerprint import read_regular
+from rhubm_qp.exceptions import DataWarning, RhubmError
+
 Array = NDArray[np.float64]
 
 #: The environment variable naming the cache folder (or ``off``).
 CACHE_ENV = "RHUBM_QP_CACHE"
 _OFF = frozenset({"", "0", "off", "no", "false", "none"})
+
+#: The entry format (bumped when the layout of an entry changes; another format is absent).
+CACHE_FORMAT = 2
+#: The largest entry read [bytes] (an entry of a 100 000-frame trial is about 15 MB).
+MAX_ENTRY_BYTES = 512 * 1024 * 1024
+_MAX_INDEX_BYTES = 64 * 1024
+#: The per-frame arrays of a :class:`~rhubm_qp.mocap.ModelFit` (float), then its bool ones.
+_FIT_FLOAT = (
+    "elbow_error",
+    "wrist_error",
+    "shoulder_error",
+    "hand_angle_error",
+    "humerus_angle_error",
+    "forearm_axis_error",
+    "cost",
+)
+_FIT_BOOL = ("flags", "converged")
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,39 +147,250 @@ class CachedTrial:
         )
 
 
+class CacheEntryError(Exception):
+    """Why a cache entry is not used (internal: it then counts as absent)."""
+
+
 class TrialCache:
-    """A folder of :class:`CachedTrial` pickles, one file per key (module docstring)."""
+    """A folder of :class:`CachedTrial` entries, two files per key (module docstring)."""
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
 
     def path(self, key: str) -> Path:
-        """The file of ``key``."""
-        return self.folder / f"{key}.pkl"
+        """The data file (``.npz``) of ``key``; its index is the same name with ``.json``."""
+        return self.folder / f"{key}.npz"
 
     def put(self, key: str, trial: Any) -> CachedTrial:
         """Keep ``trial`` under ``key``; returns what was kept. A folder that cannot be written
-        is no error (the cache only saves time): nothing is kept then."""
+        is no error here (:func:`check_cache_dir` told before the work): nothing is kept then,
+        nor is a trial whose metadata JSON cannot hold."""
         cached = trial if isinstance(trial, CachedTrial) else CachedTrial.of(trial)
+        try:
+            data = _encode(key, cached)
+        except (TypeError, ValueError):  # metadata of a kind JSON cannot hold: not kept
+            return cached
+        index = json.dumps(
+            {
+                "format": CACHE_FORMAT,
+                "key": key,
+                "size": len(data),
+                "sha256": hashlib.sha256(data).hexdigest(),
+            },
+            sort_keys=True,
+        ).encode()
         path = self.path(key)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp")
+        written = []
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            tmp.write_bytes(pickle.dumps((key, cached), protocol=pickle.HIGHEST_PROTOCOL))
-            tmp.replace(path)  # whole files only, even if two processes race
+            for target, payload in ((path, data), (path.with_suffix(".json"), index)):
+                tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
+                written.append(tmp)
+                tmp.write_bytes(payload)
+                tmp.replace(target)  # whole files only, even if two processes race
         except OSError:
-            tmp.unlink(missing_ok=True)
+            for tmp in written:
+                tmp.unlink(missing_ok=True)
         return cached
 
     def get(self, key: str) -> CachedTrial | None:
-        """The trial kept under ``key``, or None (absent, unreadable or not of this key)."""
+        """The trial kept under ``key``, or None (absent, or not usable: :meth:`lookup`)."""
+        return self.lookup(key)[0]
+
+    def lookup(self, key: str) -> tuple[CachedTrial | None, str | None]:
+        """``(trial, None)`` for a usable entry; ``(None, None)`` when there is none; ``(None,
+        why)`` when an entry is there but is not used (module docstring: wrong key, hash,
+        format, shape, a file that is no regular file or too large)."""
+        path = self.path(key)
+        index_path = path.with_suffix(".json")
+        if not path.exists() and not index_path.exists():
+            return None, None
         try:
-            stored, cached = pickle.loads(self.path(key).read_bytes())
-        except FileNotFoundError:
-            return None
-        except Exception:  # a truncated or foreign file is a miss, never an error
-            return None
-        return cached if stored == key and isinstance(cached, CachedTrial) else None
+            return _decode(key, _checked_bytes(key, path, index_path)), None
+        except CacheEntryError as exc:
+            return None, str(exc)
+
+
+def _checked_bytes(key: str, path: Path, index_path: Path) -> bytes:
+    """The ``.npz`` bytes of the entry after every check of its index (module docstring)."""
+    try:
+        index = json.loads(read_regular(index_path, _MAX_INDEX_BYTES))
+    except (OSError, RhubmError, ValueError) as exc:
+        raise CacheEntryError(f"its index {index_path.name} cannot be read ({exc})") from None
+    if not isinstance(index, dict) or index.get("format") != CACHE_FORMAT:
+        raise CacheEntryError(f"{index_path.name} is not an entry of format {CACHE_FORMAT}")
+    if index.get("key") != key:
+        raise CacheEntryError("its stored key is not the key asked for")
+    size = index.get("size")
+    if not isinstance(size, int) or not 0 < size <= MAX_ENTRY_BYTES:
+        raise CacheEntryError(f"{index_path.name} states no valid size")
+    try:
+        data = read_regular(path, size)
+    except (OSError, RhubmError) as exc:
+        raise CacheEntryError(f"{path.name} cannot be read ({exc})") from None
+    if len(data) != size or hashlib.sha256(data).hexdigest() != index.get("sha256"):
+        raise CacheEntryError(f"{path.name} does not match its SHA-256 (changed or corrupt)")
+    return data
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (tuple, frozenset, set)):
+        return sorted(value) if not isinstance(value, tuple) else list(value)
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"{type(value).__name__} cannot be kept in the cache")
+
+
+def _tuples(value: Any) -> Any:
+    """JSON lists back as the tuples the metadata holds; dicts item by item."""
+    if isinstance(value, list):
+        return tuple(_tuples(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _tuples(v) for k, v in value.items()}
+    return value
+
+
+def _encode(key: str, cached: CachedTrial) -> bytes:
+    """The ``.npz`` bytes of an entry (module docstring); the same bytes for the same trial."""
+    from rhubm_qp.subject import LENGTH_FIELDS
+
+    subject, fit, ranges = cached.subject, cached.fit, cached.model.ranges
+    meta = {
+        "key": key,
+        "participant": cached.participant,
+        "task": cached.task,
+        "number": cached.number,
+        "side": cached.side,
+        "path": None if cached.path is None else str(cached.path),
+        "subject": {
+            "height": subject.height,
+            "mass": subject.mass,
+            "name": subject.name,
+            "measured": sorted(subject.measured),
+            **{n: getattr(subject, n) for n in LENGTH_FIELDS},
+        },
+        "ranges_source": ranges.source,
+        "fit": {
+            "iterations": int(fit.iterations),
+            "torso_mode": str(fit.torso_mode),
+            "weights": {k: float(v) for k, v in vars(fit.weights).items()},
+        },
+        "metadata": dict(cached.metadata),
+    }
+    text = json.dumps(meta, default=_json_default, sort_keys=True, allow_nan=True)
+    arrays: dict[str, NDArray[Any]] = {
+        "meta_json": np.frombuffer(text.encode(), dtype=np.uint8),
+        "time": np.asarray(cached.time, np.float64),
+        "q": np.asarray(cached.q, np.float64),
+        "flags": np.asarray(cached.flags, np.bool_),
+        "fit_q": np.asarray(fit.q, np.float64),
+        "ranges_lower": np.asarray(ranges.lower, np.float64),
+        "ranges_upper": np.asarray(ranges.upper, np.float64),
+    }
+    arrays |= {f"fit_{n}": np.asarray(getattr(fit, n), np.float64) for n in _FIT_FLOAT}
+    arrays |= {f"fit_{n}": np.asarray(getattr(fit, n), np.bool_) for n in _FIT_BOOL}
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_STORED) as archive:
+        for name in sorted(arrays):
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            with archive.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.ascontiguousarray(arrays[name]))
+    return buffer.getvalue()
+
+
+def _decode(key: str, data: bytes) -> CachedTrial:
+    """The trial of an entry's checked bytes (never unpickled; shapes and dtypes checked)."""
+    from rhubm_qp.joint_ranges import JointRanges, default_ranges
+    from rhubm_qp.mocap import FitWeights, ModelFit
+    from rhubm_qp.model import UpperBodyModel
+    from rhubm_qp.subject import Subject
+
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            arrays = {name: npz[name] for name in npz.files}
+        meta = json.loads(bytes(arrays.pop("meta_json")).decode())
+        n = arrays["time"].shape[0]
+        expected = {"time": (n,), "q": (n, 10), "flags": (n,), "fit_q": (n, 10)}
+        expected |= {"ranges_lower": (10,), "ranges_upper": (10,)}
+        expected |= {f"fit_{m}": (n,) for m in (*_FIT_FLOAT, *_FIT_BOOL)}
+        for name, shape in expected.items():
+            kind = "b" if name.endswith("flags") or name == "fit_converged" else "f"
+            if arrays[name].shape != shape or arrays[name].dtype.kind != kind:
+                raise CacheEntryError(f"array {name} is not of shape {shape}")
+        if meta["key"] != key:
+            raise CacheEntryError("its stored key is not the key asked for")
+        subject = Subject(**{**meta["subject"], "measured": frozenset(meta["subject"]["measured"])})
+        lower, upper = arrays["ranges_lower"], arrays["ranges_upper"]
+        default = default_ranges()
+        same = np.array_equal(lower, default.lower) and np.array_equal(upper, default.upper)
+        limits = None if same else JointRanges(lower, upper, meta["ranges_source"])
+        fit = ModelFit(
+            q=arrays["fit_q"],
+            **{m: arrays[f"fit_{m}"] for m in (*_FIT_FLOAT, *_FIT_BOOL)},
+            iterations=int(meta["fit"]["iterations"]),
+            torso_mode=str(meta["fit"]["torso_mode"]),
+            weights=FitWeights(**meta["fit"]["weights"]),
+        )
+        return CachedTrial(
+            str(meta["participant"]),
+            str(meta["task"]),
+            int(meta["number"]),
+            str(meta["side"]),
+            subject,
+            UpperBodyModel(subject, limits),
+            arrays["time"],
+            arrays["q"],
+            arrays["flags"],
+            fit,
+            _tuples(dict(meta["metadata"])),
+            None if meta["path"] is None else Path(meta["path"]),
+        )
+    except CacheEntryError:
+        raise
+    except Exception as exc:  # a foreign file that passed the hash: a miss, never an error
+        raise CacheEntryError(
+            f"its content is not a measured trial ({type(exc).__name__})"
+        ) from None
+
+
+def check_cache_dir(folder: str | Path, *, explicit: bool = True) -> Path | None:
+    """``folder`` when the cache can be kept there, checked before any work (module docstring).
+
+    Returns:
+        The folder; or None (the cache off for this run, with a :class:`DataWarning`) when the
+        default folder (``explicit=False``) cannot be used.
+
+    Raises:
+        RhubmError: A folder named on purpose is a file, or cannot be created or written in.
+    """
+    import tempfile
+
+    path = Path(folder).expanduser()
+    problem = None
+    if path.exists() and not path.is_dir():
+        problem = "is not a folder"
+    else:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=path):
+                pass
+        except OSError as exc:
+            problem = f"cannot be created or written in ({exc.strerror or exc})"
+    if problem is None:
+        return path
+    if explicit:
+        raise RhubmError(
+            f"measured-trial cache {path}: {problem}; name a folder you can write (--cache "
+            f"DIR, ${CACHE_ENV}) or turn the cache off (--no-cache, {CACHE_ENV}=off)"
+        )
+    warnings.warn(
+        f"measured-trial cache {path}: {problem}; running without the cache",
+        DataWarning,
+        stacklevel=3,
+    )
+    return None
 
 
 def default_cache_dir() -> Path | None:
@@ -142,37 +405,65 @@ def default_cache_dir() -> Path | None:
 
 def resolve_cache(cache: bool | str | Path | None) -> str | None:
     """The cache folder a run uses: ``True``/None the default (:func:`default_cache_dir`),
-    ``False`` none, a path that folder."""
+    ``False`` none, a path that folder; checked before any work (:func:`check_cache_dir`).
+
+    Raises:
+        RhubmError: A folder named on purpose (a path, or ``$RHUBM_QP_CACHE``) cannot be used.
+    """
     if cache is False:
         return None
     if cache is None or cache is True:
         found = default_cache_dir()
-        return None if found is None else str(found)
-    return str(Path(cache).expanduser())
+        if found is None:
+            return None
+        checked = check_cache_dir(found, explicit=os.environ.get(CACHE_ENV) is not None)
+        return None if checked is None else str(checked)
+    return str(check_cache_dir(cache))
 
 
 def load_trial(
     dataset: Any, participant: str, task: str, number: int, side: str, cache: str | None
 ) -> Any:
-    """A data set's trial, from ``cache`` when it holds this trial's key, else measured (and
-    kept there). A data set without ``measure_key`` (a folder of ``.mot`` files, cheap to read)
-    is always read."""
+    """A data set's trial, from ``cache`` when it holds a usable entry of this trial's key,
+    else measured (and kept there). An entry there but not usable (module docstring) is
+    measured afresh with a :class:`DataWarning` naming it. A data set without ``measure_key``
+    (a folder of ``.mot`` files, cheap to read) is always read."""
     key = None
     if cache is not None and hasattr(dataset, "measure_key"):
         key = dataset.measure_key(participant, task, number, side)
-    if key is not None:
-        store = TrialCache(cache)  # type: ignore[arg-type]
-        found = store.get(key)
-        if found is not None:
-            return found
-        return store.put(key, dataset.load(participant, task, number, side=side))
-    return dataset.load(participant, task, number, side=side)
+    if key is None or cache is None:
+        return dataset.load(participant, task, number, side=side)
+    store = TrialCache(cache)
+    found, why = store.lookup(key)
+    if found is not None:
+        path = _trial_path(dataset, participant, task, number, side)
+        return found if path is None or path == found.path else replace(found, path=path)
+    if why is not None:
+        warnings.warn(
+            f"{participant} {task} {side}{number}: measured-trial cache entry "
+            f"{store.path(key)} not used ({why}); measured afresh",
+            DataWarning,
+            stacklevel=2,
+        )
+    return store.put(key, dataset.load(participant, task, number, side=side))
+
+
+def _trial_path(dataset: Any, participant: str, task: str, number: int, side: str) -> Path | None:
+    """The trial's raw file in this data set (an entry may come from a copy elsewhere)."""
+    try:
+        files = dataset.trial_files([participant], [task], side=side)
+    except Exception:  # any data set: the stored path then stays
+        return None
+    found = [f.path for f in files if f.number == number]
+    return found[0] if found else None
 
 
 __all__ = [
     "CACHE_ENV",
+    "CACHE_FORMAT",
     "CachedTrial",
     "TrialCache",
+    "check_cache_dir",
     "default_cache_dir",
     "load_trial",
     "resolve_cache",

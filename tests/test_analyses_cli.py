@@ -227,7 +227,7 @@ def test_trials_kept_from_the_learning_pass_give_the_same_results(tmp_path, monk
     data = require_data(DATA)
     people = dict(participants=["ADL003", "ADL004"], tasks=["reach_across"])
     collect_phase_trials(data, **people, cache=tmp_path)
-    assert len(list(tmp_path.glob("*.pkl"))) == 4
+    assert len(list(tmp_path.glob("*.npz"))) == 4
 
     def train(fold):
         return "wln_cwm"

@@ -8,8 +8,8 @@ the result is that of measuring the changed input afresh, not the poison.
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
-import pickle
 import shutil
 
 import numpy as np
@@ -26,13 +26,14 @@ TRIAL = ("ADL003", "forward_reach", 1, "R")
 
 
 def _poison(folder):
-    """Shift every cached trial's angles by POISON_RAD, under the same key."""
-    entries = sorted(folder.glob("*.pkl"))
+    """Shift every cached trial's angles by POISON_RAD, under the same key, written as the
+    cache writes (with a matching hash: whoever can write the folder can do that)."""
+    store = TrialCache(folder)
+    entries = sorted(folder.glob("*.npz"))
     for path in entries:
-        key, cached = pickle.loads(path.read_bytes())
-        bad = CachedTrial.of(cached)
-        object.__setattr__(bad, "q", cached.q + POISON_RAD)
-        path.write_bytes(pickle.dumps((key, bad)))
+        cached = store.get(path.stem)
+        assert isinstance(cached, CachedTrial)
+        store.put(path.stem, dataclasses.replace(cached, q=cached.q + POISON_RAD))
     return len(entries)
 
 
@@ -51,7 +52,7 @@ def data(tmp_path):
 def test_an_unchanged_trial_is_read_from_the_cache_bit_for_bit(data, tmp_path):
     cache = tmp_path / "cache"
     fresh = _q(data, cache)  # measured, and kept
-    assert len(list(cache.glob("*.pkl"))) == 1
+    assert len(list(cache.glob("*.npz"))) == 1
     again = _q(data, cache)
     np.testing.assert_array_equal(again, fresh)
     assert _poison(cache) == 1
@@ -120,10 +121,9 @@ def test_the_code_fingerprint_covers_every_module_the_measurement_imports():
 
 def test_a_broken_entry_is_a_miss_and_the_cache_location(tmp_path, monkeypatch):
     store = TrialCache(tmp_path)
-    store.path("k").write_bytes(b"not a pickle")
+    store.path("k").write_bytes(b"not an entry")
     assert store.get("k") is None and store.get("absent") is None
-    store.path("k").write_bytes(pickle.dumps(("other key", "x")))
-    assert store.get("k") is None
+    assert store.lookup("absent") == (None, None) and store.lookup("k")[1]
     monkeypatch.setenv("RHUBM_QP_CACHE", "off")
     assert default_cache_dir() is None
     monkeypatch.setenv("RHUBM_QP_CACHE", str(tmp_path / "c"))
