@@ -134,7 +134,7 @@ class MeasuredWriter:
         ``trial``: a measured trial (``participant``, ``task``, ``number``, ``side``,
         ``subject``, ``time``, ``q``, ``flags``, ``fit``, ``metadata``).
         """
-        from rhubm_qp.io import write_mot
+        from rhubm_qp.io import mot_header_text, write_mot
         from rhubm_qp.model import JOINT_NAMES
 
         side = str(getattr(trial, "side", "R"))
@@ -177,7 +177,7 @@ class MeasuredWriter:
             name=name[:-4],
             comments=[
                 "rhubm-qp measured joint angles [rad] from the markers"
-                + (f" of {source}" if source else ""),
+                + (f" of {mot_header_text(source)}" if source else ""),
                 "flags and marker-fit residuals per frame: fit.csv; subject: subjects.csv",
             ],
             digits=None,
@@ -199,10 +199,11 @@ class MeasuredWriter:
 
 
 def _write(path: Path, header: Iterable[str], rows: Iterable[Iterable[str]]) -> None:
-    with path.open("w", newline="") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(list(header))
-        writer.writerows(rows)
+    """A table, its text cells escaped for spreadsheets (:mod:`rhubm_qp.io.csv_cells`; read
+    back by :func:`_rows`)."""
+    from rhubm_qp.io.csv_cells import write_csv
+
+    write_csv(path, header, rows)
 
 
 # ------------------------------------------------------------------------------- reading
@@ -212,7 +213,13 @@ def _rows(path: Path, required: Iterable[str]) -> list[dict[str, str]]:
         missing = [c for c in required if c not in (reader.fieldnames or [])]
         if missing:
             raise DataFormatError(path, f"missing column(s) {missing}", 1)
-        return list(reader)
+        return [{k: _unescape(v) for k, v in row.items()} for row in reader]
+
+
+def _unescape(value: Any) -> Any:
+    from rhubm_qp.io.csv_cells import unescape_cell
+
+    return unescape_cell(value) if isinstance(value, str) else value
 
 
 def read_subjects(path: Path) -> dict[tuple[str, str | None], Subject]:

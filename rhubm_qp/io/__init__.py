@@ -28,7 +28,7 @@ from ._text import GZIP_MAGIC, PathLike
 from .angles import AngleTable, is_rotational
 from .angles_csv import read_angles_csv
 from .c3d import looks_like_c3d, read_c3d
-from .mot import check_angle_units, read_mot, write_mot
+from .mot import check_angle_units, mot_header_text, read_mot, write_mot
 from .trc import read_trc
 from .trial import MarkerTrial
 from .vicon_csv import NEXUS_SECTIONS, read_vicon_csv
@@ -38,6 +38,7 @@ __all__ = [
     "MarkerTrial",
     "check_angle_units",
     "is_rotational",
+    "mot_header_text",
     "read_angles_csv",
     "read_c3d",
     "read_markers",

@@ -194,6 +194,16 @@ def check_angle_units(table: AngleTable, columns: Sequence[str]) -> None:
         )
 
 
+def mot_header_text(text: str) -> str:
+    """``text`` as one line of a ``.mot`` header that no reader takes for a setting: line
+    breaks and runs of white space as one space, ``%`` as ``%25`` and ``=`` as ``%3D`` (URL
+    style, so that the text can be told back), and ``endheader`` alone as ``%65ndheader``.
+    For what :func:`write_mot` writes of names it was given (a participant ``ADL=3``, a file
+    name): such a name is written escaped instead of failing the whole report."""
+    line = " ".join(str(text).split()).replace("%", "%25").replace("=", "%3D")
+    return "%65ndheader" if line.lower() == "endheader" else line
+
+
 def write_mot(
     path: PathLike,
     time: ArrayLike,
@@ -214,9 +224,11 @@ def write_mot(
         names: K coordinate names (OpenSim coordinate names, e.g. ``elbow_flexion``).
         in_degrees: Write the rotational columns in degrees with ``inDegrees=yes`` (OpenSim's
             usual choice); otherwise radians with ``inDegrees=no``.
-        name: The name written on line 1.
+        name: The name written on line 1 (through :func:`mot_header_text`: a name holding
+            ``=`` or a line break is written escaped).
         comments: Free-text header lines written before ``endheader`` (OpenSim's readers and
-            :func:`read_mot` skip them; :func:`read_mot` keeps them as ``header["comment"]``).
+            :func:`read_mot` skip them; :func:`read_mot` keeps them as ``header["comment"]``);
+            pass text of others (names, paths) through :func:`mot_header_text` first.
         digits: Significant digits of every value (``%.<digits>g``); None: the shortest text
             that reads back as the same float64, bit for bit (``repr``), e.g. for a table that
             is computed on (``rhubm-qp measure``).
@@ -257,7 +269,7 @@ def write_mot(
     if in_degrees:
         cols = np.array([is_rotational(n) for n in labels], dtype=bool)
         values[:, cols] = np.degrees(values[:, cols])
-    first_line = " ".join(name.split()) or "rhubm_qp"
+    first_line = mot_header_text(name) or "rhubm_qp"
     head = (
         f"{first_line}\nversion=1\nnRows={t.size}\nnColumns={len(labels) + 1}\n"
         f"inDegrees={'yes' if in_degrees else 'no'}\n"

@@ -60,13 +60,14 @@ def write_model_mot(
     path: str | Path, time: ArrayLike, q: ArrayLike, model: Any, name: str, osim_file: str
 ) -> list[RangeExcursion]:
     """Write ``q`` [rad] (N, 10) in the model's own coordinates (``model.joint_names``)."""
-    from rhubm_qp.io import write_mot
+    from rhubm_qp.io import mot_header_text, write_mot
 
     names = list(model.joint_names)
     bounds = zip(names, model.lower, model.upper, strict=True)
     ranges = {n: (float(lo), float(hi)) for n, lo, hi in bounds}
     excursions = range_excursions(time, q, names, ranges)
-    lines = [f"rhubm-qp joint angles: play with {osim_file}, which shows them exactly."]
+    shown = mot_header_text(osim_file)
+    lines = [f"rhubm-qp joint angles: play with {shown}, which shows them exactly."]
     if excursions:
         lines.append("Outside the model's limits (unclamped, so shown as written):")
         lines += ["  " + e.describe() for e in excursions]

@@ -30,10 +30,11 @@ if TYPE_CHECKING:
 
 
 def _write_csv(path: Path, header: list[str], rows: Iterable[Iterable[Any]]) -> None:
-    with path.open("w", newline="") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(header)
-        writer.writerows(rows)
+    """A table; every text cell that a spreadsheet would run is escaped
+    (:mod:`rhubm_qp.io.csv_cells`), numbers stay numbers."""
+    from rhubm_qp.io.csv_cells import write_csv
+
+    write_csv(path, header, rows)
 
 
 def _fmt(value: float, digits: int = 6) -> str:
@@ -93,9 +94,11 @@ def _frame_lines(outcome: Any, method: Any) -> str:
     key, n = outcome.key, outcome.time.shape[0]
     if n == 0:
         return ""
+    from rhubm_qp.io.csv_cells import safe_row
+
     head = io.StringIO()  # the terminator of the table: a field holding it is quoted
     csv.writer(head, lineterminator="\n").writerow(
-        [key.participant, key.side, key.task, key.number, method.label]
+        safe_row([key.participant, key.side, key.task, key.number, method.label])
     )
 
     def finite(values: Any) -> Any:
