@@ -22,7 +22,13 @@ calibration: see :mod:`rhubm_qp.mocap.anatomical`.
 from __future__ import annotations
 
 from .base import BaseFrame, fit_targets, trial_base
-from .calibration import Calibration, calibrate, cluster_fits, functional_shoulder
+from .calibration import (
+    Calibration,
+    calibrate,
+    cluster_fits,
+    functional_shoulder,
+    implausible_for_pooling,
+)
 from .fit import FitError, ModelFit, TorsoMode, fit_model, rotation_angle
 from .gaps import MAX_GAP_FRAMES, GapFill, fill_gaps
 from .joint_centres import ScoreResult, score_centre
@@ -63,6 +69,7 @@ __all__ = [
     "fit_model",
     "fit_targets",
     "functional_shoulder",
+    "implausible_for_pooling",
     "measure_motion",
     "noise_threshold",
     "rigid_fit",

@@ -40,6 +40,7 @@ the SCoRE centre from movement trials (:mod:`rhubm_qp.mocap.joint_centres`), and
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from types import MappingProxyType
@@ -265,6 +266,65 @@ def cluster_fits(
             )
         out[seg] = rigid_fit(calibration.references[seg], positions[:, [index[n] for n in cluster]])
     return out
+
+
+#: The size of a cluster in a movement trial over its size in the static trial beyond which the
+#: trial is not pooled (:func:`implausible_for_pooling`): on the 128 shipped trials 0.986-1.016.
+POOL_SCALE_LIMITS = (0.9, 1.1)
+#: The rigid-fit RMS of a pooled cluster [m] that no frame of a pooled trial may exceed (the
+#: quality ceiling, :data:`~rhubm_qp.mocap.quality.MAX_CLUSTER_RMS`): on the shipped trials
+#: the largest is 3.8 mm (an acromion cluster); a marker spike of 500 mm gives about 250 mm.
+POOL_MAX_RMS = 0.015
+
+
+def implausible_for_pooling(
+    positions: Array,
+    names: Sequence[str],
+    calibration: Calibration,
+    fits: Mapping[str, RigidFit],
+) -> str | None:
+    """Why a movement trial's markers must not enter a calibration pooled over trials (the
+    SCoRE shoulder centre), or None when they are plausible.
+
+    A cluster whose median size (RMS distance of its markers from their centroid) is outside
+    :data:`POOL_SCALE_LIMITS` of its static size is in another unit (centimetres under a
+    millimetre header give 0.1); a cluster whose rigid fit exceeds :data:`POOL_MAX_RMS` in
+    any frame holds a spike or a marker that left it. Either would move the pooled centre of
+    every other trial of the arm, so such a trial is left out of the pool (its own
+    measurement then says what is wrong with it).
+
+    Args:
+        positions: (N, M, 3) the trial's marker positions [m] as read.
+        names: The M marker names.
+        calibration: The static calibration.
+        fits: The trial's fits of the pooled clusters (:func:`cluster_fits`).
+    """
+    index = {n: i for i, n in enumerate(names)}
+    for seg, fit in fits.items():
+        ref = np.asarray(calibration.references[seg], dtype=float)
+        pts = np.asarray(positions, dtype=float)[
+            :, [index[n] for n in calibration.markerset.clusters[seg]]
+        ]
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # frames without markers
+            centred = pts - np.nanmean(pts, axis=1, keepdims=True)
+            size = np.nanmedian(np.sqrt(np.nanmean(np.sum(centred**2, axis=-1), axis=-1)))
+        static = float(np.sqrt(np.mean(np.sum((ref - ref.mean(axis=0)) ** 2, axis=-1))))
+        scale = float(size) / static if static > 0 else float("nan")
+        lo, hi = POOL_SCALE_LIMITS
+        if np.isfinite(scale) and not lo <= scale <= hi:
+            return (
+                f"its {seg} cluster is {scale:.2f} times its size in the static trial (another "
+                "unit than the file's header says?)"
+            )
+        rms = np.where(fit.valid, fit.rms, np.nan)
+        if np.any(rms > POOL_MAX_RMS):
+            k = int(np.nanargmax(rms))
+            return (
+                f"its {seg} cluster fits its static shape to {rms[k] * 1e3:.0f} mm RMS in frame "
+                f"{k} (over {POOL_MAX_RMS * 1e3:.0f} mm: a spike, or a marker off the cluster)"
+            )
+    return None
 
 
 def functional_shoulder(

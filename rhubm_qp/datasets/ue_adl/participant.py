@@ -9,7 +9,10 @@ same anatomical sense as a right arm's (flexion, abduction, pronation positive a
 
 **Setup** (:func:`build_setup`): calibrate the static trial
 (:func:`~rhubm_qp.mocap.calibration.calibrate`), pool the SCoRE GH centre over all the
-participant's movement trials of that side (prior only, with a note, if SCoRE cannot run),
+participant's movement trials of that side (prior only, with a note, if SCoRE cannot run;
+a trial that cannot be read or fitted, or whose markers are implausible for pooling, e.g. in
+another unit or with a spike, :func:`~rhubm_qp.mocap.calibration.implausible_for_pooling`, is
+left out of the pool, and every trial of the arm carries the note saying so),
 and build the subject (:func:`~rhubm_qp.subject_from_data.subject_from_static`: landmark
 lengths win, tapes and defaults reported).
 """
@@ -24,7 +27,13 @@ from typing import Any
 
 from rhubm_qp.exceptions import DataFormatError, DataWarning, RhubmError
 from rhubm_qp.io import MarkerTrial, read_vicon_csv
-from rhubm_qp.mocap import calibrate, cluster_fits, functional_shoulder, ue_adl_markerset
+from rhubm_qp.mocap import (
+    calibrate,
+    cluster_fits,
+    functional_shoulder,
+    implausible_for_pooling,
+    ue_adl_markerset,
+)
 from rhubm_qp.model import UpperBodyModel
 from rhubm_qp.subject_from_data import subject_from_static
 
@@ -92,6 +101,11 @@ def build_setup(
             fit = cluster_fits(trial.positions, trial.names, cal, _SCORE_CLUSTERS)
         except Exception as exc:  # any fault of one file stays with that file
             notes.append(f"{tf.path.name} left out of SCoRE: {type(exc).__name__}: {exc}")
+            continue
+        # Nor may implausible markers (another unit, a spike) move the other trials' centre.
+        why = implausible_for_pooling(trial.positions, trial.names, cal, fit)
+        if why is not None:
+            notes.append(f"{tf.path.name} left out of SCoRE: {why}")
             continue
         if cache is not None:
             cache[tf.path] = trial
