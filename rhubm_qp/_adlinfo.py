@@ -9,7 +9,12 @@ from rhubm_qp.exceptions import DataFormatError, InvalidSubjectError
 
 
 def read_adlinfo(path: str | Path) -> dict[str, dict[str, Any]]:
-    """All rows of ``ADLinfo.xlsx`` keyed by participant id; header names are stripped."""
+    """All rows of ``ADLinfo.xlsx`` keyed by participant id; header names are stripped.
+
+    Raises:
+        DataFormatError: Not a workbook, no ``Participant`` column, or a participant in two
+            rows (both named: which one holds the right height and mass is not ours to guess).
+    """
     import openpyxl
 
     path = Path(path)
@@ -28,11 +33,20 @@ def read_adlinfo(path: str | Path) -> dict[str, dict[str, Any]]:
     if "Participant" not in header:
         raise DataFormatError(path, f"no 'Participant' column in the header {header}", line=1)
     table: dict[str, dict[str, Any]] = {}
-    for row in rows[1:]:
+    first: dict[str, int] = {}
+    for line, row in enumerate(rows[1:], start=2):
         record = dict(zip(header, row, strict=False))
         pid = record.get("Participant")
         if pid:
-            table[str(pid).strip()] = record
+            key = str(pid).strip()
+            if key in first:
+                raise DataFormatError(
+                    path,
+                    f"participant {key} has two rows ({first[key]} and {line}); keep one",
+                    line=line,
+                )
+            first[key] = line
+            table[key] = record
     return table
 
 

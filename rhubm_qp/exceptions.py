@@ -156,6 +156,15 @@ class TaskDefinitionError(QPError, ValueError):
     """
 
 
+class TermShapeError(TaskDefinitionError):
+    """A task or limit (yours, typically) returned arrays of the wrong shape: its error and
+    Jacobian disagree, a Jacobian is not (k, 10), ``G`` and ``h`` of a constraint disagree.
+    Checked once per term at its first step (:func:`rhubm_qp.ik.build_ik`); the message names
+    the class, the method and the shapes expected. The tracker does not turn it into flagged
+    frames: the whole track stops, since no step of that term can be right.
+    """
+
+
 class ClusterTrackingError(DataFormatError):
     """A movement trial's marker cluster is never tracked where the measurement needs it.
 

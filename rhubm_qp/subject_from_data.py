@@ -16,6 +16,10 @@ as a warning (ADL001 +41 mm, ADL006 +81 mm).
 The torso height (lumbar base to shoulder) has no landmark in a seated upper-body marker set and
 comes from the stature ratio (:mod:`rhubm_qp.subject`).
 
+**Implausible anthropometrics.** A height and mass whose body-mass index lies outside
+:data:`PLAUSIBLE_BMI` (13-60 kg/m^2; 220 "kg" at 1.80 m is 68: pounds) are used as given, with
+a warning naming the BMI.
+
 **Missing anthropometrics.** Where height or mass are empty (ADLinfo.xlsx rows without data),
 height falls back to the arm length over the Drillis-Contini ratios, ``(upper_arm + forearm) /
 (0.186 + 0.146)``, and mass to the dissertation's Table 3.2 mean body-mass index, 66.1 kg /
@@ -37,6 +41,10 @@ from rhubm_qp.subject import LENGTH_RATIOS, Subject
 TAPE_TOLERANCE = 0.04
 #: Table 3.2 mean body-mass index [kg/m^2] (66.1 kg, 1.643 m).
 DEFAULT_BMI = 66.1 / 1.643**2
+#: Body-mass indices [kg/m^2] outside which a given height and mass are warned about (a mass
+#: in pounds, a height in feet): adult BMIs below 13 or above 60 are extremely rare; the eight
+#: shipped participants lie within 17-34.
+PLAUSIBLE_BMI = (13.0, 60.0)
 
 
 @dataclass(frozen=True)
@@ -109,6 +117,13 @@ def subject_from_static(
         warnings.append(f"mass missing: {m:.1f} kg from the Table 3.2 mean BMI")
     else:
         sources["mass"] = "ADLinfo"
+        bmi = m / h**2
+        if not PLAUSIBLE_BMI[0] <= bmi <= PLAUSIBLE_BMI[1]:
+            warnings.append(
+                f"mass {m:g} kg at height {h:g} m is a BMI of {bmi:.1f} kg/m^2, outside "
+                f"{PLAUSIBLE_BMI[0]:g}-{PLAUSIBLE_BMI[1]:g}: is the mass in pounds or the height "
+                "in another unit? (used as given)"
+            )
     sources["torso_height"] = "stature ratio"
     tape: dict[str, float] = {}
     diff: dict[str, float] = {}

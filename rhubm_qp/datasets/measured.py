@@ -253,19 +253,32 @@ def read_trials(path: Path) -> list[TrialRow]:
     """``trials.csv`` in its order.
 
     Raises:
-        DataFormatError: A missing column or a bad trial number (names the line).
+        DataFormatError: A missing column, a bad trial number, or two rows of one trial (the
+            same file, or the same participant, side, task and number: it would be evaluated
+            and averaged twice; both lines named).
     """
     out = []
+    seen: dict[Any, int] = {}
     for line, row in enumerate(_rows(path, ("participant", "side", "task", "trial", "file")), 2):
         try:
             number = int(row["trial"])
         except ValueError:
             raise DataFormatError(path, f"trial {row['trial']!r} is not a number", line) from None
+        side = row["side"].strip().upper() or "R"
+        for ident in (("file", row["file"]), (row["participant"], side, row["task"], number)):
+            if ident in seen:
+                raise DataFormatError(
+                    path,
+                    f"lines {seen[ident]} and {line} list the same trial ({row['participant']} "
+                    f"{row['task']} {side}{number}, {row['file']}); keep one",
+                    line,
+                )
+            seen[ident] = line
         reasons = tuple(r for r in (row.get("flag_reasons") or "").split(REASON_SEPARATOR) if r)
         out.append(
             TrialRow(
                 row["participant"],
-                row["side"].strip().upper() or "R",
+                side,
                 row["task"],
                 number,
                 row["file"],

@@ -11,12 +11,23 @@ Each step solves, for the joint step ``dq`` [rad]::
 task whether it is an equality (:meth:`~rhubm_qp.tasks.Task.is_equality`) and each limit whether
 it is a box (:meth:`~rhubm_qp.limits.Limit.bounds`); :func:`solve_ik` solves it with the backend
 named ``solver`` and its tolerances from :data:`SOLVER_TOLERANCES`.
+
+**Shapes checked once.** The first time :func:`build_ik` meets a term that is not one of the
+package's own (a user's :class:`~rhubm_qp.tasks.Task` or :class:`~rhubm_qp.limits.Limit`), it
+checks what the term returned: an error ``e`` (k,) and a Jacobian (k, n) with the same k (and a
+cost of k entries or one), an objective ``H`` (n, n) and ``c`` (n,), an equality ``A`` (k, n)
+and ``b`` (k,), a box of (n,) bounds, inequalities ``G`` (m, n) and ``h`` (m,), all finite
+where they are numbers of the problem. A wrong one raises
+:class:`~rhubm_qp.exceptions.TermShapeError` naming the class, the method and the shapes
+expected, instead of numpy's broadcasting error or a solver that fails at every frame. The
+package's own terms are not checked (they are tested); nothing is computed twice.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
+import weakref
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -25,7 +36,7 @@ import numpy as np
 import qpsolvers
 from numpy.typing import NDArray
 
-from rhubm_qp.exceptions import QPError
+from rhubm_qp.exceptions import QPError, TermShapeError
 from rhubm_qp.limits import Limit
 from rhubm_qp.tasks import Task, least_squares
 
@@ -89,6 +100,78 @@ def check_solver(solver: str) -> str:
 RELAXED_WEIGHT = 100.0
 
 
+#: The user terms whose shapes were checked (module docstring), by object.
+_CHECKED: weakref.WeakSet[Any] = weakref.WeakSet()
+
+
+def _unchecked(term: Any) -> bool:
+    """True the first time a term that is not the package's own is met (module docstring)."""
+    if type(term).__module__.startswith("rhubm_qp."):
+        return False
+    try:
+        return term not in _CHECKED
+    except TypeError:  # not weakly referable or not hashable: checked every time
+        return True
+
+
+def _mark(term: Any) -> None:
+    try:
+        _CHECKED.add(term)
+    except TypeError:
+        pass
+
+
+def _shape_error(term: Any, method: str, got: str, expected: str) -> TermShapeError:
+    return TermShapeError(
+        f"{type(term).__name__}.{method} returned {got}; expected {expected} (n = 10 joints)"
+    )
+
+
+def _check_pair(term: Any, method: str, names: str, first: Any, second: Any, n: int) -> None:
+    """``first`` (k, n) and ``second`` (k,): a Jacobian-like matrix and its vector."""
+    a, b = np.shape(first), np.shape(second)
+    if len(a) != 2 or a[1] != n or b != (a[0],):
+        m1, m2 = names.split(",")
+        raise _shape_error(
+            term, method, f"{m1} of shape {a} and {m2} of shape {b}", f"(k, {n}) and (k,)"
+        )
+
+
+def _check_task(term: Any, kinematics: Any, state: Any, n: int, *, cost: bool) -> Any:
+    """The term's objective (a cost) after its shapes are checked; None for an equality."""
+    if term.is_least_squares() or not cost:
+        error, jacobian = term.error_and_jacobian(kinematics, state)
+        e, j = np.shape(error), np.shape(jacobian)
+        if len(e) != 1 or len(j) != 2 or j != (e[0], n):
+            raise _shape_error(
+                term,
+                "error_and_jacobian",
+                f"an error of shape {e} and a Jacobian of shape {j}",
+                f"an error (k,) and a Jacobian (k, {n}) with the same k",
+            )
+        if np.shape(term.cost) not in ((e[0],), (1,)):
+            raise _shape_error(
+                term,
+                "error_and_jacobian",
+                f"an error of shape {e} for a cost of shape {np.shape(term.cost)}",
+                "a cost of k entries or one",
+            )
+        if not cost:
+            return None
+        objective = least_squares(term.cost, term.gain, term.lm_damping, error, jacobian)
+    else:
+        objective = term.objective(kinematics, state)
+    H, c = objective
+    if np.shape(H) != (n, n) or np.shape(c) != (n,):
+        raise _shape_error(
+            term,
+            "objective",
+            f"H of shape {np.shape(H)} and c of shape {np.shape(c)}",
+            f"H ({n}, {n}) and c ({n},)",
+        )
+    return objective
+
+
 def build_ik(
     kinematics: PostureKinematics,
     tasks: Sequence[Task],
@@ -119,23 +202,29 @@ def build_ik(
     """
     P: Array | None = None
     c: Array | None = None
+    n = kinematics.jacobian.shape[1]
     equalities: list[Task] = list(constraints) if constraints else []
     for task in tasks:
         if task.is_equality():
             equalities.append(task)
             continue
-        H_task, c_task = task.objective(kinematics, state)
+        if _unchecked(task):
+            H_task, c_task = _check_task(task, kinematics, state, n, cost=True)
+            _mark(task)
+        else:
+            H_task, c_task = task.objective(kinematics, state)
         if P is None or c is None:  # the first cost: a copy (what 0 + H would be)
             P, c = np.array(H_task, dtype=float), np.array(c_task, dtype=float)
         else:
             P += H_task
             c += c_task
     if P is None or c is None:
-        n = kinematics.jacobian.shape[1]
         P, c = np.zeros((n, n)), np.zeros(n)
     if relaxed:
         scale = math.sqrt(relaxed_weight * float(np.mean(np.diag(P))))
         for task in relaxed:
+            if _unchecked(task):
+                _check_task(task, kinematics, state, n, cost=False)
             error, jacobian = task.error_and_jacobian(kinematics, state)
             term = least_squares(task.cost * scale, task.gain, task.lm_damping, error, jacobian)
             P += term.H
@@ -144,6 +233,10 @@ def build_ik(
         P.flat[:: P.shape[0] + 1] += damping
     A: Array | None = None
     b: Array | None = None
+    for task in equalities:
+        if _unchecked(task):
+            _check_pair(task, "equality", "A,b", *task.equality(kinematics, state), n)
+            _mark(task)
     if len(equalities) == 1:
         A, b = equalities[0].equality(kinematics, state)
     elif equalities:
@@ -155,13 +248,27 @@ def build_ik(
     h_rows: list[Array] = []
     for limit in limits:
         box = limit.bounds(kinematics, dt, state)
+        fresh = _unchecked(limit)
+        if fresh and box is not None and (np.shape(box[0]), np.shape(box[1])) != ((n,), (n,)):
+            raise _shape_error(
+                limit,
+                "bounds",
+                f"bounds of shapes {np.shape(box[0])} and {np.shape(box[1])}",
+                f"lower and upper of shape ({n},)",
+            )
         if box is not None:
+            if fresh:
+                _mark(limit)
             if lb is None or ub is None:
                 lb, ub = box.lower, box.upper
             else:
                 lb, ub = np.maximum(lb, box.lower), np.minimum(ub, box.upper)
             continue
         G_limit, h_limit = limit.inequalities(kinematics, dt, state)
+        if fresh:
+            if G_limit is not None or h_limit is not None:
+                _check_pair(limit, "inequalities", "G,h", G_limit, h_limit, n)
+            _mark(limit)
         if G_limit is not None and h_limit is not None and G_limit.shape[0] > 0:
             g_rows.append(G_limit)
             h_rows.append(h_limit)

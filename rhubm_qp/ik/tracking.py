@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp._validation import as_configuration, check_hand_poses, check_tolerances
-from rhubm_qp.exceptions import RhubmError, TrackingError
+from rhubm_qp.exceptions import RhubmError, TermShapeError, TrackingError
 from rhubm_qp.ik.registry import get_method
 from rhubm_qp.ik.result import TrackResult, summary, weight_rows
 from rhubm_qp.ik.state import Status, StepState
@@ -223,6 +223,8 @@ def track(
             fresh = False  # a step may move the kinematics record or change what it was handed
             try:
                 result = stepper.step(model, q, command, state)
+            except TermShapeError:
+                raise  # a term of the wrong shape: no frame of it can be right
             except RhubmError as exc:
                 frame_status, frame_error = Status.STEP_FAILED, str(exc)
                 break

@@ -19,7 +19,12 @@ member          content
                 int16 members, described by ``meta["lookup"]``)
 ==============  ============================================================================
 
-A file is loaded with ``numpy.load(path, allow_pickle=False)``: nothing in it can run code.
+A file is loaded with ``numpy.load(path, allow_pickle=False)``: nothing in it can run code. It
+must be a regular file (:func:`~rhubm_qp._fingerprint.open_regular`: a FIFO or a device is
+refused, never waited on), and every number the prediction computes with is checked finite as
+it is read: a NaN or infinite member (``centres``, ``coef``, ``mean``, or another float member)
+or a non-finite number in ``meta``'s ``regressor``, ``features`` or ``ik`` is refused, naming
+the member and how many of its entries, instead of a prediction that is NaN at every frame.
 Unknown extra members and unknown JSON keys are ignored (forward compatible); a newer
 ``format_version`` is refused with a clear message.
 """
@@ -61,11 +66,14 @@ def read_prior_file(path: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """``(meta, arrays)`` of a prior file, its format and version checked.
 
     Raises:
-        PriorError: Missing file, not a prior file, or a newer format.
+        PriorError: Missing file, not a regular file, not a prior file, a newer format, or a
+            number that is not finite (module docstring).
     """
+    from rhubm_qp._fingerprint import open_regular
+
     p = Path(path)
     try:
-        with np.load(p, allow_pickle=False) as data:
+        with open_regular(p) as handle, np.load(handle, allow_pickle=False) as data:
             members = set(data.files)
             missing = {"meta", *ARRAYS} - members
             if missing:
@@ -86,7 +94,36 @@ def read_prior_file(path: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
             "upgrade rhubm-qp",
             p,
         )
+    for name in sorted(arrays):
+        bad = int(np.count_nonzero(~np.isfinite(arrays[name])))
+        if bad:
+            raise PriorError(
+                f"member {name!r} holds {bad} of {arrays[name].size} numbers that are not finite "
+                "(NaN or inf): the prior would predict NaN",
+                p,
+            )
+    for part in ("regressor", "features", "ik"):
+        where = _non_finite(meta.get(part), part)
+        if where:
+            raise PriorError(f"meta {where} is not a finite number", p)
     return meta, arrays
+
+
+def _non_finite(value: Any, where: str) -> str | None:
+    """Where a JSON value holds a NaN or an infinity (``a.b[2]``), or None."""
+    if isinstance(value, float):
+        return None if np.isfinite(value) else where
+    if isinstance(value, dict):
+        items: Any = ((f"{where}.{k}", v) for k, v in value.items())
+    elif isinstance(value, list):
+        items = ((f"{where}[{i}]", v) for i, v in enumerate(value))
+    else:
+        return None
+    for name, item in items:
+        found = _non_finite(item, name)
+        if found:
+            return found
+    return None
 
 
 def _is_integer(value: Any) -> bool:

@@ -86,9 +86,11 @@ def build_setup(
         DataFormatError: The static trial cannot be read or calibrated.
     """
     markerset = ue_adl_markerset(side)
-    cal = calibrate(read_trial(static_path, side), markerset)
+    static = read_trial(static_path, side)
+    cal = calibrate(static, markerset)
     notes: list[str] = []
     fits = []
+    prefixes: dict[str, list[str]] = {}  # subject prefix of the movement trials -> their files
     for tf in files:
         # One bad trial file must not stop the participant's other trials, whatever its fault
         # (unreadable, a marker missing, a folder in its place): SCoRE pools the trials that
@@ -102,6 +104,8 @@ def build_setup(
         except Exception as exc:  # any fault of one file stays with that file
             notes.append(f"{tf.path.name} left out of SCoRE: {type(exc).__name__}: {exc}")
             continue
+        if trial.subject_prefix:
+            prefixes.setdefault(trial.subject_prefix, []).append(tf.path.name)
         # Nor may implausible markers (another unit, a spike) move the other trials' centre.
         why = implausible_for_pooling(trial.positions, trial.names, cal, fit)
         if why is not None:
@@ -110,6 +114,7 @@ def build_setup(
         if cache is not None:
             cache[tf.path] = trial
         fits.append(fit)
+    _check_static_prefix(static_path, static.subject_prefix, prefixes)
     if not fits:
         notes.append(
             "SCoRE not possible (no movement trial could be read); GH centre from the "
@@ -136,6 +141,25 @@ def build_setup(
         )
     notes.extend(info.warnings)
     return ParticipantSetup(cal, info, UpperBodyModel(info.subject), tuple(notes))
+
+
+def _check_static_prefix(path: Path, static: str | None, moving: dict[str, list[str]]) -> None:
+    """Refuse a static trial whose markers carry another subject prefix than every movement
+    trial of the arm (``ADL005:`` in ADL003's folder): another participant's static trial would
+    calibrate this participant's every trial, wrongly and silently. The folder's own name is
+    not compared (a renamed copy of a participant keeps its prefixes).
+
+    Raises:
+        DataFormatError: The prefixes differ (both named).
+    """
+    if not static or not moving or static in moving:
+        return
+    found = "; ".join(f"{p}: in {', '.join(names)}" for p, names in sorted(moving.items()))
+    raise DataFormatError(
+        path,
+        f"its markers carry the subject prefix {static}:, the movement trials' another ({found}):"
+        " the static trial of another participant? (no trial of this arm is calibrated with it)",
+    )
 
 
 def _mm(value: Any) -> float | None:
