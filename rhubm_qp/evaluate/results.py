@@ -7,6 +7,12 @@ scored 1.6 deg, the best of its set, on 6 of 609 frames), so it is left out of t
 in ``rms.csv`` with ``included = 0`` and listed in the summary with the reason. Within an
 included trial the RMS is over its reliable frames; frames a method did not converge on stay
 in it (they are the method's output).
+
+**A misfit trial counts in no mean either**: one whose marker fit misses the shoulder, the
+elbow and the wrist centres by more than :data:`MISFIT_MEDIAN_MM` (30 mm) in the median over
+its frames, each of the three (the trial's :class:`FitSummary`; the criterion and its
+threshold from the shipped data: :mod:`rhubm_qp.mocap.pipeline`). It is kept in ``rms.csv``
+with ``included = 0`` and the summary gives the three medians.
 """
 
 from __future__ import annotations
@@ -17,6 +23,30 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+
+#: The median marker-fit miss [mm] at the shoulder, elbow and wrist at once above which a trial
+#: is a misfit and counts in no mean (module docstring; the same as
+#: :data:`rhubm_qp.mocap.pipeline.MISFIT_MEDIAN_M`, which flags its frames).
+MISFIT_MEDIAN_MM = 30.0
+
+
+def misfit_text(fit: Any) -> str | None:
+    """Why a trial's fit (a :class:`FitSummary`) makes it a misfit, or None."""
+    if fit is None:
+        return None
+    medians = (
+        getattr(fit, "shoulder_median_mm", math.nan),
+        fit.elbow_median_mm,
+        fit.wrist_median_mm,
+    )
+    if not all(m > MISFIT_MEDIAN_MM for m in medians):  # NaN (unmeasured) is no misfit
+        return None
+    return (
+        "marker fit misses the shoulder, elbow and wrist by a median "
+        + " / ".join(f"{m:.0f}" for m in medians)
+        + f" mm (over {MISFIT_MEDIAN_MM:.0f} mm at all three): not a measurement"
+    )
+
 
 from rhubm_qp.evaluate.specs import MethodSpec
 
@@ -203,7 +233,11 @@ class Evaluation:
 
     def included(self, outcome: TrialOutcome) -> bool:
         """True if the trial counts in the means (module docstring)."""
-        return outcome.ok and outcome.reliable_share >= self.min_reliable
+        return (
+            outcome.ok
+            and outcome.reliable_share >= self.min_reliable
+            and misfit_text(outcome.fit) is None
+        )
 
     def included_outcomes(
         self, task: str | None = None, side: str | None = None
@@ -227,6 +261,9 @@ class Evaluation:
         """Why a trial that ran is left out of the means (None if it is not)."""
         if not outcome.ok or self.included(outcome):
             return None
+        misfit = misfit_text(outcome.fit)
+        if misfit is not None:
+            return misfit
         n = outcome.measured_flags.size
         text = (
             f"{n - int(outcome.measured_flags.sum())} of {n} measured frames reliable "

@@ -59,9 +59,11 @@ def evaluate_trial(
     q_meas = np.asarray(trial.q, float)
     valid = ~np.asarray(trial.flags, bool)
     if not valid.any():
+        reasons = tuple((getattr(trial, "metadata", None) or {}).get("flag_reasons", ()) or ())
+        why = f": {'; '.join(str(r) for r in reasons[-2:])}" if reasons else ""
         raise RhubmError(
             f"{key}: no reliable measured frame (all {valid.size} flagged by the marker "
-            "pipeline), nothing to start from or score against"
+            f"pipeline{why}), nothing to start from or score against"
         )
     start = int(np.argmax(valid))
     outcomes = []

@@ -4,6 +4,23 @@
 (gap filling, cluster fits, calibrated frames and joint centres),
 :func:`~rhubm_qp.mocap.base.trial_base` (base frame, measured torso angles) and
 :func:`~rhubm_qp.mocap.fit.fit_model`, and returns everything in a :class:`MeasuredMotion`.
+
+**A misfit trial is no measurement** (:func:`misfit_reason`). When the fitted chain misses the
+measured shoulder, elbow *and* wrist centres by more than :data:`MISFIT_MEDIAN_M` = 30 mm in
+the median over the trial's frames, each of the three at once, the angles fitted are not the
+person's: the trial's frames that miss all three by more than that are flagged, with the
+reason (the three medians), and the evaluation keeps the trial out of every mean as it does a
+trial under ``--min-reliable`` (``included = 0``, the reason in the summary:
+:data:`rhubm_qp.evaluate.results.MISFIT_MEDIAN_MM`, the same 30 mm, read from the trial's fit
+summary so that a measured ``.mot`` folder's trial is judged alike). The
+threshold comes from the 128 shipped trials (both arms): their per-trial medians reach at most
+15 / 23 / 26 mm (shoulder / elbow / wrist; the median trial 4 / 6 / 9 mm), and the smallest of
+the three medians at most 14 mm (ADL006 drink 2, right); a fit that misses all three by 30 mm
+in half of its frames is twice as far off as any shipped trial. Frames, not trials, of the
+shipped data do reach it: at the top of ``comb_hair`` 7.7 % of all shipped frames miss all
+three by more than 30 mm (up to 63 mm; 41 % of ADL005's second right comb-hair trial), the
+shoulder girdle's elevation that the 10-joint chain has no joint for; those frames are not
+flagged (the criterion is the trial's median), which is stated here rather than hidden.
 """
 
 from __future__ import annotations
@@ -27,6 +44,39 @@ from .thorax import ThoraxShape
 
 Array = NDArray[np.float64]
 
+#: The median marker-fit miss [m] above which, at the shoulder, the elbow and the wrist at once,
+#: a trial is a misfit (module docstring).
+MISFIT_MEDIAN_M = 0.030
+
+
+def misfit_frames(fit: ModelFit) -> NDArray[np.bool_]:
+    """(N,) frames whose fit misses the shoulder, elbow and wrist by more than
+    :data:`MISFIT_MEDIAN_M` at once."""
+    with np.errstate(invalid="ignore"):
+        return np.asarray(
+            (fit.shoulder_error > MISFIT_MEDIAN_M)
+            & (fit.elbow_error > MISFIT_MEDIAN_M)
+            & (fit.wrist_error > MISFIT_MEDIAN_M)
+        )
+
+
+def misfit_reason(fit: ModelFit) -> str | None:
+    """Why the trial's fit is a misfit (module docstring), or None."""
+    with np.errstate(invalid="ignore"):
+        medians = [
+            float(np.nanmedian(e)) if np.isfinite(e).any() else float("nan")
+            for e in (fit.shoulder_error, fit.elbow_error, fit.wrist_error)
+        ]
+    if not all(m > MISFIT_MEDIAN_M for m in medians):
+        return None
+    sh, el, wr = (m * 1e3 for m in medians)
+    return (
+        f"marker fit misses the shoulder, elbow and wrist centres by a median {sh:.0f} / "
+        f"{el:.0f} / {wr:.0f} mm (over {MISFIT_MEDIAN_M * 1e3:.0f} mm at all three): the 10-joint "
+        f"chain cannot follow this motion (shoulder girdle?): {int(misfit_frames(fit).sum())} "
+        "frames missing all three by more flagged, the trial kept out of the means"
+    )
+
 
 @dataclass(frozen=True, eq=False)
 class MeasuredMotion:
@@ -41,6 +91,8 @@ class MeasuredMotion:
         base: The model's base frame in the lab.
         targets: What the model was fitted to (base frame).
         torso_measured: (N, 3) torso angles from the thorax markers [rad] (the fit's prior).
+        misfit: Why the trial is a misfit (:func:`misfit_reason`; its misfit frames flagged),
+            or None.
     """
 
     time: Array
@@ -51,6 +103,7 @@ class MeasuredMotion:
     base: BaseFrame
     targets: FitTargets
     torso_measured: Array
+    misfit: str | None = None
 
     def flag_reasons(self) -> list[str]:
         """Why frames are flagged (or repaired): cluster dropouts and outliers by name, and the
@@ -59,6 +112,8 @@ class MeasuredMotion:
         stuck = ~self.fit.converged & self.kinematics.valid["humerus"]
         if stuck.any():
             lines.append(f"model fit: {int(stuck.sum())} frames did not converge")
+        if self.misfit is not None:
+            lines.append(self.misfit)
         return lines
 
 
@@ -105,13 +160,15 @@ def measure_motion(
     base, q_torso = trial_base(kin, calibration, model)
     targets = fit_targets(kin, base, q_torso)
     fit = fit_model(model, targets, weights=weights, torso=torso, flags=kin.flags)
+    misfit = misfit_reason(fit)
     return MeasuredMotion(
         time=kin.time,
         q=fit.q,
-        flags=fit.flags,
+        flags=fit.flags if misfit is None else fit.flags | misfit_frames(fit),
         fit=fit,
         kinematics=kin,
         base=base,
         targets=targets,
         torso_measured=q_torso,
+        misfit=misfit,
     )

@@ -1,0 +1,66 @@
+"""A trial whose marker fit misses the shoulder, elbow and wrist at once is no measurement
+(issue 25, item 4): its misfit frames are flagged and it counts in no mean (``included = 0``,
+the three medians in the summary), as under ``--min-reliable``.
+
+No shipped trial reaches the 30 mm criterion (their per-trial medians reach 15 / 23 / 26 mm),
+so the mechanism is shown on real data with the threshold lowered to 12 mm: ADL006's second
+right drink (medians about 15 / 15 / 15 mm) becomes a misfit, its first (9 / 8 / 12 mm) does not.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import UE_ADL
+
+import rhubm_qp.evaluate.results as results
+import rhubm_qp.mocap.pipeline as pipeline
+from rhubm_qp.evaluate import evaluate
+from rhubm_qp.evaluate.results import FitSummary, misfit_text
+
+PID = "ADL006"
+
+
+def test_the_criterion_is_all_three_medians_over_30_mm() -> None:
+    assert results.MISFIT_MEDIAN_MM == pipeline.MISFIT_MEDIAN_M * 1e3 == 30.0
+
+    def summary(sh: float, el: float, wr: float) -> FitSummary:
+        return FitSummary(el, wr, 1.0, 0, 100, shoulder_median_mm=sh)
+
+    assert "41 / 45 / 67 mm" in str(misfit_text(summary(41.0, 45.0, 67.0)))
+    for fine in ((41.0, 45.0, 29.0), (29.0, 45.0, 67.0), (math.nan, 45.0, 67.0)):
+        assert misfit_text(summary(*fine)) is None
+
+
+def test_a_misfit_trial_is_flagged_and_kept_out_of_the_means(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    if not (UE_ADL / PID).is_dir():
+        pytest.skip(f"shared data folder not found at {UE_ADL}")
+    folder = tmp_path / "data"
+    (folder / PID).mkdir(parents=True)
+    shutil.copy(UE_ADL / "ADLinfo.xlsx", folder)
+    for name in ("_static", "DR1", "DR2"):
+        shutil.copy(UE_ADL / PID / f"{PID}{name}.csv.gz", folder / PID)
+    kwargs = dict(methods="ln", tasks=["drink"], sides="R", cache=False)
+    before = evaluate(folder, **kwargs)
+    assert [before.included(o) for o in before.outcomes] == [True, True]
+    monkeypatch.setattr(pipeline, "MISFIT_MEDIAN_M", 0.012)
+    monkeypatch.setattr(results, "MISFIT_MEDIAN_MM", 12.0)
+    after = evaluate(folder, **kwargs)
+    first, second = after.outcomes
+    assert after.included(first) and not after.included(second)
+    reason = str(after.exclusion_reason(second))
+    assert re.search(r"median 1[3-9] / 1[3-9] / 1[3-9] mm \(over 12 mm at all three\)", reason)
+    assert any("marker fit misses" in r for r in second.flag_reasons)
+    # the frames flagged are those missing all three by more than 12 mm, and only in DR2
+    flagged = int(second.measured_flags.sum())
+    assert 0 < flagged < second.measured_flags.size and not first.measured_flags.any()
+    rows = [r for r in after.rms_rows() if r["trial"] == 2]
+    assert rows and all(r["included"] == 0 for r in rows)
+    np.testing.assert_array_equal(first.q_measured, before.outcomes[0].q_measured)
