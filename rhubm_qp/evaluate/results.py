@@ -24,6 +24,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.evaluate.specs import MethodSpec
+
 #: The median marker-fit miss [mm] at the shoulder, elbow and wrist at once above which a trial
 #: is a misfit and counts in no mean (module docstring; the same as
 #: :data:`rhubm_qp.mocap.pipeline.MISFIT_MEDIAN_M`, which flags its frames).
@@ -47,8 +49,6 @@ def misfit_text(fit: Any) -> str | None:
         + f" mm (over {MISFIT_MEDIAN_MM:.0f} mm at all three): not a measurement"
     )
 
-
-from rhubm_qp.evaluate.specs import MethodSpec
 
 Array = NDArray[np.float64]
 
