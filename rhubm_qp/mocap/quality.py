@@ -31,6 +31,18 @@ with two of four markers 20 mm off, the best three-marker fit still reaches 3 mm
 with one off it is back at the noise (0.5 mm; ``tests/mocap/test_mocap_thorax_quality.py``).
 Two bad markers of four cannot be told from a deformed cluster: those frames are flagged.
 
+**Two markers swapped** (their labels exchanged, e.g. ``RLAR1`` <-> ``RLAR2`` from some frame
+on). Before a single marker is left out, a frame above the threshold is refitted with each pair
+of its markers exchanged; when the best exchange fits as well as the cluster's ordinary frames
+(the bar of the one-marker rescue), the two markers fit each other's places: the frame is
+flagged as a swap, naming the pair. Leaving one of the two out would not do: with two markers
+of a nearly isosceles triangle exchanged, the three left fit a pose turned by tens of degrees
+(the elbow RMS of a trial went from 16.8 to 30 deg, with "one outlying marker left out"). A
+marker swapped with one of *another* cluster is left out of each cluster by the rescue (the
+poses stay right); :func:`swaps_across` then finds that each sits where the other cluster puts
+the other, and those frames are flagged as a swap as well. On the shipped trials no frame is
+above its threshold, so neither test changes them.
+
 **Flagged** (no pose for the segment): fewer than three visible markers after gap filling (or
 collinear ones: a *dropout*, named with its markers), or an outlier no single left-out marker
 explains.
@@ -38,7 +50,7 @@ explains.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,6 +69,9 @@ MIN_EXCESS = 0.003
 OUTLIER_SPREADS = 6.0
 #: Least excess over the noise that a fit without one marker may keep to be accepted [m].
 RESCUE_EXCESS = 0.001
+#: Largest distance [m] of a marker from where another cluster's pose puts the marker it was
+#: swapped with (:func:`swaps_across`).
+SWAP_DISTANCE = 0.010
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,6 +87,10 @@ class ClusterQuality:
         outlier: (N,) above the threshold and not explained by one left-out marker.
         dropped: (N,) index into ``markers`` of the marker left out, -1 where none.
         missing: (N, M) markers not visible (after gap filling).
+        swapped: (N,) index into ``swap_pairs`` of the two markers found exchanged, -1 where
+            none (those frames are outliers).
+        swap_pairs: The pairs of marker names ``swapped`` indexes (within the cluster, or
+            ``(own, other cluster's)`` across clusters).
     """
 
     markers: tuple[str, ...]
@@ -82,6 +101,8 @@ class ClusterQuality:
     outlier: BoolArray
     dropped: NDArray[np.int64]
     missing: BoolArray
+    swapped: NDArray[np.int64] | None = None
+    swap_pairs: tuple[tuple[str, str], ...] = ()
 
     @property
     def valid(self) -> BoolArray:
@@ -100,13 +121,22 @@ class ClusterQuality:
                 f"{label}: fewer than 3 markers visible in {int(self.dropout.sum())} frames "
                 f"({_runs(self.dropout)}; frames missing per marker: {names or 'none'})"
             )
-        if self.outlier.any():
+        swapped = self.swapped if self.swapped is not None else np.full(0, -1)
+        for k, (a, b) in enumerate(self.swap_pairs):
+            mask = swapped == k
+            if mask.any():
+                out.append(
+                    f"{label}: markers {a} and {b} swapped (each fits the other's place) in "
+                    f"{int(mask.sum())} frames ({_runs(mask)}): flagged"
+                )
+        other = self.outlier & ~(swapped >= 0) if swapped.size else self.outlier
+        if other.any():
             out.append(
-                f"{label}: {int(self.outlier.sum())} frames fit worse than "
+                f"{label}: {int(other.sum())} frames fit worse than "
                 f"{self.threshold * 1e3:.1f} mm RMS (its noise {self.noise * 1e3:.1f} mm; "
-                f"{_runs(self.outlier)})"
+                f"{_runs(other)})"
             )
-        if (self.dropped >= 0).any():
+        if (self.dropped >= 0).any():  # (those of a swap across clusters are named above)
             counts = np.bincount(self.dropped[self.dropped >= 0], minlength=len(self.markers))
             names = ", ".join(
                 f"{m} in {int(k)}" for m, k in zip(self.markers, counts, strict=True) if k
@@ -157,6 +187,22 @@ def checked_fit(
     idx = np.flatnonzero(high & (fit.n_visible >= 4))
     rotation, translation = fit.rotation.copy(), fit.translation.copy()
     rms, n_visible = fit.rms.copy(), fit.n_visible.copy()
+    ordinary = noise + max(OUTLIER_SPREADS * spread, RESCUE_EXCESS)
+    swapped = np.full(fit.valid.shape[0], -1, dtype=np.int64)
+    pairs = [(i, j) for i in range(len(markers)) for j in range(i + 1, len(markers))]
+    if idx.size:  # two markers exchanged: they fit each other's places (module docstring)
+        best = np.full(idx.size, np.inf)
+        best_k = np.full(idx.size, -1)
+        for k, (i, j) in enumerate(pairs):
+            exchanged = meas[idx].copy()
+            exchanged[:, [i, j]] = exchanged[:, [j, i]]
+            f = rigid_fit(reference, exchanged)
+            better = f.valid & (f.rms < best)
+            best = np.where(better, f.rms, best)
+            best_k = np.where(better, k, best_k)
+        hit = np.isfinite(best) & (best <= min(ordinary, threshold))
+        swapped[idx[hit]] = best_k[hit]
+        idx = idx[~hit]
     if idx.size:
         best = np.full(idx.size, np.inf)
         best_j = np.full(idx.size, -1)
@@ -171,7 +217,6 @@ def checked_fit(
             best = np.where(better, f.rms, best)
             best_j = np.where(better, j, best_j)
             best_fit[j] = f
-        ordinary = noise + max(OUTLIER_SPREADS * spread, RESCUE_EXCESS)
         ok = np.isfinite(best) & (best <= min(ordinary, threshold))
         for j, candidate in enumerate(best_fit):
             take = ok & (best_j == j)
@@ -182,7 +227,7 @@ def checked_fit(
             rotation[rows], translation[rows] = f.rotation[take], f.translation[take]
             rms[rows], n_visible[rows] = f.rms[take], f.n_visible[take]
             dropped[rows] = j
-    outlier = high & (dropped < 0)
+    outlier = high & (dropped < 0)  # a swap among them
     repaired = RigidFit(
         rotation=rotation, translation=translation, rms=rms, n_visible=n_visible, valid=fit.valid
     )
@@ -195,5 +240,57 @@ def checked_fit(
         outlier=outlier,
         dropped=dropped,
         missing=~finite,
+        swapped=swapped,
+        swap_pairs=tuple((markers[i], markers[j]) for i, j in pairs),
     )
     return repaired, quality
+
+
+def swaps_across(
+    quality: dict[str, ClusterQuality],
+    fits: dict[str, RigidFit],
+    references: dict[str, Array],
+    measured: dict[str, Array],
+) -> dict[str, ClusterQuality]:
+    """The clusters' qualities with the frames where a marker of one cluster and a marker of
+    another were exchanged flagged as swaps (module docstring): in each frame where cluster A
+    left out marker a and cluster B marker b, and a lies within :data:`SWAP_DISTANCE` of
+    where B's pose puts b, and b of where A's pose puts a.
+
+    Args:
+        quality, fits, references: Per cluster, of :func:`checked_fit`.
+        measured: Per cluster, its (N, M, 3) marker positions as fitted.
+    """
+    out = dict(quality)
+    names = list(quality)
+    for ia, seg_a in enumerate(names):
+        for seg_b in names[ia + 1 :]:
+            qa, qb = out[seg_a], out[seg_b]
+            both = np.flatnonzero((qa.dropped >= 0) & (qb.dropped >= 0))
+            if not both.size:
+                continue
+            a, b = qa.dropped[both], qb.dropped[both]
+            at_b = fits[seg_b].apply(references[seg_b])[both, b]  # where B puts b
+            at_a = fits[seg_a].apply(references[seg_a])[both, a]
+            with np.errstate(invalid="ignore"):
+                near = (
+                    np.linalg.norm(measured[seg_a][both, a] - at_b, axis=-1) < SWAP_DISTANCE
+                ) & (np.linalg.norm(measured[seg_b][both, b] - at_a, axis=-1) < SWAP_DISTANCE)
+            if not near.any():
+                continue
+            rows = both[near]
+            for seg, own, q, other, theirs in (
+                (seg_a, a, qa, seg_b, b),
+                (seg_b, b, qb, seg_a, a),
+            ):
+                pairs = list(q.swap_pairs)
+                swapped = q.swapped.copy() if q.swapped is not None else np.full(q.dropped.size, -1)
+                for r, m, t in zip(rows, own[near], theirs[near], strict=True):
+                    pair = (q.markers[m], f"{quality[other].markers[t]} ({other})")
+                    if pair not in pairs:
+                        pairs.append(pair)
+                    swapped[r] = pairs.index(pair)
+                outlier = q.outlier.copy()
+                outlier[rows] = True
+                out[seg] = replace(q, outlier=outlier, swapped=swapped, swap_pairs=tuple(pairs))
+    return out

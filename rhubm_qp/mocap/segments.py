@@ -40,7 +40,7 @@ from rhubm_qp.io import MarkerTrial
 from .calibration import Calibration
 from .filtering import lowpass
 from .gaps import MAX_GAP_FRAMES, GapMethod, fill_gaps
-from .quality import MAX_CLUSTER_RMS, ClusterQuality, checked_fit
+from .quality import MAX_CLUSTER_RMS, ClusterQuality, checked_fit, swaps_across
 from .rigid import RigidFit
 from .thorax import ThoraxShape, trial_shape
 
@@ -154,11 +154,13 @@ def track_segments(
     references = dict(calibration.references)
     fits: dict[str, RigidFit] = {}
     quality: dict[str, ClusterQuality] = {}
+    measured_of: dict[str, Array] = {}
     for seg, cluster in calibration.markerset.clusters.items():
-        measured = markers[:, [index[n] for n in cluster]]
+        measured = measured_of[seg] = markers[:, [index[n] for n in cluster]]
         if seg == "thorax" and thorax == "trial":
             references[seg] = trial_shape(references[seg], measured)
         fits[seg], quality[seg] = checked_fit(references[seg], measured, cluster)
+    quality = swaps_across(quality, fits, references, measured_of)  # labels of two clusters
     valid = {seg: q.valid for seg, q in quality.items()}
 
     def carry(fit: RigidFit, ok: BoolArray, point: Array) -> Array:
