@@ -64,7 +64,9 @@ class Workers:
 
     def close(self, wait: bool = True) -> None:
         """End the worker processes (or close the dask client this object opened); ``wait``
-        for the jobs running to end (the jobs not started are cancelled either way)."""
+        for the jobs running to end (the jobs not started are cancelled either way). Without
+        ``wait`` (leaving on an error, Ctrl-C or SIGTERM) the worker processes are terminated
+        and reaped, so that none keeps running a job nobody will collect."""
         if self._pool is not None:
             self._pool.shutdown(wait=wait, cancel_futures=True)
             self._pool = None
@@ -296,7 +298,15 @@ class _Pool:
         return self.executor.submit(_call, context, payload)
 
     def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
+        processes = list((getattr(self.executor, "_processes", None) or {}).values())
         self.executor.shutdown(wait=wait, cancel_futures=cancel_futures)
+        if wait:
+            return
+        for process in processes:  # a job under way is abandoned: end it (Workers.close)
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=5.0)
 
 
 def _call(

@@ -13,6 +13,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from rhubm_qp.cli_common import (
     PRIOR_HELP,
@@ -399,11 +400,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread as an interrupt (:func:`main`)."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``rhubm-qp`` command."""
+    """Entry point of the ``rhubm-qp`` command.
+
+    SIGTERM ends a command as Ctrl-C (SIGINT) does, with exit code 143: it is raised as an
+    interrupt in the main thread, so that the worker processes are terminated and the fork
+    server ends (:meth:`rhubm_qp._parallel.Workers.close`), and a report's staging folder is
+    removed (:mod:`rhubm_qp.report.atomic`), instead of the default of dying at once and
+    leaving them behind."""
+    import signal
+    import threading
+
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded by fit in its file
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _run(args)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: Any) -> int:
     try:
         return int(args.func(args))
     except RhubmError as exc:
@@ -412,6 +441,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:  # a file the command reads or writes, named by the OS
         print(f"rhubm-qp: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("rhubm-qp: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("rhubm-qp: interrupted", file=sys.stderr)
         return 130

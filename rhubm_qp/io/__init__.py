@@ -95,7 +95,9 @@ def read_markers(
 
 def _sniff(path: PathLike) -> _Kind:
     """Return "c3d", "trc", "vicon", "mot" or "" from the first bytes, else from the suffixes."""
-    with open(path, "rb") as handle:
+    from rhubm_qp._fingerprint import open_regular
+
+    with open_regular(path) as handle:
         head = handle.read(4096)
     if head[:2] == GZIP_MAGIC:
         try:

@@ -21,28 +21,52 @@ FloatArray = NDArray[np.float64]
 PathLike = str | Path
 
 GZIP_MAGIC = b"\x1f\x8b"
+#: A gzipped file may decompress to at most this many times its own size (or
+#: :data:`MIN_DECOMPRESSED_CAP`, whichever is larger): the shipped trials decompress to 1.9-2.4
+#: times theirs; a gzip bomb (8.7 MB -> 2 GB, 230 times) is stopped there, naming the file,
+#: before it fills the memory.
+MAX_GZIP_RATIO = 100
+#: The least decompressed size allowed whatever the file's size [bytes].
+MIN_DECOMPRESSED_CAP = 64 * 1024 * 1024
 
 
 def read_bytes(path: PathLike) -> bytes:
     """Return a file's bytes, decompressed when they start with the gzip magic bytes.
 
     The file name is not consulted: a gzipped file without ``.gz`` and a plain file named
-    ``.gz`` are both read correctly.
+    ``.gz`` are both read correctly. Only a regular file is read
+    (:func:`~rhubm_qp._fingerprint.open_regular`: a FIFO, a device or a socket is refused,
+    never waited on or read without end), and a gzipped one is decompressed to at most
+    :data:`MAX_GZIP_RATIO` times its size (at least :data:`MIN_DECOMPRESSED_CAP`).
 
     Raises:
-        OSError: The file cannot be opened (missing, a directory, no permission).
-        DataFormatError: The gzip stream is corrupt or truncated.
+        OSError: The file cannot be opened (missing, a directory, no permission), or it is no
+            regular file.
+        DataFormatError: The gzip stream is corrupt or truncated, or decompresses to more
+            than the cap.
     """
+    from rhubm_qp._fingerprint import read_regular
+
     if not isinstance(path, str | Path):
         raise DataFormatError(
             path, f"expected a file path (str or Path), got {type(path).__name__}"
         )
-    raw = Path(path).read_bytes()
+    raw = read_regular(path)
     if raw[:2] == GZIP_MAGIC:
+        cap = max(MAX_GZIP_RATIO * len(raw), MIN_DECOMPRESSED_CAP)
         try:
-            return gzip.decompress(raw)
+            with gzip.GzipFile(fileobj=io.BytesIO(raw)) as stream:
+                data = stream.read(cap + 1)
         except (OSError, EOFError, zlib.error) as exc:
             raise DataFormatError(path, f"corrupt or truncated gzip data ({exc})") from None
+        if len(data) > cap:
+            raise DataFormatError(
+                path,
+                f"gzip data decompress to more than {cap} bytes ({MAX_GZIP_RATIO} times the "
+                f"file's {len(raw)} bytes, or {MIN_DECOMPRESSED_CAP} at least): refused (a "
+                "gzip bomb?)",
+            )
+        return data
     return raw
 
 

@@ -43,7 +43,9 @@ def read_c3d(
         UnitError: Unknown unit, not ``expected_units``, or implausible values.
         OSError: The file cannot be opened.
     """
-    with open(path, "rb") as handle:
+    from rhubm_qp._fingerprint import open_regular
+
+    with open_regular(path) as handle:  # a FIFO or a device is refused, never waited on
         head = handle.read(512)
         handle.seek(max(head[0] - 1, 0) * 512 + 3 if head else 0)
         processor = handle.read(1)
