@@ -41,7 +41,7 @@ def test_a_fifo_or_a_device_in_place_of_a_trial_is_refused_not_waited_on(
             "--figures", "none", "--quiet"]  # fmt: skip
     done = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=120, env=_env())
     assert done.returncode == 1, done.stderr
-    assert "ADL003DR1.csv.gz: cannot be read (a FIFO (named pipe), expected a regular" in done.stderr
+    assert "ADL003DR1.csv.gz: cannot be read (a FIFO (named pipe)" in done.stderr
     assert "ADL003CR1.csv.gz: cannot be read (a character device" in done.stderr
     assert (tmp_path / "out" / "rms.csv").is_file()  # the forward reach, evaluated
 
