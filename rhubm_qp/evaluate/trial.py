@@ -61,8 +61,10 @@ def evaluate_trial(
     if not valid.any():
         reasons = tuple((getattr(trial, "metadata", None) or {}).get("flag_reasons", ()) or ())
         why = f": {'; '.join(str(r) for r in reasons[-2:])}" if reasons else ""
+        source = getattr(trial, "path", None)
+        named = f" ({Path(source).name})" if source else ""
         raise RhubmError(
-            f"{key}: no reliable measured frame (all {valid.size} flagged by the marker "
+            f"{key}{named}: no reliable measured frame (all {valid.size} flagged by the marker "
             f"pipeline{why}), nothing to start from or score against"
         )
     start = int(np.argmax(valid))

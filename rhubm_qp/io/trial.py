@@ -253,7 +253,8 @@ def make_trial(
     """Build a trial from positions in the file's unit: convert to metres, check, strip prefixes.
 
     Args:
-        positions: (N, M, 3) positions in ``units``; NaN for gaps.
+        positions: (N, M, 3) positions in ``units``; NaN for gaps (an infinite coordinate
+            makes its sample a gap too, with a line in ``metadata["repairs"]``).
         full_names: M marker names as written (prefixes included).
         rate: Sampling rate [Hz].
         units: Declared length unit.
@@ -272,6 +273,13 @@ def make_trial(
     positions_m = np.asarray(positions, dtype=np.float64) * metres_per_unit(units, source)
     if gaps is not None:
         positions_m[np.asarray(gaps, dtype=bool)] = np.nan
+    infinite = np.isinf(positions_m)
+    if infinite.any():  # an "inf" cell is no position: a gap, said in the repairs
+        samples = int(np.any(infinite, axis=-1).sum())
+        positions_m[np.any(infinite, axis=-1)] = np.nan
+        metadata = dict(metadata or {})
+        line = f"{samples} marker samples with an infinite coordinate in the file read as gaps"
+        metadata["repairs"] = "\n".join(r for r in (metadata.get("repairs", ""), line) if r)
     names, prefixes = split_prefixes([n.strip() for n in full_names])
     if check_units:
         check_plausible_units(positions_m, units, source, names)

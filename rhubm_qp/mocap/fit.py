@@ -143,7 +143,34 @@ def fit_model(
         iterations = max(iterations, used)
     centre = 0.5 * (model.lower + model.upper)
     q = unwrap_columns(q, centre)
+    _check_bounded(q)
     return _result(model, q, problem, cost, measured, flags, converged, iterations, torso, w)
+
+
+#: The largest fitted angle [rad] that is a posture: beyond it a joint has turned on without
+#: end (continuous in time, :func:`unwrap_columns`), because the markers of a segment do not
+#: follow it; the same 4 pi past which the package takes angles for degrees.
+MAX_FITTED_ANGLE = 4.0 * np.pi
+
+
+def _check_bounded(q: Array) -> None:
+    """Refuse fitted angles that turned on without end (:data:`MAX_FITTED_ANGLE`).
+
+    Raises:
+        FitError: Naming the joint, its largest angle and the likely cause.
+    """
+    with np.errstate(invalid="ignore"):
+        worst = np.nanmax(np.abs(q), axis=0) if q.size else np.zeros(0)
+    bad = np.flatnonzero(worst > MAX_FITTED_ANGLE)
+    if bad.size:
+        from rhubm_qp.joints import JOINT_NAMES
+
+        j = int(bad[np.argmax(worst[bad])])
+        raise FitError(
+            f"the fitted {JOINT_NAMES[j]} turns on to {worst[j]:.1f} rad (more than two turns "
+            "each way): the markers of a segment do not follow the arm (a frozen, swapped or "
+            "misplaced cluster?)"
+        )
 
 
 def _levenberg_marquardt(

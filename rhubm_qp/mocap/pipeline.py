@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.exceptions import DataFormatError, FitError
 from rhubm_qp.io import MarkerTrial
 from rhubm_qp.model import UpperBodyModel
 
@@ -146,6 +147,7 @@ def measure_motion(
         MissingMarkerError: A marker of the set is missing from the trial.
         ClusterTrackingError: The thorax and acromion clusters are never tracked together (no
             base frame), or the upper-arm cluster never is; names the trial and the cluster.
+        DataFormatError: The model cannot be fitted (its reason, naming the trial's file).
     """
     kin = track_segments(
         trial,
@@ -159,7 +161,10 @@ def measure_motion(
         raise untracked_error(kin, ("humerus",), "fit the model")
     base, q_torso = trial_base(kin, calibration, model)
     targets = fit_targets(kin, base, q_torso)
-    fit = fit_model(model, targets, weights=weights, torso=torso, flags=kin.flags)
+    try:
+        fit = fit_model(model, targets, weights=weights, torso=torso, flags=kin.flags)
+    except FitError as exc:  # named with the trial's file
+        raise DataFormatError(trial.source, f"cannot fit the model: {exc}") from None
     misfit = misfit_reason(fit)
     return MeasuredMotion(
         time=kin.time,

@@ -43,6 +43,12 @@ poses stay right); :func:`swaps_across` then finds that each sits where the othe
 the other, and those frames are flagged as a swap as well. On the shipped trials no frame is
 above its threshold, so neither test changes them.
 
+**Frozen markers.** A cluster whose every marker keeps exactly the same coordinates, as read,
+for :data:`FROZEN_FRAMES` frames or more in a row (a marker set replaced by a constant, a
+stuck export) is no measurement of its segment, however well it fits its shape: those frames
+are flagged (:func:`frozen_frames`). Real markers jitter by tenths of a millimetre; no frame of
+the 128 shipped trials repeats the previous one exactly, in any cluster.
+
 **Flagged** (no pose for the segment): fewer than three visible markers after gap filling (or
 collinear ones: a *dropout*, named with its markers), or an outlier no single left-out marker
 explains.
@@ -69,6 +75,8 @@ MIN_EXCESS = 0.003
 OUTLIER_SPREADS = 6.0
 #: Least excess over the noise that a fit without one marker may keep to be accepted [m].
 RESCUE_EXCESS = 0.001
+#: Frames in a row with bit-identical cluster markers that make a frozen run (module docstring).
+FROZEN_FRAMES = 5
 #: Largest distance [m] of a marker from where another cluster's pose puts the marker it was
 #: swapped with (:func:`swaps_across`).
 SWAP_DISTANCE = 0.010
@@ -91,6 +99,7 @@ class ClusterQuality:
             none (those frames are outliers).
         swap_pairs: The pairs of marker names ``swapped`` indexes (within the cluster, or
             ``(own, other cluster's)`` across clusters).
+        frozen: (N,) frames of a frozen run (:func:`frozen_frames`; outliers too), or None.
     """
 
     markers: tuple[str, ...]
@@ -103,6 +112,7 @@ class ClusterQuality:
     missing: BoolArray
     swapped: NDArray[np.int64] | None = None
     swap_pairs: tuple[tuple[str, str], ...] = ()
+    frozen: BoolArray | None = None
 
     @property
     def valid(self) -> BoolArray:
@@ -129,7 +139,15 @@ class ClusterQuality:
                     f"{label}: markers {a} and {b} swapped (each fits the other's place) in "
                     f"{int(mask.sum())} frames ({_runs(mask)}): flagged"
                 )
-        other = self.outlier & ~(swapped >= 0) if swapped.size else self.outlier
+        frozen = self.frozen if self.frozen is not None else np.zeros_like(self.outlier)
+        if frozen.any():
+            out.append(
+                f"{label}: markers frozen (the same coordinates in consecutive frames) in "
+                f"{int(frozen.sum())} frames ({_runs(frozen)}): flagged"
+            )
+        other = self.outlier & ~frozen
+        if swapped.size:
+            other &= ~(swapped >= 0)
         if other.any():
             out.append(
                 f"{label}: {int(other.sum())} frames fit worse than "
@@ -244,6 +262,23 @@ def checked_fit(
         swap_pairs=tuple((markers[i], markers[j]) for i, j in pairs),
     )
     return repaired, quality
+
+
+def frozen_frames(raw: Array, least: int = FROZEN_FRAMES) -> BoolArray:
+    """(N,) frames of runs of at least ``least`` frames in which every marker of a cluster
+    (``raw``: (N, M, 3) as read, before gap filling or filtering) has exactly the coordinates
+    of the frame before (module docstring; a run includes its first frame)."""
+    pos = np.asarray(raw, dtype=float)
+    n = pos.shape[0]
+    same = np.zeros(n, dtype=bool)
+    if n > 1:
+        with np.errstate(invalid="ignore"):
+            same[1:] = np.all(pos[1:] == pos[:-1], axis=(1, 2))
+    out = np.zeros(n, dtype=bool)
+    for start, stop in gap_runs(same):
+        if stop - start + 1 >= least:
+            out[max(start - 1, 0) : stop] = True
+    return out
 
 
 def swaps_across(

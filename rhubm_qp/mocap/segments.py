@@ -28,7 +28,7 @@ extrapolated.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 
 import numpy as np
@@ -40,7 +40,13 @@ from rhubm_qp.io import MarkerTrial
 from .calibration import Calibration
 from .filtering import lowpass
 from .gaps import MAX_GAP_FRAMES, GapMethod, fill_gaps
-from .quality import MAX_CLUSTER_RMS, ClusterQuality, checked_fit, swaps_across
+from .quality import (
+    MAX_CLUSTER_RMS,
+    ClusterQuality,
+    checked_fit,
+    frozen_frames,
+    swaps_across,
+)
 from .rigid import RigidFit
 from .thorax import ThoraxShape, trial_shape
 
@@ -160,6 +166,10 @@ def track_segments(
         if seg == "thorax" and thorax == "trial":
             references[seg] = trial_shape(references[seg], measured)
         fits[seg], quality[seg] = checked_fit(references[seg], measured, cluster)
+        frozen = frozen_frames(raw[:, [cols[index[n]] for n in cluster]])
+        if frozen.any():  # markers that do not move are no measurement (quality docstring)
+            q = quality[seg]
+            quality[seg] = replace(q, outlier=q.outlier | frozen, frozen=frozen)
     quality = swaps_across(quality, fits, references, measured_of)  # labels of two clusters
     valid = {seg: q.valid for seg, q in quality.items()}
 
