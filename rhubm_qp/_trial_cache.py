@@ -71,7 +71,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp._fingerprint import read_regular
-from rhubm_qp.exceptions import DataWarning, RhubmError
+from rhubm_qp.exceptions import CacheEntryError, DataWarning, RhubmError
 
 Array = NDArray[np.float64]
 
@@ -145,10 +145,6 @@ class CachedTrial:
             dict(getattr(trial, "metadata", None) or {}),
             getattr(trial, "path", None),
         )
-
-
-class CacheEntryError(Exception):
-    """Why a cache entry is not used (internal: it then counts as absent)."""
 
 
 class TrialCache:

@@ -156,6 +156,11 @@ class TaskDefinitionError(QPError, ValueError):
     """
 
 
+class CacheEntryError(RhubmError):
+    """Why an entry of the measured-trial cache is not used (:mod:`rhubm_qp._trial_cache`):
+    raised and caught there, the entry then counts as absent and a note says why."""
+
+
 class TermShapeError(TaskDefinitionError):
     """A task or limit (yours, typically) returned arrays of the wrong shape: its error and
     Jacobian disagree, a Jacobian is not (k, 10), ``G`` and ``h`` of a constraint disagree.

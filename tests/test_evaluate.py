@@ -160,7 +160,7 @@ def test_parallel_and_dask_give_identical_results_and_reports(tmp_path):
     with Workers(2) as workers:
         parallel = evaluate(sample_folder(), workers=workers, cache=cache, **kwargs)  # cold
         write_report(parallel, tmp_path / "parallel", workers=workers, **report)
-    assert len(list(cache.glob("*.pkl"))) == 2
+    assert len(list(cache.glob("*.npz"))) == 2
     with (
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
