@@ -18,13 +18,25 @@ threshold comes from the 128 shipped trials (both arms): their per-trial medians
 the three medians at most 14 mm (ADL006 drink 2, right); a fit that misses all three by 30 mm
 in half of its frames is twice as far off as any shipped trial. Frames, not trials, of the
 shipped data do reach it: at the top of ``comb_hair`` 7.7 % of all shipped frames miss all
-three by more than 30 mm (up to 63 mm; 41 % of ADL005's second right comb-hair trial), the
-shoulder girdle's elevation that the 10-joint chain has no joint for; those frames are not
-flagged (the criterion is the trial's median), which is stated here rather than hidden.
+three by more than 30 mm (up to 63 mm; 41 % of ADL005's second right comb-hair trial); those
+frames are not flagged (the criterion is the trial's median), which is stated here rather than
+hidden.
+
+**Which cause** (:func:`misfit_cause`, named in the reason). In those shipped frames the
+measured shoulder centre moves 50-69 mm against the thorax cluster's frame (5-14 mm in the
+trials' other frames), the thorax cluster keeps its shape (2-3 mm RMS) and turns by 3-7 deg,
+and the model's shoulder sits 48-59 mm *below* the measured one (ADL005 R comb hair 2, ADL006 R
+comb hair 1, ADL003 L comb hair 1): the shoulder girdle rises (elevation, with protraction),
+which the 10-joint chain, its shoulder fixed on the torso, has no joint for; not a thorax frame
+gone wrong. A misfit trial's reason says which of the two its own frames show: the shoulder
+centre's median displacement against the thorax frame over :data:`MISFIT_MEDIAN_M` (the
+girdle), else a thorax cluster fitting worse than 5 mm RMS or turned by more than 20 deg (the
+thorax frame), else neither.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,8 +73,38 @@ def misfit_frames(fit: ModelFit) -> NDArray[np.bool_]:
         )
 
 
-def misfit_reason(fit: ModelFit) -> str | None:
-    """Why the trial's fit is a misfit (module docstring), or None."""
+def misfit_cause(kinematics: SegmentKinematics, frames: NDArray[np.bool_]) -> str:
+    """What the misfit ``frames`` show (module docstring): the shoulder girdle, the thorax
+    frame, or neither."""
+    rotation = kinematics.rotations["thorax"]
+    relative = np.einsum(
+        "nji,nj->ni", rotation, kinematics.points["shoulder"] - kinematics.points["sternum"]
+    )  # the shoulder centre in the thorax frame
+    calm = ~frames if (~frames).sum() >= 10 else np.arange(frames.size) < 30
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # frames without a thorax
+        rest = np.nanmedian(relative[calm], axis=0)
+        moved = float(np.nanmedian(np.linalg.norm(relative[frames] - rest, axis=1)))
+        thorax_rms = float(np.nanmedian(kinematics.cluster_rms["thorax"][frames]))
+        start = np.nanmean(rotation[calm], axis=0)
+        cos = (np.einsum("nij,ij->n", rotation[frames], start) - 1.0) / 2.0
+        turned = float(np.degrees(np.nanmedian(np.arccos(np.clip(cos, -1.0, 1.0)))))
+    if moved > MISFIT_MEDIAN_M:
+        return (
+            f"the shoulder centre moves {moved * 1e3:.0f} mm against the thorax (the shoulder "
+            "girdle, which the chain has no joint for)"
+        )
+    if thorax_rms > 0.005 or turned > 20.0:
+        return (
+            f"the thorax frame (its cluster fits to {thorax_rms * 1e3:.0f} mm RMS, turned by "
+            f"{turned:.0f} deg)"
+        )
+    return "neither the shoulder girdle nor the thorax frame (cause not found)"
+
+
+def misfit_reason(fit: ModelFit, kinematics: SegmentKinematics | None = None) -> str | None:
+    """Why the trial's fit is a misfit (module docstring), with its cause when
+    ``kinematics`` are given, or None."""
     with np.errstate(invalid="ignore"):
         medians = [
             float(np.nanmedian(e)) if np.isfinite(e).any() else float("nan")
@@ -71,11 +113,13 @@ def misfit_reason(fit: ModelFit) -> str | None:
     if not all(m > MISFIT_MEDIAN_M for m in medians):
         return None
     sh, el, wr = (m * 1e3 for m in medians)
+    frames = misfit_frames(fit)
+    cause = "" if kinematics is None else f"; cause: {misfit_cause(kinematics, frames)}"
     return (
         f"marker fit misses the shoulder, elbow and wrist centres by a median {sh:.0f} / "
-        f"{el:.0f} / {wr:.0f} mm (over {MISFIT_MEDIAN_M * 1e3:.0f} mm at all three): the 10-joint "
-        f"chain cannot follow this motion (shoulder girdle?): {int(misfit_frames(fit).sum())} "
-        "frames missing all three by more flagged, the trial kept out of the means"
+        f"{el:.0f} / {wr:.0f} mm (over {MISFIT_MEDIAN_M * 1e3:.0f} mm at all three){cause}: "
+        f"{int(frames.sum())} frames missing all three by more flagged, the trial kept out of "
+        "the means"
     )
 
 
@@ -165,7 +209,7 @@ def measure_motion(
         fit = fit_model(model, targets, weights=weights, torso=torso, flags=kin.flags)
     except FitError as exc:  # named with the trial's file
         raise DataFormatError(trial.source, f"cannot fit the model: {exc}") from None
-    misfit = misfit_reason(fit)
+    misfit = misfit_reason(fit, kin)
     return MeasuredMotion(
         time=kin.time,
         q=fit.q,

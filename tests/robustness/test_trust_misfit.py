@@ -57,7 +57,7 @@ def test_a_misfit_trial_is_flagged_and_kept_out_of_the_means(
     assert after.included(first) and not after.included(second)
     reason = str(after.exclusion_reason(second))
     assert re.search(r"median 1[3-9] / 1[3-9] / 1[3-9] mm \(over 12 mm at all three\)", reason)
-    assert any("marker fit misses" in r for r in second.flag_reasons)
+    assert any("marker fit misses" in r and "; cause: " in r for r in second.flag_reasons)
     # the frames flagged are those missing all three by more than 12 mm, and only in DR2
     flagged = int(second.measured_flags.sum())
     assert 0 < flagged < second.measured_flags.size and not first.measured_flags.any()
