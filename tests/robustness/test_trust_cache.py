@@ -183,3 +183,28 @@ def test_an_unusable_cache_folder_is_refused_before_any_work(
 
     with pytest.raises(RhubmError, match="cannot be created or written"):
         evaluate(data, methods="ln", cache=a_file / "sub")
+
+
+def test_a_read_only_cache_folder_is_an_error_named_or_the_default_turned_off(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A read-only file system (the suite runs as root, where chmod does not stop a write:
+    the OS's refusal is simulated at the probe the check makes)."""
+    import errno
+    import tempfile
+
+    from rhubm_qp import _trial_cache
+
+    def read_only(*args: object, **kwargs: object) -> None:
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    monkeypatch.setattr(tempfile, "TemporaryFile", read_only)
+    with pytest.raises(RhubmError, match=rf"cache {folder}: cannot be created or written in "
+                       r"\(Read-only file system\)"):  # fmt: skip
+        _trial_cache.resolve_cache(folder)
+    monkeypatch.delenv(_trial_cache.CACHE_ENV)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(folder))
+    with pytest.warns(DataWarning, match="running without the cache"):
+        assert _trial_cache.resolve_cache(None) is None
