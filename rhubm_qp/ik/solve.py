@@ -16,11 +16,13 @@ named ``solver`` and its tolerances from :data:`SOLVER_TOLERANCES`.
 package's own (a user's :class:`~rhubm_qp.tasks.Task` or :class:`~rhubm_qp.limits.Limit`), it
 checks what the term returned: an error ``e`` (k,) and a Jacobian (k, n) with the same k (and a
 cost of k entries or one), an objective ``H`` (n, n) and ``c`` (n,), an equality ``A`` (k, n)
-and ``b`` (k,), a box of (n,) bounds, inequalities ``G`` (m, n) and ``h`` (m,), all finite
-where they are numbers of the problem. A wrong one raises
-:class:`~rhubm_qp.exceptions.TermShapeError` naming the class, the method and the shapes
-expected, instead of numpy's broadcasting error or a solver that fails at every frame. The
-package's own terms are not checked (they are tested); nothing is computed twice.
+and ``b`` (k,), a box of (n,) bounds, inequalities ``G`` (m, n) and ``h`` (m,). A wrong one
+raises :class:`~rhubm_qp.exceptions.TermShapeError` naming the class, the method and the shapes
+expected, instead of numpy's broadcasting error or a solver that fails at every frame (the
+tracker lets it through: :mod:`rhubm_qp.ik.tracking`). The package's own terms are not checked
+(they are tested). A cost is computed once for its check; an equality task's or a relaxed
+task's arrays are computed once more at the first step only. Finiteness is not checked here (a
+NaN step is the tracker's ``step_failed``).
 """
 
 from __future__ import annotations
