@@ -112,7 +112,7 @@ KEY_A, KEY_B = "a" * 64, "b" * 64
 
 
 def _cached(model):
-    from rhubm_qp._plumbing.trial_cache import CachedTrial
+    from rhubm_qp.datasets.trial_cache import CachedTrial
 
     n = 5
     return CachedTrial.of(
@@ -136,7 +136,7 @@ def _cached(model):
 def test_an_entry_stored_under_another_keys_name_is_not_served(tmp_path, model):
     """Whatever the entry's files are, copied under another key's name they are that key's
     files with the first key inside: a miss, never the first key's trial."""
-    from rhubm_qp._plumbing.trial_cache import TrialCache
+    from rhubm_qp.datasets.trial_cache import TrialCache
 
     store = TrialCache(tmp_path)
     store.put(KEY_A, _cached(model))
@@ -151,7 +151,7 @@ def test_an_entry_stored_under_another_keys_name_is_not_served(tmp_path, model):
 
 @pytest.mark.parametrize("word", ["OFF", "Off", "False", "NO", " none ", "0", ""])
 def test_the_cache_is_off_for_every_off_word_in_any_case(word, monkeypatch):
-    from rhubm_qp._plumbing.trial_cache import default_cache_dir, resolve_cache
+    from rhubm_qp.datasets.trial_cache import default_cache_dir, resolve_cache
 
     monkeypatch.setenv("RHUBM_QP_CACHE", word)
     assert default_cache_dir() is None

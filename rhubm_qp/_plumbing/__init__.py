@@ -3,8 +3,9 @@
 
 * ``parallel``: picklable jobs run in this process, a process pool (fork server or spawn) or on
   dask (:class:`~rhubm_qp._plumbing.parallel.Workers`);
-* ``trial_cache``: the measured-trial cache, keyed by the raw files' content and the code;
-* ``fingerprint``: the code fingerprints that key it (read from the source files);
+* ``fingerprint``: the code fingerprints that key the measured-trial cache
+  (:mod:`rhubm_qp.datasets.trial_cache`, on the data side: it rebuilds the trial's model and
+  fit from plain arrays) and the bounded reading of regular files;
 * ``version``: the package version.
 
 Not part of the public API: names may change without notice.

@@ -74,7 +74,7 @@ def check_writable(folder: Path) -> None:
 
 def add_cache_options(parser: argparse.ArgumentParser) -> None:
     """``--cache DIR`` and ``--no-cache``: the measured-trial cache
-    (:mod:`rhubm_qp._plumbing.trial_cache`)."""
+    (:mod:`rhubm_qp.datasets.trial_cache`)."""
     group = parser.add_mutually_exclusive_group()
     group.add_argument(
         "--cache",
@@ -110,7 +110,7 @@ def measurement_modules(folder: Path, cache: bool | str) -> tuple[str, ...]:
 
     A folder of ``.mot`` files is told by the rule of :func:`rhubm_qp.datasets.open_dataset`,
     checked here without importing the data sets (this runs before the workers start)."""
-    from rhubm_qp._plumbing.trial_cache import resolve_cache
+    from rhubm_qp.datasets.trial_cache import resolve_cache
 
     has_angles = any(folder.glob("*.mot")) or any(folder.glob("*.sto"))
     mot_folder = (folder / "subjects.csv").is_file() and has_angles

@@ -22,7 +22,7 @@ from rhubm_qp.exceptions import RhubmError
 def _cmd_crossval(args: argparse.Namespace) -> int:
     import tempfile
 
-    from rhubm_qp._plumbing.trial_cache import resolve_cache
+    from rhubm_qp.datasets.trial_cache import resolve_cache
 
     cache = resolve_cache(cache_from_args(args))  # the measured-trial cache, unless it is off
     if cache is not None:

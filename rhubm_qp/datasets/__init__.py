@@ -4,6 +4,8 @@
 * :func:`load_box_lifting` -- the pyomeca/IRSST box-lifting c3d (pelvis and thorax markers).
 * :class:`MotFolder` -- ``.mot`` joint-angle files with a ``subjects.csv``.
 * :func:`open_dataset` -- the right view of a folder, cached per process.
+* :mod:`~rhubm_qp.datasets.trial_cache` -- the measured-trial cache (plain ``.npz`` and JSON,
+  checked by SHA-256; never a pickle).
 """
 
 from __future__ import annotations

@@ -135,7 +135,7 @@ class MeasuredWriter:
         ``subject``, ``time``, ``q``, ``flags``, ``fit``, ``metadata``).
         """
         from rhubm_qp.body.model import JOINT_NAMES
-        from rhubm_qp.datasets.io import write_mot
+        from rhubm_qp.datasets.io import mot_header_text, write_mot
 
         side = str(getattr(trial, "side", "R"))
         ident = (str(trial.participant), side, str(trial.task), int(trial.number))
@@ -177,7 +177,7 @@ class MeasuredWriter:
             name=name[:-4],
             comments=[
                 "rhubm-qp measured joint angles [rad] from the markers"
-                + (f" of {source}" if source else ""),
+                + (f" of {mot_header_text(source)}" if source else ""),
                 "flags and marker-fit residuals per frame: fit.csv; subject: subjects.csv",
             ],
             digits=None,
@@ -199,10 +199,11 @@ class MeasuredWriter:
 
 
 def _write(path: Path, header: Iterable[str], rows: Iterable[Iterable[str]]) -> None:
-    with path.open("w", newline="") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(list(header))
-        writer.writerows(rows)
+    """A table, its text cells escaped for spreadsheets (:mod:`rhubm_qp.datasets.io.csv_cells`; read
+    back by :func:`_rows`)."""
+    from rhubm_qp.datasets.io.csv_cells import write_csv
+
+    write_csv(path, header, rows)
 
 
 # ------------------------------------------------------------------------------- reading
@@ -212,7 +213,13 @@ def _rows(path: Path, required: Iterable[str]) -> list[dict[str, str]]:
         missing = [c for c in required if c not in (reader.fieldnames or [])]
         if missing:
             raise DataFormatError(path, f"missing column(s) {missing}", 1)
-        return list(reader)
+        return [{k: _unescape(v) for k, v in row.items()} for row in reader]
+
+
+def _unescape(value: Any) -> Any:
+    from rhubm_qp.datasets.io.csv_cells import unescape_cell
+
+    return unescape_cell(value) if isinstance(value, str) else value
 
 
 def read_subjects(path: Path) -> dict[tuple[str, str | None], Subject]:
@@ -246,19 +253,32 @@ def read_trials(path: Path) -> list[TrialRow]:
     """``trials.csv`` in its order.
 
     Raises:
-        DataFormatError: A missing column or a bad trial number (names the line).
+        DataFormatError: A missing column, a bad trial number, or two rows of one trial (the
+            same file, or the same participant, side, task and number: it would be evaluated
+            and averaged twice; both lines named).
     """
     out = []
+    seen: dict[Any, int] = {}
     for line, row in enumerate(_rows(path, ("participant", "side", "task", "trial", "file")), 2):
         try:
             number = int(row["trial"])
         except ValueError:
             raise DataFormatError(path, f"trial {row['trial']!r} is not a number", line) from None
+        side = row["side"].strip().upper() or "R"
+        for ident in (("file", row["file"]), (row["participant"], side, row["task"], number)):
+            if ident in seen:
+                raise DataFormatError(
+                    path,
+                    f"lines {seen[ident]} and {line} list the same trial ({row['participant']} "
+                    f"{row['task']} {side}{number}, {row['file']}); keep one",
+                    line,
+                )
+            seen[ident] = line
         reasons = tuple(r for r in (row.get("flag_reasons") or "").split(REASON_SEPARATOR) if r)
         out.append(
             TrialRow(
                 row["participant"],
-                row["side"].strip().upper() or "R",
+                side,
                 row["task"],
                 number,
                 row["file"],

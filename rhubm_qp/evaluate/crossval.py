@@ -120,7 +120,7 @@ def crossval(
         tasks, sides, jobs, scheduler, progress, tol_mm, tol_deg, limits, schedules: As
             :func:`~rhubm_qp.evaluate.evaluate` (``sides`` None: every side present; a
             person's two arms are in the same fold). ``side``: one side (the former argument).
-        cache: The measured-trial cache (:mod:`rhubm_qp._plumbing.trial_cache`; as
+        cache: The measured-trial cache (:mod:`rhubm_qp.datasets.trial_cache`; as
             :func:`~rhubm_qp.evaluate.evaluate`: None the default folder, False none, or a
             folder, e.g. the one filled while collecting what the callback learns from); trials
             found there are not read again.

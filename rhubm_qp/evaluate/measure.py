@@ -6,7 +6,7 @@ MEASURED`` reads it as :class:`~rhubm_qp.datasets.MotFolder` and gives the numbe
 ``rhubm-qp evaluate DATA``, bit for bit (the angles, subjects, flags and fit residuals are
 written exactly), at the cost of the IK only. The trials are measured one per job, in this
 process, in worker processes or on dask (:mod:`rhubm_qp._plumbing.parallel`), through the
-measured-trial cache (:mod:`rhubm_qp._plumbing.trial_cache`).
+measured-trial cache (:mod:`rhubm_qp.datasets.trial_cache`).
 
 The folder is written whole: into a temporary folder beside it, then moved into place, so that
 a failed run leaves no half-written folder and a previous one is replaced only by a complete
@@ -41,7 +41,7 @@ class MeasureJob:
 
 @dataclass(frozen=True)
 class MeasuredTrial:
-    """One trial's measurement (:class:`~rhubm_qp._plumbing.trial_cache.CachedTrial`), or why
+    """One trial's measurement (:class:`~rhubm_qp.datasets.trial_cache.CachedTrial`), or why
     not."""
 
     key: TrialKey
@@ -68,8 +68,8 @@ class Measurement:
 
 def run_measure_job(job: MeasureJob) -> list[MeasuredTrial]:
     """The job's trial measured (or read from the cache); a failure becomes its ``error``."""
-    from rhubm_qp._plumbing.trial_cache import CachedTrial, load_trial
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.trial_cache import CachedTrial, load_trial
 
     key = job.key
     try:
@@ -110,9 +110,9 @@ def measure(
             arguments, no trial matches, or no trial could be measured.
     """
     from rhubm_qp._plumbing.parallel import Workers
-    from rhubm_qp._plumbing.trial_cache import resolve_cache
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.datasets.measured import MeasuredWriter
+    from rhubm_qp.datasets.trial_cache import resolve_cache
     from rhubm_qp.evaluate.run import _sides
 
     out = Path(out)

@@ -39,7 +39,7 @@ class TrialJob:
         keys: The trials (all of one participant and side).
         methods: What to run.
         tol_mm, tol_deg, limits, schedules: As :func:`evaluate`.
-        cache: A measured-trial cache folder (:mod:`rhubm_qp._plumbing.trial_cache`), or None.
+        cache: A measured-trial cache folder (:mod:`rhubm_qp.datasets.trial_cache`), or None.
         others: With ``limits="subject"``: the reliable measured angles of the participant's
             other trials of that arm, by (task, number); None: read them here.
     """
@@ -118,8 +118,8 @@ def _observed_ranges(job: TrialJob, loaded: dict[tuple[str, int], Any]) -> dict[
 
 def _load(folder: str, key: TrialKey, cache: str | None, dataset: Any) -> Any:
     """The trial, from the measured-trial cache when it holds it
-    (:mod:`rhubm_qp._plumbing.trial_cache`)."""
-    from rhubm_qp._plumbing.trial_cache import load_trial
+    (:mod:`rhubm_qp.datasets.trial_cache`)."""
+    from rhubm_qp.datasets.trial_cache import load_trial
 
     return load_trial(dataset, key.participant, key.task, key.number, key.side, cache)
 
@@ -219,7 +219,7 @@ def evaluate(
         schedules: A folder of ``<task>.toml`` phase schedules used instead of the shipped
             ones (e.g. the learned schedules of ``rhubm-qp analyse dominance``); a method's
             own ``schedules`` option overrides it (:mod:`rhubm_qp.evaluate.schedules`).
-        cache: Measured trials kept between runs (:mod:`rhubm_qp._plumbing.trial_cache`): None or
+        cache: Measured trials kept between runs (:mod:`rhubm_qp.datasets.trial_cache`): None or
             True the default folder (``$RHUBM_QP_CACHE``, else ``~/.cache/rhubm-qp/measured``),
             False none, or a folder. A trial is read from there only when its raw files, the
             pipeline's code and the options are those it was measured with.
@@ -307,7 +307,7 @@ def run_trials(
     """Each trial of ``plan`` with its methods, one :class:`TrialJob` per trial, on
     ``workers`` (or on new ones from ``jobs``/``scheduler``); outcomes in plan order."""
     from rhubm_qp._plumbing.parallel import Workers
-    from rhubm_qp._plumbing.trial_cache import resolve_cache
+    from rhubm_qp.datasets.trial_cache import resolve_cache
 
     # absolute paths: a dask worker runs elsewhere, in a folder of its own; the reports name a
     # user's schedules folder as given (absolute -> given)

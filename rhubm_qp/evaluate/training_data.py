@@ -7,7 +7,7 @@ the measured angles, the reliable frames (not flagged by the marker pipeline), t
 side and number. A person's two arms are the same cross-validation group (their participant
 id); a left arm is read mirrored into the right-arm model, as the data sets do. A trial that
 cannot be read is reported, not trained on. With ``cache`` (the measured-trial cache,
-:mod:`rhubm_qp._plumbing.trial_cache`) a trial measured before with the same raw files, code and
+:mod:`rhubm_qp.datasets.trial_cache`) a trial measured before with the same raw files, code and
 options is read from there, and a trial measured here is kept there for the tracking pass.
 """
 
@@ -46,8 +46,8 @@ class LoadedTrial:
 
 def run_training_job(job: TrainingJob) -> list[LoadedTrial]:
     """Read the job's trials as training trials; a failure becomes that trial's ``error``."""
-    from rhubm_qp._plumbing.trial_cache import load_trial
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.trial_cache import load_trial
     from rhubm_qp.prior import TrainingTrial
 
     dataset = open_dataset(job.folder)
@@ -99,8 +99,8 @@ def collect_training_trials(
         RhubmError: Bad sides or jobs; no trial matches.
     """
     from rhubm_qp._plumbing.parallel import run_in_parallel
-    from rhubm_qp._plumbing.trial_cache import resolve_cache
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.trial_cache import resolve_cache
     from rhubm_qp.evaluate.run import _sides
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:

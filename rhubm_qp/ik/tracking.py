@@ -50,7 +50,7 @@ from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.body.rotations import pose_error, pose_error_single
 from rhubm_qp.body.validation import as_configuration, check_hand_poses, check_tolerances
 from rhubm_qp.criteria.step_state import StepState
-from rhubm_qp.exceptions import RhubmError, TrackingError
+from rhubm_qp.exceptions import RhubmError, TermShapeError, TrackingError
 from rhubm_qp.ik.phases import Schedule, load_schedule
 from rhubm_qp.ik.registry import get_method
 from rhubm_qp.ik.result import TrackResult, summary, weight_rows
@@ -254,6 +254,8 @@ def track(
             fresh = False  # a step may move the kinematics record or change what it was handed
             try:
                 result = stepper.step(model, q, command, state)
+            except TermShapeError:
+                raise  # a term of the wrong shape: no frame of it can be right
             except RhubmError as exc:
                 frame_status, frame_error = Status.STEP_FAILED, str(exc)
                 break

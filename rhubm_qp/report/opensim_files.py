@@ -122,14 +122,15 @@ def write_model_mot(
     """Write ``q`` [rad] (N, 10) in the model's own coordinates (``model.joint_names``); the
     header counts the frames outside ``limits`` (a :class:`~rhubm_qp.body.joint_ranges.JointRanges`,
     the series' own; None: the model's), named ``limits_name``."""
-    from rhubm_qp.datasets.io import write_mot
+    from rhubm_qp.datasets.io import mot_header_text, write_mot
 
     names = list(model.joint_names)
     lower, upper = (model.lower, model.upper) if limits is None else (limits.lower, limits.upper)
     bounds = zip(names, lower, upper, strict=True)
     ranges = {n: (float(lo), float(hi)) for n, lo, hi in bounds}
     excursions = range_excursions(time, q, names, ranges)
-    lines = [f"rhubm-qp joint angles: play with {osim_file}, which shows them exactly."]
+    shown = mot_header_text(osim_file)
+    lines = [f"rhubm-qp joint angles: play with {shown}, which shows them exactly."]
     if side == "L":
         lines.append("Left arm, mirrored onto the chain's right arm as it was tracked.")
     which = f"{limits_name} limits" if limits_name else "the model's limits"

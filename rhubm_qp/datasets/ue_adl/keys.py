@@ -1,5 +1,5 @@
 """The key of a measured UE ADL trial: what its measurement read and ran (the cache's key,
-:mod:`rhubm_qp._plumbing.trial_cache`).
+:mod:`rhubm_qp.datasets.trial_cache`).
 
 A trial's measured angles depend on its own file, on the participant's static trial (the
 calibration), on every movement trial of that arm (the pooled SCoRE shoulder centre), on

@@ -9,7 +9,11 @@ same anatomical sense as a right arm's (flexion, abduction, pronation positive a
 
 **Setup** (:func:`build_setup`): calibrate the static trial
 (:func:`~rhubm_qp.datasets.mocap.calibration.calibrate`), pool the SCoRE GH centre over all the
-participant's movement trials of that side (prior only, with a note, if SCoRE cannot run),
+participant's movement trials of that side (prior only, with a note, if SCoRE cannot run;
+a trial that cannot be read or fitted, or whose markers are implausible for pooling, e.g. in
+another unit or with a spike,
+:func:`~rhubm_qp.datasets.mocap.calibration.implausible_for_pooling`, is left out of the
+pool, and every trial of the arm carries the note saying so),
 and build the subject (:func:`~rhubm_qp.body.subject_from_data.subject_from_static`: landmark
 lengths win, tapes and defaults reported).
 """
@@ -25,7 +29,13 @@ from typing import Any
 from rhubm_qp.body.model import UpperBodyModel
 from rhubm_qp.body.subject_from_data import subject_from_static
 from rhubm_qp.datasets.io import MarkerTrial, read_vicon_csv
-from rhubm_qp.datasets.mocap import calibrate, cluster_fits, functional_shoulder, ue_adl_markerset
+from rhubm_qp.datasets.mocap import (
+    calibrate,
+    cluster_fits,
+    functional_shoulder,
+    implausible_for_pooling,
+    ue_adl_markerset,
+)
 from rhubm_qp.exceptions import DataFormatError, DataWarning, RhubmError
 
 from ..trials import ParticipantSetup, TrialFile
@@ -77,9 +87,11 @@ def build_setup(
         DataFormatError: The static trial cannot be read or calibrated.
     """
     markerset = ue_adl_markerset(side)
-    cal = calibrate(read_trial(static_path, side), markerset)
+    static = read_trial(static_path, side)
+    cal = calibrate(static, markerset)
     notes: list[str] = []
     fits = []
+    prefixes: dict[str, list[str]] = {}  # subject prefix of the movement trials -> their files
     for tf in files:
         # One bad trial file must not stop the participant's other trials, whatever its fault
         # (unreadable, a marker missing, a folder in its place): SCoRE pools the trials that
@@ -93,9 +105,17 @@ def build_setup(
         except Exception as exc:  # any fault of one file stays with that file
             notes.append(f"{tf.path.name} left out of SCoRE: {type(exc).__name__}: {exc}")
             continue
+        if trial.subject_prefix:
+            prefixes.setdefault(trial.subject_prefix, []).append(tf.path.name)
+        # Nor may implausible markers (another unit, a spike) move the other trials' centre.
+        why = implausible_for_pooling(trial.positions, trial.names, cal, fit)
+        if why is not None:
+            notes.append(f"{tf.path.name} left out of SCoRE: {why}")
+            continue
         if cache is not None:
             cache[tf.path] = trial
         fits.append(fit)
+    _check_static_prefix(static_path, static.subject_prefix, prefixes)
     if not fits:
         notes.append(
             "SCoRE not possible (no movement trial could be read); GH centre from the "
@@ -122,6 +142,25 @@ def build_setup(
         )
     notes.extend(info.warnings)
     return ParticipantSetup(cal, info, UpperBodyModel(info.subject), tuple(notes))
+
+
+def _check_static_prefix(path: Path, static: str | None, moving: dict[str, list[str]]) -> None:
+    """Refuse a static trial whose markers carry another subject prefix than every movement
+    trial of the arm (``ADL005:`` in ADL003's folder): another participant's static trial would
+    calibrate this participant's every trial, wrongly and silently. The folder's own name is
+    not compared (a renamed copy of a participant keeps its prefixes).
+
+    Raises:
+        DataFormatError: The prefixes differ (both named).
+    """
+    if not static or not moving or static in moving:
+        return
+    found = "; ".join(f"{p}: in {', '.join(names)}" for p, names in sorted(moving.items()))
+    raise DataFormatError(
+        path,
+        f"its markers carry the subject prefix {static}:, the movement trials' another ({found}):"
+        " the static trial of another participant? (no trial of this arm is calibrated with it)",
+    )
 
 
 def _mm(value: Any) -> float | None:

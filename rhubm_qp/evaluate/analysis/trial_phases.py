@@ -119,7 +119,7 @@ class PhaseJob:
     participant: str
     tasks: tuple[str, ...] | None
     side: str = "R"
-    cache: str | None = None  # the measured-trial cache folder (rhubm_qp._plumbing.trial_cache)
+    cache: str | None = None  # the measured-trial cache folder (rhubm_qp.datasets.trial_cache)
 
 
 def run_phase_job(job: PhaseJob) -> list[PhaseTrial]:
@@ -130,7 +130,7 @@ def run_phase_job(job: PhaseJob) -> list[PhaseTrial]:
     out = []
     for f in dataset.trial_files([job.participant], job.tasks, side=job.side):
         try:
-            from rhubm_qp._plumbing.trial_cache import load_trial
+            from rhubm_qp.datasets.trial_cache import load_trial
 
             trial = load_trial(dataset, f.participant, f.task, f.number, job.side, job.cache)
             out.append(phase_trial(trial))
@@ -155,7 +155,7 @@ def collect_phase_trials(
 ) -> list[PhaseTrial]:
     """:func:`phase_trial` of every trial of a data-set folder, in the data set's trial order.
 
-    ``cache``: the measured-trial cache (:mod:`rhubm_qp._plumbing.trial_cache`; None the default
+    ``cache``: the measured-trial cache (:mod:`rhubm_qp.datasets.trial_cache`; None the default
     folder, False none, or a folder): trials found there are not measured again, and those measured
     are kept there, so that a later pass (cross-validation's tracking) need not read the
     markers again.
@@ -177,7 +177,7 @@ def collect_phase_trials(
     if not files:
         raise RhubmError(f"no trial in {folder} matches participants={participants} tasks={tasks}")
     order = list(dict.fromkeys(f.participant for f in files))
-    from rhubm_qp._plumbing.trial_cache import resolve_cache
+    from rhubm_qp.datasets.trial_cache import resolve_cache
 
     keep = resolve_cache(cache)
     job_list = [PhaseJob(str(folder), p, wanted, side, keep) for p in order]
