@@ -6,7 +6,9 @@ of a quadratic program solved with mink.
 
 ``rhubm_qp.track(model, hand, q0, method=...)`` tracks a hand trajectory with any method
 (``ln``, ``wln``, ``wln_cwm``, ``qp``, ``qp_wln``, ``qp_cwm``, a ``"module.path:recipe"`` of
-yours, or a method object): :mod:`rhubm_qp.ik`, the IK core.
+yours, or a method object): :mod:`rhubm_qp.ik`, the IK core. ``rhubm_qp.predict(hand,
+height=..., mass=...)`` predicts a person's arm motion from a hand path alone
+(:mod:`rhubm_qp.prediction`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from rhubm_qp.ik import TrackResult, track
 from rhubm_qp.joint_ranges import JointRanges, default_ranges
 from rhubm_qp.joints import JOINT_NAMES
 from rhubm_qp.model import UpperBodyModel
+from rhubm_qp.prediction import predict
 from rhubm_qp.subject import Subject, link_weights
 from rhubm_qp.version import __version__
 
@@ -32,5 +35,6 @@ __all__ = [
     "__version__",
     "default_ranges",
     "link_weights",
+    "predict",
     "track",
 ]

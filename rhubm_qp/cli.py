@@ -1,5 +1,5 @@
 """The ``rhubm-qp`` command line: ``demo``, ``evaluate``, ``track``, ``animate``, ``measure``,
-``crossval``, ``analyse``, ``fit``.
+``crossval``, ``analyse``, ``fit``, ``predict``.
 
 Exit status: 0 on success; 1 when some trials of an evaluation failed (they are listed in the
 summary and on stderr; the others still ran and the report is written); 2 on bad input (a
@@ -391,11 +391,13 @@ def build_parser() -> argparse.ArgumentParser:
     from rhubm_qp.cli_crossval import add_crossval_command
     from rhubm_qp.cli_fit import add_fit_command
     from rhubm_qp.cli_measure import add_measure_command
+    from rhubm_qp.cli_predict import add_predict_command
 
     add_measure_command(sub)
     add_analysis_commands(sub)
     add_crossval_command(sub)
     add_fit_command(sub)
+    add_predict_command(sub)
     return parser
 
 

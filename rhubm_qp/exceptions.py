@@ -180,3 +180,21 @@ class PriorError(RhubmError, ValueError):
     def __init__(self, message: str, path: Any = None) -> None:
         self.path = None if path is None else str(path)
         super().__init__(f"{self.path}: {message}" if path is not None else message)
+
+
+class UnreachableHandError(RhubmError, ValueError):
+    """A hand path is beyond the arm's reach for the person's lengths (``rhubm-qp predict``).
+
+    Attributes:
+        frame: 0-based index of the first frame out of reach.
+        time: Its time [s].
+        excess: How far it is out of reach [m].
+        count: Frames out of reach.
+    """
+
+    def __init__(self, frame: int, time: float, excess: float, count: int, message: str) -> None:
+        self.frame = int(frame)
+        self.time = float(time)
+        self.excess = float(excess)
+        self.count = int(count)
+        super().__init__(message)

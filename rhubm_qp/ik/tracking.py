@@ -185,6 +185,9 @@ def track(
         np.clip(q, lower, upper, out=q)
     # a method whose targets move with the point (the posture prior) steps at every point
     every = bool(getattr(stepper, "step_every_frame", False))
+    # a position-only method (tracks_orientation False, rhubm_qp.prediction): the orientation
+    # error neither counts for convergence nor is commanded; its own terms decide the rotation
+    orient = bool(getattr(stepper, "tracks_orientation", True))
     last_weights: Any = None
     recorded: Any = None
     weight_row = np.full((3, NUM_JOINTS), np.nan)
@@ -212,6 +215,9 @@ def track(
                 pose, jac = kinematics(q)
                 fresh = True
             pos, ang = pose_error_single(pose, target, error)
+            if not orient:
+                ang = 0.0
+                error[3:] = 0.0
             if pos <= tol_p and ang <= tol_r and not (every and it == 0 and k > 0):
                 converged[k] = True
                 break

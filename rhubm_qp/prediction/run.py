@@ -1,0 +1,395 @@
+"""Predict a person's arm motion from a hand path: :func:`predict` (``rhubm-qp predict``).
+
+No measurement of the arm is needed: the person is a :class:`~rhubm_qp.Subject` (height and
+mass, plus any measured lengths), the hand path a :class:`~rhubm_qp.prediction.hand_input.HandPath`
+in the base frame, and the posture comes from a method (``qp_human`` by default: the learned
+posture prior in the hand task's null space, with anatomical and speed limits).
+
+1. **The arm.** A left hand is mirrored into the right-arm model
+   (:meth:`HandPath.mirrored`), as the data sets do, so the angles have the same anatomical
+   sense as a right arm's; the achieved hand is mirrored back (the result's
+   :attr:`Prediction.hand_achieved` is in the frame the path was given in).
+2. **Reach** (:mod:`rhubm_qp.prediction.reach`): a frame beyond the arm's reach raises
+   :class:`~rhubm_qp.exceptions.UnreachableHandError` naming the first one and by how much,
+   unless ``allow_unreachable``: then it is tracked as close as the method gets and flagged
+   (:attr:`Prediction.unreachable`).
+3. **Position-only** (no orientation): the prior decides the hand's orientation. It is the fixed
+   point of ``R <- R(q*(p, R))`` (the prior's posture for the palm position ``p`` with the
+   orientation ``R``, then that posture's hand orientation; :data:`ORIENTATION_ITERATIONS`
+   rounds from the anatomical palm-forward orientation), frame by frame and vectorised. The
+   prior's features then see this orientation. A QP method's hand task keeps only its three
+   position rows (:class:`HandPositionTask`) and the tracker ignores the orientation error
+   (``tracks_orientation = False``), so the posture terms (the prior's wrist and forearm) set
+   the rotation; a method without a hand task of that kind (the closed forms LN, WLN...)
+   tracks the estimated orientation as its target.
+4. **The start posture** is the prior's for the first frame, ``prior.predict(model,
+   hand[:1])``, moved onto the first hand pose by the method itself without its per-frame
+   speed limits (a predicted posture is not a measured one: it may be further from that pose
+   than one frame's change allows), unless ``start`` gives one (then used as it is, like the
+   measured start of ``evaluate``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rhubm_qp.exceptions import RhubmError, UnreachableHandError
+from rhubm_qp.prediction.hand_input import HandPath, hand_path, read_hand_csv
+from rhubm_qp.prediction.reach import ReachCheck, check_reach
+
+Array = NDArray[np.float64]
+
+#: Rounds of the position-only orientation fixed point (module docstring).
+ORIENTATION_ITERATIONS = 6
+#: Most steps that move the prior's start posture onto the first hand pose.
+START_ITERATIONS = 200
+#: The five length options and the Subject fields they set.
+LENGTH_OPTIONS = {
+    "upper_arm": "upper_arm",
+    "forearm": "forearm",
+    "hand_length": "hand",
+    "shoulder_width": "shoulder_offset",
+    "torso_height": "torso_height",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction:
+    """A prediction: the tracked result and what it was made from.
+
+    Attributes:
+        result: The :class:`~rhubm_qp.TrackResult` (right-arm model's angles [rad]).
+        time: (N,) [s].
+        hand: The hand path as given (base frame; a left hand not mirrored).
+        targets: (N, 4, 4) what was tracked (right-arm model; the estimated orientation of a
+            position-only path).
+        model: The (right-arm) model of the person.
+        side: ``"R"`` or ``"L"``.
+        method: The method's text.
+        start: The start posture [rad] (10,) and ``start_source`` where it came from.
+        reach: The :class:`~rhubm_qp.prediction.reach.ReachCheck`.
+        prior_source: The prior file (``"shipped"`` for the package's).
+        notes: What was estimated or replaced.
+    """
+
+    result: Any
+    time: Array
+    hand: HandPath
+    targets: Array
+    model: Any
+    side: str
+    method: str
+    start: Array
+    start_source: str
+    reach: ReachCheck
+    prior_source: str
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def q(self) -> Array:
+        """(N, 10) predicted joint angles [rad]."""
+        return np.asarray(self.result.q)
+
+    @property
+    def position_only(self) -> bool:
+        return self.hand.position_only
+
+    @property
+    def unreachable(self) -> NDArray[np.bool_]:
+        """(N,) frames out of reach (tracked as close as possible, flagged)."""
+        return self.reach.unreachable
+
+    @property
+    def hand_achieved(self) -> Array:
+        """(N, 4, 4) the predicted hand pose, in the frame the path was given in."""
+        from rhubm_qp.prediction.hand_input import MIRROR
+
+        pose = np.asarray(self.model.hand_pose(self.q), float)
+        if self.side == "L":
+            pose = pose.copy()
+            pose[:, :3, :3] = MIRROR @ pose[:, :3, :3] @ MIRROR
+            pose[:, :3, 3] = pose[:, :3, 3] @ MIRROR
+        return pose
+
+    @property
+    def position_error(self) -> Array:
+        """(N,) distance [m] of the predicted palm centre from the target."""
+        return np.linalg.norm(self.hand_achieved[:, :3, 3] - self.hand.position, axis=1)
+
+    @property
+    def angle_error(self) -> Array:
+        """(N,) angle [rad] between the predicted and the target hand orientation (NaN for a
+        position-only path)."""
+        from rhubm_qp.prediction.hand_input import angle_between
+
+        if self.hand.rotation is None:
+            return np.full(self.hand.n_frames, np.nan)
+        return angle_between(self.hand_achieved[:, :3, :3], self.hand.rotation)
+
+
+def person(
+    subject: Any = None,
+    *,
+    height: float | None = None,
+    mass: float | None = None,
+    **lengths: float | None,
+) -> Any:
+    """The :class:`~rhubm_qp.Subject`: ``subject`` (a Subject or a ``.toml`` file), else
+    ``height`` and ``mass``; the length options (:data:`LENGTH_OPTIONS`: ``shoulder_width`` is
+    the biacromial breadth, half of it the model's shoulder offset) replace its lengths."""
+    from rhubm_qp.exceptions import InvalidSubjectError
+    from rhubm_qp.subject import Subject
+
+    unknown = set(lengths) - set(LENGTH_OPTIONS)
+    if unknown:
+        raise InvalidSubjectError(sorted(unknown)[0], f"expected one of {sorted(LENGTH_OPTIONS)}")
+    fields: dict[str, float] = {}
+    for option, value in lengths.items():
+        if value is None:
+            continue
+        name = LENGTH_OPTIONS[option]
+        fields[name] = float(value) / 2.0 if option == "shoulder_width" else float(value)
+    if subject is not None:
+        base = subject if isinstance(subject, Subject) else read_subject_toml(subject)
+        if height is not None or mass is not None:
+            base = base.replace(
+                **{k: v for k, v in (("height", height), ("mass", mass)) if v is not None}
+            )
+        return base.replace(**fields) if fields else base
+    if height is None or mass is None:
+        raise InvalidSubjectError(
+            "height" if height is None else "mass",
+            "the person needs --height M and --mass KG (or --subject FILE.toml)",
+        )
+    return Subject(height, mass).replace(**fields) if fields else Subject(height, mass)
+
+
+def read_subject_toml(path: str | Path) -> Any:
+    """A Subject from a TOML file: ``height``, ``mass`` and any of ``torso_height``,
+    ``shoulder_offset``, ``upper_arm``, ``forearm``, ``hand`` [m, kg], ``name`` (optionally
+    under a ``[subject]`` table).
+
+    Raises:
+        InvalidSubjectError: The file cannot be read, a key is unknown or a value is bad.
+    """
+    import tomllib
+
+    from rhubm_qp.exceptions import InvalidSubjectError
+    from rhubm_qp.subject import LENGTH_FIELDS, Subject
+
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InvalidSubjectError("subject", f"{path}: cannot be read ({exc})") from None
+    data = data.get("subject", data)
+    allowed = {"height", "mass", "name", *LENGTH_FIELDS}
+    bad = sorted(set(data) - allowed)
+    if bad:
+        raise InvalidSubjectError(bad[0], f"{path}: unknown key; expected {sorted(allowed)}")
+    for key in ("height", "mass"):
+        if key not in data:
+            raise InvalidSubjectError(key, f"{path}: missing")
+    values = {k: v for k, v in data.items() if k != "name"}
+    for key, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InvalidSubjectError(key, f"{path}: expected a number, got {value!r}")
+    return Subject(name=str(data.get("name", "")), **values)
+
+
+def _as_path(hand: Any, time: Any) -> HandPath:
+    if isinstance(hand, HandPath):
+        return hand
+    if isinstance(hand, str | Path):
+        return read_hand_csv(hand)
+    arr = np.asarray(hand, dtype=float)
+    if time is None:
+        raise RhubmError("hand: an array needs time= (N,) [s]")
+    if arr.ndim == 3:
+        return hand_path(time, arr[:, :3, 3], rotation=arr[:, :3, :3], source="hand")
+    return hand_path(time, arr, source="hand")
+
+
+def estimate_orientation(prior: Any, model: Any, position: Array) -> Array:
+    """Hand rotations (N, 3, 3) for palm positions (N, 3): the prior's fixed point (module
+    docstring, step 3)."""
+    n = position.shape[0]
+    poses = np.zeros((n, 4, 4))
+    poses[:, :3, 3] = position
+    poses[:, 3, 3] = 1.0
+    poses[:, :3, :3] = np.eye(3)
+    for _ in range(ORIENTATION_ITERATIONS):
+        q_star = prior.predict(model, poses).q
+        poses[:, :3, :3] = model.hand_pose(q_star)[:, :3, :3]
+    return poses[:, :3, :3].copy()
+
+
+def _method_object(method: Any, prior: Any, position_only: bool) -> Any:
+    """The step method (a prior given to the methods that read one), position-only when asked."""
+    from rhubm_qp.evaluate.priors import takes_prior
+    from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
+    from rhubm_qp.ik import get_method
+
+    if isinstance(method, str):
+        specs = parse_methods(method)
+        if len(specs) != 1:
+            raise RhubmError(f"method: expected one method, got {method!r}")
+        spec: MethodSpec = specs[0]
+        options = dict(spec.options)
+        if prior is not None and takes_prior(spec) and "prior" not in options:
+            options["prior"] = prior
+        stepper = get_method(spec.method, **options)
+    else:
+        stepper = get_method(method)
+    if not position_only:
+        return stepper
+    from rhubm_qp.prediction.position_only import position_only_method
+
+    return position_only_method(stepper)
+
+
+def predict(
+    hand: Any,
+    subject: Any = None,
+    *,
+    height: float | None = None,
+    mass: float | None = None,
+    side: str = "R",
+    method: Any = "qp_human",
+    prior: Any = None,
+    start: Any = None,
+    time: Any = None,
+    allow_unreachable: bool = False,
+    tol_mm: float = 1.0,
+    tol_deg: float = 1.0,
+    task: str | None = None,
+    **lengths: float | None,
+) -> Prediction:
+    """Predict the arm motion of a person for a hand path (module docstring).
+
+    Args:
+        hand: A :class:`HandPath`, a ``HAND`` CSV file (:mod:`~rhubm_qp.prediction.hand_input`),
+            or poses (N, 4, 4) / positions (N, 3) with ``time``; base frame, metres.
+        subject: A :class:`~rhubm_qp.Subject` or a ``.toml`` file; else ``height`` [m] and
+            ``mass`` [kg]. Length options (``upper_arm``, ``forearm``, ``hand_length``,
+            ``shoulder_width``, ``torso_height`` [m]) replace the subject's.
+        side: ``"R"`` or ``"L"`` (a left hand in the same base frame, mirrored inside).
+        method: Any method (``qp_human`` by default), with options.
+        prior: A posture-prior file or :class:`~rhubm_qp.prior.PosturePrior` (None: shipped),
+            for the start posture, the position-only orientation and the methods reading one.
+        start: The start posture [rad] (10,) of the right-arm model (anatomical sense), or None
+            (the prior's for the first frame).
+        time: Times [s] when ``hand`` is an array.
+        allow_unreachable: Track a path partly out of reach (flagged) instead of refusing it.
+        tol_mm, tol_deg: Tracking tolerances.
+        task: A task name for the methods that read one (schedules, ``lookup``).
+
+    Raises:
+        UnreachableHandError: A frame out of reach and not ``allow_unreachable``.
+        InvalidSubjectError, DataFormatError, MethodError, TrackingError: Bad input.
+    """
+    from rhubm_qp.ik import track
+    from rhubm_qp.ik.human import load_method_prior
+    from rhubm_qp.model import UpperBodyModel
+
+    side = str(side).upper()
+    if side not in ("R", "L"):
+        raise RhubmError(f"side: expected 'R' or 'L', got {side!r}")
+    who = person(subject, height=height, mass=mass, **lengths)
+    model = UpperBodyModel(who)
+    path = _as_path(hand, time)
+    right = path.mirrored() if side == "L" else path
+    loaded = load_method_prior(prior)
+    prior_source = "shipped" if prior is None else str(getattr(prior, "source", prior))
+    notes: list[str] = []
+    if right.rotation is None:
+        rotation = estimate_orientation(loaded, model, right.position)
+        notes.append("position-only: the hand orientation is the posture prior's")
+    else:
+        rotation = right.rotation
+    targets = right.poses(rotation)
+    reach = check_reach(
+        model, targets, position_only=right.rotation is None, tolerance=tol_mm / 1000.0
+    )
+    first = reach.first
+    if first is not None:
+        count = int(np.count_nonzero(reach.unreachable))
+        text = (
+            f"{path.source or 'hand'}: frame {first} (t = {path.time[first]:g} s"
+            + (f", line {int(path.lines[first])}" if path.lines is not None else "")
+            + f") is {reach.excess[first] * 1000:.1f} mm beyond the arm's reach "
+            f"({reach.reach:.3f} m from the shoulder to the {reach.point}); {count} of "
+            f"{path.n_frames} frames are out of reach"
+        )
+        if not allow_unreachable:
+            raise UnreachableHandError(
+                first,
+                float(path.time[first]),
+                float(reach.excess[first]),
+                count,
+                text + " (check the units and the lengths, or pass --allow-unreachable)",
+            )
+        notes.append(text + "; tracked as close as possible and flagged")
+    if start is None:
+        q0 = np.asarray(loaded.predict(model, targets[:1]).q[0], float)
+        start_source = (
+            "the posture prior's for the first frame, moved onto its hand pose by the method "
+            "without speed limits"
+        )
+    else:
+        q0 = np.asarray(start, dtype=float).reshape(-1)
+        start_source = "given"
+    stepper = _method_object(method, prior, right.rotation is None)
+    if start is None:  # the prior's posture moved onto the first hand pose, free of speed limits
+        from rhubm_qp.prediction.position_only import without_frame_velocity
+
+        first_pose = track(
+            model,
+            targets[:1],
+            q0,
+            method=without_frame_velocity(stepper),
+            tol_mm=tol_mm,
+            tol_deg=tol_deg,
+            max_iter=START_ITERATIONS,
+            task=task,
+        )
+        q0 = np.asarray(first_pose.q[0], float)
+    result = track(
+        model,
+        targets,
+        q0,
+        method=stepper,
+        tol_mm=tol_mm,
+        tol_deg=tol_deg,
+        time=path.time if path.n_frames > 1 else None,
+        task=task,
+    )
+    return Prediction(
+        result=result,
+        time=path.time,
+        hand=path,
+        targets=targets,
+        model=model,
+        side=side,
+        method=method if isinstance(method, str) else str(getattr(method, "name", method)),
+        start=q0,
+        start_source=start_source,
+        reach=reach,
+        prior_source=prior_source,
+        notes=tuple(notes),
+    )
+
+
+__all__ = [
+    "LENGTH_OPTIONS",
+    "ORIENTATION_ITERATIONS",
+    "Prediction",
+    "estimate_orientation",
+    "person",
+    "predict",
+    "read_subject_toml",
+]
