@@ -174,8 +174,8 @@ def hand_path(
             k = int(np.argmax(step <= 0))
             raise DataFormatError(
                 source,
-                f"time must increase strictly: {at(k + 1)} has t = {t[k + 1]!r} s after "
-                f"t = {t[k]!r} s at {at(k)}",
+                f"time must increase strictly: {at(k + 1)} has t = {float(t[k + 1])!r} s after "
+                f"t = {float(t[k])!r} s at {at(k)}",
             )
     far = np.max(np.abs(p), axis=1)
     if np.any(far > MAX_COORDINATE_M):

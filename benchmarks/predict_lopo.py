@@ -1,0 +1,187 @@
+"""Cold-start accuracy of ``rhubm_qp.predict`` by leave-one-participant-out (issue 23, item 2).
+
+For each shipped UE ADL participant (the held-out one), the fold's prior is fitted on the other
+seven (both arms, :func:`rhubm_qp.prior.fit.fit_human_prior`, the settings of ``rhubm-qp
+crossval --learn prior``) and cached under ``--folds`` (fitting takes minutes; a fold whose
+``prior.npz`` exists is reused). Then trial 1 of each task and arm of the held-out person is
+predicted under several protocols, and the mean 7-arm-joint RMS [deg] against the measured
+angles (reliable frames, from the first reliable one, as ``evaluate`` scores) is written per
+trial to ``--out`` (CSV) and summarised per protocol, task and arm:
+
+=============  ==================================================================================
+protocol       model and start
+=============  ==================================================================================
+A              evaluate's: the marker-calibrated model, the measured start posture
+L5             ``predict`` with all five calibrated lengths given, start from the prior
+L5_pos         L5 without the hand orientation (position-only)
+C              ``predict`` with height and mass only (Winter's stature ratios)
+C_pos          C without the hand orientation
+R              height and mass only, lengths from ratios of height learned on the fold's
+               training people (their static-trial lengths; mean ratio per length)
+R_pos          R without the hand orientation
+=============  ==================================================================================
+
+Usage: ``python benchmarks/predict_lopo.py --out /tmp/lopo.csv [--fit] [--participants ADL001,...]
+[--protocols A,C,...]`` (``--fit`` fits the missing fold priors; without it only the
+participants whose fold prior is cached are predicted) (one process; run two with disjoint ``--participants`` on two cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "ue_adl"
+TASKS = ("reach_across", "comb_hair", "drink", "forward_reach")
+PROTOCOLS = ("A", "L5", "L5_pos", "C", "C_pos", "R", "R_pos")
+RATIO_FIELDS = ("torso_height", "shoulder_offset", "upper_arm", "forearm", "hand")
+
+
+def fold_priors(folder: Path, data: Path, fit: bool) -> dict[str, Path]:
+    """participant -> the fold prior trained without them (fitted when missing and ``fit``;
+    else left out)."""
+    from rhubm_qp.evaluate.crossval import lopo_folds
+    from rhubm_qp.datasets import open_dataset
+
+    parts = sorted(open_dataset(data).participants)
+    out = {}
+    trials = None
+    for fold in lopo_folds(parts):
+        path = folder / f"{fold.number}_{fold.held_out}" / "prior.npz"
+        if not path.exists() and not fit:
+            continue
+        if not path.exists():
+            from rhubm_qp.evaluate.training_data import collect_training_trials
+            from rhubm_qp.prior.fit import FitSettings, fit_human_prior
+
+            if trials is None:
+                trials, _ = collect_training_trials(data, jobs=1)
+            mine = [t for t in trials if t.participant in set(fold.training)]
+            prior = fit_human_prior(mine, FitSettings(), command=f"without {fold.held_out}")
+            path.parent.mkdir(parents=True, exist_ok=True)
+            prior.save(path)
+        out[fold.held_out] = path
+    return out
+
+
+def load(dataset, pid, task, side):
+    from rhubm_qp._trial_cache import load_trial, resolve_cache
+
+    return load_trial(dataset, pid, task, 1, side, resolve_cache(None))
+
+
+def learned_ratios(subjects: dict[str, list], training: list[str]) -> dict[str, float]:
+    """Mean length / height of the training people (both arms) per field."""
+    rows = [s for p in training for s in subjects[p]]
+    return {f: float(np.mean([getattr(s, f) / s.height for s in rows])) for f in RATIO_FIELDS}
+
+
+def arm_rms(q_pred, q_meas, valid):
+    d = q_pred[valid] - q_meas[valid]
+    return float(np.rad2deg(np.sqrt(np.mean(d**2, axis=0)))[3:].mean())
+
+
+def main() -> int:
+    import rhubm_qp
+    from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.joint_speeds import human_speed_limits
+    from rhubm_qp.anatomical_ranges import anatomical_ranges
+    from rhubm_qp.prediction import hand_path, predict
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--folds", default="/tmp/predict_work/folds")
+    ap.add_argument("--participants", default=None)
+    ap.add_argument("--protocols", default=",".join(PROTOCOLS))
+    ap.add_argument("--sides", default="R,L")
+    ap.add_argument("--data", default=str(DATA))
+    ap.add_argument("--fit", action="store_true", help="fit the missing fold priors")
+    args = ap.parse_args()
+    data = Path(args.data)
+    priors = fold_priors(Path(args.folds), data, args.fit)
+    dataset = open_dataset(data)
+    everyone = sorted(open_dataset(data).participants)
+    chosen = sorted(priors) if args.participants is None else args.participants.split(",")
+    protocols = args.protocols.split(",")
+    sides = args.sides.split(",")
+    subjects = {p: [load(dataset, p, "drink", s).subject for s in ("R", "L")] for p in everyone}
+    out = Path(args.out)
+    done = set()
+    if out.exists():
+        with out.open() as f:
+            done = {(r["participant"], r["side"], r["task"], r["protocol"]) for r in csv.DictReader(f)}
+    new = not out.exists()
+    fh = out.open("a", newline="")
+    w = csv.writer(fh)
+    if new:
+        w.writerow(["participant", "side", "task", "protocol", "arm_rms_deg", "converged",
+                    "reachable_converged", "over_speed", "outside_limits", "seconds"])
+    speed = human_speed_limits()
+    anat = anatomical_ranges()
+    for pid in chosen:
+        prior = str(priors[pid])
+        ratios = learned_ratios(subjects, [p for p in everyone if p != pid])
+        for side in sides:
+            for task in TASKS:
+                trial = load(dataset, pid, task, side)
+                valid_all = ~np.asarray(trial.flags, bool)
+                start = int(np.argmax(valid_all))
+                q_meas = np.asarray(trial.q)[start:]
+                valid = valid_all[start:]
+                t = np.asarray(trial.time)[start:]
+                h = trial.hand[start:]
+                s = trial.subject
+                for proto in protocols:
+                    if (pid, side, task, proto) in done:
+                        continue
+                    t0 = time.time()
+                    pos_only = proto.endswith("_pos")
+                    # the HAND input: the measured hand in the base frame (a left hand
+                    # un-mirrored, as a user gives it)
+                    path = hand_path(t, h[:, :3, 3], rotation=None if pos_only else h[:, :3, :3])
+                    if side == "L":
+                        path = path.mirrored()
+                    unreach = np.zeros(len(t), bool)
+                    if proto == "A":
+                        res = rhubm_qp.track(trial.model, h, q_meas[0], method="qp_human",
+                                             prior=prior, time=t)
+                        q = res.q
+                        conv = res.converged
+                    else:
+                        kw = {}
+                        if proto.startswith("L5"):
+                            kw = dict(upper_arm=s.upper_arm, forearm=s.forearm,
+                                      hand_length=s.hand, shoulder_width=2 * s.shoulder_offset,
+                                      torso_height=s.torso_height)
+                        elif proto.startswith("R"):
+                            kw = dict(upper_arm=ratios["upper_arm"] * s.height,
+                                      forearm=ratios["forearm"] * s.height,
+                                      hand_length=ratios["hand"] * s.height,
+                                      shoulder_width=2 * ratios["shoulder_offset"] * s.height,
+                                      torso_height=ratios["torso_height"] * s.height)
+                        p = predict(path, height=s.height, mass=s.mass, side=side,
+                                    prior=prior, allow_unreachable=True, **kw)
+                        q = p.q
+                        conv = p.result.converged
+                        unreach = p.unreachable
+                    dq = np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
+                    over = int(np.count_nonzero(np.any(dq > speed * (1 + 1e-6), axis=1)))
+                    outside = int(np.count_nonzero(np.any((q < anat.lower - 1e-9) | (q > anat.upper + 1e-9), axis=1)))
+                    reach_ok = ~unreach
+                    row = [pid, side, task, proto, f"{arm_rms(q, q_meas, valid):.4f}",
+                           f"{conv.mean():.5f}", f"{conv[reach_ok].mean() if reach_ok.any() else 1:.5f}",
+                           over, outside, f"{time.time() - t0:.1f}"]
+                    w.writerow(row)
+                    fh.flush()
+                    print(*row, flush=True)
+    fh.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

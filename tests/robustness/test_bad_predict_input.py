@@ -1,0 +1,128 @@
+"""Bad input to ``rhubm-qp predict``: a project error naming the problem (file, line, column),
+exit 2, nothing written; small faults repaired by the documented rule (a quaternion within
+1 % of unit norm is normalised)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rhubm_qp
+from rhubm_qp.cli import main
+from rhubm_qp.exceptions import DataFormatError, InvalidSubjectError, UnitError
+from rhubm_qp.prediction import read_hand_csv
+
+GOOD = [
+    "time,x,y,z,qw,qx,qy,qz",
+    "0.00,0.30,0.10,0.30,1,0,0,0",
+    "0.01,0.30,0.11,0.30,1,0,0,0",
+    "0.02,0.30,0.12,0.30,1,0,0,0",
+]
+
+
+def _write(tmp_path: Path, lines: list[str], name: str = "hand.csv") -> Path:
+    path = tmp_path / name
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _run(tmp_path: Path, path: Path, *extra: str) -> tuple[int, Path]:
+    out = tmp_path / "out"
+    argv = ["predict", str(path), "--out", str(out), "--height", "1.75", "--mass", "70"]
+    return main([*argv, "--figures", "none", *extra]), out
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda r: ["t,x,y,z"] + r[1:], r"line 1: header 't,x,y,z'"),
+        (lambda r: [r[0], "0.00,0.30,abc,0.30,1,0,0,0"] + r[2:], r"line 2: y: 'abc' is not a"),
+        (lambda r: [r[0], "0.00,0.30,0.10,0.30,1,0,0"] + r[2:], r"line 2: 7 values, expected 8"),
+        (lambda r: r[:2] + ["0.00,0.30,0.11,0.30,1,0,0,0"] + r[3:], r"line 3 has t = 0.0 s"),
+        (lambda r: r[:2] + ["0.01,nan,0.11,0.30,1,0,0,0"] + r[3:], r"non-finite value at line 3"),
+        (lambda r: r[:3] + ["0.02,0.30,0.12,0.30,1.5,0,0,0"], r"line 4 has norm 1.5"),
+        (lambda r: [r[0], "0.00,300,100,300,1,0,0,0"] + r[2:], r"probably millimetres"),
+        (lambda r: r[:1], r"no hand frames"),
+        (lambda r: [], r"empty"),
+    ],
+)
+def test_a_bad_hand_csv_is_refused_naming_the_line(tmp_path, capsys, edit, message):
+    path = _write(tmp_path, edit(list(GOOD)))
+    with pytest.raises(DataFormatError, match=message):
+        read_hand_csv(path)
+    code, out = _run(tmp_path, path)
+    err = capsys.readouterr().err
+    assert code == 2 and "hand.csv" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_millimetres_are_a_unit_error(tmp_path):
+    path = _write(tmp_path, [GOOD[0], "0.00,300,100,300,1,0,0,0", "0.01,301,100,300,1,0,0,0"])
+    with pytest.raises(UnitError, match=r"300 at line 2 is beyond 3 m"):
+        read_hand_csv(path)
+
+
+def test_a_nearly_unit_quaternion_is_normalised(tmp_path):
+    lines = list(GOOD)
+    lines[2] = "0.01,0.30,0.11,0.30,1.005,0,0,0"
+    path = read_hand_csv(_write(tmp_path, lines))
+    np.testing.assert_allclose(path.rotation[1], np.eye(3), atol=1e-12)
+    # a sign-flipped quaternion is the same rotation
+    lines[2] = "0.01,0.30,0.11,0.30,-1,0,0,0"
+    np.testing.assert_allclose(read_hand_csv(_write(tmp_path, lines)).rotation[1], np.eye(3))
+
+
+def test_comments_blank_lines_and_a_position_only_header_are_read(tmp_path):
+    lines = ["# from a workstation design", "time,x,y,z", "", "0,0.3,0.1,0.3", "0.5,0.35,0.1,0.3"]
+    path = read_hand_csv(_write(tmp_path, lines))
+    assert path.position_only and path.n_frames == 2 and path.lines.tolist() == [4, 5]
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--height", "175"], r"height"),
+        (["--mass", "-3"], r"mass"),
+        (["--upper-arm", "31"], r"upper_arm"),
+        (["--method", "no_such_method"], r"no_such_method"),
+        (["--prior", "missing.npz"], r"missing\.npz"),
+        (["--rate", "0", "--waypoints", "WAYPOINTS"], r"--rate"),
+        (["--start", "START"], r"lacks"),
+    ],
+)
+def test_bad_options_exit_2_before_any_work(tmp_path, capsys, extra, message):
+    path = _write(tmp_path, GOOD)
+    (tmp_path / "start.csv").write_text("a,b\n1,2\n")
+    extra = [
+        str(path) if e == "WAYPOINTS" else str(tmp_path / "start.csv") if e == "START" else e
+        for e in extra
+    ]
+    out = tmp_path / "out"
+    argv = ["predict", "--out", str(out), "--height", "1.75", "--mass", "70", "--figures", "none"]
+    if "--waypoints" not in extra:
+        argv.insert(1, str(path))
+    assert main([*argv, *extra]) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert not out.exists()
+
+
+def test_the_person_needs_height_and_mass(tmp_path):
+    with pytest.raises(InvalidSubjectError, match="mass"):
+        rhubm_qp.predict(_write(tmp_path, GOOD), height=1.75)
+
+
+def test_out_holding_other_files_is_never_replaced(tmp_path, capsys):
+    path = _write(tmp_path, GOOD)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    code = main(
+        ["predict", str(path), "--out", str(out), "--height", "1.75", "--mass", "70"]
+        + ["--overwrite", "--figures", "none"]
+    )
+    assert code == 2 and "no rhubm-qp report" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine"

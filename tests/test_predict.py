@@ -1,0 +1,293 @@
+"""``rhubm-qp predict`` and ``rhubm_qp.predict``: real round trips (a measured trial's hand
+written as a HAND CSV, predicted from height and mass, compared with the measured angles),
+waypoints, reach, mirroring and position-only tracking."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rhubm_testing import UE_ADL, require_data
+
+import rhubm_qp
+from rhubm_qp.cli import main
+from rhubm_qp.exceptions import UnreachableHandError
+from rhubm_qp.joints import JOINT_NAMES
+from rhubm_qp.prediction import (
+    check_reach,
+    hand_path,
+    minimum_jerk,
+    read_hand_csv,
+    waypoint_path,
+    write_hand_csv,
+)
+from rhubm_qp.prediction.hand_input import MIRROR, angle_between
+
+ARM = slice(3, 10)
+
+
+def _measured(side: str = "R", task: str = "drink", pid: str = "ADL003"):
+    from rhubm_qp._trial_cache import load_trial, resolve_cache
+    from rhubm_qp.datasets import open_dataset
+
+    trial = load_trial(open_dataset(require_data(UE_ADL)), pid, task, 1, side, resolve_cache(None))
+    valid = ~np.asarray(trial.flags, bool)
+    start = int(np.argmax(valid))
+    return trial, start, valid[start:]
+
+
+def _hand_file(tmp_path: Path, side: str = "R", position_only: bool = False, task: str = "drink"):
+    """The measured hand of a trial as a user's HAND CSV (a left hand un-mirrored)."""
+    trial, start, valid = _measured(side, task)
+    h = trial.hand[start:]
+    path = hand_path(
+        trial.time[start:], h[:, :3, 3], rotation=None if position_only else h[:, :3, :3]
+    )
+    if side == "L":
+        path = path.mirrored()
+    file = tmp_path / f"hand_{side}{'_pos' if position_only else ''}.csv"
+    write_hand_csv(file, path)
+    return file, trial, start, valid
+
+
+def _angles(path: Path) -> tuple[list[str], np.ndarray]:
+    with path.open() as handle:
+        rows = list(csv.reader(handle))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def _arm_rms_deg(q: np.ndarray, q_meas: np.ndarray, valid: np.ndarray) -> float:
+    d = q[valid] - q_meas[valid]
+    return float(np.rad2deg(np.sqrt(np.mean(d**2, axis=0)))[ARM].mean())
+
+
+def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
+    """A measured trial's hand pose in, height and mass only: every frame converges, the hand
+    is reached, no frame outside the limits or over the speed limits, and the angles are near
+    the measured ones (the shipped prior has seen this person: the bound is loose; the LOPO
+    numbers are in the README)."""
+    file, trial, start, valid = _hand_file(tmp_path)
+    out = tmp_path / "out"
+    s = trial.subject
+    argv = ["predict", str(file), "--out", str(out), "--height", str(s.height)]
+    code = main([*argv, "--mass", str(s.mass), "--figures", "none"])
+    assert code == 0, capsys.readouterr().err
+    header, table = _angles(out / "angles.csv")
+    assert header == ["time", *JOINT_NAMES]
+    q = table[:, 1:]
+    q_meas = np.asarray(trial.q)[start:]
+    np.testing.assert_allclose(table[:, 0], trial.time[start:], atol=1e-12)
+    assert _arm_rms_deg(q, q_meas, valid) < 14.0
+    # the achieved hand (forward kinematics of angles.csv, independent of the tracker's
+    # bookkeeping) is on the target within the tolerances
+    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(s.height, s.mass))
+    pose = model.hand_pose(q)
+    target = trial.hand[start:]
+    assert np.max(np.linalg.norm(pose[:, :3, 3] - target[:, :3, 3], axis=1)) < 1.05e-3
+    assert np.rad2deg(angle_between(pose[:, :3, :3], target[:, :3, :3])).max() < 1.05
+    with (out / "hand.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == q.shape[0] and all(r["converged"] == "1" for r in rows)
+    np.testing.assert_allclose(
+        [float(r["x_achieved"]) for r in rows], pose[:, 0, 3], atol=1e-9
+    )
+    summary = (out / "summary.md").read_text()
+    assert "frames outside the anatomical joint limits: 0" in summary
+    assert "frames over the joint speed limits: 0" in summary
+    assert "upper arm: 0.3348 m (estimated from the height)" in summary
+    for name in ("model.osim", "model.xml", "prediction_rhubm.mot", "prediction.mot"):
+        assert (out / name).stat().st_size > 0
+    # the .mot of the model's own coordinates holds angles.csv (degrees or radians as declared)
+    from rhubm_qp.io import read_mot
+
+    mot = read_mot(out / "prediction_rhubm.mot")
+    np.testing.assert_allclose(mot.values, q, atol=1e-6)
+
+
+def test_given_lengths_are_used_and_improve_the_prediction(tmp_path):
+    """All five calibrated lengths given: closer to the measured angles than height and mass
+    alone, and the summary says they were given."""
+    trial, start, valid = _measured()
+    s = trial.subject
+    h = trial.hand[start:]
+    path = hand_path(trial.time[start:], h[:, :3, 3], rotation=h[:, :3, :3])
+    lengths = dict(
+        upper_arm=s.upper_arm,
+        forearm=s.forearm,
+        hand_length=s.hand,
+        shoulder_width=2 * s.shoulder_offset,
+        torso_height=s.torso_height,
+    )
+    given = rhubm_qp.predict(path, height=s.height, mass=s.mass, **lengths)
+    cold = rhubm_qp.predict(path, height=s.height, mass=s.mass)
+    assert given.model.subject.lengths == pytest.approx(s.lengths)
+    q_meas = np.asarray(trial.q)[start:]
+    assert _arm_rms_deg(given.q, q_meas, valid) < 8.0
+    assert _arm_rms_deg(given.q, q_meas, valid) < _arm_rms_deg(cold.q, q_meas, valid)
+
+
+def test_left_arm_round_trip_mirrors_in_and_out(tmp_path, capsys):
+    """A left hand given in the base frame (negative z) is mirrored into the right-arm model:
+    the angles are the measured left arm's (anatomical sense), the achieved hand in hand.csv is
+    back in the given frame (negative z, on the target)."""
+    file, trial, start, valid = _hand_file(tmp_path, side="L")
+    given = read_hand_csv(file)
+    assert np.median(given.position[:, 2]) < 0
+    out = tmp_path / "left"
+    s = trial.subject
+    code = main(
+        ["predict", str(file), "--out", str(out), "--side", "L", "--height", str(s.height)]
+        + ["--mass", str(s.mass), "--figures", "none"]
+    )
+    assert code in (0, 1), capsys.readouterr().err
+    _, table = _angles(out / "angles.csv")
+    assert _arm_rms_deg(table[:, 1:], np.asarray(trial.q)[start:], valid) < 15.0
+    with (out / "hand.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    achieved = np.array([[float(r[f"{c}_achieved"]) for c in "xyz"] for r in rows])
+    np.testing.assert_allclose(achieved, given.position, atol=1.5e-3)
+    assert sum(r["converged"] == "1" for r in rows) >= 0.99 * len(rows)
+
+
+def test_position_only_holds_the_palm_and_lets_the_prior_turn_the_hand(tmp_path):
+    """No quaternion: the palm centre is reached within 1 mm, the orientation is free (its
+    error column empty), and the hand task had only its three position rows."""
+    from rhubm_qp.prediction.position_only import HandPositionTask, position_only_method
+
+    trial, start, valid = _measured()
+    s = trial.subject
+    path = hand_path(trial.time[start:], trial.hand[start:, :3, 3])
+    p = rhubm_qp.predict(path, height=s.height, mass=s.mass)
+    assert p.position_only and np.all(np.isnan(p.angle_error))
+    assert p.result.converged.mean() >= 0.99
+    assert np.max(p.position_error[p.result.converged]) <= 1.0e-3 + 1e-9
+    q_meas = np.asarray(trial.q)[start:]
+    assert _arm_rms_deg(p.q, q_meas, valid) < 20.0
+    method = position_only_method(rhubm_qp.ik.get_method("qp_human"))
+    hands = [t for t in method.tasks if isinstance(t, HandPositionTask)]
+    assert len(hands) == 1 and hands[0].hard and hands[0].cost.shape == (3,)
+    assert method.tracks_orientation is False
+
+
+def test_waypoints_are_passed_within_1_mm_and_1_deg(tmp_path, capsys):
+    """Rest, cup, mouth and back of a measured drink: the minimum-jerk path is predicted and
+    the achieved hand passes every waypoint at its time within 1 mm and 1 deg."""
+    trial, start, _ = _measured()
+    h = trial.hand[start:]
+    t = trial.time[start:]
+    picks = [0, 250, 420, 700]
+    rows = hand_path(t[picks] - t[0], h[picks, :3, 3], rotation=h[picks, :3, :3])
+    file = tmp_path / "waypoints.csv"
+    write_hand_csv(file, rows)
+    out = tmp_path / "wp"
+    s = trial.subject
+    code = main(
+        ["predict", "--waypoints", str(file), "--out", str(out), "--height", str(s.height)]
+        + ["--mass", str(s.mass), "--rate", "50", "--figures", "none"]
+    )
+    assert code == 0, capsys.readouterr().err
+    with (out / "hand.csv").open() as handle:
+        table = list(csv.DictReader(handle))
+    times = np.array([float(r["time"]) for r in table])
+    assert np.allclose(np.diff(times), 0.02, atol=0.02 * 0.5)  # about 50 Hz
+    for k, tw in enumerate(rows.time):
+        i = int(np.argmin(np.abs(times - tw)))
+        assert abs(times[i] - tw) < 1e-9  # each waypoint is a frame, at its own time
+        achieved = np.array([float(table[i][f"{c}_achieved"]) for c in "xyz"])
+        assert np.linalg.norm(achieved - rows.position[k]) <= 1.0e-3
+        assert float(table[i]["angle_error_deg"]) <= 1.0
+
+
+def test_minimum_jerk_path_is_flash_and_hogans():
+    """s(tau) of Flash and Hogan: 0, 1/2, 1 at 0, 1/2, 1; the hand at rest at each waypoint
+    (finite-difference velocity and acceleration ~0); the orientation on the geodesic."""
+    assert minimum_jerk(np.array([0.0, 0.5, 1.0])) == pytest.approx([0.0, 0.5, 1.0])
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.from_rotvec([[0, 0, 0], [0, 0, np.pi / 2], [np.pi / 3, 0, 0]]).as_matrix()
+    pts = np.array([[0.3, 0.0, 0.2], [0.5, 0.2, 0.1], [0.2, 0.4, 0.0]])
+    path, index = waypoint_path(hand_path([0.0, 1.0, 2.5], pts, rotation=rot), rate=1000.0)
+    assert index.tolist() == [0, 1000, 2500]
+    np.testing.assert_allclose(path.position[index], pts, atol=1e-12)
+    np.testing.assert_allclose(path.rotation[index], rot, atol=1e-12)
+    v = np.gradient(path.position, path.time, axis=0)
+    assert np.abs(v[index[1]]).max() < 1e-3 and np.abs(v[500]).max() > 0.3
+    # halfway through the first segment: half way in position, 45 deg about z
+    np.testing.assert_allclose(path.position[500], pts[0] + 0.5 * (pts[1] - pts[0]), atol=1e-12)
+    half = Rotation.from_matrix(path.rotation[500]).as_rotvec()
+    np.testing.assert_allclose(half, [0, 0, np.pi / 4], atol=1e-9)
+    # the peak speed of a minimum-jerk segment is 15/8 of the mean speed
+    seg = np.linalg.norm(v[:1000], axis=1)
+    assert seg.max() == pytest.approx(1.875 * np.linalg.norm(pts[1] - pts[0]), rel=1e-3)
+
+
+def test_reach_matches_the_triangle_inequality():
+    """Along the upright shoulder's own direction from the lumbar base the torso cannot bring
+    the shoulder closer than |s0| (it turns about the base), so the excess is exactly
+    |p| - |s0| - L; a posture's own wrist is within reach."""
+    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(1.75, 70))
+    s0 = model.landmarks(np.zeros(10))["shoulder"]
+    arm = model.subject.upper_arm + model.subject.forearm
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    poses[:, :3, 3] = [s0 / np.linalg.norm(s0) * (np.linalg.norm(s0) + arm + d) for d in (0.15, 0.3, 0.6)]
+    check = check_reach(model, poses, position_only=True)
+    expected = np.array([0.15, 0.3, 0.6]) - model.subject.hand
+    np.testing.assert_allclose(check.excess, expected, atol=1e-6)
+    q = np.deg2rad([[10, 20, -15, 40, 80, 10, 30, 90, 10, 5], [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]])
+    inside = check_reach(model, model.hand_pose(q))
+    assert np.all(inside.excess <= 1e-9) and inside.first is None
+
+
+def test_unreachable_path_exits_2_naming_the_frame(tmp_path, capsys):
+    """A path whose frame 3 is 0.4 m too far: exit 2, the frame and the excess named, nothing
+    written; --allow-unreachable tracks it (exit 1) and flags those frames in hand.csv."""
+    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(1.75, 70))
+    q = np.zeros((6, 10))
+    q[:, 4] = np.deg2rad(90)  # arm raised sideways: the palm straight out to the right
+    pose = model.hand_pose(q)
+    pose[3:, 2, 3] += 0.4
+    file = tmp_path / "far.csv"
+    write_hand_csv(file, hand_path(np.arange(6) * 0.01, pose[:, :3, 3], rotation=pose[:, :3, :3]))
+    out = tmp_path / "out"
+    argv = ["predict", str(file), "--out", str(out), "--height", "1.75", "--mass", "70"]
+    assert main([*argv, "--figures", "none"]) == 2
+    err = capsys.readouterr().err
+    assert "frame 3 (t = 0.03 s, line 5)" in err and "mm beyond the arm's reach" in err
+    assert "3 of 6 frames" in err
+    assert not out.exists()
+    excess = float(err.split(") is ")[1].split(" mm")[0])
+    # independent: the nearest of 20000 random torso postures within the anatomical ranges
+    from rhubm_qp.anatomical_ranges import anatomical_ranges
+
+    r = anatomical_ranges()
+    torso = np.zeros((20000, 10))
+    torso[:, :3] = np.random.default_rng(0).uniform(r.lower[:3], r.upper[:3], (20000, 3))
+    shoulders = model.landmarks(torso)["shoulder"]
+    wrist = pose[3, :3, 3] + model.hand_length * pose[3, :3, 1]
+    arm = model.subject.upper_arm + model.subject.forearm
+    brute = (np.linalg.norm(shoulders - wrist, axis=1).min() - arm) * 1000
+    assert brute - 2.0 <= excess <= brute + 0.05  # never more than the sampled nearest
+    assert 100.0 < excess < 400.0  # the torso leans toward it
+    assert main([*argv, "--figures", "none", "--allow-unreachable"]) == 1
+    with (out / "hand.csv").open() as handle:
+        reachable = [r["reachable"] for r in csv.DictReader(handle)]
+    assert reachable == ["1", "1", "1", "0", "0", "0"]
+    with pytest.raises(UnreachableHandError) as info:
+        rhubm_qp.predict(file, height=1.75, mass=70)
+    assert info.value.frame == 3 and info.value.count == 3
+
+
+def test_mirroring_a_left_hand_twice_gives_it_back():
+    rng = np.random.default_rng(3)
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.random(5, random_state=4).as_matrix()
+    path = hand_path(np.arange(5.0), rng.normal(size=(5, 3)) * 0.3, rotation=rot)
+    back = path.mirrored().mirrored()
+    np.testing.assert_allclose(back.position, path.position, atol=0)
+    np.testing.assert_allclose(back.rotation, path.rotation, atol=1e-15)
+    m = path.mirrored()
+    assert np.allclose(np.linalg.det(m.rotation), 1.0)
+    np.testing.assert_allclose(m.rotation, MIRROR @ rot @ MIRROR)
