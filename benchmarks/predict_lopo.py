@@ -14,11 +14,13 @@ protocol       model and start
 A              evaluate's: the marker-calibrated model, the measured start posture
 L5             ``predict`` with all five calibrated lengths given, start from the prior
 L5_pos         L5 without the hand orientation (position-only)
-C              ``predict`` with height and mass only (Winter's stature ratios)
+C              ``predict`` with height and mass only, Winter's stature ratios (the issue's C)
 C_pos          C without the hand orientation
-R              height and mass only, lengths from ratios of height learned on the fold's
-               training people (their static-trial lengths; mean ratio per length)
-R_pos          R without the hand orientation
+R              ``predict`` with height and mass only, its default: the lengths from ratios of
+               height learned on the fold's training people (their static-trial lengths, mean
+               ratio per length; :func:`rhubm_qp.prediction.lengths.learned_ratios`)
+R_pos          R without the hand orientation (its default: the orientation estimated from the
+               fold prior's lookup table)
 =============  ==================================================================================
 
 Usage: ``python benchmarks/predict_lopo.py --out /tmp/lopo.csv [--fit] [--participants ADL001,...]
@@ -39,7 +41,6 @@ import numpy as np
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "ue_adl"
 TASKS = ("reach_across", "comb_hair", "drink", "forward_reach")
 PROTOCOLS = ("A", "L5", "L5_pos", "C", "C_pos", "R", "R_pos")
-RATIO_FIELDS = ("torso_height", "shoulder_offset", "upper_arm", "forearm", "hand")
 
 
 def fold_priors(folder: Path, data: Path, fit: bool) -> dict[str, Path]:
@@ -75,10 +76,11 @@ def load(dataset, pid, task, side):
     return load_trial(dataset, pid, task, 1, side, resolve_cache(None))
 
 
-def learned_ratios(subjects: dict[str, list], training: list[str]) -> dict[str, float]:
+def fold_ratios(subjects: dict[str, list], training: list[str]) -> dict[str, float]:
     """Mean length / height of the training people (both arms) per field."""
-    rows = [s for p in training for s in subjects[p]]
-    return {f: float(np.mean([getattr(s, f) / s.height for s in rows])) for f in RATIO_FIELDS}
+    from rhubm_qp.prediction.lengths import learned_ratios
+
+    return learned_ratios(s for p in training for s in subjects[p])
 
 
 def arm_rms(q_pred, q_meas, valid):
@@ -114,18 +116,32 @@ def main() -> int:
     done = set()
     if out.exists():
         with out.open() as f:
-            done = {(r["participant"], r["side"], r["task"], r["protocol"]) for r in csv.DictReader(f)}
+            done = {
+                (r["participant"], r["side"], r["task"], r["protocol"]) for r in csv.DictReader(f)
+            }
     new = not out.exists()
     fh = out.open("a", newline="")
     w = csv.writer(fh)
     if new:
-        w.writerow(["participant", "side", "task", "protocol", "arm_rms_deg", "converged",
-                    "reachable_converged", "over_speed", "outside_limits", "seconds"])
+        w.writerow(
+            [
+                "participant",
+                "side",
+                "task",
+                "protocol",
+                "arm_rms_deg",
+                "converged",
+                "reachable_converged",
+                "over_speed",
+                "outside_limits",
+                "seconds",
+            ]
+        )
     speed = human_speed_limits()
     anat = anatomical_ranges()
     for pid in chosen:
         prior = str(priors[pid])
-        ratios = learned_ratios(subjects, [p for p in everyone if p != pid])
+        ratios = fold_ratios(subjects, [p for p in everyone if p != pid])
         for side in sides:
             for task in TASKS:
                 trial = load(dataset, pid, task, side)
@@ -148,34 +164,55 @@ def main() -> int:
                         path = path.mirrored()
                     unreach = np.zeros(len(t), bool)
                     if proto == "A":
-                        res = rhubm_qp.track(trial.model, h, q_meas[0], method="qp_human",
-                                             prior=prior, time=t)
+                        res = rhubm_qp.track(
+                            trial.model, h, q_meas[0], method="qp_human", prior=prior, time=t
+                        )
                         q = res.q
                         conv = res.converged
                     else:
-                        kw = {}
+                        kw: dict = {"ratios": "winter"}
                         if proto.startswith("L5"):
-                            kw = dict(upper_arm=s.upper_arm, forearm=s.forearm,
-                                      hand_length=s.hand, shoulder_width=2 * s.shoulder_offset,
-                                      torso_height=s.torso_height)
+                            kw = dict(
+                                upper_arm=s.upper_arm,
+                                forearm=s.forearm,
+                                hand_length=s.hand,
+                                shoulder_width=2 * s.shoulder_offset,
+                                torso_height=s.torso_height,
+                            )
                         elif proto.startswith("R"):
-                            kw = dict(upper_arm=ratios["upper_arm"] * s.height,
-                                      forearm=ratios["forearm"] * s.height,
-                                      hand_length=ratios["hand"] * s.height,
-                                      shoulder_width=2 * ratios["shoulder_offset"] * s.height,
-                                      torso_height=ratios["torso_height"] * s.height)
-                        p = predict(path, height=s.height, mass=s.mass, side=side,
-                                    prior=prior, allow_unreachable=True, **kw)
+                            kw = {"ratios": ratios}
+                        p = predict(
+                            path,
+                            height=s.height,
+                            mass=s.mass,
+                            side=side,
+                            prior=prior,
+                            allow_unreachable=True,
+                            **kw,
+                        )
                         q = p.q
                         conv = p.result.converged
                         unreach = p.unreachable
                     dq = np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
                     over = int(np.count_nonzero(np.any(dq > speed * (1 + 1e-6), axis=1)))
-                    outside = int(np.count_nonzero(np.any((q < anat.lower - 1e-9) | (q > anat.upper + 1e-9), axis=1)))
+                    outside = int(
+                        np.count_nonzero(
+                            np.any((q < anat.lower - 1e-9) | (q > anat.upper + 1e-9), axis=1)
+                        )
+                    )
                     reach_ok = ~unreach
-                    row = [pid, side, task, proto, f"{arm_rms(q, q_meas, valid):.4f}",
-                           f"{conv.mean():.5f}", f"{conv[reach_ok].mean() if reach_ok.any() else 1:.5f}",
-                           over, outside, f"{time.time() - t0:.1f}"]
+                    row = [
+                        pid,
+                        side,
+                        task,
+                        proto,
+                        f"{arm_rms(q, q_meas, valid):.4f}",
+                        f"{conv.mean():.5f}",
+                        f"{conv[reach_ok].mean() if reach_ok.any() else 1:.5f}",
+                        over,
+                        outside,
+                        f"{time.time() - t0:.1f}",
+                    ]
                     w.writerow(row)
                     fh.flush()
                     print(*row, flush=True)

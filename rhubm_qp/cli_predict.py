@@ -79,7 +79,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         "shoulder_width": args.shoulder_width,
         "torso_height": args.torso_height,
     }
-    who = person(args.subject, height=args.height, mass=args.mass, **lengths)
+    person(args.subject, height=args.height, mass=args.mass, **lengths)  # checked up front
     start = None if args.start is None else read_start(args.start)
     if args.waypoints is not None:
         if args.hand is not None:
@@ -93,7 +93,9 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         source = str(args.hand)
     prediction = predict(
         path,
-        who,
+        args.subject,
+        height=args.height,
+        mass=args.mass,
         side=args.side,
         method=args.method,
         prior=args.prior,
@@ -101,6 +103,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         allow_unreachable=args.allow_unreachable,
         tol_mm=args.tol_mm,
         tol_deg=args.tol_deg,
+        **lengths,
     )
     command = "rhubm-qp " + " ".join(getattr(args, "argv", []) or [])
     with atomic_folder(out, overwrite=args.overwrite) as staging:

@@ -82,7 +82,10 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
     assert _arm_rms_deg(q, q_meas, valid) < 14.0
     # the achieved hand (forward kinematics of angles.csv, independent of the tracker's
     # bookkeeping) is on the target within the tolerances
-    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(s.height, s.mass))
+    from rhubm_qp.prediction.lengths import UE_ADL_RATIOS
+
+    lengths = {f: r * s.height for f, r in UE_ADL_RATIOS.items()}
+    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(s.height, s.mass, **lengths))
     pose = model.hand_pose(q)
     target = trial.hand[start:]
     assert np.max(np.linalg.norm(pose[:, :3, 3] - target[:, :3, 3], axis=1)) < 1.05e-3
@@ -90,13 +93,11 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
     with (out / "hand.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert len(rows) == q.shape[0] and all(r["converged"] == "1" for r in rows)
-    np.testing.assert_allclose(
-        [float(r["x_achieved"]) for r in rows], pose[:, 0, 3], atol=1e-9
-    )
+    np.testing.assert_allclose([float(r["x_achieved"]) for r in rows], pose[:, 0, 3], atol=1e-9)
     summary = (out / "summary.md").read_text()
     assert "frames outside the anatomical joint limits: 0" in summary
     assert "frames over the joint speed limits: 0" in summary
-    assert "upper arm: 0.3348 m (estimated from the height)" in summary
+    assert "upper arm: 0.2928 m (estimated from the height (ue_adl ratios))" in summary
     for name in ("model.osim", "model.xml", "prediction_rhubm.mot", "prediction.mot"):
         assert (out / name).stat().st_size > 0
     # the .mot of the model's own coordinates holds angles.csv (degrees or radians as declared)
@@ -151,9 +152,10 @@ def test_left_arm_round_trip_mirrors_in_and_out(tmp_path, capsys):
     assert sum(r["converged"] == "1" for r in rows) >= 0.99 * len(rows)
 
 
-def test_position_only_holds_the_palm_and_lets_the_prior_turn_the_hand(tmp_path):
-    """No quaternion: the palm centre is reached within 1 mm, the orientation is free (its
-    error column empty), and the hand task had only its three position rows."""
+def test_position_only_estimates_the_orientation_and_holds_the_palm(tmp_path):
+    """No quaternion: the orientation is estimated from the prior's lookup table (near the
+    measured one), the palm centre is reached within 1 mm, and hand.csv has no orientation
+    error for it; ``orientation="free"`` drops the hand task's orientation rows instead."""
     from rhubm_qp.prediction.position_only import HandPositionTask, position_only_method
 
     trial, start, valid = _measured()
@@ -161,14 +163,32 @@ def test_position_only_holds_the_palm_and_lets_the_prior_turn_the_hand(tmp_path)
     path = hand_path(trial.time[start:], trial.hand[start:, :3, 3])
     p = rhubm_qp.predict(path, height=s.height, mass=s.mass)
     assert p.position_only and np.all(np.isnan(p.angle_error))
+    assert "lookup table" in p.notes[0]
+    off = np.rad2deg(angle_between(p.targets[:, :3, :3], trial.hand[start:, :3, :3]))
+    assert np.median(off) < 25.0  # the shipped table has seen this person: a loose bound
     assert p.result.converged.mean() >= 0.99
     assert np.max(p.position_error[p.result.converged]) <= 1.0e-3 + 1e-9
     q_meas = np.asarray(trial.q)[start:]
-    assert _arm_rms_deg(p.q, q_meas, valid) < 20.0
+    assert _arm_rms_deg(p.q, q_meas, valid) < 14.0
     method = position_only_method(rhubm_qp.ik.get_method("qp_human"))
     hands = [t for t in method.tasks if isinstance(t, HandPositionTask)]
     assert len(hands) == 1 and hands[0].hard and hands[0].cost.shape == (3,)
     assert method.tracks_orientation is False
+    free = rhubm_qp.predict(path, height=s.height, mass=s.mass, orientation="free")
+    assert free.result.converged.mean() >= 0.99
+    assert np.max(free.position_error[free.result.converged]) <= 1.0e-3 + 1e-9
+
+
+def test_the_learned_ratios_are_the_shipped_peoples():
+    """UE_ADL_RATIOS are the means over the 16 arms of the shipped people's static-trial
+    lengths, recomputed here from the data."""
+    from rhubm_qp.prediction.lengths import UE_ADL_RATIOS, learned_ratios
+
+    subjects = [
+        _measured(side, "drink", f"ADL00{k}")[0].subject for k in range(1, 9) for side in "RL"
+    ]
+    got = learned_ratios(subjects)
+    assert got == pytest.approx(UE_ADL_RATIOS, abs=5e-5)
 
 
 def test_waypoints_are_passed_within_1_mm_and_1_deg(tmp_path, capsys):
@@ -231,7 +251,9 @@ def test_reach_matches_the_triangle_inequality():
     s0 = model.landmarks(np.zeros(10))["shoulder"]
     arm = model.subject.upper_arm + model.subject.forearm
     poses = np.tile(np.eye(4), (3, 1, 1))
-    poses[:, :3, 3] = [s0 / np.linalg.norm(s0) * (np.linalg.norm(s0) + arm + d) for d in (0.15, 0.3, 0.6)]
+    poses[:, :3, 3] = [
+        s0 / np.linalg.norm(s0) * (np.linalg.norm(s0) + arm + d) for d in (0.15, 0.3, 0.6)
+    ]
     check = check_reach(model, poses, position_only=True)
     expected = np.array([0.15, 0.3, 0.6]) - model.subject.hand
     np.testing.assert_allclose(check.excess, expected, atol=1e-6)

@@ -151,7 +151,7 @@ def summary_text(prediction: Any, source: str, command: str = "") -> str:
         "hand": "hand (wrist to palm centre)",
     }
     for field, label in names.items():
-        how = "given" if field in s.measured else "estimated from the height"
+        how = prediction.length_sources.get(field, "given" if field in s.measured else "?")
         out.append(f"- {label}: {getattr(s, field):.4f} m ({how})")
     pos = prediction.position_error * 1000
     ang = np.rad2deg(prediction.angle_error)
@@ -161,7 +161,7 @@ def summary_text(prediction: Any, source: str, command: str = "") -> str:
         "",
         f"- method `{prediction.method}`, prior: {prediction.prior_source}",
         f"- hand path: {n} frames, {prediction.time[0]:g} to {prediction.time[-1]:g} s"
-        + (", position-only (the orientation is the prior's)" if prediction.position_only else ""),
+        + (", position-only (no hand orientation given)" if prediction.position_only else ""),
         f"- start posture: {prediction.start_source}",
         f"- converged frames: {int(conv.sum())} of {n} ({100 * conv.mean():.1f} %); of the "
         f"reachable frames {int((conv & reach_ok).sum())} of {int(reach_ok.sum())}",

@@ -75,6 +75,7 @@ class Prediction:
         reach: The :class:`~rhubm_qp.prediction.reach.ReachCheck`.
         prior_source: The prior file (``"shipped"`` for the package's).
         notes: What was estimated or replaced.
+        length_sources: Per length field, "given" or how it was estimated.
     """
 
     result: Any
@@ -89,6 +90,7 @@ class Prediction:
     reach: ReachCheck
     prior_source: str
     notes: tuple[str, ...] = field(default=())
+    length_sources: dict[str, str] = field(default_factory=dict)
 
     @property
     def q(self) -> Array:
@@ -137,50 +139,79 @@ def person(
     *,
     height: float | None = None,
     mass: float | None = None,
+    ratios: str | dict[str, float] = "ue_adl",
     **lengths: float | None,
-) -> Any:
-    """The :class:`~rhubm_qp.Subject`: ``subject`` (a Subject or a ``.toml`` file), else
-    ``height`` and ``mass``; the length options (:data:`LENGTH_OPTIONS`: ``shoulder_width`` is
-    the biacromial breadth, half of it the model's shoulder offset) replace its lengths."""
+) -> tuple[Any, dict[str, str]]:
+    """The :class:`~rhubm_qp.Subject` and where each length came from.
+
+    The person is ``subject`` (a Subject, whose measured lengths count as given, or a ``.toml``
+    file, :func:`read_subject_toml`), else ``height`` [m] and ``mass`` [kg] (which also override
+    the subject's). The length options (:data:`LENGTH_OPTIONS`; ``shoulder_width`` is the
+    distance between the two shoulder centres, half of it the model's shoulder offset) replace
+    its lengths. A length given by none of them is ``ratios[field] x height``
+    (:mod:`rhubm_qp.prediction.lengths`: ``"ue_adl"``, learned from the shipped people, by
+    default; ``"winter"`` the Subject's own).
+
+    Raises:
+        InvalidSubjectError: No height or mass, an unknown option, a bad value.
+    """
     from rhubm_qp.exceptions import InvalidSubjectError
-    from rhubm_qp.subject import Subject
+    from rhubm_qp.prediction.lengths import ratio_table
+    from rhubm_qp.subject import LENGTH_FIELDS, Subject
 
     unknown = set(lengths) - set(LENGTH_OPTIONS)
     if unknown:
         raise InvalidSubjectError(sorted(unknown)[0], f"expected one of {sorted(LENGTH_OPTIONS)}")
-    fields: dict[str, float] = {}
+    values: dict[str, Any] = {}
+    name = ""
+    if isinstance(subject, Subject):
+        values = {"height": subject.height, "mass": subject.mass}
+        values.update({f: getattr(subject, f) for f in subject.measured})
+        name = subject.name
+    elif subject is not None:
+        values = read_subject_toml(subject)
+        name = str(values.pop("name", ""))
+    if height is not None:
+        values["height"] = height
+    if mass is not None:
+        values["mass"] = mass
     for option, value in lengths.items():
-        if value is None:
-            continue
-        name = LENGTH_OPTIONS[option]
-        fields[name] = float(value) / 2.0 if option == "shoulder_width" else float(value)
-    if subject is not None:
-        base = subject if isinstance(subject, Subject) else read_subject_toml(subject)
-        if height is not None or mass is not None:
-            base = base.replace(
-                **{k: v for k, v in (("height", height), ("mass", mass)) if v is not None}
+        if value is not None:
+            field_name = LENGTH_OPTIONS[option]
+            values[field_name] = value / 2.0 if option == "shoulder_width" else value
+    for key in ("height", "mass"):
+        if key not in values:
+            raise InvalidSubjectError(
+                key, "the person needs --height M and --mass KG (or --subject FILE.toml)"
             )
-        return base.replace(**fields) if fields else base
-    if height is None or mass is None:
-        raise InvalidSubjectError(
-            "height" if height is None else "mass",
-            "the person needs --height M and --mass KG (or --subject FILE.toml)",
-        )
-    return Subject(height, mass).replace(**fields) if fields else Subject(height, mass)
+    table = ratio_table(ratios)
+    label = ratios if isinstance(ratios, str) else "given"
+    sources = {f: "given" for f in LENGTH_FIELDS if f in values}
+    probe = Subject(values["height"], values["mass"])  # checks height and mass first
+    for f in LENGTH_FIELDS:
+        if f not in values:
+            values[f] = table[f] * probe.height
+            sources[f] = f"estimated from the height ({label} ratios)"
+    return Subject(name=name, **values), sources
 
 
-def read_subject_toml(path: str | Path) -> Any:
-    """A Subject from a TOML file: ``height``, ``mass`` and any of ``torso_height``,
+def read_subject_toml(path: str | Path) -> dict[str, Any]:
+    """The values of a person's TOML file: ``height``, ``mass`` and any of ``torso_height``,
     ``shoulder_offset``, ``upper_arm``, ``forearm``, ``hand`` [m, kg], ``name`` (optionally
     under a ``[subject]`` table).
 
     Raises:
         InvalidSubjectError: The file cannot be read, a key is unknown or a value is bad.
     """
-    import tomllib
+    import sys
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
 
     from rhubm_qp.exceptions import InvalidSubjectError
-    from rhubm_qp.subject import LENGTH_FIELDS, Subject
+    from rhubm_qp.subject import LENGTH_FIELDS
 
     try:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
@@ -191,14 +222,10 @@ def read_subject_toml(path: str | Path) -> Any:
     bad = sorted(set(data) - allowed)
     if bad:
         raise InvalidSubjectError(bad[0], f"{path}: unknown key; expected {sorted(allowed)}")
-    for key in ("height", "mass"):
-        if key not in data:
-            raise InvalidSubjectError(key, f"{path}: missing")
-    values = {k: v for k, v in data.items() if k != "name"}
-    for key, value in values.items():
-        if isinstance(value, bool) or not isinstance(value, int | float):
+    for key, value in data.items():
+        if key != "name" and (isinstance(value, bool) or not isinstance(value, int | float)):
             raise InvalidSubjectError(key, f"{path}: expected a number, got {value!r}")
-    return Subject(name=str(data.get("name", "")), **values)
+    return dict(data)
 
 
 def _as_path(hand: Any, time: Any) -> HandPath:
@@ -267,6 +294,8 @@ def predict(
     tol_mm: float = 1.0,
     tol_deg: float = 1.0,
     task: str | None = None,
+    ratios: str | dict[str, float] = "ue_adl",
+    orientation: str = "lookup",
     **lengths: float | None,
 ) -> Prediction:
     """Predict the arm motion of a person for a hand path (module docstring).
@@ -287,6 +316,11 @@ def predict(
         allow_unreachable: Track a path partly out of reach (flagged) instead of refusing it.
         tol_mm, tol_deg: Tracking tolerances.
         task: A task name for the methods that read one (schedules, ``lookup``).
+        ratios: The stature ratios of the lengths not given (:mod:`~rhubm_qp.prediction.
+            lengths`: ``"ue_adl"`` learned from the shipped people, ``"winter"``, or a dict).
+        orientation: Position-only paths: ``"lookup"`` (the orientation estimated from the
+            prior's lookup table and tracked, :mod:`~rhubm_qp.prediction.orientation`) or
+            ``"free"`` (the hand task's orientation rows dropped).
 
     Raises:
         UnreachableHandError: A frame out of reach and not ``allow_unreachable``.
@@ -299,16 +333,38 @@ def predict(
     side = str(side).upper()
     if side not in ("R", "L"):
         raise RhubmError(f"side: expected 'R' or 'L', got {side!r}")
-    who = person(subject, height=height, mass=mass, **lengths)
+    if orientation not in ("lookup", "free"):
+        raise RhubmError(f"orientation: expected 'lookup' or 'free', got {orientation!r}")
+    who, sources = person(subject, height=height, mass=mass, ratios=ratios, **lengths)
     model = UpperBodyModel(who)
     path = _as_path(hand, time)
     right = path.mirrored() if side == "L" else path
     loaded = load_method_prior(prior)
     prior_source = "shipped" if prior is None else str(getattr(prior, "source", prior))
     notes: list[str] = []
+    free = False
     if right.rotation is None:
-        rotation = estimate_orientation(loaded, model, right.position)
-        notes.append("position-only: the hand orientation is the posture prior's")
+        from rhubm_qp.prediction.orientation import lookup_orientation
+
+        rotation = None
+        if orientation == "lookup":
+            rotation = lookup_orientation(loaded, model, right.position, right.time)
+            if rotation is not None:
+                notes.append(
+                    "position-only: the hand orientation is estimated from the prior's lookup "
+                    "table (the mean of the most alike training frames by palm position)"
+                )
+        if rotation is None:
+            free = True
+            rotation = estimate_orientation(loaded, model, right.position)
+            notes.append(
+                "position-only: the hand orientation is left to the method's posture terms "
+                + (
+                    "(orientation='free')"
+                    if orientation == "free"
+                    else "(the prior has no lookup table)"
+                )
+            )
     else:
         rotation = right.rotation
     targets = right.poses(rotation)
@@ -343,7 +399,7 @@ def predict(
     else:
         q0 = np.asarray(start, dtype=float).reshape(-1)
         start_source = "given"
-    stepper = _method_object(method, prior, right.rotation is None)
+    stepper = _method_object(method, prior, free)
     if start is None:  # the prior's posture moved onto the first hand pose, free of speed limits
         from rhubm_qp.prediction.position_only import without_frame_velocity
 
@@ -381,6 +437,7 @@ def predict(
         reach=reach,
         prior_source=prior_source,
         notes=tuple(notes),
+        length_sources=sources,
     )
 
 
