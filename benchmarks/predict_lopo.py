@@ -25,7 +25,8 @@ R_pos          R without the hand orientation (its default: the orientation esti
 
 Usage: ``python benchmarks/predict_lopo.py --out /tmp/lopo.csv [--fit] [--participants ADL001,...]
 [--protocols A,C,...]`` (``--fit`` fits the missing fold priors; without it only the
-participants whose fold prior is cached are predicted) (one process; run two with disjoint ``--participants`` on two cores).
+participants whose fold prior is cached are predicted; one process: run two with disjoint
+``--participants`` on two cores).
 """
 
 from __future__ import annotations
@@ -46,8 +47,8 @@ PROTOCOLS = ("A", "L5", "L5_pos", "C", "C_pos", "R", "R_pos")
 def fold_priors(folder: Path, data: Path, fit: bool) -> dict[str, Path]:
     """participant -> the fold prior trained without them (fitted when missing and ``fit``;
     else left out)."""
-    from rhubm_qp.evaluate.crossval import lopo_folds
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.evaluate.crossval import lopo_folds
 
     parts = sorted(open_dataset(data).participants)
     out = {}
@@ -90,9 +91,9 @@ def arm_rms(q_pred, q_meas, valid):
 
 def main() -> int:
     import rhubm_qp
+    from rhubm_qp.anatomical_ranges import anatomical_ranges
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.joint_speeds import human_speed_limits
-    from rhubm_qp.anatomical_ranges import anatomical_ranges
     from rhubm_qp.prediction import hand_path, predict
 
     ap = argparse.ArgumentParser()

@@ -139,8 +139,20 @@ def test_left_arm_round_trip_mirrors_in_and_out(tmp_path, capsys):
     out = tmp_path / "left"
     s = trial.subject
     code = main(
-        ["predict", str(file), "--out", str(out), "--side", "L", "--height", str(s.height)]
-        + ["--mass", str(s.mass), "--figures", "none"]
+        [
+            "predict",
+            str(file),
+            "--out",
+            str(out),
+            "--side",
+            "L",
+            "--height",
+            str(s.height),
+            "--mass",
+            str(s.mass),
+            "--figures",
+            "none",
+        ]
     )
     assert code in (0, 1), capsys.readouterr().err
     _, table = _angles(out / "angles.csv")
@@ -204,8 +216,21 @@ def test_waypoints_are_passed_within_1_mm_and_1_deg(tmp_path, capsys):
     out = tmp_path / "wp"
     s = trial.subject
     code = main(
-        ["predict", "--waypoints", str(file), "--out", str(out), "--height", str(s.height)]
-        + ["--mass", str(s.mass), "--rate", "50", "--figures", "none"]
+        [
+            "predict",
+            "--waypoints",
+            str(file),
+            "--out",
+            str(out),
+            "--height",
+            str(s.height),
+            "--mass",
+            str(s.mass),
+            "--rate",
+            "50",
+            "--figures",
+            "none",
+        ]
     )
     assert code == 0, capsys.readouterr().err
     with (out / "hand.csv").open() as handle:

@@ -38,13 +38,13 @@ def _run(tmp_path: Path, path: Path, *extra: str) -> tuple[int, Path]:
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda r: ["t,x,y,z"] + r[1:], r"line 1: header 't,x,y,z'"),
-        (lambda r: [r[0], "0.00,0.30,abc,0.30,1,0,0,0"] + r[2:], r"line 2: y: 'abc' is not a"),
-        (lambda r: [r[0], "0.00,0.30,0.10,0.30,1,0,0"] + r[2:], r"line 2: 7 values, expected 8"),
-        (lambda r: r[:2] + ["0.00,0.30,0.11,0.30,1,0,0,0"] + r[3:], r"line 3 has t = 0.0 s"),
-        (lambda r: r[:2] + ["0.01,nan,0.11,0.30,1,0,0,0"] + r[3:], r"non-finite value at line 3"),
-        (lambda r: r[:3] + ["0.02,0.30,0.12,0.30,1.5,0,0,0"], r"line 4 has norm 1.5"),
-        (lambda r: [r[0], "0.00,300,100,300,1,0,0,0"] + r[2:], r"probably millimetres"),
+        (lambda r: ["t,x,y,z", *r[1:]], r"line 1: header 't,x,y,z'"),
+        (lambda r: [r[0], "0.00,0.30,abc,0.30,1,0,0,0", *r[2:]], r"line 2: y: 'abc' is not a"),
+        (lambda r: [r[0], "0.00,0.30,0.10,0.30,1,0,0", *r[2:]], r"line 2: 7 values, expected 8"),
+        (lambda r: [*r[:2], "0.00,0.30,0.11,0.30,1,0,0,0", *r[3:]], r"line 3 has t = 0.0 s"),
+        (lambda r: [*r[:2], "0.01,nan,0.11,0.30,1,0,0,0", *r[3:]], r"non-finite value at line 3"),
+        (lambda r: [*r[:3], "0.02,0.30,0.12,0.30,1.5,0,0,0"], r"line 4 has norm 1.5"),
+        (lambda r: [r[0], "0.00,300,100,300,1,0,0,0", *r[2:]], r"probably millimetres"),
         (lambda r: r[:1], r"no hand frames"),
         (lambda r: [], r"empty"),
     ],
@@ -121,8 +121,19 @@ def test_out_holding_other_files_is_never_replaced(tmp_path, capsys):
     out.mkdir()
     (out / "notes.txt").write_text("mine")
     code = main(
-        ["predict", str(path), "--out", str(out), "--height", "1.75", "--mass", "70"]
-        + ["--overwrite", "--figures", "none"]
+        [
+            "predict",
+            str(path),
+            "--out",
+            str(out),
+            "--height",
+            "1.75",
+            "--mass",
+            "70",
+            "--overwrite",
+            "--figures",
+            "none",
+        ]
     )
     assert code == 2 and "no rhubm-qp report" in capsys.readouterr().err
     assert (out / "notes.txt").read_text() == "mine"
