@@ -89,6 +89,33 @@ def arm_rms(q_pred, q_meas, valid):
     return float(np.rad2deg(np.sqrt(np.mean(d**2, axis=0)))[3:].mean())
 
 
+def summarise(path: Path) -> str:
+    """The table of a study CSV: mean over the held-out people per protocol, arm and task."""
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    people = sorted({r["participant"] for r in rows})
+    lines = [f"{len(people)} held-out people: {', '.join(people)}", ""]
+    head = "| protocol | arm | " + " | ".join(TASKS) + " | converged | over speed | outside |"
+    lines += [head, "|" + "---|" * (len(TASKS) + 5)]
+    for proto in PROTOCOLS:
+        for side in ("R", "L"):
+            mine = [r for r in rows if r["protocol"] == proto and r["side"] == side]
+            if not mine:
+                continue
+            cells = []
+            for task in TASKS:
+                v = [float(r["arm_rms_deg"]) for r in mine if r["task"] == task]
+                cells.append(f"{np.mean(v):.1f}" if v else "")
+            conv = min(float(r["reachable_converged"]) for r in mine)
+            over = sum(int(r["over_speed"]) for r in mine)
+            out = sum(int(r["outside_limits"]) for r in mine)
+            lines.append(
+                f"| {proto} | {side} | " + " | ".join(cells) + f" | {100 * conv:.1f} % (worst) "
+                f"| {over} | {out} |"
+            )
+    return "\n".join(lines)
+
+
 def main() -> int:
     import rhubm_qp
     from rhubm_qp.anatomical_ranges import anatomical_ranges
@@ -104,7 +131,11 @@ def main() -> int:
     ap.add_argument("--sides", default="R,L")
     ap.add_argument("--data", default=str(DATA))
     ap.add_argument("--fit", action="store_true", help="fit the missing fold priors")
+    ap.add_argument("--summary", action="store_true", help="print the table of --out, run nothing")
     args = ap.parse_args()
+    if args.summary:
+        print(summarise(Path(args.out)))
+        return 0
     data = Path(args.data)
     priors = fold_priors(Path(args.folds), data, args.fit)
     dataset = open_dataset(data)

@@ -338,3 +338,32 @@ def test_mirroring_a_left_hand_twice_gives_it_back():
     m = path.mirrored()
     assert np.allclose(np.linalg.det(m.rotation), 1.0)
     np.testing.assert_allclose(m.rotation, MIRROR @ rot @ MIRROR)
+
+
+def test_figures_subject_file_and_start_file(tmp_path, capsys):
+    """--figures all draws angles.png, hand_error.png and the video; --subject reads a TOML
+    person (its lengths given, the others from the learned ratios); --start takes the first
+    row of another prediction's angles.csv and starts there."""
+    keys = tmp_path / "keys.csv"
+    keys.write_text("time,x,y,z\n0,0.10,-0.05,0.24\n0.5,0.38,0.05,0.20\n1.0,0.12,0.50,0.05\n")
+    person = tmp_path / "person.toml"
+    person.write_text("[subject]\nheight = 1.75\nmass = 70\nupper_arm = 0.30\nname = 'P1'\n")
+    out = tmp_path / "first"
+    argv = ["predict", "--waypoints", str(keys), "--subject", str(person), "--rate", "20"]
+    assert main([*argv, "--out", str(out), "--figures", "all"]) == 0, capsys.readouterr().err
+    for name in ("angles.png", "hand_error.png", "animation.mp4"):
+        assert (out / name).stat().st_size > 1000, name
+    summary = (out / "summary.md").read_text()
+    assert "upper arm: 0.3000 m (given)" in summary
+    assert (
+        "hand (wrist to palm centre): 0.1028 m (estimated from the height (ue_adl ratios))"
+        in summary
+    )
+    _, first = _angles(out / "angles.csv")
+    again = tmp_path / "again"
+    start = ["--start", str(out / "angles.csv"), "--figures", "none"]
+    assert main([*argv, "--out", str(again), *start]) == 0
+    _, second = _angles(again / "angles.csv")
+    # started from the first run's first posture (already on the first pose): the same path
+    np.testing.assert_allclose(second[:, 1:], first[:, 1:], atol=1e-6)
+    assert "start posture: given" in (again / "summary.md").read_text()

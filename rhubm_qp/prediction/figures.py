@@ -2,7 +2,7 @@
 
 Built from the report's pieces (:mod:`rhubm_qp.report.stick` for the stick figure and its
 views, :mod:`rhubm_qp.report.video` for the MP4/GIF writer, :mod:`rhubm_qp.report.figures`
-for matplotlib, its colours and short joint names), which are imported only when a figure is
+for the short joint names; matplotlib on its Agg backend), which are imported only when a figure is
 drawn. There is no measured arm here, so the video shows the predicted arm and the target palm
 path (grey) with the current target (a red dot); a left arm is drawn as the right-arm model it
 was predicted with (mirrored), as in ``evaluate``'s videos.
@@ -16,9 +16,19 @@ from typing import Any
 import numpy as np
 
 
+def _pyplot() -> Any:
+    """pyplot on the Agg backend (as :mod:`rhubm_qp.report.figures` draws)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def angles_figure(prediction: Any, path: Path) -> Path:
     """``angles.png``: the ten joint angles [deg] over time."""
-    from rhubm_qp.report.figures import SHORT_NAMES, _pyplot
+    from rhubm_qp.report.figures import SHORT_NAMES
 
     plt = _pyplot()
     fig, axes = plt.subplots(5, 2, figsize=(10, 9), sharex=True)
@@ -39,8 +49,6 @@ def angles_figure(prediction: Any, path: Path) -> Path:
 
 def hand_error_figure(prediction: Any, path: Path) -> Path:
     """``hand_error.png``: the palm-centre distance [mm] and orientation error [deg] per frame."""
-    from rhubm_qp.report.figures import _pyplot
-
     plt = _pyplot()
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 4.5), sharex=True)
     a.plot(prediction.time, prediction.position_error * 1000.0, color="#d95f02")
@@ -64,7 +72,6 @@ def render_prediction(
 ) -> Path:
     """``animation.mp4`` (or ``.gif``): front and side views of the predicted arm."""
     from rhubm_qp.report.animation import HEIGHT, VIEW_TITLES, WIDTH, check_video_options
-    from rhubm_qp.report.figures import _pyplot
     from rhubm_qp.report.stick import project, stick_points
     from rhubm_qp.report.video import frame_writer
 
