@@ -31,7 +31,7 @@ for col, (elev, azim, title) in enumerate([(18, -55, "oblique"), (0, 0, "side (f
             a = hand[:3, 3]
             b = a + 0.12 * hand[:3, k]
             ax.plot([a[2], b[2]], [a[0], b[0]], [a[1], b[1]], color=c, lw=2)
-    for k, (c, name) in enumerate(zip(("#d62728", "#2ca02c", "#1f77b4"), "xyz")):
+    for k, (c, name) in enumerate(zip(("#d62728", "#2ca02c", "#1f77b4"), "xyz", strict=True)):
         e = np.zeros(3)
         e[k] = 0.2
         ax.plot([0, e[2]], [0, e[0]], [0, e[1]], color=c, lw=3)
