@@ -13,15 +13,15 @@ posture prior in the hand task's null space, with anatomical and speed limits).
    :class:`~rhubm_qp.exceptions.UnreachableHandError` naming the first one and by how much,
    unless ``allow_unreachable``: then it is tracked as close as the method gets and flagged
    (:attr:`Prediction.unreachable`).
-3. **Position-only** (no orientation): the prior decides the hand's orientation. It is the fixed
-   point of ``R <- R(q*(p, R))`` (the prior's posture for the palm position ``p`` with the
-   orientation ``R``, then that posture's hand orientation; :data:`ORIENTATION_ITERATIONS`
-   rounds from the anatomical palm-forward orientation), frame by frame and vectorised. The
-   prior's features then see this orientation. A QP method's hand task keeps only its three
-   position rows (:class:`HandPositionTask`) and the tracker ignores the orientation error
-   (``tracks_orientation = False``), so the posture terms (the prior's wrist and forearm) set
-   the rotation; a method without a hand task of that kind (the closed forms LN, WLN...)
-   tracks the estimated orientation as its target.
+3. **Position-only** (no orientation): the orientation is estimated from the prior file's
+   lookup table and tracked as the target (:mod:`rhubm_qp.prediction.orientation`, where the
+   alternatives and their LOPO numbers are). ``orientation="free"`` instead keeps only the
+   hand task's three position rows (:mod:`rhubm_qp.prediction.position_only`: the tracker
+   then ignores the orientation error, ``tracks_orientation = False``), the prior's features
+   seeing the estimate; a prior without a lookup table falls back to that, with the fixed
+   point ``R <- R(q*(p, R))`` of the prior's own posture (:func:`estimate_orientation`) as its
+   features' orientation. A method without a hand task of that kind (the closed forms LN,
+   WLN...) always tracks the estimate.
 4. **The start posture** is the prior's for the first frame, ``prior.predict(model,
    hand[:1])``, moved onto the first hand pose by the method itself without its per-frame
    speed limits (a predicted posture is not a measured one: it may be further from that pose
@@ -242,8 +242,9 @@ def _as_path(hand: Any, time: Any) -> HandPath:
 
 
 def estimate_orientation(prior: Any, model: Any, position: Array) -> Array:
-    """Hand rotations (N, 3, 3) for palm positions (N, 3): the prior's fixed point (module
-    docstring, step 3)."""
+    """Hand rotations (N, 3, 3) for palm positions (N, 3): the fixed point of the prior's own
+    posture, :data:`ORIENTATION_ITERATIONS` rounds of ``R <- R(q*(p, R))`` from the anatomical
+    orientation (module docstring, step 3: the fallback without a lookup table)."""
     n = position.shape[0]
     poses = np.zeros((n, 4, 4))
     poses[:, :3, 3] = position
@@ -346,24 +347,24 @@ def predict(
     if right.rotation is None:
         from rhubm_qp.prediction.orientation import lookup_orientation
 
-        rotation = None
-        if orientation == "lookup":
-            rotation = lookup_orientation(loaded, model, right.position, right.time)
-            if rotation is not None:
-                notes.append(
-                    "position-only: the hand orientation is estimated from the prior's lookup "
-                    "table (the mean of the most alike training frames by palm position)"
-                )
-        if rotation is None:
-            free = True
+        rotation = lookup_orientation(loaded, model, right.position, right.time)
+        if rotation is None:  # no lookup table: the prior's own fixed point, left free
             rotation = estimate_orientation(loaded, model, right.position)
+            free = True
+            notes.append(
+                "position-only: the prior has no lookup table; the hand orientation is left to "
+                "the method's posture terms"
+            )
+        elif orientation == "free":
+            free = True
             notes.append(
                 "position-only: the hand orientation is left to the method's posture terms "
-                + (
-                    "(orientation='free')"
-                    if orientation == "free"
-                    else "(the prior has no lookup table)"
-                )
+                "(orientation='free'; the prior sees the lookup table's estimate)"
+            )
+        else:
+            notes.append(
+                "position-only: the hand orientation is estimated from the prior's lookup "
+                "table (the mean of the most alike training frames by palm position)"
             )
     else:
         rotation = right.rotation
