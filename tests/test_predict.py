@@ -109,7 +109,7 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
 
 def test_given_lengths_are_used_and_improve_the_prediction(tmp_path):
     """All five calibrated lengths given: closer to the measured angles than height and mass
-    alone, and the summary says they were given."""
+    with Winter's ratios, and every length is reported as given."""
     trial, start, valid = _measured()
     s = trial.subject
     h = trial.hand[start:]
@@ -122,8 +122,9 @@ def test_given_lengths_are_used_and_improve_the_prediction(tmp_path):
         torso_height=s.torso_height,
     )
     given = rhubm_qp.predict(path, height=s.height, mass=s.mass, **lengths)
-    cold = rhubm_qp.predict(path, height=s.height, mass=s.mass)
+    cold = rhubm_qp.predict(path, height=s.height, mass=s.mass, ratios="winter")
     assert given.model.subject.lengths == pytest.approx(s.lengths)
+    assert set(given.length_sources.values()) == {"given"}
     q_meas = np.asarray(trial.q)[start:]
     assert _arm_rms_deg(given.q, q_meas, valid) < 8.0
     assert _arm_rms_deg(given.q, q_meas, valid) < _arm_rms_deg(cold.q, q_meas, valid)
@@ -305,8 +306,12 @@ def test_unreachable_path_exits_2_naming_the_frame(tmp_path, capsys):
     assert "3 of 6 frames" in err
     assert not out.exists()
     excess = float(err.split(") is ")[1].split(" mm")[0])
-    # independent: the nearest of 20000 random torso postures within the anatomical ranges
+    # independent: the nearest of 20000 random torso postures within the anatomical ranges,
+    # for the model the command built (lengths from the learned ratios)
     from rhubm_qp.anatomical_ranges import anatomical_ranges
+    from rhubm_qp.prediction import person
+
+    model = rhubm_qp.UpperBodyModel(person(height=1.75, mass=70)[0])
 
     r = anatomical_ranges()
     torso = np.zeros((20000, 10))
