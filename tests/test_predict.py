@@ -65,9 +65,9 @@ def _arm_rms_deg(q: np.ndarray, q_meas: np.ndarray, valid: np.ndarray) -> float:
 
 def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
     """A measured trial's hand pose in, height and mass only: every frame converges, the hand
-    is reached, no frame outside the limits or over the speed limits, and the angles are near
-    the measured ones (the shipped prior has seen this person: the bound is loose; the LOPO
-    numbers are in the README)."""
+    is reached, no frame outside the limits or over the speed limits, and the angles are within
+    the issue's 8 deg of the measured ones (the shipped prior has seen this person, so this is
+    no accuracy claim: the LOPO numbers in the README are)."""
     file, trial, start, valid = _hand_file(tmp_path)
     out = tmp_path / "out"
     s = trial.subject
@@ -79,7 +79,7 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
     q = table[:, 1:]
     q_meas = np.asarray(trial.q)[start:]
     np.testing.assert_allclose(table[:, 0], trial.time[start:], atol=1e-12)
-    assert _arm_rms_deg(q, q_meas, valid) < 14.0
+    assert _arm_rms_deg(q, q_meas, valid) < 8.0  # the issue's bound for height and mass only
     # the achieved hand (forward kinematics of angles.csv, independent of the tracker's
     # bookkeeping) is on the target within the tolerances
     from rhubm_qp.prediction.lengths import UE_ADL_RATIOS
@@ -157,7 +157,7 @@ def test_left_arm_round_trip_mirrors_in_and_out(tmp_path, capsys):
     )
     assert code in (0, 1), capsys.readouterr().err
     _, table = _angles(out / "angles.csv")
-    assert _arm_rms_deg(table[:, 1:], np.asarray(trial.q)[start:], valid) < 15.0
+    assert _arm_rms_deg(table[:, 1:], np.asarray(trial.q)[start:], valid) < 8.0
     with (out / "hand.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     achieved = np.array([[float(r[f"{c}_achieved"]) for c in "xyz"] for r in rows])
