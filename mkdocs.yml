@@ -9,6 +9,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - The model and its conventions: model.md
+  - Predicting from a hand path: predicting.md
   - Evaluating methods: evaluating.md
   - Writing a criterion, task, limit or recipe: extending.md
   - The learned prior and cross-validation: prior.md

@@ -16,8 +16,8 @@ import numpy as np
 
 from rhubm_qp.datasets.sample import SAMPLE_PARTICIPANT, sample_folder
 from rhubm_qp.evaluate import evaluate
-from rhubm_qp.report import animation
-from rhubm_qp.report.stick import project, stick_points
+from rhubm_qp.evaluate.report import animation
+from rhubm_qp.evaluate.report.stick import project, stick_points
 
 
 def baseline(outcome, path: Path, fps: float = 20.0) -> None:
@@ -25,7 +25,7 @@ def baseline(outcome, path: Path, fps: float = 20.0) -> None:
     import imageio_ffmpeg
     import matplotlib
 
-    from rhubm_qp.report.figures import _pyplot
+    from rhubm_qp.evaluate.report.figures import _pyplot
 
     plt = _pyplot()
     matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()

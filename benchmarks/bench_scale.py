@@ -67,7 +67,7 @@ def build_data(source: Path, target: Path, copies: int) -> list[str]:
 def one_run(folder: str, participants: list[str], mode: str, out: str, cache: str | None) -> dict:
     """Evaluate in this process (``mode``: j1, j2, dask); the numbers of the run as a dict."""
     from rhubm_qp.evaluate import evaluate
-    from rhubm_qp.report.writers import write_rms_csv
+    from rhubm_qp.evaluate.report.writers import write_rms_csv
 
     kwargs = dict(participants=participants, cache=False if cache is None else cache)
     client = cluster = None

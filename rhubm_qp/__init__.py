@@ -6,7 +6,9 @@ of a quadratic program solved with mink.
 
 ``rhubm_qp.track(model, hand, q0, method=...)`` tracks a hand trajectory with any method
 (``ln``, ``wln``, ``wln_cwm``, ``qp``, ``qp_wln``, ``qp_cwm``, a ``"module.path:recipe"`` of
-yours, or a method object): :mod:`rhubm_qp.ik`, the IK core.
+yours, or a method object): :mod:`rhubm_qp.ik`, the IK core. ``rhubm_qp.predict(hand,
+height=..., mass=...)`` predicts a person's arm motion from a hand path alone
+(:mod:`rhubm_qp.prediction`).
 """
 
 from __future__ import annotations
@@ -29,5 +31,16 @@ __all__ = [
     "__version__",
     "default_ranges",
     "link_weights",
+    "predict",
     "track",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """``rhubm_qp.predict`` imported when first used (its modules read the prior, the IK and
+    the report's writers: ``import rhubm_qp`` stays light)."""
+    if name == "predict":
+        from rhubm_qp.prediction import predict
+
+        return predict
+    raise AttributeError(f"module 'rhubm_qp' has no attribute {name!r}")

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from rhubm_qp.evaluate import MethodOutcome, TrialKey, TrialOutcome
+from rhubm_qp.evaluate.report.animation import frame_errors_deg, render_animation
+from rhubm_qp.evaluate.report.stick import POLYLINE, project, stick_points
 from rhubm_qp.exceptions import RhubmError
-from rhubm_qp.report.animation import frame_errors_deg, render_animation
-from rhubm_qp.report.stick import POLYLINE, project, stick_points
 
 
 def _outcome(model, n=60):
@@ -101,7 +101,8 @@ def test_bad_requests_are_clear(model, tmp_path):
 
 def test_importing_the_report_loads_no_matplotlib():
     code = (
-        "import sys, rhubm_qp, rhubm_qp.report, rhubm_qp.report.animation, rhubm_qp.cli; "
+        "import sys, rhubm_qp, rhubm_qp.evaluate.report, rhubm_qp.evaluate.report.animation, "
+        "rhubm_qp.cli; "
         "print(sorted(m for m in ('matplotlib', 'imageio_ffmpeg', 'opensim') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

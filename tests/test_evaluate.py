@@ -12,8 +12,8 @@ from rhubm_testing import UE_ADL, require_data
 from rhubm_qp.cli import main
 from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.evaluate import MethodSpec, evaluate, parse_methods, rms_per_joint
+from rhubm_qp.evaluate.report import write_report
 from rhubm_qp.exceptions import RhubmError
-from rhubm_qp.report import write_report
 
 FAST = dict(participants=["ADL003"], tasks=["forward_reach"])
 
@@ -120,7 +120,7 @@ def test_report_files(evaluation, tmp_path):
 
 
 def test_figure_levels(evaluation, tmp_path):
-    from rhubm_qp.report.writers import figure_policy
+    from rhubm_qp.evaluate.report.writers import figure_policy
 
     write_report(evaluation, tmp_path / "none", figures="none")
     models = ["model_ADL003.osim", "model_ADL003.xml"]

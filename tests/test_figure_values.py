@@ -37,7 +37,7 @@ def evaluation(tmp_path_factory):
 def test_figures_draw_the_tables_and_the_angles_in_degrees(evaluation, captured, tmp_path):
     from matplotlib.container import BarContainer
 
-    from rhubm_qp.report.figures import SHORT_NAMES, rms_figure, trajectory_figure
+    from rhubm_qp.evaluate.report.figures import SHORT_NAMES, rms_figure, trajectory_figure
 
     rms_figure(evaluation, "reach", tmp_path / "rms.png")
     (ax,) = captured[-1].axes
@@ -76,7 +76,7 @@ def test_arm_figure_draws_the_model_points(model, captured, tmp_path):
     """Trunk top: ``height * (sin q2, cos q2, 0)`` for a pure torso flexion q2 (forward),
     ``height * (0, cos q1, sin q1)`` for a pure lateral flexion q1 (to the right); the arm's
     points are the model's landmarks; front view (z, y), side view (x, y)."""
-    from rhubm_qp.report.arm_figures import arm_figure, stick_points
+    from rhubm_qp.evaluate.report.arm_figures import arm_figure, stick_points
 
     height = model.landmarks(np.zeros(10))["shoulder"][1]
     q = np.tile(np.deg2rad([0, 0, 0, 30, 60, 0, 80, 20, 0, 0.0]), (3, 1))
@@ -123,7 +123,7 @@ def _dominance(rule: str = "mean_pairwise"):
 
 
 def test_dominance_figures_draw_the_means_and_the_t_of_a_minus_b(captured, tmp_path):
-    from rhubm_qp.report.phase_figures import criteria_figure, spm_figure
+    from rhubm_qp.evaluate.report.phase_figures import criteria_figure, spm_figure
 
     result = _dominance()
     criteria_figure(result, "task", tmp_path / "c.png")
@@ -153,7 +153,7 @@ def test_dominance_figures_draw_the_means_and_the_t_of_a_minus_b(captured, tmp_p
 def test_dominance_csv_marks_no_criterion_of_a_tied_phase(tmp_path):
     import csv
 
-    from rhubm_qp.report.dominance_report import write_dominance_csv
+    from rhubm_qp.evaluate.report.dominance_report import write_dominance_csv
 
     result = _dominance()
     first, tied = result.summaries

@@ -17,11 +17,11 @@ from rhubm_qp.cli import main
 from rhubm_qp.evaluate import evaluate
 from rhubm_qp.evaluate.crossval import crossval
 from rhubm_qp.evaluate.priors import with_prior
+from rhubm_qp.evaluate.report import write_report
+from rhubm_qp.evaluate.report.writers import MEASURE_COLUMNS, RMS_COLUMNS
 from rhubm_qp.exceptions import PriorError, RhubmError
 from rhubm_qp.prior import load_prior
 from rhubm_qp.prior.shipped import SHIPPED_PRIOR, cached_prior
-from rhubm_qp.report import write_report
-from rhubm_qp.report.writers import MEASURE_COLUMNS, RMS_COLUMNS
 
 SHIPPED_PEOPLE = tuple(f"ADL00{k}" for k in range(1, 9))
 FAST = ["--stride", "20", "--centres", "30", "--quiet"]

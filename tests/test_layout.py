@@ -259,7 +259,7 @@ def test_no_internal_use_of_deprecated_names():
     """The package itself never goes through a deprecated name (a warning would show)."""
     code = (
         "import warnings; warnings.simplefilter('error', DeprecationWarning); "
-        "import rhubm_qp, rhubm_qp.ik, rhubm_qp.evaluate, rhubm_qp.report, "
+        "import rhubm_qp, rhubm_qp.ik, rhubm_qp.evaluate, rhubm_qp.evaluate.report, "
         "rhubm_qp.evaluate.analysis, rhubm_qp.datasets, rhubm_qp.cli; "
         "from rhubm_qp.ik import QPMethod, get_method; get_method('qp_cwm')"
     )

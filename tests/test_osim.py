@@ -127,7 +127,7 @@ def test_mass_matrix_equals_mujocos(model, opensim_model, rng):
 def test_mot_in_model_coordinates_plays_back_exactly(model, opensim_model, rng, tmp_path):
     """The report's ``*_rhubm.mot``, read as OpenSim reads it (TimeSeriesTable, degrees), drives
     the markers onto the model's landmarks, also outside the limits (unclamped)."""
-    from rhubm_qp.report.opensim_files import write_model_mot
+    from rhubm_qp.evaluate.report.opensim_files import write_model_mot
 
     loaded, state = opensim_model
     q = random_q(model, rng, 40)
@@ -160,7 +160,7 @@ def test_a_model_with_other_joints_is_refused(subject):
 
 
 def test_report_model_spans_every_trials_limits(model):
-    from rhubm_qp.report.opensim_files import _widest
+    from rhubm_qp.evaluate.report.opensim_files import _widest
 
     narrow = rhubm_qp.UpperBodyModel(model.subject, limits=(model.lower + 0.1, model.upper))
     wide = rhubm_qp.UpperBodyModel(model.subject, limits=(model.lower, model.upper + 0.2))

@@ -98,7 +98,7 @@ def test_out_of_range_frames_are_listed_with_times():
 
 def test_rajagopal_mot_header_names_what_the_stock_model_cannot_show(model, tmp_path):
     from rhubm_qp.datasets.io import read_mot
-    from rhubm_qp.report.opensim_files import write_rajagopal_mot
+    from rhubm_qp.evaluate.report.opensim_files import write_rajagopal_mot
 
     q = np.tile(model.ranges.middle, (20, 1))
     q[:, 7] = 150 * DEG

@@ -27,7 +27,7 @@ import rhubm_qp
 from rhubm_qp.body.model import JOINT_NAMES
 from rhubm_qp.datasets.sample import sample_folder
 from rhubm_qp.evaluate import evaluate
-from rhubm_qp.report import write_report
+from rhubm_qp.evaluate.report import write_report
 
 ROOT = Path(rhubm_qp.__file__).resolve().parents[1]
 LEFT = {("P01", "reach", 1): ([1, 2, -1, 3, 2, -2, 4, -3, 2, 1], [])}
@@ -281,7 +281,7 @@ def _captured_figures(monkeypatch):
 
 
 def test_every_cell_figure_and_row_on_training_data_is_marked(known, tmp_path, monkeypatch):
-    from rhubm_qp.report.figures import rms_figure
+    from rhubm_qp.evaluate.report.figures import rms_figure
 
     evaluation = _learned(known, "wln_cwm", ("P01",))
     write_report(evaluation, tmp_path, figures="none")
@@ -364,8 +364,8 @@ def test_left_arm_mot_uses_the_left_coordinates_unmirrored(known, tmp_path):
 def test_left_animation_draws_a_left_arm_and_says_so(known, tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
 
-    from rhubm_qp.report.animation import render_animation
-    from rhubm_qp.report.stick import project, stick_points
+    from rhubm_qp.evaluate.report.animation import render_animation
+    from rhubm_qp.evaluate.report.stick import project, stick_points
 
     kept = []
     monkeypatch.setattr(plt, "close", lambda fig=None: kept.append(fig))
@@ -451,8 +451,8 @@ def test_rms_figure_has_no_axis_below_zero_and_names_identical_methods(
 ):
     """A table whose spread is larger than its mean (pronation 26.7 +- 39.0 drew a bar to -12):
     the figure draws dots per trial, not mean +- st.d., and every axis starts at or above 0."""
+    from rhubm_qp.evaluate.report.figures import rms_table_figure
     from rhubm_qp.evaluate.results import MeanRMS
-    from rhubm_qp.report.figures import rms_table_figure
 
     figures = _captured_figures(monkeypatch)
     trials = np.array([[1.0] * 10, [2.0] * 10, [80.0] * 10])
@@ -479,8 +479,8 @@ def test_rms_figure_has_no_axis_below_zero_and_names_identical_methods(
 def test_a_method_keeps_its_colour_across_reports(known, tmp_path, monkeypatch):
     from matplotlib.colors import to_hex
 
-    from rhubm_qp.report.figures import rms_figure, trajectory_figure
-    from rhubm_qp.report.styles import FALLBACK_COLOURS, METHOD_COLOURS, method_colour
+    from rhubm_qp.evaluate.report.figures import rms_figure, trajectory_figure
+    from rhubm_qp.evaluate.report.styles import FALLBACK_COLOURS, METHOD_COLOURS, method_colour
 
     figures = _captured_figures(monkeypatch)
     colours = []
@@ -509,8 +509,8 @@ def test_a_method_keeps_its_colour_across_reports(known, tmp_path, monkeypatch):
 
 
 def test_the_colour_map_covers_every_builtin_method():
+    from rhubm_qp.evaluate.report.styles import METHOD_COLOURS
     from rhubm_qp.ik import METHOD_NAMES
-    from rhubm_qp.report.styles import METHOD_COLOURS
 
     assert tuple(METHOD_COLOURS) == METHOD_NAMES
     assert len(set(METHOD_COLOURS.values())) == len(METHOD_NAMES)

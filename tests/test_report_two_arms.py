@@ -46,7 +46,7 @@ def _trials(side: str) -> dict[tuple[str, str, int], tuple[list[float], list[int
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
-    from rhubm_qp.report import write_report
+    from rhubm_qp.evaluate.report import write_report
 
     root = tmp_path_factory.mktemp("two_arms")
     evaluation = evaluate(write_dataset(root / "data", left=LEFT), specs())

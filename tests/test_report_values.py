@@ -62,7 +62,7 @@ class Report:
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory) -> Report:
-    from rhubm_qp.report import write_report
+    from rhubm_qp.evaluate.report import write_report
 
     root = tmp_path_factory.mktemp("known")
     folder = write_dataset(root / "data")
@@ -513,7 +513,7 @@ def test_crossval_report_is_the_closed_form(tmp_path, report):
     """Leave-one-participant-out on the data set above: per participant the mean over their
     included trials, then mean ± st.d. over participants, paired differences to ``ln``."""
     from rhubm_qp.evaluate.crossval import crossval
-    from rhubm_qp.report.crossval_report import write_crossval_report
+    from rhubm_qp.evaluate.report.crossval_report import write_crossval_report
 
     result = crossval(report.folder, lambda fold: specs(), tasks=["reach"])
     path = write_crossval_report(result, tmp_path / "cv", "known answers")
@@ -586,7 +586,7 @@ def _arm_mean(label: str, task: str = "reach") -> float:
 def test_the_qp_human_paragraph_is_the_closed_form(report, qp, closed, twin, lower, why):
     """The summary's "why qp_human does (not) beat wln_cwm" lines, with the known-answer
     methods standing in for qp_human, wln_cwm, its twin wln_human and the lookup."""
-    from rhubm_qp.report.measures_summary import why_qp_human
+    from rhubm_qp.evaluate.report.measures_summary import why_qp_human
 
     labels = {"qp_human": qp, "wln_cwm": closed, "wln_human": twin, "lookup": "qp_cwm"}
     lines = why_qp_human(report.evaluation, "reach", labels)
@@ -603,7 +603,7 @@ def test_the_qp_human_paragraph_is_the_closed_form(report, qp, closed, twin, low
 def test_files_rendered_elsewhere_come_back_byte_for_byte(report):
     """A dask worker renders into a folder of its own and returns the bytes: each file must
     come back under its own name (the report's .mot files, checked value by value above)."""
-    from rhubm_qp.report.render import RenderJob, run_render_job, slim
+    from rhubm_qp.evaluate.report.render import RenderJob, run_render_job, slim
 
     outcome = next(o for o in report.evaluation.outcomes if o.key.number == 2 and o.ok)
     (done,) = run_render_job(RenderJob("mot", str(outcome.key), "mot", None, slim(outcome)))
@@ -633,7 +633,7 @@ def test_crossval_answers_whether_qp_human_beats_the_others(tmp_path, report):
     methods under those labels: yes, no, a tie (0.01 deg on one joint) and the paired count of
     held-out participants where qp_human is lower."""
     from rhubm_qp.evaluate.crossval import crossval
-    from rhubm_qp.report.crossval_report import write_crossval_report
+    from rhubm_qp.evaluate.report.crossval_report import write_crossval_report
 
     nearly = OFFSETS["ln"].copy()
     nearly[6] -= 0.01  # the elbow 0.01 deg closer to every trial's jump: a tie, never lower
@@ -728,7 +728,7 @@ def test_fit_csv_of_a_real_trial_is_its_marker_residuals(tmp_path):
     and the hand's rotation angle (scipy), in mm and deg."""
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.datasets.sample import sample_folder
-    from rhubm_qp.report import write_report
+    from rhubm_qp.evaluate.report import write_report
 
     evaluation = evaluate(sample_folder(), "ln", tasks=["forward_reach"])
     write_report(evaluation, tmp_path, figures=False, mot=False, animations="none")
@@ -769,7 +769,7 @@ def _dissertation_table(text: str, title: str) -> list[tuple[float, float, float
 def test_published_numbers_are_the_dissertations_tables():
     from rhubm_testing import DISSERTATION, require_data
 
-    from rhubm_qp.report.published import PUBLISHED_RMS_DEG
+    from rhubm_qp.evaluate.report.published import PUBLISHED_RMS_DEG
 
     text = require_data(DISSERTATION).read_text(encoding="utf-8")
     tables = {
@@ -834,7 +834,7 @@ def test_frames_csv_quotes_labels_and_writes_non_finite_values_as_nan(report, tm
     values in the float columns (written ``nan``, as every non-finite value of the report)."""
     from dataclasses import replace
 
-    from rhubm_qp.report.writers import write_frames_csv
+    from rhubm_qp.evaluate.report.writers import write_frames_csv
 
     outcome = next(o for o in report.evaluation.outcomes if o.ok)
     method = outcome.methods[0]

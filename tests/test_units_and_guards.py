@@ -112,9 +112,26 @@ KEY_A, KEY_B = "a" * 64, "b" * 64
 
 
 def _cached(model):
+    from rhubm_qp.datasets.mocap import FitWeights, ModelFit
     from rhubm_qp.datasets.trial_cache import CachedTrial
 
     n = 5
+    zeros = np.zeros(n)
+    fit = ModelFit(
+        q=np.full((n, 10), 0.25),
+        elbow_error=zeros,
+        wrist_error=zeros,
+        shoulder_error=zeros,
+        hand_angle_error=zeros,
+        humerus_angle_error=zeros,
+        forearm_axis_error=zeros,
+        cost=zeros,
+        flags=np.zeros(n, bool),
+        converged=np.ones(n, bool),
+        iterations=1,
+        torso_mode="prior",
+        weights=FitWeights(),
+    )
     return CachedTrial.of(
         SimpleNamespace(
             participant="P01",
@@ -126,7 +143,7 @@ def _cached(model):
             time=np.arange(n) / 100.0,
             q=np.full((n, 10), 0.25),
             flags=np.zeros(n, bool),
-            fit=None,
+            fit=fit,
             metadata={},
             path=None,
         )
@@ -147,6 +164,16 @@ def test_an_entry_stored_under_another_keys_name_is_not_served(tmp_path, model):
         path.with_name(KEY_B + path.name[len(KEY_A) :]).write_bytes(path.read_bytes())
     assert store.get(KEY_B) is None
     assert store.get(KEY_A) is not None
+    # the index rewritten to the new key (its hash of the .npz still right): the key stored
+    # inside the checked .npz is the first key, so it is still a miss
+    import json
+
+    index = tmp_path / f"{KEY_B}.json"
+    if index.is_file():
+        record = json.loads(index.read_text())
+        record["key"] = KEY_B
+        index.write_text(json.dumps(record))
+        assert store.get(KEY_B) is None
 
 
 @pytest.mark.parametrize("word", ["OFF", "Off", "False", "NO", " none ", "0", ""])

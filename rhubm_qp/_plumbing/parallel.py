@@ -1,7 +1,7 @@
 """Running picklable jobs in this process, in worker processes, or on dask.
 
 Shared by the evaluation (:mod:`rhubm_qp.evaluate.run`), the report's figures
-(:mod:`rhubm_qp.report.render`), the measurement (:mod:`rhubm_qp.evaluate.measure`) and the
+(:mod:`rhubm_qp.evaluate.report.render`), the measurement (:mod:`rhubm_qp.evaluate.measure`) and the
 analyses of a data set (:mod:`rhubm_qp.evaluate.analysis.trial_phases`): each job returns a list of
 results with a ``key`` (shown on the progress bar); the results come back in job order whatever
 the parallelism and whichever worker ran a job.

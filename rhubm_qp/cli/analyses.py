@@ -55,8 +55,8 @@ def _cmd_analyse_dominance(args: argparse.Namespace) -> int:
     import time
 
     from rhubm_qp.evaluate.analysis.schedule_learning import task_dominance
+    from rhubm_qp.evaluate.report.dominance_report import write_dominance_report
     from rhubm_qp.exceptions import AnalysisError
-    from rhubm_qp.report.dominance_report import write_dominance_report
 
     t0 = time.perf_counter()
     out = Path(args.out)
@@ -97,7 +97,7 @@ def _cmd_analyse_nullspace(args: argparse.Namespace) -> int:
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate.analysis import criterion_series, null_space_configurations
     from rhubm_qp.evaluate.analysis.trial_phases import task_payload
-    from rhubm_qp.report.nullspace_report import write_nullspace_report
+    from rhubm_qp.evaluate.report.nullspace_report import write_nullspace_report
 
     out = Path(args.out)
     _check_writable(out)
@@ -144,7 +144,7 @@ def _cmd_analyse_extrema(args: argparse.Namespace) -> int:
     from rhubm_qp._plumbing.parallel import run_in_parallel
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate.analysis.self_motion_survey import SurveyJob, run_survey_job
-    from rhubm_qp.report.nullspace_report import write_extrema_report
+    from rhubm_qp.evaluate.report.nullspace_report import write_extrema_report
 
     t0 = time.perf_counter()
     folder = Path(args.data_dir)

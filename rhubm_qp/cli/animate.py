@@ -19,8 +19,12 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.evaluate import evaluate_trial
     from rhubm_qp.evaluate.priors import with_prior
+    from rhubm_qp.evaluate.report.animation import (
+        VIEW_TITLES,
+        check_video_options,
+        render_animation,
+    )
     from rhubm_qp.evaluate.run import check_methods
-    from rhubm_qp.report.animation import VIEW_TITLES, check_video_options, render_animation
 
     out = Path(args.out)  # every option checked before any work
     if out.suffix.lower() not in (".mp4", ".gif"):

@@ -39,7 +39,7 @@ def add_trial_options(parser: argparse.ArgumentParser, *, sides: bool = True) ->
 
 def add_report_folder_options(parser: argparse.ArgumentParser) -> None:
     """``--out`` (a report folder, written atomically) and ``--overwrite``
-    (:func:`rhubm_qp.report.check_report_target`)."""
+    (:func:`rhubm_qp.evaluate.report.check_report_target`)."""
     parser.add_argument(
         "--out",
         required=True,
@@ -58,7 +58,7 @@ def check_writable(folder: Path) -> None:
     Raises:
         RhubmError: ``folder`` is a file, or it cannot be created or written in.
     """
-    from rhubm_qp.report.atomic import check_can_create
+    from rhubm_qp.evaluate.report.atomic import check_can_create
 
     if folder.exists() and not folder.is_dir():
         raise RhubmError(f"--out {folder}: is a file; expected a folder")

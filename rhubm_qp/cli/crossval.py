@@ -33,12 +33,12 @@ def _cmd_crossval(args: argparse.Namespace) -> int:
 
 def _crossval(args: argparse.Namespace, cache: str) -> int:
     """Check everything, then learn and track into a folder beside ``--out`` that is moved into
-    place when the report is complete (:func:`rhubm_qp.report.atomic_folder`)."""
+    place when the report is complete (:func:`rhubm_qp.evaluate.report.atomic_folder`)."""
     from rhubm_qp.evaluate.learned_priors import DEFAULT_METHODS
     from rhubm_qp.evaluate.priors import with_prior
+    from rhubm_qp.evaluate.report import check_report_target
+    from rhubm_qp.evaluate.report.atomic import atomic_folder
     from rhubm_qp.evaluate.run import check_methods
-    from rhubm_qp.report import check_report_target
-    from rhubm_qp.report.atomic import atomic_folder
 
     folder = Path(args.data_dir)
     if not folder.is_dir():
@@ -72,7 +72,7 @@ def _learn_and_track(
     summary's path relative to ``out``)."""
     from rhubm_qp.evaluate.crossval import crossval
     from rhubm_qp.evaluate.learned_schedules import ScheduleLearner
-    from rhubm_qp.report.crossval_report import write_crossval_report
+    from rhubm_qp.evaluate.report.crossval_report import write_crossval_report
 
     learner: Any = None
     train: Callable[[Any], Any]

@@ -65,7 +65,8 @@ def run_demo(
     """Run the bundled sample end to end and write the report to ``out``.
 
     The methods are checked before the sample is loaded; the report folder (the model files
-    included) is written atomically (:mod:`rhubm_qp.report.atomic`): a new or empty folder, or
+    included) is written atomically (:mod:`rhubm_qp.evaluate.report.atomic`): a new or empty
+    folder, or
     a previous report with ``overwrite``.
 
     ``started`` is the command's start (:func:`time.perf_counter`; None: now): the summary's
@@ -73,10 +74,11 @@ def run_demo(
 
     Raises:
         MethodError: A bad method, before any work.
-        RhubmError: ``out`` cannot take the report (:func:`~rhubm_qp.report.check_report_target`).
+        RhubmError: ``out`` cannot take the report
+        (:func:`~rhubm_qp.evaluate.report.check_report_target`).
     """
+    from rhubm_qp.evaluate.report.atomic import atomic_folder, check_report_target
     from rhubm_qp.evaluate.run import check_methods
-    from rhubm_qp.report.atomic import atomic_folder, check_report_target
 
     started = time.perf_counter() if started is None else started
     specs = demo_specs(methods)
@@ -94,7 +96,7 @@ def _run_demo(out: Path, shown: Path, specs: list[Any], started: float) -> None:
         sample_folder,
     )
     from rhubm_qp.evaluate import evaluate
-    from rhubm_qp.report import write_report
+    from rhubm_qp.evaluate.report import write_report
 
     folder = sample_folder()
     dataset = UEADL(folder)
@@ -162,8 +164,8 @@ def _run_demo(out: Path, shown: Path, specs: list[Any], started: float) -> None:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from rhubm_qp.evaluate.report import check_report_target
     from rhubm_qp.evaluate.run import check_methods
-    from rhubm_qp.report import check_report_target
 
     check_methods(demo_specs(args.methods))  # before the sample is loaded
     check_report_target(Path(args.out), overwrite=args.overwrite)

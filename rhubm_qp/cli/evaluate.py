@@ -38,9 +38,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rhubm_qp._plumbing.parallel import Workers
     from rhubm_qp.body.validation import check_scheduler_address
     from rhubm_qp.evaluate import evaluate
+    from rhubm_qp.evaluate.report import check_report_target, write_report_atomically
+    from rhubm_qp.evaluate.report.writers import figure_policy
     from rhubm_qp.evaluate.run import check_methods
-    from rhubm_qp.report import check_report_target, write_report_atomically
-    from rhubm_qp.report.writers import figure_policy
 
     folder = Path(args.data_dir)
     if not folder.is_dir():

@@ -32,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     from rhubm_qp.cli.evaluate import add_evaluate_command
     from rhubm_qp.cli.fit import add_fit_command
     from rhubm_qp.cli.measure import add_measure_command
+    from rhubm_qp.cli.predict import add_predict_command
     from rhubm_qp.cli.track import add_track_command
 
     add_demo_command(sub)
@@ -43,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_analysis_commands(sub)
     add_crossval_command(sub)
     add_fit_command(sub)
+    add_predict_command(sub)
     return parser
 
 
@@ -60,7 +62,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     SIGTERM ends a command as Ctrl-C (SIGINT) does, with exit code 143: it is raised as an
     interrupt in the main thread, so that the worker processes are terminated and the fork
     server ends (:meth:`rhubm_qp._plumbing.parallel.Workers.close`), and a report's staging
-    folder is removed (:mod:`rhubm_qp.report.atomic`), instead of the default of dying at once
+    folder is removed (:mod:`rhubm_qp.evaluate.report.atomic`), instead of the default of dying at
+    once
     and leaving them behind."""
     import signal
     import threading

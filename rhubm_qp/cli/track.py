@@ -40,7 +40,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
     ok = np.all(np.isfinite(result.q), axis=1)
     partial = out.with_name(f".{out.name}.partial")
     if out.suffix.lower() == ".mot":  # Rajagopal coordinates, what they cannot show in the header
-        from rhubm_qp.report.opensim_files import write_rajagopal_mot
+        from rhubm_qp.evaluate.report.opensim_files import write_rajagopal_mot
 
         # a left arm on the Rajagopal model's left arm (its _l coordinates, un-mirrored)
         write_rajagopal_mot(partial, outcome.time[ok], result.q[ok], out.stem, outcome.key.side)

@@ -122,7 +122,7 @@ def test_a_failed_report_write_leaves_the_previous_report_untouched(
     out = tmp_path / "out"
     assert cli("evaluate", data, "--out", out, *FAST)[0] == 0
     before = _listing(out)
-    import rhubm_qp.report.writers as writers
+    import rhubm_qp.evaluate.report.writers as writers
 
     def broken(evaluation: object, path: Path) -> None:
         raise OSError(28, "No space left on device")

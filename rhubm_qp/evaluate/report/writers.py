@@ -11,10 +11,11 @@ frames over the speed limits or outside the limits: :mod:`rhubm_qp.evaluate.meas
 row per trial), ``summary.md``, ``mot/<participant>_<task>_<n>_<side>_<method>.mot`` (predicted
 angles as OpenSim Rajagopal coordinates, plus ``..._measured.mot``), the same in the chain's
 own coordinates (``..._rhubm.mot``) with ``model_<participant>.osim`` to play them
-(:mod:`rhubm_qp.report.opensim_files`), and ``model_<participant>.xml`` (MJCF) beside each
+(:mod:`rhubm_qp.evaluate.report.opensim_files`), and ``model_<participant>.xml`` (MJCF) beside each
 ``.osim`` in every report, ``figures/*.png`` and ``animations/*.mp4``
-(:mod:`rhubm_qp.report.animation`). ``summary.md`` ends with a *Files* section listing every
-file with its columns and units (:mod:`rhubm_qp.report.files`).
+(:mod:`rhubm_qp.evaluate.report.animation`). ``summary.md`` ends with a *Files* section listing
+every
+file with its columns and units (:mod:`rhubm_qp.evaluate.report.files`).
 """
 
 from __future__ import annotations
@@ -316,7 +317,8 @@ def write_report(
 
     The tables (``rms.csv``, ``frames.csv``, ``measures.csv``, ``fit.csv``) and ``summary.md``
     are always written; the figures, animations and OpenSim files as ``figures`` says
-    (:data:`FIGURE_LEVELS`). They are rendered on the workers (:mod:`rhubm_qp.report.render`)
+    (:data:`FIGURE_LEVELS`). They are rendered on the workers
+    (:mod:`rhubm_qp.evaluate.report.render`)
     while this process writes the tables; every file lands in ``out``.
 
     Args:
@@ -327,7 +329,7 @@ def write_report(
             (one per trial) or ``"none"``; None: as the level says.
         animations: Stick-figure videos in ``animations/``: ``"first"`` (the first trial of
             each task), ``"all"`` or ``"none"``; None: as the level says.
-        animation_options: Passed to :func:`rhubm_qp.report.animation.render_animation`
+        animation_options: Passed to :func:`rhubm_qp.evaluate.report.animation.render_animation`
             (``fps``, ``dpi``, ``max_frames``, ``views``).
         jobs, scheduler: Where to render (as :func:`rhubm_qp.evaluate.evaluate`).
         workers: A :class:`rhubm_qp._plumbing.parallel.Workers` (e.g. the evaluation's); overrides
@@ -344,9 +346,9 @@ def write_report(
     import time
 
     from rhubm_qp._plumbing.parallel import Workers
-    from rhubm_qp.report.opensim_files import OpenSimFiles, summary_section, write_models
-    from rhubm_qp.report.render import run_render_job
-    from rhubm_qp.report.summary import write_summary
+    from rhubm_qp.evaluate.report.opensim_files import OpenSimFiles, summary_section, write_models
+    from rhubm_qp.evaluate.report.render import run_render_job
+    from rhubm_qp.evaluate.report.summary import write_summary
 
     policy = figure_policy(
         figures, trajectory_figures=trajectory_figures, animations=animations, mot=mot
@@ -375,7 +377,7 @@ def write_report(
                 (out / rel).write_bytes(item.data[k])
         written[item.kind] += [out / rel for rel in item.paths]
         if item.kind == "mot":
-            from rhubm_qp.report.opensim_files import TrialMot
+            from rhubm_qp.evaluate.report.opensim_files import TrialMot
 
             paths = tuple(out / rel for rel in item.paths)
             opensim_files.add(TrialMot(paths, item.series, item.counts))
@@ -388,7 +390,7 @@ def write_report(
         evaluation, out / "summary.md", figure_paths, title=title, timing=timing
     )
     lines = summary_section(opensim_files, written["animation"], out, evaluation)
-    from rhubm_qp.report.files import files_section
+    from rhubm_qp.evaluate.report.files import files_section
 
     lines += files_section(out, evaluation)
     with summary.open("a") as handle:
@@ -404,11 +406,11 @@ def _render_plan(
     local: bool,
 ) -> list[Any]:
     """The render jobs of a report, in the order their files are listed, longest kind first
-    (:data:`~rhubm_qp.report.render.COST_ORDER`; the order of the report is restored when
+    (:data:`~rhubm_qp.evaluate.report.render.COST_ORDER`; the order of the report is restored when
     the files are listed)."""
-    from rhubm_qp.report.figures import rms_figure_data
-    from rhubm_qp.report.names import outcome_stem
-    from rhubm_qp.report.render import COST_ORDER, RenderJob, slim
+    from rhubm_qp.evaluate.report.figures import rms_figure_data
+    from rhubm_qp.evaluate.report.names import outcome_stem
+    from rhubm_qp.evaluate.report.render import COST_ORDER, RenderJob, slim
 
     folder = str(out.resolve()) if local else None
     names = tuple(evaluation.joint_names)

@@ -106,19 +106,20 @@ def _move_into_place(staging: Path, out: Path) -> None:
 def write_report_atomically(
     evaluation: Any, out: str | Path, *, overwrite: bool = False, **options: Any
 ) -> Path:
-    """:func:`~rhubm_qp.report.write_report` into a temporary folder, then moved to ``out``
+    """:func:`~rhubm_qp.evaluate.report.write_report` into a temporary folder, then moved to ``out``
     (module docstring); returns the path of ``out/summary.md``.
 
     Args:
         evaluation: The evaluation.
         out: The report folder.
         overwrite: Replace a previous report in ``out``.
-        **options: Passed to :func:`~rhubm_qp.report.write_report` (``figures``, ``title``...).
+        **options: Passed to :func:`~rhubm_qp.evaluate.report.write_report` (``figures``,
+        ``title``...).
 
     Raises:
         RhubmError: As :func:`check_report_target`; nothing is then written.
     """
-    from rhubm_qp.report.writers import write_report
+    from rhubm_qp.evaluate.report.writers import write_report
 
     with atomic_folder(out, overwrite=overwrite) as staging:
         summary = write_report(evaluation, staging, **options)

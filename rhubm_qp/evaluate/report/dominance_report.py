@@ -22,7 +22,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rhubm_qp.report.writers import _write_csv
+from rhubm_qp.evaluate.report.writers import _write_csv
 
 if TYPE_CHECKING:
     from rhubm_qp.evaluate.analysis.schedule_learning import TaskDominance
@@ -195,7 +195,7 @@ def write_dominance_report(
     summary = out / "dominance.md"
     summary.write_text(_markdown(trials, results, errors or {}), encoding="utf-8")
     if figures:
-        from rhubm_qp.report.phase_figures import criteria_figure, phase_figure, spm_figure
+        from rhubm_qp.evaluate.report.phase_figures import criteria_figure, phase_figure, spm_figure
 
         folder = out / "figures"
         folder.mkdir(exist_ok=True)

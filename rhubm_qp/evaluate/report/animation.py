@@ -1,8 +1,9 @@
 """A short video of one trial: the measured arm and each method's arm as stick figures.
 
-Two views side by side (front and side by default, :mod:`rhubm_qp.report.stick`; lengths in
+Two views side by side (front and side by default, :mod:`rhubm_qp.evaluate.report.stick`; lengths in
 metres), the measured arm grey and thick, each method in its colour on top (the same colour in
-every report, :mod:`rhubm_qp.report.styles`), the time and each method's per-frame joint error
+every report, :mod:`rhubm_qp.evaluate.report.styles`), the time and each method's per-frame joint
+error
 (RMS over the 10 joints [deg], and its worst joint). A **left arm**, tracked mirrored as a right
 arm, is drawn un-mirrored (the base frame's z, to the person's right, negated), so the video
 shows a left arm where it is, and the title says "left arm". Written as MP4 (H.264,
@@ -24,9 +25,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.evaluate.report.stick import project, stick_points
+from rhubm_qp.evaluate.report.video import frame_writer
 from rhubm_qp.exceptions import RhubmError
-from rhubm_qp.report.stick import project, stick_points
-from rhubm_qp.report.video import frame_writer
 
 if TYPE_CHECKING:
     from rhubm_qp.evaluate import TrialOutcome
@@ -105,7 +106,7 @@ def render_animation(
         RhubmError: An unknown suffix or view, a trial without frames or model, or MP4 asked
             for without the ``imageio-ffmpeg`` package.
     """
-    from rhubm_qp.report.figures import SHORT_NAMES, _pyplot
+    from rhubm_qp.evaluate.report.figures import SHORT_NAMES, _pyplot
 
     out = Path(path)
     kind = out.suffix.lower()
@@ -126,7 +127,7 @@ def render_animation(
         frames = frames[: max(1, int(max_frames))]
     video_fps = rate / stride
 
-    from rhubm_qp.report.figures import series_label
+    from rhubm_qp.evaluate.report.figures import series_label
 
     series = [("measured", outcome.q_measured)] + [
         (series_label(outcome, m), m.q) for m in outcome.methods
@@ -191,7 +192,7 @@ def render_animation(
 
 def _method_of(label: str) -> str:
     """The method label of a series label (without its `` (training data)`` mark)."""
-    from rhubm_qp.report.measures_summary import TRAINING_DATA
+    from rhubm_qp.evaluate.report.measures_summary import TRAINING_DATA
 
     return label.removesuffix(f" ({TRAINING_DATA})")
 
@@ -211,7 +212,7 @@ def _view_axes(
 ) -> list[Any]:
     """One view's axes (fixed limits over the whole trial, lengths in metres); its animated
     lines, per series."""
-    from rhubm_qp.report.styles import MEASURED_COLOUR, method_colour, series_style
+    from rhubm_qp.evaluate.report.styles import MEASURED_COLOUR, method_colour, series_style
 
     ax = fig.add_axes((0.04 + 0.49 * column, 0.35, 0.45, 0.58))
     h_all = np.concatenate([project(p, view)[0].ravel() for p in points])
@@ -249,7 +250,7 @@ def _error_strip(
 ) -> tuple[Any, list[Any], list[Any]]:
     """The per-frame joint error of each method over the trial (drawn once), a moving cursor,
     a dot per method on its curve and a text per method with the value (animated)."""
-    from rhubm_qp.report.styles import method_colour
+    from rhubm_qp.evaluate.report.styles import method_colour
 
     ax = fig.add_axes((0.07, 0.07, 0.62, 0.2))
     t = time - time[0]
@@ -301,7 +302,7 @@ def write_animations(
 ) -> list[Path]:
     """One animation per task (``which="first"``: its first trial) or per trial (``"all"``),
     named ``<participant>_<task>_<n>.mp4`` (``.gif`` without imageio-ffmpeg)."""
-    from rhubm_qp.report.names import outcome_stem
+    from rhubm_qp.evaluate.report.names import outcome_stem
 
     if suffix is None:
         try:

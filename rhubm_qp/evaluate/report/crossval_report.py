@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp.report.writers import (
+from rhubm_qp.evaluate.report.writers import (
     MEASURE_COLUMNS,
     RMS_COLUMNS,
     _fmt,

@@ -5,7 +5,8 @@ the task matches, plain answers to the comparison questions, and what every mean
 
 Every equation or table number names the dissertation (:data:`DISSERTATION`); every cell scored
 on a participant a method learned from says *(training data)*, and the column of a learned
-method scored only on others says *(held out)* (:mod:`rhubm_qp.report.measures_summary`)."""
+method scored only on others says *(held out)*
+(:mod:`rhubm_qp.evaluate.report.measures_summary`)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp.report.published import PUBLISHED_RMS_DEG, TASK_MATCH
+from rhubm_qp.evaluate.report.published import PUBLISHED_RMS_DEG, TASK_MATCH
 
 if TYPE_CHECKING:
     from rhubm_qp.evaluate import Evaluation
@@ -96,7 +97,7 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         per_trial_c = _trial_means(evaluation, task, challenger)
         per_trial_b = _trial_means(evaluation, task, baseline)
         wins = sum(per_trial_c[k] < per_trial_b[k] for k in per_trial_c if k in per_trial_b)
-        from rhubm_qp.report.measures_summary import training_mark
+        from rhubm_qp.evaluate.report.measures_summary import training_mark
 
         mark = training_mark(evaluation, challenger, task) or training_mark(
             evaluation, baseline, task
@@ -145,7 +146,7 @@ def task_table(evaluation: Evaluation, task: str, side: str | None = None) -> li
     """The RMS table of one task, one side (None: both), with the published numbers when
     both sides are pooled and the task has a counterpart. A learned method's column says
     *(held out)* in its header, or each of its cells *(training data)*."""
-    from rhubm_qp.report.measures_summary import cell_mark, header_mark
+    from rhubm_qp.evaluate.report.measures_summary import cell_mark, header_mark
 
     table = evaluation.table(task, side)
     chosen = evaluation.included_outcomes(task, side)
@@ -192,7 +193,7 @@ def _sides_label(side: str | None) -> str:
 def overview_table(evaluation: Evaluation) -> list[str]:
     """Mean RMS of the 7 arm joints per task and side, with what each mean is over; a learned
     method's header says *(held out)*, or each of its cells *(training data)*."""
-    from rhubm_qp.report.measures_summary import cell_mark, header_mark
+    from rhubm_qp.evaluate.report.measures_summary import cell_mark, header_mark
 
     labels = [spec.label for spec in evaluation.methods]
     sides: list[str | None] = [*evaluation.sides]
@@ -289,7 +290,7 @@ def _task_section(evaluation: Evaluation, task: str) -> list[str]:
         "",
     ]
     lines += [*answers(evaluation, task), ""]
-    from rhubm_qp.report.measures_summary import motion_lines, why_qp_human
+    from rhubm_qp.evaluate.report.measures_summary import motion_lines, why_qp_human
 
     lines += why_qp_human(evaluation, task, _labels_by_method(evaluation))
     lines += [*task_table(evaluation, task), ""]
@@ -489,7 +490,7 @@ def write_summary(
 ) -> Path:
     """Write ``summary.md``; returns its path. ``timing``: ``tracking``, ``report`` and
     ``wall`` (from the command's start) [s], as known (:func:`wall_time_lines`)."""
-    from rhubm_qp.report.measures_summary import posture_table, training_note
+    from rhubm_qp.evaluate.report.measures_summary import posture_table, training_note
 
     lines = [f"# {title}", "", *_intro(evaluation, timing), *training_note(evaluation)]
     if any(evaluation.included(o) for o in evaluation.outcomes):

@@ -30,7 +30,8 @@ SHORT_NAMES = {
     "wrist_flexion": "wrist flex.",
     "wrist_deviation": "wrist dev.",
 }
-#: The colours and line styles of the methods: :mod:`rhubm_qp.report.styles` (one colour per
+#: The colours and line styles of the methods: :mod:`rhubm_qp.evaluate.report.styles` (one colour
+#: per
 #: method in every report).
 MEASURED_LABEL = "measured (markers)"
 #: Per-trial RMS values of two methods closer than this [deg] on every joint and trial are
@@ -42,8 +43,9 @@ IDENTICAL_TRAJECTORY_DEG = 1e-4
 
 def series_label(outcome: Any, method: Any) -> str:
     """A method's label in a figure of one trial, with `` (training data)`` when the trial's
-    participant is one it learned from (the one rule of :mod:`rhubm_qp.report.measures_summary`)."""
-    from rhubm_qp.report.measures_summary import TRAINING_DATA
+    participant is one it learned from (the one rule of
+    :mod:`rhubm_qp.evaluate.report.measures_summary`)."""
+    from rhubm_qp.evaluate.report.measures_summary import TRAINING_DATA
 
     learned = outcome.key.participant in method.training_participants
     return f"{method.label} ({TRAINING_DATA})" if learned else method.label
@@ -78,8 +80,9 @@ def rms_figure_data(
 ) -> tuple[dict[str, Any], dict[str, Any], dict[str, str]]:
     """What the RMS figure of a task draws: the table (:meth:`Evaluation.table`), each
     method's per-trial RMS (T, 10) [deg] over the included trials, and its training-data mark
-    (`` (training data)``, `` (held out)`` or ``""``: :mod:`rhubm_qp.report.measures_summary`)."""
-    from rhubm_qp.report.measures_summary import status_mark, training_status
+    (`` (training data)``, `` (held out)`` or ``""``:
+    :mod:`rhubm_qp.evaluate.report.measures_summary`)."""
+    from rhubm_qp.evaluate.report.measures_summary import status_mark, training_status
 
     table = evaluation.table(task)
     chosen = evaluation.included_outcomes(task)
@@ -104,7 +107,8 @@ def rms_table_figure(
     The legend gives each method's mean over the 7 arm joints, the summary table's last row,
     and its training-data mark; the caption says what the bars and dots are and names methods
     whose numbers are identical (within :data:`IDENTICAL_DEG` on every joint and trial). Each
-    method has its colour in every report (:func:`rhubm_qp.report.styles.method_colour`) and a
+    method has its colour in every report (:func:`rhubm_qp.evaluate.report.styles.method_colour`)
+    and a
     marker of its own in the figure.
 
     Args:
@@ -116,7 +120,7 @@ def rms_table_figure(
         per_trial: Label -> (T, 10) per-trial RMS [deg]; None: the bars only.
         marks: Label -> its training-data mark.
     """
-    from rhubm_qp.report.styles import (
+    from rhubm_qp.evaluate.report.styles import (
         identical_caption,
         identical_groups,
         method_colour,
@@ -190,9 +194,10 @@ def rms_table_figure(
 
 def trajectory_figure(outcome: TrialOutcome, joint_names: tuple[str, ...], path: Path) -> Path:
     """Measured (grey) vs each method's joint angles [deg] over time [s] of one trial; each
-    method in its colour (:mod:`rhubm_qp.report.styles`) and its own line style and marker, so
+    method in its colour (:mod:`rhubm_qp.evaluate.report.styles`) and its own line style and
+    marker, so
     methods with identical angles stay visible; the caption names them."""
-    from rhubm_qp.report.styles import (
+    from rhubm_qp.evaluate.report.styles import (
         MEASURED_COLOUR,
         identical_caption,
         identical_groups,

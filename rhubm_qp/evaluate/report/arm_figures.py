@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rhubm_qp.report.figures import _pyplot
+from rhubm_qp.evaluate.report.figures import _pyplot
 
 if TYPE_CHECKING:
     from rhubm_qp.body.model import UpperBodyModel

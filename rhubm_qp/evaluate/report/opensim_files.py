@@ -225,8 +225,8 @@ class TrialMot:
 def write_trial_mot(o: Any, folder: Path) -> TrialMot:
     """Both ``.mot`` files of each series (measured, each method) of one trial in ``folder``;
     a series without a finite frame is skipped."""
-    from rhubm_qp.report.names import outcome_stem
-    from rhubm_qp.report.names import safe_label as _safe
+    from rhubm_qp.evaluate.report.names import outcome_stem
+    from rhubm_qp.evaluate.report.names import safe_label as _safe
 
     folder.mkdir(parents=True, exist_ok=True)
     stem = outcome_stem(o)

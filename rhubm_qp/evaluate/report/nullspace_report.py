@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp.report.writers import _write_csv
+from rhubm_qp.evaluate.report.writers import _write_csv
 
 if TYPE_CHECKING:
     from rhubm_qp.body.model import UpperBodyModel
@@ -85,7 +85,7 @@ def write_nullspace_report(
     path = out / "nullspace.md"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     if figures:
-        from rhubm_qp.report.arm_figures import arm_figure
+        from rhubm_qp.evaluate.report.arm_figures import arm_figure
 
         arm_figure(model, configs.q, labels, out / "arm_configurations.png", title)
     return path

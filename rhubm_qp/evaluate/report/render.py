@@ -1,6 +1,7 @@
 """A report's figures, animations and OpenSim ``.mot`` files, as jobs for the workers.
 
-:func:`~rhubm_qp.report.writers.write_report` plans one :class:`RenderJob` per file group (an
+:func:`~rhubm_qp.evaluate.report.writers.write_report` plans one :class:`RenderJob` per file group
+(an
 RMS figure per task, a trajectory figure or an animation per trial, a trial's ``.mot`` files)
 and hands them to the workers of the evaluation (:mod:`rhubm_qp._plumbing.parallel`) while it writes
 the tables itself. Each job is picklable and carries only what it draws (an outcome without its
@@ -38,7 +39,7 @@ class RenderJob:
         outcome: The trial (``trajectory``, ``animation``, ``mot``).
         table, task, sides: The task's RMS table (``rms``).
         per_trial, marks: Its per-trial RMS and training-data marks per method (``rms``:
-            :func:`rhubm_qp.report.figures.rms_figure_data`).
+            :func:`rhubm_qp.evaluate.report.figures.rms_figure_data`).
         joint_names: The joints.
         options: Keyword arguments of the renderer (``animation``: fps, dpi, ...).
     """
@@ -61,7 +62,7 @@ class RenderJob:
 class Rendered:
     """What a job wrote: paths relative to the report folder, their bytes when the job had no
     folder, and for ``mot`` the trial's series and Rajagopal counts
-    (:class:`~rhubm_qp.report.opensim_files.TrialMot`)."""
+    (:class:`~rhubm_qp.evaluate.report.opensim_files.TrialMot`)."""
 
     key: str
     kind: Kind
@@ -91,14 +92,14 @@ def run_render_job(job: RenderJob) -> list[Rendered]:
 def _render(job: RenderJob, root: Path) -> Rendered:
     target = root / job.path
     if job.kind == "mot":
-        from rhubm_qp.report.opensim_files import write_trial_mot
+        from rhubm_qp.evaluate.report.opensim_files import write_trial_mot
 
         written = write_trial_mot(job.outcome, target)
         paths = tuple(p.relative_to(root).as_posix() for p in written.paths)
         return Rendered(job.key, job.kind, paths, series=written.series, counts=written.counts)
     target.parent.mkdir(parents=True, exist_ok=True)
     if job.kind == "rms":
-        from rhubm_qp.report.figures import rms_table_figure
+        from rhubm_qp.evaluate.report.figures import rms_table_figure
 
         rms_table_figure(
             job.table,
@@ -110,11 +111,11 @@ def _render(job: RenderJob, root: Path) -> Rendered:
             marks=job.marks,
         )
     elif job.kind == "trajectory":
-        from rhubm_qp.report.figures import trajectory_figure
+        from rhubm_qp.evaluate.report.figures import trajectory_figure
 
         trajectory_figure(job.outcome, job.joint_names, target)
     elif job.kind == "animation":
-        from rhubm_qp.report.animation import render_animation
+        from rhubm_qp.evaluate.report.animation import render_animation
 
         render_animation(job.outcome, target, **dict(job.options))
     else:  # pragma: no cover - the kinds are planned in this package

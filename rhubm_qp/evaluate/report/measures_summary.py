@@ -1,6 +1,6 @@
 """The summary's sections on the convention-free posture errors, the motion's smoothness and
 training data (:mod:`rhubm_qp.evaluate.measures`): added to ``summary.md`` by
-:mod:`rhubm_qp.report.summary`."""
+:mod:`rhubm_qp.evaluate.report.summary`."""
 
 from __future__ import annotations
 
