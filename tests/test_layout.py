@@ -30,8 +30,8 @@ TOP_LEVEL = {
     "exceptions.py",
     "ik",
     "limits",
+    "prediction",
     "prior",
-    "report",
     "tasks",
 }
 
