@@ -72,7 +72,7 @@ def fold_priors(folder: Path, data: Path, fit: bool) -> dict[str, Path]:
 
 
 def load(dataset, pid, task, side):
-    from rhubm_qp._plumbing.trial_cache import load_trial, resolve_cache
+    from rhubm_qp.datasets.trial_cache import load_trial, resolve_cache
 
     return load_trial(dataset, pid, task, 1, side, resolve_cache(None))
 

@@ -123,7 +123,7 @@ def test_figure_levels(evaluation, tmp_path):
     from rhubm_qp.evaluate.report.writers import figure_policy
 
     write_report(evaluation, tmp_path / "none", figures="none")
-    models = ["model_ADL003.osim", "model_ADL003.xml"]
+    models = ["model.xml", "model_ADL003.osim", "model_ADL003.xml"]
     assert sorted(p.name for p in (tmp_path / "none").iterdir()) == [
         "fit.csv",
         "frames.csv",

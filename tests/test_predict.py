@@ -29,9 +29,8 @@ ARM = slice(3, 10)
 
 
 def _measured(side: str = "R", task: str = "drink", pid: str = "ADL003"):
-    from rhubm_qp._plumbing.trial_cache import load_trial, resolve_cache
-
     from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.trial_cache import load_trial, resolve_cache
 
     trial = load_trial(open_dataset(require_data(UE_ADL)), pid, task, 1, side, resolve_cache(None))
     valid = ~np.asarray(trial.flags, bool)

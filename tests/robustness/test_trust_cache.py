@@ -193,7 +193,7 @@ def test_a_read_only_cache_folder_is_an_error_named_or_the_default_turned_off(
     import errno
     import tempfile
 
-    from rhubm_qp._plumbing import trial_cache as _trial_cache
+    from rhubm_qp.datasets import trial_cache as _trial_cache
 
     def read_only(*args: object, **kwargs: object) -> None:
         raise OSError(errno.EROFS, "Read-only file system")
