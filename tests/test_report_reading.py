@@ -14,7 +14,6 @@ from __future__ import annotations
 import csv
 import re
 import shutil
-import time
 import xml.etree.ElementTree as ET
 from dataclasses import replace
 from pathlib import Path
@@ -68,13 +67,11 @@ def demo(tmp_path_factory):
     os.chdir(where)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            started = time.perf_counter()
             code = main(["demo", "--out", "demo"])
-            took = time.perf_counter() - started
     finally:
         os.chdir(before)
     assert code == 0, err.getvalue()
-    return where, where / "demo", out.getvalue() + err.getvalue(), took
+    return where, where / "demo", out.getvalue() + err.getvalue(), None
 
 
 def test_demo_first_table_shows_qp_human_held_out(demo):
@@ -128,8 +125,14 @@ def test_demo_has_no_duplicate_model_and_both_model_files(demo):
     assert "model_ADL003.xml" in log
 
 
-def test_demo_wall_time_is_the_commands_own(demo):
-    _, folder, _, took = demo
+def test_demo_wall_time_is_the_commands_own(demo, monkeypatch):
+    """The summary's wall time holds the tracking and the report writing (the rounding of the
+    three numbers aside), and the demo command hands its own start to the report: no clock is
+    read here (the clock arithmetic is test_wall_time_counts_from_the_commands_start's)."""
+    from rhubm_qp.cli import demo as demo_command
+    from rhubm_qp.cli import main
+
+    _, folder, _, _ = demo
     text = (folder / "summary.md").read_text()
     wall, tracking, report = (
         float(x)
@@ -139,8 +142,11 @@ def test_demo_wall_time_is_the_commands_own(demo):
             text,
         ).groups()
     )
-    assert tracking + report <= wall + 0.1 <= took + 0.2  # all of it, and no more
-    assert wall > 0.5 * took  # not the tracking alone (0.5 s where the command took 13.4)
+    assert tracking + report <= wall + 0.1  # all of it (0.5 s where the command took 13.4)
+    handed = {}
+    monkeypatch.setattr(demo_command, "run_demo", lambda out, **kw: handed.update(kw))
+    assert main(["demo", "--out", str(folder.parent / "elsewhere")]) == 0
+    assert isinstance(handed["started"], float)  # the command's start, not None (= now)
 
 
 def test_demo_names_each_methods_limits_and_the_osim_carries_the_widest(demo):
@@ -540,12 +546,20 @@ def test_lookup_reads_no_ik_not_not_converged(known, tmp_path):
     assert re.search(r"(?<!\w)wln: \d+ of \d+ frames not converged", text)  # the others do
 
 
-def test_wall_time_counts_from_the_commands_start(known, tmp_path):
-    started = time.perf_counter() - 100.0
-    write_report(known, tmp_path, figures="none", started=started)
+def test_wall_time_counts_from_the_commands_start(known, tmp_path, monkeypatch):
+    """A clock of our own (the report reads 1000 s when it starts writing, 1002.5 s when it
+    writes the summary): a command started at 900 s has a wall time of 102.5 s, 2.5 s of it
+    the report's."""
+    from types import SimpleNamespace
+
+    from rhubm_qp.evaluate.report import writers
+
+    ticks = iter([1000.0, 1002.5])
+    monkeypatch.setattr(writers, "time", SimpleNamespace(perf_counter=lambda: next(ticks)))
+    write_report(known, tmp_path, figures="none", started=900.0)
     text = (tmp_path / "summary.md").read_text()
-    wall = float(re.search(r"\*\*Wall time:\*\* ([\d.]+) s from the command's start", text)[1])
-    assert 100.0 <= wall < 100.0 + 60.0
+    assert "**Wall time:** 102.5 s from the command's start" in text
+    assert "writing the report 2.5 s" in text
     assert f"tracking {known.seconds:.1f} s" in text
 
 

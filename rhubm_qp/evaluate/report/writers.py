@@ -21,6 +21,7 @@ file with its columns and units (:mod:`rhubm_qp.evaluate.report.files`).
 from __future__ import annotations
 
 import csv
+import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -343,7 +344,6 @@ def write_report(
         RhubmError: An unknown ``figures`` level or choice.
     """
     import contextlib
-    import time
 
     from rhubm_qp._plumbing.parallel import Workers
     from rhubm_qp.evaluate.report.opensim_files import OpenSimFiles, summary_section, write_models
