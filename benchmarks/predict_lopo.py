@@ -18,7 +18,7 @@ C              ``predict`` with height and mass only, Winter's stature ratios (t
 C_pos          C without the hand orientation
 R              ``predict`` with height and mass only, its default: the lengths from ratios of
                height learned on the fold's training people (their static-trial lengths, mean
-               ratio per length; :func:`rhubm_qp.prediction.lengths.learned_ratios`)
+               ratio per length; :func:`rhubm_qp.body.stature.learned_ratios`)
 R_pos          R without the hand orientation (its default: the orientation estimated from the
                fold prior's lookup table)
 =============  ==================================================================================
@@ -79,7 +79,7 @@ def load(dataset, pid, task, side):
 
 def fold_ratios(subjects: dict[str, list], training: list[str]) -> dict[str, float]:
     """Mean length / height of the training people (both arms) per field."""
-    from rhubm_qp.prediction.lengths import learned_ratios
+    from rhubm_qp.body.stature import learned_ratios
 
     return learned_ratios(s for p in training for s in subjects[p])
 

@@ -82,7 +82,7 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
     assert _arm_rms_deg(q, q_meas, valid) < 8.0  # the issue's bound for height and mass only
     # the achieved hand (forward kinematics of angles.csv, independent of the tracker's
     # bookkeeping) is on the target within the tolerances
-    from rhubm_qp.prediction.lengths import UE_ADL_RATIOS
+    from rhubm_qp.body.stature import UE_ADL_RATIOS
 
     lengths = {f: r * s.height for f, r in UE_ADL_RATIOS.items()}
     model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(s.height, s.mass, **lengths))
@@ -169,7 +169,8 @@ def test_position_only_estimates_the_orientation_and_holds_the_palm(tmp_path):
     """No quaternion: the orientation is estimated from the prior's lookup table (near the
     measured one), the palm centre is reached within 1 mm, and hand.csv has no orientation
     error for it; ``orientation="free"`` drops the hand task's orientation rows instead."""
-    from rhubm_qp.prediction.position_only import HandPositionTask, position_only_method
+    from rhubm_qp.ik.cold_start import position_only_method
+    from rhubm_qp.tasks import HandPositionTask
 
     trial, start, valid = _measured()
     s = trial.subject
@@ -195,7 +196,7 @@ def test_position_only_estimates_the_orientation_and_holds_the_palm(tmp_path):
 def test_the_learned_ratios_are_the_shipped_peoples():
     """UE_ADL_RATIOS are the means over the 16 arms of the shipped people's static-trial
     lengths, recomputed here from the data."""
-    from rhubm_qp.prediction.lengths import UE_ADL_RATIOS, learned_ratios
+    from rhubm_qp.body.stature import UE_ADL_RATIOS, learned_ratios
 
     subjects = [
         _measured(side, "drink", f"ADL00{k}")[0].subject for k in range(1, 9) for side in "RL"

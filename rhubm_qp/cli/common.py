@@ -16,6 +16,16 @@ PRIOR_HELP = (
 )
 
 
+#: Help of every ``--protocol`` option.
+PROTOCOL_HELP = (
+    "what the methods are given, comma-separated to run several side by side: measured "
+    "(default: the marker-calibrated model and the measured start posture), cold (as predict "
+    "from --height and --mass: lengths from stature ratios, the start posture from the prior) "
+    "or position-only (cold without the hand orientation); a method under a cold protocol is "
+    "reported as <method>@<protocol>"
+)
+
+
 def csv_list(text: str | None) -> list[str] | None:
     """``"a, b,,c"`` -> ``["a", "b", "c"]``; None stays None."""
     return None if text is None else [t.strip() for t in text.split(",") if t.strip()]

@@ -10,6 +10,7 @@ from typing import Any
 
 from rhubm_qp.cli.analyses import parse_rules, phase_trials_from_args, settings_from_args
 from rhubm_qp.cli.common import (
+    PROTOCOL_HELP,
     add_cache_options,
     add_report_folder_options,
     add_trial_options,
@@ -36,6 +37,7 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
     place when the report is complete (:func:`rhubm_qp.evaluate.report.atomic_folder`)."""
     from rhubm_qp.evaluate.learned_priors import DEFAULT_METHODS
     from rhubm_qp.evaluate.priors import with_prior
+    from rhubm_qp.evaluate.protocols import parse_protocols
     from rhubm_qp.evaluate.report import check_report_target
     from rhubm_qp.evaluate.report.atomic import atomic_folder
     from rhubm_qp.evaluate.run import check_methods
@@ -50,6 +52,7 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
     # collecting anything (the folds' priors replace the shipped one the check builds with)
     checked = with_prior(args.methods, args.prior if args.learn == "none" else None)
     check_methods(checked, args.tol_mm, args.tol_deg, jobs=args.jobs, schedules=args.schedules)
+    parse_protocols(args.protocol)  # a bad protocol fails before the training
     check_report_target(out, overwrite=args.overwrite)  # creates nothing
     from rhubm_qp._plumbing.parallel import Workers
 
@@ -120,6 +123,7 @@ def _learn_and_track(
         schedules=args.schedules,
         cache=cache,
         workers=workers,
+        protocol=args.protocol,
     )
     notes = [n for fold in (learner.notes.values() if learner else []) for n in fold]
     if args.learn == "prior":
@@ -193,6 +197,7 @@ def add_crossval_command(sub: Any) -> None:
         help="with --learn none: a prior file for the methods that read one (refused when it "
         "was trained on a held-out participant)",
     )
+    cv.add_argument("--protocol", default="measured", help=PROTOCOL_HELP)
     from rhubm_qp.cli.fit import add_fit_options
 
     add_fit_options(cv)

@@ -11,6 +11,7 @@ from typing import Any
 
 from rhubm_qp.cli.common import (
     PRIOR_HELP,
+    PROTOCOL_HELP,
     add_cache_options,
     add_report_folder_options,
     add_trial_options,
@@ -55,8 +56,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     with Workers(args.jobs, args.scheduler) as workers:
         workers.warm(measurement_modules(folder, cache_from_args(args)))
         from rhubm_qp.evaluate.priors import with_prior
+        from rhubm_qp.evaluate.protocols import with_protocols
 
         specs = with_prior(args.methods, args.prior)  # the options first, then the folder:
+        prior = None if args.prior is None else str(Path(args.prior).expanduser().absolute())
+        specs = with_protocols(specs, args.protocol, prior=prior)
         check_methods(specs, args.tol_mm, args.tol_deg)  # nothing is written for a refused option
         figures: str | bool = args.figures
         if args.no_figures:  # the former flag keeps its meaning: no PNG figures, the rest as before
@@ -151,6 +155,7 @@ def add_evaluate_command(sub: Any) -> None:
         "mypkg.mod:recipe:clearance=0.1 (default: %(default)s)",
     )
     ev.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
+    ev.add_argument("--protocol", default="measured", help=PROTOCOL_HELP)
     add_trial_options(ev)
     ev.add_argument(
         "--min-reliable",

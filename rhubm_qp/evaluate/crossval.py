@@ -21,6 +21,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rhubm_qp.evaluate.protocols import (
+    PROTOCOL_PRIOR_OPTION,
+    protocol_of,
+    protocol_prior,
+    with_protocols,
+)
 from rhubm_qp.evaluate.results import Evaluation, TrialKey
 from rhubm_qp.evaluate.run import _check_run_arguments, run_trials
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
@@ -110,6 +116,7 @@ def crossval(
     schedules: str | Path | None = None,
     cache: bool | str | Path | None = None,
     workers: Any = None,
+    protocol: str | Iterable[str] | None = None,
 ) -> CrossValidation:
     """Leave-one-participant-out cross-validation (module docstring).
 
@@ -126,6 +133,9 @@ def crossval(
             found there are not read again.
         workers: A :class:`rhubm_qp._plumbing.parallel.Workers` to track on (e.g. those the training
             data were read on); overrides ``jobs`` and ``scheduler``.
+        protocol: ``"measured"`` (None), ``"cold"``, ``"position-only"`` or several,
+            comma-separated (:mod:`rhubm_qp.evaluate.protocols`): each fold's methods under each,
+            the cold ones with the fold's prior (the first prior option among its methods).
 
     Raises:
         RhubmError: Fewer than 2 participants, no trial, bad arguments, a callback whose
@@ -149,7 +159,8 @@ def crossval(
     t0 = time.perf_counter()
     methods: dict[int, tuple[MethodSpec, ...]] = {}
     for fold in folds:
-        specs = tuple(parse_methods(train(fold)))
+        specs = tuple(with_protocols(parse_methods(train(fold)), protocol))
+        _check_protocol_priors(specs, fold)
         built = _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
         for spec, method in zip(specs, built, strict=True):  # a leak fails before any tracking
             seen = tuple(getattr(method, "training_participants", ()) or ())
@@ -204,6 +215,23 @@ def crossval(
         limits,
     )
     return CrossValidation(evaluation, folds, methods, trained)
+
+
+def _check_protocol_priors(specs: Sequence[MethodSpec], fold: Fold) -> None:
+    """Refuse a cold protocol whose prior (the start posture, the lengths, the orientation)
+    learned from the fold's held-out participant."""
+    for spec in specs:
+        if protocol_of(spec) == "measured":
+            continue
+        seen = tuple(getattr(protocol_prior(spec), "participants", ()) or ())
+        if fold.held_out in seen:
+            name = dict(spec.options).get(PROTOCOL_PRIOR_OPTION, "shipped")
+            raise RhubmError(
+                f"cross-validation leak: {spec.label} in fold {fold.number} starts from the prior "
+                f"{name}, which learned from {fold.held_out}, whom the fold holds out (its "
+                f"training participants: {', '.join(seen)}); give each fold a prior of its own "
+                "(crossval --learn prior, or a method with a prior option in each fold)"
+            )
 
 
 def _check_no_leak(outcomes: Sequence[Any]) -> None:

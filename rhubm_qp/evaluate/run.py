@@ -192,6 +192,7 @@ def evaluate(
     schedules: str | Path | None = None,
     cache: bool | str | Path | None = None,
     workers: Any = None,
+    protocol: str | Iterable[str] | None = None,
 ) -> Evaluation:
     """Evaluate methods on every trial of a data set folder.
 
@@ -225,6 +226,11 @@ def evaluate(
             pipeline's code and the options are those it was measured with.
         workers: A :class:`rhubm_qp._plumbing.parallel.Workers` to run on (kept for the
             report after); overrides ``jobs`` and ``scheduler``.
+        protocol: What the methods are given (:mod:`rhubm_qp.evaluate.protocols`):
+            ``"measured"`` (None: the calibrated model and the measured start), ``"cold"``
+            (the model from the height and mass, the prior's start posture), ``"position-only"``
+            (cold without the hand orientation), or several comma-separated: each method under
+            each, as ``<label>@<protocol>`` (``measured`` keeps the plain label).
 
     Each trial is one job (:class:`TrialJob`): the progress moves per trial, and which worker
     runs which trial changes no number.
@@ -239,7 +245,9 @@ def evaluate(
     if limits not in ("table", "subject"):
         raise RhubmError(f"limits: expected 'table' or 'subject', got {limits!r}")
 
-    specs = tuple(parse_methods(methods))
+    from rhubm_qp.evaluate.protocols import with_protocols
+
+    specs = tuple(with_protocols(parse_methods(methods), protocol))
     _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
     if scheduler is not None:
         check_scheduler_address(scheduler, RhubmError)

@@ -16,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp.evaluate.specs import MethodSpec
+from rhubm_qp.evaluate.specs import EVALUATION_OPTIONS, MethodSpec
 from rhubm_qp.exceptions import RhubmError, ScheduleError
 from rhubm_qp.ik.phases import Schedule, Segmentation, schedule_for_trial
 
@@ -25,9 +25,12 @@ SCHEDULES_OPTION = "schedules"  # one of rhubm_qp.evaluate.specs.EVALUATION_OPTI
 
 
 def method_options(spec: MethodSpec) -> tuple[dict[str, Any], str | None]:
-    """The method's constructor options and its own schedules folder (or None)."""
+    """The method's constructor options (without the evaluation's own,
+    :data:`~rhubm_qp.evaluate.specs.EVALUATION_OPTIONS`) and its own schedules folder (or None)."""
     options = dict(spec.options)
     folder = options.pop(SCHEDULES_OPTION, None)
+    for key in EVALUATION_OPTIONS:
+        options.pop(key, None)
     return options, None if folder is None else str(folder)
 
 

@@ -16,8 +16,10 @@ KNOWN_METHODS: tuple[str, ...] = ("ln", "wln", "wln_cwm", "qp", "qp_wln", "qp_cw
 
 
 #: Method options that the evaluation consumes itself, not the method's recipe: ``schedules``
-#: (a folder of phase schedules for this method, :mod:`rhubm_qp.evaluate.schedules`).
-EVALUATION_OPTIONS = frozenset({"schedules"})
+#: (a folder of phase schedules for this method, :mod:`rhubm_qp.evaluate.schedules`),
+#: ``protocol`` and ``protocol_prior`` (what the method is given, :mod:`rhubm_qp.evaluate.
+#: protocols`).
+EVALUATION_OPTIONS = frozenset({"schedules", "protocol", "protocol_prior"})
 
 
 @dataclass(frozen=True)

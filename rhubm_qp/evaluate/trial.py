@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.evaluate.protocols import protocol_setup
 from rhubm_qp.evaluate.results import (
     FitSummary,
     MethodOutcome,
@@ -46,7 +47,9 @@ def evaluate_trial(
     Args:
         trial: A loaded trial (``.participant``, ``.task``, ``.number``, ``.model``, ``.q``,
             ``.hand``, ``.time``, ``.flags``, ``.fit``), e.g. from ``rhubm_qp.datasets``.
-        methods: What to run.
+        methods: What to run; a spec with a cold protocol (:mod:`rhubm_qp.evaluate.protocols`)
+            is tracked with the model from the height, from the prior's start posture (and
+            under ``position-only`` with the estimated hand orientation), and scored the same.
         tol_mm, tol_deg: Tracking tolerances.
         schedule: A phase schedule, None, or ``"auto"`` (the shipped schedule of the trial's
             task when there is one).
@@ -57,6 +60,7 @@ def evaluate_trial(
             rule gets the trial's phases from its motion.
     """
     from rhubm_qp.ik import get_method, track
+    from rhubm_qp.ik.cold_start import position_only_method, prior_start
 
     key = TrialKey(trial.participant, trial.task, int(trial.number), getattr(trial, "side", "R"))
     if isinstance(schedule, str) and schedule == "auto":
@@ -74,6 +78,7 @@ def evaluate_trial(
         )
     start = int(np.argmax(valid))
     outcomes = []
+    protocol_notes: dict[str, list[str]] = {}  # what a cold protocol changed: its methods
     n = q_meas.shape[0]
     # per schedules folder (None: the ``schedule`` argument): the schedule, and it on this trial
     placed: dict[str | None, tuple[Any, Any, Any]] = {}
@@ -93,10 +98,28 @@ def evaluate_trial(
         # The method is built from its spec here, so its options never meet track's own
         # arguments (a recipe option may be called "hand" or "schedule").
         method = get_method(spec.method, **options)
+        tracked_model = trial.model if model is None else model
+        hand = trial.hand[start:]
+        q_start = q_meas[start]
+        setup = protocol_setup(spec, trial, hand, trial.time[start:], tracked_model.ranges)
+        if setup is not None:  # a cold protocol: nothing of the arm measured
+            if setup.position_only:
+                method = position_only_method(method)
+            tracked_model, hand = setup.model, setup.targets
+            q_start = prior_start(
+                tracked_model,
+                hand,
+                method,
+                setup.prior,
+                tol_mm=tol_mm,
+                tol_deg=tol_deg,
+                task=trial.task,
+            )
+            protocol_notes.setdefault(setup.note, []).append(spec.label)
         result = track(
-            trial.model if model is None else model,
-            trial.hand[start:],
-            q_meas[start],
+            tracked_model,
+            hand,
+            q_start,
             method=method,
             schedule=tracked,
             tol_mm=tol_mm,
@@ -109,6 +132,9 @@ def evaluate_trial(
         q_sim[start:] = result.q
         rms = np.rad2deg(rms_per_joint(q_sim[start:], q_meas[start:], valid[start:]))
         extra = _measures(trial, method, result, q_sim, q_meas, valid, start, n, model)
+        if setup is not None and setup.training_participants:
+            seen = (*extra["training_participants"], *setup.training_participants)
+            extra["training_participants"] = tuple(dict.fromkeys(seen))
         outcomes.append(
             MethodOutcome(
                 label=spec.label,
@@ -139,6 +165,7 @@ def evaluate_trial(
     metadata = getattr(trial, "metadata", {})
     reasons = metadata.get("flag_reasons", ())
     notes = [str(n) for n in metadata.get("notes", ())]
+    notes += [f"{', '.join(labels)}: {note}" for note, labels in protocol_notes.items()]
     for m in outcomes:  # the start posture: reported, and moved for methods with hard limits
         if m.start_violations:
             notes.append(

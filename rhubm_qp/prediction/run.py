@@ -14,12 +14,13 @@ posture prior in the hand task's null space, with anatomical and speed limits).
    unless ``allow_unreachable``: then it is tracked as close as the method gets and flagged
    (:attr:`Prediction.unreachable`).
 3. **Position-only** (no orientation): the orientation is estimated from the prior file's
-   lookup table and tracked as the target (:mod:`rhubm_qp.prediction.orientation`, where the
+   lookup table and tracked as the target (:mod:`rhubm_qp.prior.orientation`, where the
    alternatives and their LOPO numbers are). ``orientation="free"`` instead keeps only the
-   hand task's three position rows (:mod:`rhubm_qp.prediction.position_only`: the tracker
+   hand task's three position rows (:mod:`rhubm_qp.ik.cold_start`: the tracker
    then ignores the orientation error, ``tracks_orientation = False``), the prior's features
    seeing the estimate; a prior without a lookup table falls back to that, with the fixed
-   point ``R <- R(q*(p, R))`` of the prior's own posture (:func:`estimate_orientation`) as its
+   point ``R <- R(q*(p, R))`` of the prior's own posture
+   (:func:`~rhubm_qp.ik.cold_start.estimate_orientation`) as its
    features' orientation. A method without a hand task of that kind (the closed forms LN,
    WLN...) always tracks the estimate.
 4. **The start posture** is the prior's for the first frame, ``prior.predict(model,
@@ -44,10 +45,6 @@ from rhubm_qp.prediction.reach import ReachCheck, check_reach
 
 Array = NDArray[np.float64]
 
-#: Rounds of the position-only orientation fixed point (module docstring).
-ORIENTATION_ITERATIONS = 6
-#: Most steps that move the prior's start posture onto the first hand pose.
-START_ITERATIONS = 200
 #: The five length options and the Subject fields they set.
 LENGTH_OPTIONS = {
     "upper_arm": "upper_arm",
@@ -149,15 +146,15 @@ def person(
     the subject's). The length options (:data:`LENGTH_OPTIONS`; ``shoulder_width`` is the
     distance between the two shoulder centres, half of it the model's shoulder offset) replace
     its lengths. A length given by none of them is ``ratios[field] x height``
-    (:mod:`rhubm_qp.prediction.lengths`: ``"ue_adl"``, learned from the shipped people, by
+    (:mod:`rhubm_qp.body.stature`: ``"ue_adl"``, learned from the shipped people, by
     default; ``"winter"`` the Subject's own).
 
     Raises:
         InvalidSubjectError: No height or mass, an unknown option, a bad value.
     """
+    from rhubm_qp.body.stature import ratio_table
     from rhubm_qp.body.subject import LENGTH_FIELDS, Subject
     from rhubm_qp.exceptions import InvalidSubjectError
-    from rhubm_qp.prediction.lengths import ratio_table
 
     unknown = set(lengths) - set(LENGTH_OPTIONS)
     if unknown:
@@ -241,21 +238,6 @@ def _as_path(hand: Any, time: Any) -> HandPath:
     return hand_path(time, arr, source="hand")
 
 
-def estimate_orientation(prior: Any, model: Any, position: Array) -> Array:
-    """Hand rotations (N, 3, 3) for palm positions (N, 3): the fixed point of the prior's own
-    posture, :data:`ORIENTATION_ITERATIONS` rounds of ``R <- R(q*(p, R))`` from the anatomical
-    orientation (module docstring, step 3: the fallback without a lookup table)."""
-    n = position.shape[0]
-    poses = np.zeros((n, 4, 4))
-    poses[:, :3, 3] = position
-    poses[:, 3, 3] = 1.0
-    poses[:, :3, :3] = np.eye(3)
-    for _ in range(ORIENTATION_ITERATIONS):
-        q_star = prior.predict(model, poses).q
-        poses[:, :3, :3] = model.hand_pose(q_star)[:, :3, :3]
-    return poses[:, :3, :3].copy()
-
-
 def _method_object(method: Any, prior: Any, position_only: bool) -> Any:
     """The step method (a prior given to the methods that read one), position-only when asked."""
     from rhubm_qp.evaluate.priors import takes_prior
@@ -275,7 +257,7 @@ def _method_object(method: Any, prior: Any, position_only: bool) -> Any:
         stepper = get_method(method)
     if not position_only:
         return stepper
-    from rhubm_qp.prediction.position_only import position_only_method
+    from rhubm_qp.ik.cold_start import position_only_method
 
     return position_only_method(stepper)
 
@@ -317,10 +299,10 @@ def predict(
         allow_unreachable: Track a path partly out of reach (flagged) instead of refusing it.
         tol_mm, tol_deg: Tracking tolerances.
         task: A task name for the methods that read one (schedules, ``lookup``).
-        ratios: The stature ratios of the lengths not given (:mod:`~rhubm_qp.prediction.
-            lengths`: ``"ue_adl"`` learned from the shipped people, ``"winter"``, or a dict).
+        ratios: The stature ratios of the lengths not given (:mod:`~rhubm_qp.body.
+            stature`: ``"ue_adl"`` learned from the shipped people, ``"winter"``, or a dict).
         orientation: Position-only paths: ``"lookup"`` (the orientation estimated from the
-            prior's lookup table and tracked, :mod:`~rhubm_qp.prediction.orientation`) or
+            prior's lookup table and tracked, :mod:`~rhubm_qp.prior.orientation`) or
             ``"free"`` (the hand task's orientation rows dropped).
 
     Raises:
@@ -345,10 +327,12 @@ def predict(
     notes: list[str] = []
     free = False
     if right.rotation is None:
-        from rhubm_qp.prediction.orientation import lookup_orientation
+        from rhubm_qp.prior.orientation import lookup_orientation
 
         rotation = lookup_orientation(loaded, model, right.position, right.time)
         if rotation is None:  # no lookup table: the prior's own fixed point, left free
+            from rhubm_qp.ik.cold_start import estimate_orientation
+
             rotation = estimate_orientation(loaded, model, right.position)
             free = True
             notes.append(
@@ -391,8 +375,11 @@ def predict(
                 text + " (check the units and the lengths, or pass --allow-unreachable)",
             )
         notes.append(text + "; tracked as close as possible and flagged")
-    if start is None:
-        q0 = np.asarray(loaded.predict(model, targets[:1]).q[0], float)
+    stepper = _method_object(method, prior, free)
+    if start is None:  # the prior's posture moved onto the first hand pose, free of speed limits
+        from rhubm_qp.ik.cold_start import prior_start
+
+        q0 = prior_start(model, targets, stepper, loaded, tol_mm=tol_mm, tol_deg=tol_deg, task=task)
         start_source = (
             "the posture prior's for the first frame, moved onto its hand pose by the method "
             "without speed limits"
@@ -400,21 +387,6 @@ def predict(
     else:
         q0 = np.asarray(start, dtype=float).reshape(-1)
         start_source = "given"
-    stepper = _method_object(method, prior, free)
-    if start is None:  # the prior's posture moved onto the first hand pose, free of speed limits
-        from rhubm_qp.prediction.position_only import without_frame_velocity
-
-        first_pose = track(
-            model,
-            targets[:1],
-            q0,
-            method=without_frame_velocity(stepper),
-            tol_mm=tol_mm,
-            tol_deg=tol_deg,
-            max_iter=START_ITERATIONS,
-            task=task,
-        )
-        q0 = np.asarray(first_pose.q[0], float)
     result = track(
         model,
         targets,
@@ -444,9 +416,7 @@ def predict(
 
 __all__ = [
     "LENGTH_OPTIONS",
-    "ORIENTATION_ITERATIONS",
     "Prediction",
-    "estimate_orientation",
     "person",
     "predict",
     "read_subject_toml",

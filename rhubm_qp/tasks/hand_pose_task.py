@@ -111,3 +111,31 @@ class HandPoseTask(Task):
     def __repr__(self) -> str:
         kind = ", hard=True" if self.hard else ""
         return f"HandPoseTask(cost={self.cost.tolist()}, gain={self.gain}{kind})"
+
+
+class HandPositionTask(HandPoseTask):
+    """The hand task's three position rows only: the palm centre held (or pulled) to its
+    target, the orientation left to the other terms (a hand path without orientation,
+    :func:`rhubm_qp.ik.cold_start.position_only_method`)."""
+
+    k: int = 3
+
+    def __init__(
+        self, position_cost: float | Array = 1.0, gain: float = 1.0, *, hard: bool = False
+    ) -> None:
+        super().__init__(position_cost=position_cost, orientation_cost=1.0, gain=gain, hard=hard)
+        self.cost = self.cost[:3].copy()
+
+    def error_and_jacobian(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> tuple[Array, Array]:
+        return -self.error6(kinematics, state)[:3], kinematics.jacobian[:3]
+
+    def equality(
+        self, kinematics: PostureKinematics, state: StepState | None = None
+    ) -> tuple[Array, Array]:
+        return kinematics.jacobian[:3], self.gain * self.error6(kinematics, state)[:3]
+
+    def __repr__(self) -> str:
+        kind = ", hard=True" if self.hard else ""
+        return f"HandPositionTask(cost={self.cost.tolist()}, gain={self.gain}{kind})"

@@ -15,7 +15,8 @@ ratios were learned on the training people only.
 :data:`UE_ADL_RATIOS` are the means over the 16 arms (the torso height is not measured by the
 static trial, so it stays Winter's 0.288 H); :func:`learned_ratios` computes them from any
 subjects (the study fits them inside each training fold; a test recomputes these from the
-shipped data).
+shipped data). :func:`rhubm_qp.predict` and the evaluation's cold protocols
+(:mod:`rhubm_qp.evaluate.protocols`) read them.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ UE_ADL_RATIOS: dict[str, float] = {
     "forearm": 0.14940,
     "hand": 0.05872,
 }
-#: The ratio tables :func:`rhubm_qp.prediction.predict` takes by name.
+#: The ratio tables :func:`rhubm_qp.predict` takes by name.
 RATIO_TABLES: dict[str, dict[str, float]] = {"ue_adl": UE_ADL_RATIOS, "winter": LENGTH_RATIOS}
 
 

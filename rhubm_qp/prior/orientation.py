@@ -16,8 +16,9 @@ orientation left free to the prior's posture terms (the hand task's orientation 
 dropped), let the forearm's pronation drift (``qp_human`` weighs pronation 0.01, since the
 hand task holds it) and gave 12.6-15.6 deg 7-arm-joint RMS on ADL001 against 8.1-10.0 with
 this estimate; a fixed point of the posture prior's own orientation started at the anatomical
-one was 45 deg off (median) and gave 19-23 deg (README, *Predict*). ``orientation="free"``
-keeps the first version for comparison.
+one was 45 deg off (median) and gave 19-23 deg (docs, *Predicting*;
+:func:`rhubm_qp.ik.cold_start.estimate_orientation`). ``orientation="free"`` of
+:func:`rhubm_qp.predict` keeps the first version for comparison.
 """
 
 from __future__ import annotations
@@ -89,4 +90,18 @@ def lookup_orientation(prior: Any, model: Any, position: Array, time: Array) -> 
     return nearest_rotation(mean)
 
 
-__all__ = ["NEIGHBOURS", "SMOOTHING_S", "lookup_orientation", "nearest_rotation"]
+def lookup_people(prior: Any) -> list[Any]:
+    """The :class:`~rhubm_qp.Subject` of every person (participant and arm) in the prior's
+    lookup table: its training people's lengths, from which the evaluation's cold protocols
+    learn their stature ratios (:func:`rhubm_qp.body.stature.learned_ratios`); empty when
+    the prior has no table."""
+    from rhubm_qp.body.subject import Subject
+    from rhubm_qp.prior.lookup import SUBJECT_FIELDS
+
+    table = getattr(prior, "lookup", None)
+    if table is None or not table.subjects:
+        return []
+    return [Subject(**dict(zip(SUBJECT_FIELDS, v, strict=True))) for v in table.subjects]
+
+
+__all__ = ["NEIGHBOURS", "SMOOTHING_S", "lookup_orientation", "lookup_people", "nearest_rotation"]
