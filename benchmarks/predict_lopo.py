@@ -220,6 +220,7 @@ def main() -> int:
                             side=side,
                             prior=prior,
                             allow_unreachable=True,
+                            task=task,
                             **kw,
                         )
                         q = p.q

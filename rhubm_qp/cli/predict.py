@@ -103,6 +103,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         allow_unreachable=args.allow_unreachable,
         tol_mm=args.tol_mm,
         tol_deg=args.tol_deg,
+        task=args.task,
         **lengths,
     )
     command = "rhubm-qp " + " ".join(getattr(args, "argv", []) or [])
@@ -157,6 +158,14 @@ def add_predict_command(sub: Any) -> None:
     pr.add_argument("--subject", default=None, help="the person as a TOML file (height, mass...)")
     pr.add_argument("--method", default="qp_human", help="any method (default: %(default)s)")
     pr.add_argument("--prior", default=None, help=PRIOR_HELP)
+    pr.add_argument(
+        "--task",
+        default=None,
+        help="the task the hand performs (reach_across, comb_hair, drink, forward_reach, or "
+        "any name): its phase schedule when one is shipped, and without the hand orientation "
+        "the orientation is estimated from the prior's frames of that task (default: none, "
+        "every frame)",
+    )
     pr.add_argument(
         "--start", default=None, help="start posture: a CSV with the ten joint names [rad]"
     )

@@ -189,7 +189,7 @@ def protocol_setup(
     if protocol == "position-only":
         from rhubm_qp.prior.orientation import lookup_orientation
 
-        rotation = lookup_orientation(prior, model, targets[:, :3, 3], time)
+        rotation = lookup_orientation(prior, model, targets[:, :3, 3], time, trial.task)
         if rotation is None:
             from rhubm_qp.ik.cold_start import estimate_orientation
 

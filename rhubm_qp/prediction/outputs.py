@@ -159,7 +159,8 @@ def summary_text(prediction: Any, source: str, command: str = "") -> str:
         "",
         "## The prediction",
         "",
-        f"- method `{prediction.method}`, prior: {prediction.prior_source}",
+        f"- method `{prediction.method}`, prior: {prediction.prior_source}, task: "
+        + (f"`{prediction.task}`" if prediction.task else "none given"),
         f"- hand path: {n} frames, {prediction.time[0]:g} to {prediction.time[-1]:g} s"
         + (", position-only (no hand orientation given)" if prediction.position_only else ""),
         f"- start posture: {prediction.start_source}",

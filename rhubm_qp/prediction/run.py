@@ -73,6 +73,7 @@ class Prediction:
         prior_source: The prior file (``"shipped"`` for the package's).
         notes: What was estimated or replaced.
         length_sources: Per length field, "given" or how it was estimated.
+        task: The task name given (schedules, the position-only orientation), or None.
     """
 
     result: Any
@@ -88,6 +89,7 @@ class Prediction:
     prior_source: str
     notes: tuple[str, ...] = field(default=())
     length_sources: dict[str, str] = field(default_factory=dict)
+    task: str | None = None
 
     @property
     def q(self) -> Array:
@@ -329,7 +331,7 @@ def predict(
     if right.rotation is None:
         from rhubm_qp.prior.orientation import lookup_orientation
 
-        rotation = lookup_orientation(loaded, model, right.position, right.time)
+        rotation = lookup_orientation(loaded, model, right.position, right.time, task)
         if rotation is None:  # no lookup table: the prior's own fixed point, left free
             from rhubm_qp.ik.cold_start import estimate_orientation
 
@@ -348,7 +350,9 @@ def predict(
         else:
             notes.append(
                 "position-only: the hand orientation is estimated from the prior's lookup "
-                "table (the mean of the most alike training frames by palm position)"
+                "table (the mean of the most alike training frames by palm position"
+                + (f", of the task {task}" if task in getattr(loaded.lookup, "tasks", ()) else "")
+                + ")"
             )
     else:
         rotation = right.rotation
@@ -411,6 +415,7 @@ def predict(
         prior_source=prior_source,
         notes=tuple(notes),
         length_sources=sources,
+        task=task,
     )
 
 

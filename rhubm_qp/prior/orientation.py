@@ -10,6 +10,19 @@ jump between neighbours. The training frames are the lookup table stored with th
 (:mod:`rhubm_qp.prior.lookup`: every 16th reliable frame of the training trials, their
 postures and the people's lengths); the hand pose of each is its posture's forward kinematics.
 
+**The neighbours** are the frames of the path's task when the table holds it (the hand
+at the mouth is held otherwise than at a shelf), else all. Their number and the smoothing were
+chosen by nested leave-one-participant-out on the shipped people (trial 1 of each task and arm
+held out, the table's stride of 16; in each outer fold the grid same task or not x
+5/15/40/80/160 neighbours x 0.05-0.3 s was scored on inner leave-one-out folds of the other
+seven): every outer fold chose the same task, 6 of 8 chose 80 neighbours (2: 40) and all 0.2 s.
+On the held-out people the orientation's RMS error fell from 24.3 deg (15 neighbours of every
+task, 0.1 s, the first version) to 21.4 deg. Restricting the neighbours to the same arm too
+(the table does not store it) gave 20.4 against 21.5 in a side study (the right arm 2-3 deg
+better, the left comb hair and drink 1-2 deg worse); the trial's normalised time as a feature,
+20.5 against 21.9 (it assumes a path that is one whole movement, which a user's path need not
+be). Neither is used. From the palm position alone the orientation is known to about 20 deg.
+
 The estimate is then tracked as the target orientation (hard, as a measured one): measured on
 the shipped people by leave-one-participant-out it is what worked. The first version, the
 orientation left free to the prior's posture terms (the hand task's orientation rows
@@ -30,10 +43,10 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-#: Training frames averaged per frame.
-NEIGHBOURS = 15
-#: Standard deviation of the Gaussian smoothing of the estimate over time [s].
-SMOOTHING_S = 0.1
+#: Training frames averaged per frame (chosen inside the training folds: module docstring).
+NEIGHBOURS = 80
+#: Standard deviation of the Gaussian smoothing of the estimate over time [s] (likewise).
+SMOOTHING_S = 0.2
 
 
 def nearest_rotation(m: Array) -> Array:
@@ -68,9 +81,13 @@ def _table_frames(table: Any) -> tuple[Array, Array]:
     return rel, rot
 
 
-def lookup_orientation(prior: Any, model: Any, position: Array, time: Array) -> Array | None:
-    """Estimated hand rotations (N, 3, 3) for palm positions (N, 3) [m] at times (N,) [s]
-    (module docstring), or None when the prior has no lookup table with the people's lengths."""
+def lookup_orientation(
+    prior: Any, model: Any, position: Array, time: Array, task: str | None = None
+) -> Array | None:
+    """Estimated hand rotations (N, 3, 3) for palm positions (N, 3) [m] at times (N,) [s] of
+    ``task`` (module docstring; the neighbours are that task's frames when the table holds at
+    least :data:`NEIGHBOURS` of them, else all its frames), or None when the prior has no
+    lookup table with the people's lengths."""
     from scipy.ndimage import gaussian_filter1d
     from scipy.spatial import cKDTree
 
@@ -78,6 +95,10 @@ def lookup_orientation(prior: Any, model: Any, position: Array, time: Array) -> 
     if table is None or not table.subjects:
         return None
     rel, rot = _table_frames(table)
+    if task is not None and task in table.tasks:
+        rows = np.nonzero(np.asarray(table.task) == table.tasks.index(task))[0]
+        if rows.size >= NEIGHBOURS:
+            rel, rot = rel[rows], rot[rows]
     s0 = model.landmarks(np.zeros(10))["shoulder"]
     arm = float(model.subject.upper_arm + model.subject.forearm)
     k = min(NEIGHBOURS, rel.shape[0])
