@@ -90,8 +90,10 @@ def main() -> int:
         w.writerows(rows)
     print(table(out))
     for label, v in converged.items():
-        print(f"{label}: converged {100 * np.mean(v):.2f} % of reliable frames (worst trial "
-              f"{100 * min(v):.1f} %)")
+        print(
+            f"{label}: converged {100 * np.mean(v):.2f} % of reliable frames (worst trial "
+            f"{100 * min(v):.1f} %)"
+        )
     print(f"tracking {result.evaluation.seconds:.0f} s, {len(result.evaluation.failed)} failed")
     return 0
 
