@@ -373,3 +373,48 @@ def test_figures_subject_file_and_start_file(tmp_path, capsys):
     # started from the first run's first posture (already on the first pose): the same path
     np.testing.assert_allclose(second[:, 1:], first[:, 1:], atol=1e-6)
     assert "start posture: given" in (again / "summary.md").read_text()
+
+
+def test_the_position_only_orientation_reads_the_frames_of_the_task():
+    """One palm position of a drink: the estimate is the rotation nearest to the mean of the
+    NEIGHBOURS drink frames of the shipped table nearest to it in arm lengths (found here by
+    brute force over the table's own forward kinematics), not of every task; a task the table
+    lacks reads every frame."""
+    from rhubm_qp.body.subject import Subject
+    from rhubm_qp.prior.lookup import SUBJECT_FIELDS
+    from rhubm_qp.prior.orientation import NEIGHBOURS, lookup_orientation, nearest_rotation
+    from rhubm_qp.prior.shipped import cached_prior
+
+    prior = cached_prior()
+    table = prior.lookup
+    rel, rot = [], []
+    for i, values in enumerate(table.subjects):
+        rows = np.nonzero(np.asarray(table.person) == i)[0]
+        m = rhubm_qp.UpperBodyModel(Subject(**dict(zip(SUBJECT_FIELDS, values, strict=True))))
+        pose = m.hand_pose(table.q[rows])
+        s0 = m.landmarks(np.zeros(10))["shoulder"]
+        rel.append((rows, (pose[:, :3, 3] - s0) / (m.subject.upper_arm + m.subject.forearm)))
+        rot.append((rows, pose[:, :3, :3]))
+    r = np.zeros((table.q.shape[0], 3))
+    rr = np.zeros((table.q.shape[0], 3, 3))
+    for (rows, a), (_, b) in zip(rel, rot, strict=True):
+        r[rows], rr[rows] = a, b
+    model = rhubm_qp.UpperBodyModel(Subject(1.75, 70.0))
+    palm = np.array([[0.30, 0.15, 0.20]])
+    s0 = model.landmarks(np.zeros(10))["shoulder"]
+    x = (palm - s0) / (model.subject.upper_arm + model.subject.forearm)
+    drink = np.nonzero(np.asarray(table.task) == table.tasks.index("drink"))[0]
+    for task, pool in (("drink", drink), ("no_such_task", np.arange(table.q.shape[0]))):
+        d = np.linalg.norm(r[pool] - x, axis=1)
+        nearest = pool[np.argsort(d)[:NEIGHBOURS]]
+        expected = nearest_rotation(rr[nearest].mean(axis=0)[None])
+        got = lookup_orientation(prior, model, palm, np.zeros(1), task)
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+    every = lookup_orientation(prior, model, palm, np.zeros(1), None)
+    assert np.rad2deg(angle_between(every, got))[0] < 1e-9  # None reads every frame too
+    assert (
+        np.rad2deg(
+            angle_between(every, lookup_orientation(prior, model, palm, np.zeros(1), "drink"))
+        )[0]
+        > 1.0
+    )

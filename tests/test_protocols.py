@@ -120,13 +120,29 @@ def test_position_only_protocol_estimates_the_orientation():
     """Under ``position-only`` the palm is reached but the measured hand orientation is not
     given: with the shipped prior the estimate comes from its lookup table (the note says so),
     and ``ln`` tracks it."""
-    ev = _evaluate("ln", "position-only", prior=None)
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.prediction.hand_input import angle_between
+
+    ev = _evaluate("ln", "cold,position-only", prior=None)
     outcome = ev.outcomes[0]
-    (m,) = outcome.methods
+    cold, m = outcome.methods
     assert m.label == "ln@position-only"
     start = int(np.argmax(~outcome.measured_flags))
     assert m.converged[start:].mean() >= 0.99
     assert np.nanmax(m.position_error[start:]) < 1.05e-3
+    # the hand's orientation: the measured one under cold, an estimate under position-only
+    made, _ = cold_subject(outcome.model.subject, cached_prior(SHIPPED_PRIOR))
+    model = UpperBodyModel(made)
+    from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.trial_cache import load_trial, resolve_cache
+
+    trial = load_trial(
+        open_dataset(require_data(UE_ADL)), "ADL003", "drink", 1, "R", resolve_cache(None)
+    )
+    measured = trial.hand[start:, :3, :3]
+    for q, low, high in ((cold.q, 0.0, 1.05), (m.q, 5.0, 90.0)):
+        got = np.rad2deg(angle_between(model.hand_pose(q[start:])[:, :3, :3], measured))
+        assert low <= np.median(got) <= high
     assert any("lookup table" in n for n in outcome.notes)
     # training participants: the shipped prior's (the report marks them as seen)
     assert "ADL003" in m.training_participants
