@@ -72,7 +72,7 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
     out = tmp_path / "out"
     s = trial.subject
     argv = ["predict", str(file), "--out", str(out), "--height", str(s.height)]
-    code = main([*argv, "--mass", str(s.mass), "--figures", "none"])
+    code = main([*argv, "--mass", str(s.mass), "--figures", "none", "--task", "drink"])
     assert code == 0, capsys.readouterr().err
     header, table = _angles(out / "angles.csv")
     assert header == ["time", *JOINT_NAMES]
@@ -98,6 +98,7 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
     assert "frames outside the anatomical joint limits: 0" in summary
     assert "frames over the joint speed limits: 0" in summary
     assert "upper arm: 0.2928 m (estimated from the height (ue_adl ratios))" in summary
+    assert "task: `drink`" in summary
     for name in ("model.osim", "model.xml", "prediction_rhubm.mot", "prediction.mot"):
         assert (out / name).stat().st_size > 0
     # the .mot of the model's own coordinates holds angles.csv (degrees or radians as declared)
