@@ -283,6 +283,19 @@ def test_reach_matches_the_triangle_inequality():
     check = check_reach(model, poses, position_only=True)
     expected = np.array([0.15, 0.3, 0.6]) - model.subject.hand
     np.testing.assert_allclose(check.excess, expected, atol=1e-6)
+    # with the orientation given the wrist is D4 behind the palm along the hand's y axis:
+    # the hand's y axis along that direction and the palm D4 short of the wrist, the excess
+    # is the wrist's, exactly d (and not d - 2 D4, the wrist taken on the far side)
+    u = s0 / np.linalg.norm(s0)
+    x = np.cross(u, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    turned = np.tile(np.eye(4), (3, 1, 1))
+    turned[:, :3, :3] = np.column_stack([x, u, np.cross(x, u)])
+    wrists = [u * (np.linalg.norm(s0) + arm + d) for d in (0.15, 0.3, 0.6)]
+    turned[:, :3, 3] = np.array(wrists) - model.hand_length * u
+    given = check_reach(model, turned)
+    assert given.point == "wrist" and given.reach == pytest.approx(arm)
+    np.testing.assert_allclose(given.excess, [0.15, 0.3, 0.6], atol=1e-6)
     q = np.deg2rad([[10, 20, -15, 40, 80, 10, 30, 90, 10, 5], [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]])
     inside = check_reach(model, model.hand_pose(q))
     assert np.all(inside.excess <= 1e-9) and inside.first is None

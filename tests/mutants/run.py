@@ -16,12 +16,11 @@ suite runs as the fallback, and a mutant only it kills is reported as a stale en
 ever written to the repository itself.
 
 Before any mutant: every pattern must match its file exactly once, every module of the packages
-``evaluate/``, ``evaluate/analysis/``, ``evaluate/report/``, ``criteria/weights/``, ``limits/`` and
-the
-modules ``body/conventions.py`` and ``datasets/mocap/gaps.py`` must have at least one mutant (a
-new module gets one when it is added), the nine mutants of issue 16 must be listed, and the
-named tests must pass on the unmutated copy (``--no-baseline`` skips the run, not the
-collection check).
+``evaluate/``, ``evaluate/analysis/``, ``evaluate/report/``, ``criteria/weights/``, ``limits/``
+and ``prediction/`` and the modules ``body/conventions.py``, ``datasets/mocap/gaps.py`` and
+``cli/predict.py`` must have at least one mutant (a new module gets one when it is added), the
+nine mutants of issue 16 must be listed, and the named tests must pass on the unmutated copy
+(``--no-baseline`` skips the run, not the collection check).
 
 The last line printed is ``killed K/N``. Exit status 0 only if every listed mutant was killed
 and every check passed; 1 otherwise.
@@ -56,8 +55,9 @@ COVERED_PACKAGES = (
     "evaluate/report",
     "criteria/weights",
     "limits",
+    "prediction",
 )
-COVERED_FILES = ("body/conventions.py", "datasets/mocap/gaps.py")
+COVERED_FILES = ("body/conventions.py", "datasets/mocap/gaps.py", "cli/predict.py")
 #: The mutants of issue 16 that passed the whole suite before it (``issue = 1..9``).
 ISSUE_MUTANTS = range(1, 10)
 #: Folders and files of the repository not copied to the scratch copies.

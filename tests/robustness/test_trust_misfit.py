@@ -9,6 +9,7 @@ right drink (medians about 15 / 15 / 15 mm) becomes a misfit, its first (9 / 8 /
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import shutil
@@ -55,6 +56,11 @@ def test_a_misfit_trial_is_flagged_and_kept_out_of_the_means(
     after = evaluate(folder, **kwargs)
     first, second = after.outcomes
     assert after.included(first) and not after.included(second)
+    # the misfit criterion alone keeps it out, however few reliable frames are asked for
+    # (its misfit frames are also flagged, which would exclude it under the default share)
+    share_only = dataclasses.replace(after, min_reliable=0.0)
+    assert share_only.included(first) and not share_only.included(second)
+    assert "over 12 mm at all three" in str(share_only.exclusion_reason(second))
     reason = str(after.exclusion_reason(second))
     assert re.search(r"median 1[3-9] / 1[3-9] / 1[3-9] mm \(over 12 mm at all three\)", reason)
     assert any("marker fit misses" in r and "; cause: " in r for r in second.flag_reasons)
