@@ -94,6 +94,17 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
         rows = list(csv.DictReader(handle))
     assert len(rows) == q.shape[0] and all(r["converged"] == "1" for r in rows)
     np.testing.assert_allclose([float(r["x_achieved"]) for r in rows], pose[:, 0, 3], atol=1e-9)
+    # its errors in the units its header says: mm, and degrees (scipy's angle of R_a^T R_t)
+    from scipy.spatial.transform import Rotation
+
+    miss = np.linalg.norm(pose[:, :3, 3] - target[:, :3, 3], axis=1) * 1e3
+    turn = Rotation.from_matrix(np.swapaxes(pose[:, :3, :3], 1, 2) @ target[:, :3, :3])
+    # (written to 6 decimals; the first frame's 0.005 deg would be 0.00009 in radians)
+    np.testing.assert_allclose([float(r["position_error_mm"]) for r in rows], miss, atol=1.5e-6)
+    got = [float(r["angle_error_deg"]) for r in rows]
+    expected = np.rad2deg(turn.magnitude())
+    assert expected.max() > 1e-3
+    np.testing.assert_allclose(got, expected, atol=5e-6)  # the two logs differ near 0
     summary = (out / "summary.md").read_text()
     assert "frames outside the anatomical joint limits: 0" in summary
     assert "frames over the joint speed limits: 0" in summary

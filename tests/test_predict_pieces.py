@@ -147,3 +147,27 @@ def test_a_start_posture_is_read_by_its_column_names(tmp_path):
     file = tmp_path / "start.csv"
     file.write_text(",".join(header) + "\n" + ",".join(row) + "\n")
     np.testing.assert_allclose(read_start(file), values, atol=0)
+
+
+def test_hand_quaternions_are_scalar_first_with_qw_not_negative(tmp_path):
+    """The HAND file's quaternions (written by write_hand_csv) against scipy's: the same
+    rotation, scalar first, the sign with qw >= 0 as documented (turns past 180 deg included);
+    and read back, the same matrices."""
+    from rhubm_qp.prediction import hand_path, read_hand_csv, write_hand_csv
+
+    rot = Rotation.from_rotvec(
+        [[0.0, 0.0, 0.5], [0.0, 0.0, 3.0], [2.0, -2.0, 1.0], [0.0, -3.1, 0.0], [0.1, 0.2, 0.3]]
+    )
+    xyzw = rot.as_quat()
+    expected = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
+    expected *= np.where(expected[:, :1] < 0, -1.0, 1.0)
+    file = tmp_path / "hand.csv"
+    position = np.full((5, 3), 0.3)
+    write_hand_csv(file, hand_path(np.arange(5) * 0.01, position, rotation=rot.as_matrix()))
+    with file.open() as handle:
+        rows = [line.split(",") for line in handle.read().splitlines()]
+    assert rows[0] == ["time", "x", "y", "z", "qw", "qx", "qy", "qz"]
+    written = np.array(rows[1:], dtype=float)[:, 4:]
+    np.testing.assert_allclose(written, expected, atol=1e-12)
+    assert np.all(written[:, 0] >= 0.0)
+    np.testing.assert_allclose(read_hand_csv(file).rotation, rot.as_matrix(), atol=1e-12)

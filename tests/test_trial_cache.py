@@ -146,3 +146,49 @@ def test_the_calibration_kept_in_a_process_follows_the_files(data, tmp_path):
     after = evaluate(data, **kwargs).outcomes[0].q_measured
     np.testing.assert_array_equal(after, _q(data, tmp_path / "fresh"))
     assert not np.array_equal(after, before)
+
+
+def _rewrite(store, key, arrays, size=None):
+    """Write ``arrays`` as the entry ``key`` with an index that matches it (its true SHA-256),
+    as anyone who can write the folder can; ``size`` overrides the size the index states."""
+    import hashlib
+    import io
+    import json
+
+    from rhubm_qp.datasets.trial_cache import CACHE_FORMAT
+
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    data = buffer.getvalue()
+    store.path(key).write_bytes(data)
+    index = {"format": CACHE_FORMAT, "key": key, "sha256": hashlib.sha256(data).hexdigest()}
+    index["size"] = len(data) if size is None else size
+    store.path(key).with_suffix(".json").write_text(json.dumps(index))
+
+
+def test_an_entry_of_another_dtype_or_an_index_without_a_valid_size_is_refused(data, tmp_path):
+    """An entry rewritten with its hash matching: the angles as integers (milliradians), or the
+    flags as numbers, are not served (the array named); an index stating a size of 0, of -1 or
+    over MAX_ENTRY_BYTES is refused as such, before the file is read."""
+    from rhubm_qp.datasets.trial_cache import MAX_ENTRY_BYTES
+
+    cache = tmp_path / "cache"
+    fresh = _q(data, cache)
+    (entry,) = cache.glob("*.npz")
+    store = TrialCache(cache)
+    key = entry.stem
+    with np.load(entry, allow_pickle=False) as npz:
+        arrays = {name: npz[name] for name in npz.files}
+    _rewrite(store, key, arrays)
+    np.testing.assert_array_equal(store.get(key).q, fresh)  # rewritten as it was: served
+    for name, value in (
+        ("q", np.round(arrays["q"] * 1000).astype(np.int64)),
+        ("flags", arrays["flags"].astype(np.float64)),
+    ):
+        _rewrite(store, key, {**arrays, name: value})
+        found, why = store.lookup(key)
+        assert found is None and f"array {name} is not" in str(why)
+    for size in (0, -1, MAX_ENTRY_BYTES + 1):
+        _rewrite(store, key, arrays, size=size)
+        found, why = store.lookup(key)
+        assert found is None and "states no valid size" in str(why), size

@@ -137,3 +137,36 @@ def test_out_holding_other_files_is_never_replaced(tmp_path, capsys):
     )
     assert code == 2 and "no rhubm-qp report" in capsys.readouterr().err
     assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_a_reflection_or_a_skewed_matrix_is_no_hand_rotation():
+    """Rotations given as matrices: a mirror image (orthonormal, determinant -1) and a matrix
+    1e-3 off orthonormal are refused naming the frame (1, the second); the proper rotation
+    beside them is not."""
+    from rhubm_qp.prediction import hand_path
+
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    position = np.array([[0.3, 0.1, 0.3], [0.3, 0.11, 0.3], [0.3, 0.12, 0.3]])
+    assert hand_path([0.0, 0.01, 0.02], position, rotation=np.stack([turn] * 3)).n_frames == 3
+    mirrored = turn @ np.diag([1.0, 1.0, -1.0])
+    assert np.allclose(mirrored.T @ mirrored, np.eye(3)) and np.linalg.det(
+        mirrored
+    ) == pytest.approx(-1.0)
+    skewed = turn + np.array([[0.0, 1e-3, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    for bad in (mirrored, skewed):
+        with pytest.raises(DataFormatError, match=r"rotation at frame 1 is not a rotation matrix"):
+            hand_path([0.0, 0.01, 0.02], position, rotation=np.stack([turn, bad, turn]))
+
+
+def test_a_waypoint_path_over_60000_frames_is_refused_naming_the_count():
+    """0 to 600 s at 100 Hz is 60001 frames: refused, naming both counts; 599.99 s is 60000
+    frames, the cap itself: built."""
+    from rhubm_qp.prediction import hand_path, waypoint_path
+    from rhubm_qp.prediction.waypoints import MAX_FRAMES
+
+    assert MAX_FRAMES == 60_000
+    ends = np.array([[0.3, 0.1, 0.3], [0.35, 0.2, 0.25]])
+    with pytest.raises(DataFormatError, match=r"give 60001 frames; at most 60000"):
+        waypoint_path(hand_path([0.0, 600.0], ends), 100.0)
+    path, index = waypoint_path(hand_path([0.0, 599.99], ends), 100.0)
+    assert path.n_frames == 60_000 and index.tolist() == [0, 59_999]

@@ -70,3 +70,27 @@ def test_a_misfit_trial_is_flagged_and_kept_out_of_the_means(
     rows = [r for r in after.rms_rows() if r["trial"] == 2]
     assert rows and all(r["included"] == 0 for r in rows)
     np.testing.assert_array_equal(first.q_measured, before.outcomes[0].q_measured)
+
+
+def test_the_misfit_frames_are_those_missing_all_three_by_more_than_30_mm() -> None:
+    """Frame by frame, every combination of the three misses over and under 30 mm (and a
+    frame without a fit): only the frame over it at the shoulder, elbow *and* wrist is a
+    misfit frame, and the trial's reason counts exactly that one."""
+    from types import SimpleNamespace
+
+    over, under = 0.045, 0.015
+    rows = [(a, b, c) for a in (over, under) for b in (over, under) for c in (over, under)]
+    rows.append((math.nan, over, over))
+    sh, el, wr = (np.array(col) for col in zip(*rows, strict=True))
+    fit = SimpleNamespace(shoulder_error=sh, elbow_error=el, wrist_error=wr)
+    expected = [r == (over, over, over) for r in rows]
+    np.testing.assert_array_equal(pipeline.misfit_frames(fit), expected)
+    assert pipeline.misfit_reason(fit) is None  # medians 15 mm
+    # every frame over at all three but one: the trial is a misfit, the frames counted
+    many = SimpleNamespace(
+        shoulder_error=np.r_[np.full(8, over), under],
+        elbow_error=np.full(9, over),
+        wrist_error=np.r_[np.full(8, over), over],
+    )
+    reason = str(pipeline.misfit_reason(many))
+    assert "median 45 / 45 / 45 mm" in reason and ": 8 frames missing all three" in reason

@@ -150,6 +150,20 @@ def _check_static_prefix(path: Path, static: str | None, moving: dict[str, list[
     calibrate this participant's every trial, wrongly and silently. The folder's own name is
     not compared (a renamed copy of a participant keeps its prefixes).
 
+    **No geometric check** (segment lengths, or where the static trial puts the landmarks in
+    the clusters, against the movement trials) is made: measured on the shipped data with every
+    participant's static trial swapped into every other's arms
+    (``benchmarks/static_trial_swap.py``: 16 own arms, 112 foreign), no statistic separates
+    the two. The static trial's upper-arm and forearm lengths against those between the
+    movement trials' SCoRE centres differ by up to 34.5 / 24.7 mm on a person's own static
+    trial and by as little as 0.5 / 0.6 mm on a foreign one (people's arms are alike); the
+    metacarpal marker that the static trial fixes in the hand cluster misses its measured place
+    by 1.8-17.7 mm (own) and 2.7-50.7 mm (foreign), the elbow centre carried by the upper-arm
+    and by the forearm cluster 9.8-29.4 against 10.6-79.0 mm. The best combination of four
+    statistics, its threshold chosen leave-one-participant-out, still flags one of the 16 own
+    arms and misses 3 of the 112 foreign static trials, so any threshold would either refuse
+    a participant's real static trial or let foreign ones through.
+
     Raises:
         DataFormatError: The prefixes differ (both named).
     """
