@@ -90,3 +90,13 @@ def test_a_measured_folder_reads_back_under_the_same_names(
                        "none", "--quiet")  # fmt: skip
     assert code == 0, err
     assert {unescape_cell(r[0]) for r in _cells(out / "rms.csv")[1:]} == set(NAMES)
+
+
+def test_a_method_label_becomes_a_file_name_of_letters_digits_dashes_and_underscores() -> None:
+    """The .mot files of a method with options are named from its label with every other
+    character replaced (names.safe_label): no '=', ',', brackets, quotes or separators."""
+    from rhubm_qp.evaluate.report.names import safe_label
+
+    assert safe_label("qp_cwm[solver=osqp,A=2]") == "qp_cwm_solver_osqp_A_2"
+    assert safe_label("my.recipe:build[w='1/2']") == "my_recipe_build_w__1_2"
+    assert safe_label("wln-cwm") == "wln-cwm"

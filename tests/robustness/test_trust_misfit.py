@@ -94,3 +94,34 @@ def test_the_misfit_frames_are_those_missing_all_three_by_more_than_30_mm() -> N
     )
     reason = str(pipeline.misfit_reason(many))
     assert "median 45 / 45 / 45 mm" in reason and ": 8 frames missing all three" in reason
+
+
+def test_the_cause_named_is_the_girdle_past_30_mm_then_the_thorax() -> None:
+    """misfit_cause on made-up kinematics (100 frames, the last 20 the misfit ones): the
+    shoulder centre 45 mm off its place against a still thorax is the shoulder girdle; 20 mm
+    off it is not, and with the thorax turned 30 deg about its vertical in those frames it is
+    the thorax frame; neither, it says so."""
+    from types import SimpleNamespace
+
+    from scipy.spatial.transform import Rotation
+
+    n = 100
+    frames = np.arange(n) >= 80
+
+    def kinematics(shift_m: float, turn_deg: float) -> SimpleNamespace:
+        rotation = np.tile(np.eye(3), (n, 1, 1))
+        rotation[frames] = Rotation.from_euler("y", turn_deg, degrees=True).as_matrix()
+        shoulder = np.tile([0.0, 0.05, 0.18], (n, 1))
+        shoulder[frames] = np.einsum("ij,j->i", rotation[-1], [shift_m, 0.05, 0.18])
+        return SimpleNamespace(
+            rotations={"thorax": rotation},
+            points={"shoulder": shoulder, "sternum": np.zeros((n, 3))},
+            cluster_rms={"thorax": np.full(n, 0.001)},
+        )
+
+    girdle = pipeline.misfit_cause(kinematics(0.045, 0.0), frames)
+    assert girdle.startswith("the shoulder centre moves 45 mm against the thorax")
+    thorax = pipeline.misfit_cause(kinematics(0.020, 30.0), frames)
+    assert thorax.startswith("the thorax frame") and "turned by 30 deg" in thorax
+    neither = pipeline.misfit_cause(kinematics(0.020, 0.0), frames)
+    assert neither.startswith("neither")

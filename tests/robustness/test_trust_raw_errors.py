@@ -82,3 +82,20 @@ def test_inf_cells_are_gaps_with_a_note_and_no_runtime_warning(tmp_path: Path) -
     outcome = evaluation.outcomes[0]
     assert outcome.ok
     assert any("infinite coordinate in the file read as gaps" in n for n in outcome.notes)
+
+
+def test_frozen_means_five_frames_in_a_row_exactly_alike() -> None:
+    """A 4-marker cluster, jittering, holds exactly still in frames 10-14 (five frames: a run)
+    and in frames 30-33 (four: not one); NaN gaps are not frozen."""
+    import numpy as np
+
+    from rhubm_qp.datasets.mocap.quality import FROZEN_FRAMES, frozen_frames
+
+    assert FROZEN_FRAMES == 5
+    raw = np.random.default_rng(5).normal(0.0, 1e-4, (50, 4, 3)) + np.array([0.1, 0.2, 0.3])
+    raw[11:15] = raw[10]
+    raw[31:34] = raw[30]
+    raw[40:48] = np.nan
+    expected = np.zeros(50, bool)
+    expected[10:15] = True
+    np.testing.assert_array_equal(frozen_frames(raw), expected)
