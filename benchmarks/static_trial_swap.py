@@ -33,6 +33,44 @@ each statistic over its median on the training own arms) are searched over all p
 and quadruples, so the best of them are chosen on all the data and flatter themselves.
 
 Run: python benchmarks/static_trial_swap.py [DATA_DIR]   (about a minute)
+
+Measured on the shipped data (no statistic separates, so no check is built; the static trial
+is checked by its marker prefix, :mod:`rhubm_qp.datasets.ue_adl.participant`)::
+
+    16 own arms, 112 foreign static trials swapped in; statistics in mm
+    statistic                    own       foreign     gap   LOPO: own flagged, foreign detected
+    hand RFB             1.8- 17.7     2.7- 50.7   -15.0   2/16 (ADL003 R, ADL003 L), 38/112 (34%)
+    hand RTHUM           8.5- 34.0     8.3-108.4   -25.7   2/16 (ADL002 R, ADL002 L), 50/112 (45%)
+    hand RFTP           10.4- 47.4    11.1-105.5   -36.3   1/16 (ADL003 L), 23/112 (21%)
+    elbow carried        9.8- 29.4    10.6- 79.0   -18.8   1/16 (ADL001 L), 87/112 (78%)
+    wrist carried       10.1- 34.0    11.1- 60.7   -22.9   1/16 (ADL006 L), 51/112 (46%)
+    GH carried          17.8- 34.5    20.5-103.4   -14.0   1/16 (ADL001 L), 86/112 (77%)
+    forearm plate        0.1-  1.4     0.1-  9.9    -1.3   1/16 (ADL007 R), 31/112 (28%)
+    hand plate           0.3-  4.2     0.3-  4.1    -3.9   1/16 (ADL002 L), 7/112 (6%)
+    GH SCoRE            49.4- 80.5    38.0-108.6   -42.5   1/16 (ADL005 L), 26/112 (23%)
+    elbow SCoRE          7.6- 26.8     7.3- 79.2   -19.5   1/16 (ADL003 R), 61/112 (54%)
+    wrist SCoRE          8.0- 34.2    11.4- 45.3   -22.8   1/16 (ADL006 L), 32/112 (29%)
+    upper arm length     2.4- 34.5     0.5-108.0   -34.0   1/16 (ADL007 L), 48/112 (43%)
+    forearm length       1.9- 24.7     0.6- 81.5   -24.1   2/16 (ADL002 R, ADL002 L), 54/112 (48%)
+
+    the best of 1079 combinations (chosen on all the data: optimistic):
+      hand RTHUM + elbow carried + GH carried + wrist SCoRE:
+        own flagged 1/16 (ADL002 L), foreign 109/112 (97%), gap -1.33
+      hand RFB + elbow carried + wrist carried + GH carried:
+        own flagged 1/16 (ADL003 R), foreign 108/112 (96%), gap -0.61
+      hand RFTP + elbow carried + GH carried + wrist SCoRE:
+        own flagged 1/16 (ADL002 L), foreign 106/112 (95%), gap -0.78
+      hand RTHUM + elbow carried + wrist SCoRE:
+        own flagged 1/16 (ADL002 L), foreign 106/112 (95%), gap -1.07
+      hand RTHUM + elbow carried + wrist carried + wrist SCoRE:
+        own flagged 1/16 (ADL007 L), foreign 105/112 (94%), gap -0.81
+      hand RTHUM + elbow carried + GH SCoRE + wrist SCoRE:
+        own flagged 1/16 (ADL003 R), foreign 104/112 (93%), gap -1.04
+      hand RFB + elbow carried + GH carried:
+        own flagged 1/16 (ADL003 R), foreign 103/112 (92%), gap -0.81
+      hand RTHUM + elbow carried + GH carried + elbow SCoRE:
+        own flagged 1/16 (ADL002 L), foreign 102/112 (91%), gap -2.08
+    combinations flagging no own arm by LOPO: 0; with a positive gap: 0
 """
 
 from __future__ import annotations
