@@ -35,6 +35,7 @@ from rhubm_qp.limits import (
     LinearJointLimit,
     axial_rotation_limit,
 )
+from rhubm_qp.prediction.position_only import HandPositionTask  # a package term: always walked
 from rhubm_qp.tasks import (
     CriterionTask,
     ElbowPriorTask,
@@ -71,6 +72,9 @@ def context(q: np.ndarray) -> CriterionContext:
 TASKS = {
     HandPoseTask: [
         ("target at q", lambda m, q: (_hand(m, q), None)),
+    ],
+    HandPositionTask: [
+        ("target at q", lambda m, q: (_hand(m, q, HandPositionTask(position_cost=2.0)), None)),
     ],
     JointWeightTask: [
         ("identity", lambda m, q: (JointWeightTask(weights="identity"), None)),
@@ -149,8 +153,8 @@ def _point(model, q):
     )
 
 
-def _hand(model, q):
-    task = HandPoseTask(position_cost=2.0, orientation_cost=0.5)
+def _hand(model, q, task=None):
+    task = HandPoseTask(position_cost=2.0, orientation_cost=0.5) if task is None else task
     task.set_target(model.hand_pose(q))  # at the target: d e / d q = J exactly (module doc)
     return task
 

@@ -160,7 +160,10 @@ def test_a_changed_entry_is_never_used_and_is_named(data: Path, tmp_path: Path) 
     shutil.copy(entries[1].with_suffix(".json"), entries[0].with_suffix(".json"))
     third = evaluate(data, cache=cache, **kwargs)
     assert third.rms_rows() == fresh.rms_rows()
-    assert any("stored key is not the key asked for" in n for n in third.outcomes[0].notes)
+    # the entry copied under the other key's name is told on its own trial, whichever it is
+    # (the keys hash the code, so their order changes with any edit of the pipeline)
+    wrong = "stored key is not the key asked for"
+    assert sum(any(wrong in n for n in o.notes) for o in third.outcomes) == 1
 
 
 def test_an_unusable_cache_folder_is_refused_before_any_work(
