@@ -94,6 +94,17 @@ def test_round_trip_from_height_and_mass_through_the_cli(tmp_path, capsys):
         rows = list(csv.DictReader(handle))
     assert len(rows) == q.shape[0] and all(r["converged"] == "1" for r in rows)
     np.testing.assert_allclose([float(r["x_achieved"]) for r in rows], pose[:, 0, 3], atol=1e-9)
+    # its errors in the units its header says: mm, and degrees (scipy's angle of R_a^T R_t)
+    from scipy.spatial.transform import Rotation
+
+    miss = np.linalg.norm(pose[:, :3, 3] - target[:, :3, 3], axis=1) * 1e3
+    turn = Rotation.from_matrix(np.swapaxes(pose[:, :3, :3], 1, 2) @ target[:, :3, :3])
+    # (written to 6 decimals; the first frame's 0.005 deg would be 0.00009 in radians)
+    np.testing.assert_allclose([float(r["position_error_mm"]) for r in rows], miss, atol=1.5e-6)
+    got = [float(r["angle_error_deg"]) for r in rows]
+    expected = np.rad2deg(turn.magnitude())
+    assert expected.max() > 1e-3
+    np.testing.assert_allclose(got, expected, atol=5e-6)  # the two logs differ near 0
     summary = (out / "summary.md").read_text()
     assert "frames outside the anatomical joint limits: 0" in summary
     assert "frames over the joint speed limits: 0" in summary
@@ -285,6 +296,19 @@ def test_reach_matches_the_triangle_inequality():
     check = check_reach(model, poses, position_only=True)
     expected = np.array([0.15, 0.3, 0.6]) - model.subject.hand
     np.testing.assert_allclose(check.excess, expected, atol=1e-6)
+    # with the orientation given the wrist is D4 behind the palm along the hand's y axis:
+    # the hand's y axis along that direction and the palm D4 short of the wrist, the excess
+    # is the wrist's, exactly d (and not d - 2 D4, the wrist taken on the far side)
+    u = s0 / np.linalg.norm(s0)
+    x = np.cross(u, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    turned = np.tile(np.eye(4), (3, 1, 1))
+    turned[:, :3, :3] = np.column_stack([x, u, np.cross(x, u)])
+    wrists = [u * (np.linalg.norm(s0) + arm + d) for d in (0.15, 0.3, 0.6)]
+    turned[:, :3, 3] = np.array(wrists) - model.hand_length * u
+    given = check_reach(model, turned)
+    assert given.point == "wrist" and given.reach == pytest.approx(arm)
+    np.testing.assert_allclose(given.excess, [0.15, 0.3, 0.6], atol=1e-6)
     q = np.deg2rad([[10, 20, -15, 40, 80, 10, 30, 90, 10, 5], [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]])
     inside = check_reach(model, model.hand_pose(q))
     assert np.all(inside.excess <= 1e-9) and inside.first is None
