@@ -59,6 +59,11 @@ class DataFormatError(RhubmError, ValueError):
         super().__init__(f"{where}: {message}")
 
 
+class MarkerSetError(DataFormatError):
+    """A marker-set file (TOML) is not a valid marker set: the message names the file, the key
+    and what was expected (:mod:`rhubm_qp.datasets.mocap.markersets`)."""
+
+
 class MissingMarkerError(DataFormatError):
     """Markers the caller needs are absent from a trial."""
 

@@ -51,7 +51,7 @@ REMOVED = [
 
 def test_the_top_level_shows_the_concepts():
     entries = {p.name for p in PACKAGE.iterdir() if p.name != "__pycache__"}
-    entries -= {"__init__.py", "py.typed"}
+    entries -= {"__init__.py", "py.typed", "data"}  # data/: shipped files (marker sets)
     assert entries == TOP_LEVEL
     assert len(entries) <= 12
 

@@ -37,7 +37,14 @@ def add_trial_options(parser: argparse.ArgumentParser, *, sides: bool = True) ->
     parser.add_argument("--participants", help="comma-separated participant ids (default: all)")
     parser.add_argument(
         "--tasks",
-        help="comma-separated tasks: reach_across, comb_hair, drink, forward_reach (default: all)",
+        help="comma-separated tasks: reach_across, comb_hair, drink, forward_reach, or a lab "
+        "folder's own task names (default: all)",
+    )
+    parser.add_argument(
+        "--markerset",
+        metavar="FILE|NAME",
+        help="a lab folder's marker set: a TOML file or a shipped name (ue_adl, "
+        "pyomeca_boxlifting, isb_wu2005 ...), instead of DATA_DIR/markerset.toml",
     )
     if sides:
         parser.add_argument(
@@ -45,6 +52,11 @@ def add_trial_options(parser: argparse.ArgumentParser, *, sides: bool = True) ->
             help="arms: R, L or R,L (default: every side present in DATA_DIR); a left arm is "
             "measured mirrored into the right-arm model",
         )
+
+
+#: The variable that hands ``--markerset`` to the data sets (and to the workers started by the
+#: command): :data:`rhubm_qp.datasets.registry.MARKERSET_ENV`, named here without importing them.
+MARKERSET_ENV = "RHUBM_QP_MARKERSET"
 
 
 def add_report_folder_options(parser: argparse.ArgumentParser) -> None:

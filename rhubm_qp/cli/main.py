@@ -27,10 +27,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     from rhubm_qp.cli.analyses import add_analysis_commands
     from rhubm_qp.cli.animate import add_animate_command
+    from rhubm_qp.cli.convert import add_convert_command
     from rhubm_qp.cli.crossval import add_crossval_command
     from rhubm_qp.cli.demo import add_demo_command
     from rhubm_qp.cli.evaluate import add_evaluate_command
     from rhubm_qp.cli.fit import add_fit_command
+    from rhubm_qp.cli.markerset import add_markerset_command
     from rhubm_qp.cli.measure import add_measure_command
     from rhubm_qp.cli.predict import add_predict_command
     from rhubm_qp.cli.track import add_track_command
@@ -45,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_crossval_command(sub)
     add_fit_command(sub)
     add_predict_command(sub)
+    add_convert_command(sub)
+    add_markerset_command(sub)
     return parser
 
 
@@ -85,7 +89,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args: Any) -> int:
+    import os
+
+    from rhubm_qp.cli.common import MARKERSET_ENV
+
+    chosen = getattr(args, "markerset", None) if args.command != "markerset" else None
+    before = os.environ.get(MARKERSET_ENV)
     try:
+        if chosen is not None:  # the lab folder's set for this command and its workers
+            os.environ[MARKERSET_ENV] = _checked_markerset(chosen)
         return int(args.func(args))
     except RhubmError as exc:
         print(f"rhubm-qp: error: {exc}", file=sys.stderr)
@@ -99,3 +111,25 @@ def _run(args: Any) -> int:
     except KeyboardInterrupt:
         print("rhubm-qp: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if chosen is not None:
+            if before is None:
+                os.environ.pop(MARKERSET_ENV, None)
+            else:
+                os.environ[MARKERSET_ENV] = before
+
+
+def _checked_markerset(text: str) -> str:
+    """``--markerset`` checked now (before any work) and made absolute where it is a file, so
+    that a worker in another folder reads the same (shipped names stay names).
+
+    Raises:
+        MarkerSetError: Not a valid file or shipped name.
+    """
+    from pathlib import Path
+
+    from rhubm_qp.datasets.mocap.markersets import load_markersets
+
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    load_markersets(items)
+    return ",".join(str(Path(t).absolute()) if Path(t).is_file() else t for t in items)

@@ -115,8 +115,11 @@ class UEADLTrial:
         return read_angles_csv(self.angles_path, rate=100.0)
 
     def elbow_correlation(self) -> tuple[float, Alignment] | None:
-        """r between our elbow flexion and the processed elbow angle (aligned), or None."""
+        """r between our elbow flexion and the processed elbow angle (aligned), or None (no
+        processed angles, or no fingertip in the marker set: the fingertip marker is found by
+        its role, ``metadata["fingertip_marker"]``)."""
         table = self.processed_angles()
-        if table is None or self.raw is None:
+        tip = self.metadata.get("fingertip_marker")
+        if table is None or self.raw is None or not tip:
             return None
-        return elbow_correlation(self.q, self.raw, table, marker=f"{self.side}FTP")
+        return elbow_correlation(self.q, self.raw, table, marker=tip)

@@ -91,8 +91,14 @@ def measure_anatomical(
     torso: TorsoMode = "fixed",
     max_gap: int = MAX_GAP_FRAMES,
     lowpass_hz: float | None = 10.0,
+    height: float | None = None,
+    mass: float | None = None,
+    name: str | None = None,
 ) -> AnatomicalMotion:
     """Measured joint angles of a trial with anatomical markers (module docstring).
+
+    ``height`` [m], ``mass`` [kg] and ``name`` go to the subject (None: its defaults; the
+    name defaults to the marker set's).
 
     Raises:
         MissingMarkerError: A marker of the set is absent.
@@ -127,7 +133,7 @@ def measure_anatomical(
 
     lat, med = (p[n] for n in markerset.epicondyles)
     rad, uln = (p[n] for n in markerset.styloids)
-    _, index, little = (p[n] for n in markerset.hand)
+    index, little = (p[n] for n in markerset.hand[-2:])
     elbow, wrist = midpoint(lat, med), midpoint(rad, uln)
     mcp = midpoint(index, little)
     rot = {
@@ -143,7 +149,9 @@ def measure_anatomical(
             np.nanmedian(np.abs(np.einsum("ni,ni->n", gh - p[markerset.thorax[0]], tho[:, :, 2])))
         ),
     }
-    info = subject_from_static(lengths, name=markerset.name)
+    info = subject_from_static(
+        lengths, height=height, mass=mass, name=markerset.name if name is None else name
+    )
     model = UpperBodyModel(info.subject)
 
     q_torso = torso_angles(np.einsum("nji,njk->nik", pel, tho))

@@ -21,7 +21,7 @@ lengths win, tapes and defaults reported).
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -30,6 +30,7 @@ from rhubm_qp.body.model import UpperBodyModel
 from rhubm_qp.body.subject_from_data import subject_from_static
 from rhubm_qp.datasets.io import MarkerTrial, read_vicon_csv
 from rhubm_qp.datasets.mocap import (
+    MarkerSet,
     calibrate,
     cluster_fits,
     functional_shoulder,
@@ -56,6 +57,11 @@ def read_trial(path: Path, side: str) -> MarkerTrial:
         trial = read_vicon_csv(path, expected_units=None)
     except OSError as exc:
         raise DataFormatError(path, f"cannot be read ({exc.strerror or exc})") from None
+    return mirrored(trial, side)
+
+
+def mirrored(trial: MarkerTrial, side: str) -> MarkerTrial:
+    """``trial`` as a right arm: x negated for ``side="L"`` (module docstring), else itself."""
     if side == "L":
         pos = trial.positions.copy()
         pos[..., 0] *= -1.0
@@ -70,6 +76,9 @@ def build_setup(
     files: list[TrialFile],
     anthropometrics: Mapping[str, Any],
     cache: dict[Path, MarkerTrial] | None = None,
+    markerset: MarkerSet | None = None,
+    read: Callable[[Path, str], MarkerTrial] = read_trial,
+    row_source: str = "ADLinfo.xlsx",
 ) -> ParticipantSetup:
     """The calibration, subject and model of one participant's arm (module docstring).
 
@@ -81,13 +90,20 @@ def build_setup(
         anthropometrics: The participant's ``ADLinfo.xlsx`` row ({} if none).
         cache: If given, every movement trial read is put here by path, so that loading it
             next does not read the file again.
+        markerset: The arm's marker set (default: :func:`ue_adl_markerset` of ``side``).
+        read: ``read(path, side)``: a marker file as a right arm (default :func:`read_trial`,
+            a Vicon CSV); the lab layout reads TRC and C3D.
+
+    ``anthropometrics`` holds ``Height`` [m], ``Weight`` [kg] and the tapes ``<side>UA``,
+    ``<side>LA`` [mm] (an ``ADLinfo.xlsx`` row), or ``upper_arm_<side>_m``/``forearm_<side>_m``
+    [m] (a lab's ``participants.csv``), which win.
 
     Raises:
         MissingMarkerError: A marker of the set is missing from the static trial.
         DataFormatError: The static trial cannot be read or calibrated.
     """
-    markerset = ue_adl_markerset(side)
-    static = read_trial(static_path, side)
+    markerset = ue_adl_markerset(side) if markerset is None else markerset
+    static = read(static_path, side)
     cal = calibrate(static, markerset)
     notes: list[str] = []
     fits = []
@@ -100,7 +116,7 @@ def build_setup(
         try:
             with warnings.catch_warnings():  # a repair is that trial's note, told at its load
                 warnings.simplefilter("ignore", DataWarning)
-                trial = read_trial(tf.path, side)
+                trial = read(tf.path, side)
             fit = cluster_fits(trial.positions, trial.names, cal, _SCORE_CLUSTERS)
         except Exception as exc:  # any fault of one file stays with that file
             notes.append(f"{tf.path.name} left out of SCoRE: {type(exc).__name__}: {exc}")
@@ -131,13 +147,13 @@ def build_setup(
         cal.static_lengths,
         height=row.get("Height"),
         mass=row.get("Weight"),
-        tape_upper_arm=_mm(row.get(f"{side}UA")),
-        tape_forearm=_mm(row.get(f"{side}LA")),
+        tape_upper_arm=_tape(row, "upper_arm", "UA", side),
+        tape_forearm=_tape(row, "forearm", "LA", side),
         name=participant,
     )
     if not row:
         notes.append(
-            f"{participant} has no row in ADLinfo.xlsx (or the file is absent): height, mass "
+            f"{participant} has no row in {row_source} (or the file is absent): height, mass "
             "and arm tapes are estimated (below)"
         )
     notes.extend(info.warnings)
@@ -161,6 +177,13 @@ def _check_static_prefix(path: Path, static: str | None, moving: dict[str, list[
         f"its markers carry the subject prefix {static}:, the movement trials' another ({found}):"
         " the static trial of another participant? (no trial of this arm is calibrated with it)",
     )
+
+
+def _tape(row: Mapping[str, Any], segment: str, letters: str, side: str) -> float | None:
+    """A tape length [m]: ``<segment>_<side>_m`` [m] if the row has it, else ``<side><letters>``
+    [mm]."""
+    key = f"{segment}_{side}_m"
+    return row[key] if key in row else _mm(row.get(f"{side}{letters}"))
 
 
 def _mm(value: Any) -> float | None:

@@ -154,8 +154,22 @@ class UEADL:
                 files,
                 self.anthropometrics(participant),
                 cache=self._read_ahead,
+                markerset=self._markerset(side),
+                read=self._read,
+                row_source=self._row_source,
             )
         return self._setups[key]
+
+    # the hooks of a view of another layout (rhubm_qp.datasets.lab): the marker set, the reader
+    _row_source = "ADLinfo.xlsx"
+
+    def _markerset(self, side: Side) -> Any:
+        """The arm's marker set; None: the shipped UE ADL set of ``side``."""
+        return None
+
+    def _read(self, path: Path, side: str) -> MarkerTrial:
+        """A marker file as a right arm (:func:`~.participant.read_trial`)."""
+        return read_trial(path, side)
 
     def _options(self) -> dict[str, Any]:
         return {
@@ -232,7 +246,7 @@ class UEADL:
 
     def _load(self, tf: TrialFile) -> UEADLTrial:
         setup = self.setup(tf.participant, tf.side)  # type: ignore[arg-type]
-        raw = self._read_ahead.pop(tf.path, None) or read_trial(tf.path, tf.side)
+        raw = self._read_ahead.pop(tf.path, None) or self._read(tf.path, tf.side)
         motion = measure_motion(
             raw,
             setup.calibration,
@@ -267,6 +281,8 @@ class UEADL:
             "flag_reasons": tuple(motion.flag_reasons()),
             "torso": "fitted with a prior toward the thorax cluster's rotation since the start",
             "static": cal.source,
+            # the fingertip by its role in the set, never by a name
+            "fingertip_marker": cal.markerset.landmarks.get("fingertip"),
         }
         return UEADLTrial(
             participant=tf.participant,
