@@ -11,6 +11,7 @@ nav:
   - The model and its conventions: model.md
   - Predicting from a hand path: predicting.md
   - Evaluating methods: evaluating.md
+  - Your own lab's data: lab_data.md
   - Writing a criterion, task, limit or recipe: extending.md
   - The learned prior and cross-validation: prior.md
   - The analyses: analyses.md

@@ -140,7 +140,8 @@ def add_evaluate_command(sub: Any) -> None:
     ev = sub.add_parser(
         "evaluate",
         help="evaluate methods against the measured motion of a data set",
-        description="Track every trial of DATA_DIR (a UE-ADL-style folder, or a folder of .mot "
+        description="Track every trial of DATA_DIR (a UE-ADL-style folder, a lab folder: "
+        "markerset.toml, participants.csv, <p>/<p>_<task>_<side>_<n>.trc|.c3d, or a folder of .mot "
         "files with subjects.csv), both arms unless --sides says otherwise, with each method "
         "and write rms.csv, frames.csv, fit.csv, summary.md, .mot files and figures to OUT.",
     )

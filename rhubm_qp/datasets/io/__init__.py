@@ -10,6 +10,7 @@ Vicon Nexus CSV (.gz)  :func:`read_vicon_csv`           :class:`MarkerTrial`
 C3D                    :func:`read_c3d`                 :class:`MarkerTrial`
 TRC (.gz)              :func:`read_trc`                 :class:`MarkerTrial`
 any of the three       :func:`read_markers`             :class:`MarkerTrial`
+TRC / C3D out          :func:`write_trc`, write_c3d     (from a :class:`MarkerTrial`)
 OpenSim .mot/.sto      :func:`read_mot`, write_mot      :class:`AngleTable`
 angle CSV (.gz)        :func:`read_angles_csv`          :class:`AngleTable`
 =====================  ===============================  ==============================
@@ -28,6 +29,7 @@ from ._text import GZIP_MAGIC, PathLike
 from .angles import AngleTable, is_rotational
 from .angles_csv import read_angles_csv
 from .c3d import looks_like_c3d, read_c3d
+from .marker_writers import write_c3d, write_trc
 from .mot import check_angle_units, mot_header_text, read_mot, write_mot
 from .trc import read_trc
 from .trial import MarkerTrial
@@ -45,7 +47,9 @@ __all__ = [
     "read_mot",
     "read_trc",
     "read_vicon_csv",
+    "write_c3d",
     "write_mot",
+    "write_trc",
 ]
 
 _Kind = Literal["c3d", "trc", "vicon", "mot", ""]

@@ -32,7 +32,7 @@ from typing import Any
 from rhubm_qp.exceptions import DataFormatError
 
 from ..trials import DatasetError, MissingStaticTrialError, TrialFile
-from ..ue_adl.layout import SIDES, Side, check_side
+from ..ue_adl.layout import SIDES, TASKS, Side, check_side
 
 #: The lab layout's marker set and participants files.
 MARKERSET_FILE = "markerset.toml"
@@ -43,6 +43,15 @@ EXTENSIONS = (".trc", ".c3d")
 REQUIRED_COLUMNS = ("participant", "height_m", "mass_kg")
 TAPE_COLUMNS = ("upper_arm_R_m", "forearm_R_m", "upper_arm_L_m", "forearm_L_m")
 _TAIL = re.compile(r"^_(?P<task>[A-Za-z0-9][A-Za-z0-9_\-]*)_(?P<side>[RL])_(?P<n>\d+)$")
+
+
+def task_order(task: str) -> tuple[int, str]:
+    """The sort key of a task: the UE ADL tasks first, in the database's order (reach_across,
+    comb_hair, drink, forward_reach: so that a converted UE ADL folder pools its trials for
+    SCoRE in the same order, and measures the same angles to the last bit), then the others
+    by name."""
+    known = list(TASKS.values())
+    return (known.index(task), "") if task in known else (len(known), task)
 
 
 def looks_like_lab(folder: Path) -> bool:
@@ -116,7 +125,8 @@ class LabLayout:
     def trial_files(
         self, participants: Iterable[str] | None, tasks: Iterable[str] | None, side: Side
     ) -> list[TrialFile]:
-        """One side's movement trials, sorted by participant, task name and number.
+        """One side's movement trials, sorted by participant, task (:func:`task_order`) and
+        number.
 
         Raises:
             DatasetError: An unknown participant or task, or a bad side.
@@ -150,7 +160,7 @@ class LabLayout:
                 task, s, n = parsed
                 if wanted is None or task in wanted:
                     found[(pid, task, n)] = TrialFile(pid, task, s, n, f, None)
-        return sorted(found.values(), key=lambda t: (t.participant, t.task, t.number))
+        return sorted(found.values(), key=lambda t: (t.participant, task_order(t.task), t.number))
 
     def static_path(self, participant: str) -> Path:
         """The static trial's file (``.c3d`` preferred over ``.trc``).
