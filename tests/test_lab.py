@@ -331,7 +331,10 @@ def test_a_new_task_name_runs_end_to_end_with_the_defaults_noted(lab, tmp_path, 
     rms = (tmp_path / "out" / "rms.csv").read_text()
     assert f"{PID},R,cup_to_mouth,1,ln," in rms and f"{PID},R,cup_to_mouth,2,ln," in rms
     summary = (tmp_path / "out" / "summary.md").read_text()
-    assert "task 'cup_to_mouth' has no shipped phase schedule: tracked with the defaults" in summary
+    assert (
+        "task 'cup_to_mouth' has no phase schedule (none shipped): ln tracked with the defaults"
+        in summary
+    )
 
 
 def _damaged_copy(lab: Path, out: Path) -> None:
@@ -422,3 +425,33 @@ def test_the_readme_and_docs_examples_are_the_shipped_sets():
         assert parse_markerset(tomllib.loads(block[1]), page) == read_markerset_file(
             SHIPPED_DIR / f"{name}.toml"
         )
+
+
+def test_markerset_argument_and_variable_open_a_folder_without_its_file(lab, tmp_path, monkeypatch):
+    from rhubm_qp.datasets.registry import MARKERSET_ENV
+
+    data = tmp_path / "NOSET"
+    shutil.copytree(lab, data)
+    (data / "markerset.toml").unlink()
+    assert open_dataset(data, markerset="ue_adl").markersets == load_markersets("ue_adl")
+    monkeypatch.setenv(MARKERSET_ENV, f"{SHIPPED_DIR / 'ue_adl_R.toml'},ue_adl_L")
+    assert set(open_dataset(data).markersets) == {"R", "L"}
+
+
+@pytest.mark.slow
+def test_a_left_anatomical_arm_is_the_mirrored_right_one(tmp_path):
+    """The box-lifting trial mirrored through x = 0 is a left-arm recording (its ASISr now on
+    the subject's left): read as side L it measures the right arm's angles exactly."""
+    trial = read_c3d(require_data(BOXLIFT) / "markers_analogs.c3d")
+    pos = np.array(trial.positions)
+    pos[..., 0] *= -1.0
+    (tmp_path / "P01").mkdir()
+    write_trc(tmp_path / "P01" / "P01_lift_L_1.trc", replace(trial, positions=pos))
+    write_trc(tmp_path / "P01" / "P01_lift_R_1.trc", trial)
+    right = BOX_LIFTING
+    left = replace(right, side="L", pelvis=("ASISr", "ASISl", "PSISr", "PSISl"))
+    (tmp_path / "markerset.toml").write_text(markerset_toml({"R": right, "L": left}, "box"))
+    dataset = LabDataset(tmp_path)
+    q_left = dataset.load("P01", "lift", 1, "L").q
+    q_right = dataset.load("P01", "lift", 1, "R").q
+    assert np.array_equal(q_left, q_right, equal_nan=True)

@@ -63,8 +63,10 @@ def evaluate_trial(
     from rhubm_qp.ik.cold_start import position_only_method, prior_start
 
     key = TrialKey(trial.participant, trial.task, int(trial.number), getattr(trial, "side", "R"))
-    if isinstance(schedule, str) and schedule == "auto":
+    auto = isinstance(schedule, str) and schedule == "auto"
+    if auto:
         schedule = _schedule_for(trial.task)
+    defaults: dict[str | None, list[str]] = {}  # the methods tracked without a schedule
     q_meas = np.asarray(trial.q, float)
     valid = ~np.asarray(trial.flags, bool)
     if not valid.any():
@@ -94,6 +96,8 @@ def evaluate_trial(
                 *trial_schedule(chosen, trial.hand[start:], trial.time[start:]),
             )
         chosen, tracked, segmentation = placed[folder]
+        if chosen is None and (auto or folder is not None):  # a task of its own (issue 24)
+            defaults.setdefault(folder, []).append(spec.label)
         t0 = time.perf_counter()
         # The method is built from its spec here, so its options never meet track's own
         # arguments (a recipe option may be called "hand" or "schedule").
@@ -166,6 +170,13 @@ def evaluate_trial(
     reasons = metadata.get("flag_reasons", ())
     notes = [str(n) for n in metadata.get("notes", ())]
     notes += [f"{', '.join(labels)}: {note}" for note, labels in protocol_notes.items()]
+    for folder, labels in defaults.items():
+        where = "none shipped" + ("" if folder is None else f", none in {folder}")
+        notes.append(
+            f"task {trial.task!r} has no phase schedule ({where}): {', '.join(labels)} tracked "
+            "with the defaults (one phase, the method's own criterion; --schedules DIR with a "
+            f"{trial.task}.toml gives it one)"
+        )
     for m in outcomes:  # the start posture: reported, and moved for methods with hard limits
         if m.start_violations:
             notes.append(

@@ -9,7 +9,8 @@
 
 **Task names are free** (``drink``, ``cup_to_mouth``): a task with a shipped phase schedule
 (:func:`rhubm_qp.ik.phases.available_schedules`) is tracked with it, any other with the
-defaults, and every trial of such a task carries a note saying so (it reaches the summary).
+defaults, and the evaluation notes so on every trial of such a task
+(:func:`rhubm_qp.evaluate.trial.evaluate_trial`; the note reaches the summary).
 A ``.trc`` and a ``.c3d`` of the same trial: the ``.c3d`` is read (sorted, the later wins).
 
 **participants.csv**: ``participant,height_m,mass_kg`` (empty cells allowed: the subject then

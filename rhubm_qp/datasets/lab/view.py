@@ -60,18 +60,6 @@ from .layout import MARKERSET_FILE, PARTICIPANTS_FILE, LabLayout, read_participa
 Array = NDArray[np.float64]
 
 
-def default_schedule_note(task: str) -> str | None:
-    """The note of a task without a shipped phase schedule (None when it has one)."""
-    from rhubm_qp.ik.phases import available_schedules
-
-    if task in available_schedules():
-        return None
-    return (
-        f"task {task!r} has no shipped phase schedule: tracked with the defaults (one phase, "
-        "the method's own criterion; give --schedules DIR with a <task>.toml to change it)"
-    )
-
-
 @dataclass(frozen=True, eq=False)
 class LabTrial:
     """One trial of an anatomical marker set as measured joint angles (the attributes the
@@ -211,7 +199,6 @@ class LabDataset(UEADL):
 
     # ------------------------------------------------------------------ trials
     def _load(self, tf: TrialFile) -> Any:
-        note = default_schedule_note(tf.task)
         trial: Any
         if self.family == "clusters":
             trial = super()._load(tf)
@@ -219,8 +206,6 @@ class LabDataset(UEADL):
             trial = self._load_anatomical(tf)
         meta = dict(trial.metadata)
         meta["markerset"] = self.markerset_for(tf.side).name
-        if note:
-            meta["notes"] = (*meta.get("notes", ()), note)
         return replace(trial, metadata=MappingProxyType(meta))
 
     def _load_anatomical(self, tf: TrialFile) -> LabTrial:
