@@ -392,6 +392,30 @@ def test_markerset_option_replaces_the_folders_file(lab, tmp_path, capsys):
     assert "no markerset.toml" in capsys.readouterr().err
     assert main(["markerset", "check", str(data), "--markerset", "ue_adl"]) == 0
     assert main(["markerset", "check", str(data), "--markerset", "nope"]) == 2
+    # any command: --markerset reaches the data set (and its workers), and is gone after
+    import os
+
+    from rhubm_qp.datasets.registry import MARKERSET_ENV
+
+    assert (
+        _evaluate(
+            data,
+            tmp_path / "out",
+            "--markerset",
+            "ue_adl",
+            "--tasks",
+            "drink",
+            "--sides",
+            "R",
+            "--methods",
+            "ln",
+        )
+        == 0
+    )
+    assert "drink,1,ln," in (tmp_path / "out" / "rms.csv").read_text()
+    assert MARKERSET_ENV not in os.environ
+    assert _evaluate(data, tmp_path / "out2", "--markerset", "nope.toml") == 2
+    assert "nope.toml: no such marker-set file" in capsys.readouterr().err
 
 
 @pytest.mark.slow
