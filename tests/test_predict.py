@@ -443,3 +443,48 @@ def test_the_position_only_orientation_reads_the_frames_of_the_task():
         )[0]
         > 1.0
     )
+
+
+@pytest.mark.parametrize("side", ["R", "L"])
+def test_a_marker_file_gives_the_hand_through_the_marker_set(tmp_path, capsys, side):
+    """A UE ADL trial and its static trial written as TRC (a user's files), read through the
+    shipped ue_adl marker set: the hand path is where the data set's own measurement of that
+    trial puts the hand (a left hand in the same base frame, un-mirrored), within the few mm
+    and degrees that calibrating from this one trial instead of the arm's eight moves it; the
+    prediction is made from it with height and mass, and without --markerset it is refused."""
+    from rhubm_qp.datasets.io import read_vicon_csv
+    from rhubm_qp.datasets.io.marker_writers import write_trc
+    from rhubm_qp.prediction.marker_input import read_hand_markers
+
+    raw = require_data(UE_ADL) / "ADL003"
+    trial_file = write_trc(tmp_path / "drink.trc", read_vicon_csv(raw / f"ADL003D{side}1.csv.gz"))
+    static = write_trc(tmp_path / "static.trc", read_vicon_csv(raw / "ADL003_static.csv.gz"))
+    trial, _, _ = _measured(side)
+    s = trial.subject
+    path, notes = read_hand_markers(
+        trial_file, "ue_adl", side=side, static=static, height=s.height, mass=s.mass
+    )
+    assert "nothing of the measured arm is used" in notes[0]
+    expected = hand_path(trial.time, trial.hand[:, :3, 3], rotation=trial.hand[:, :3, :3])
+    if side == "L":
+        expected = expected.mirrored()
+    np.testing.assert_allclose(path.time, expected.time, atol=1e-12)
+    ok = ~np.asarray(trial.flags, bool)
+    gap = np.linalg.norm(path.position - expected.position, axis=1)[ok]
+    turn = np.rad2deg(angle_between(path.rotation, expected.rotation))[ok]
+    # measured: 9.0 mm (R) and 4.0 mm (L), nearly constant: the base frame's origin sits below
+    # the SCoRE shoulder centre, found from this trial alone; the rotation is the same
+    assert np.median(gap) < 0.015 and np.median(turn) < 0.5, (np.median(gap), np.median(turn))
+    assert (np.mean(path.position[:, 2]) < 0) == (side == "L")  # a left hand on the left
+    out = tmp_path / f"out_{side}"
+    argv = ["predict", str(trial_file), "--out", str(out), "--height", str(s.height)]
+    argv += ["--mass", str(s.mass), "--side", side, "--figures", "none", "--task", "drink"]
+    code = main([*argv, "--markerset", "ue_adl", "--static", str(static)])
+    assert code in (0, 1), capsys.readouterr().err
+    _, table = _angles(out / "angles.csv")
+    assert table.shape[0] == trial.time.size
+    q_meas = np.asarray(trial.q)
+    assert _arm_rms_deg(table[:, 1:], q_meas, ok) < 10.0
+    capsys.readouterr()
+    assert main([*argv[:2], "--out", str(tmp_path / "x"), *argv[4:]]) == 2
+    assert "--markerset" in capsys.readouterr().err

@@ -60,7 +60,8 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     from rhubm_qp.evaluate.report import check_report_target
     from rhubm_qp.evaluate.report.atomic import atomic_folder
     from rhubm_qp.evaluate.run import check_methods
-    from rhubm_qp.prediction import predict, read_hand_csv, waypoint_path
+    from rhubm_qp.prediction import hand_path, predict, read_hand_csv, waypoint_path
+    from rhubm_qp.prediction.marker_input import is_marker_file, read_hand_markers
     from rhubm_qp.prediction.outputs import write_prediction
     from rhubm_qp.prediction.run import person
 
@@ -88,9 +89,28 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         source = str(args.waypoints)
     elif args.hand is None:
         raise RhubmError("expected a HAND file (time,x,y,z[,qw,qx,qy,qz]) or --waypoints FILE")
+    elif is_marker_file(args.hand):
+        if args.markerset is None:
+            raise RhubmError(
+                f"HAND {args.hand}: a marker file needs --markerset FILE|shipped-name (e.g. "
+                "ue_adl or isb_wu2005) to find the hand's markers"
+            )
+        path, marker_notes = read_hand_markers(
+            args.hand,
+            args.markerset,
+            side=args.side,
+            static=args.static,
+            height=args.height,
+            mass=args.mass,
+        )
+        for note in marker_notes:
+            print(f"rhubm-qp: {note}", file=sys.stderr)
+        source = str(args.hand)
     else:
         path = read_hand_csv(args.hand)
         source = str(args.hand)
+    if args.position_only and path.rotation is not None:
+        path = hand_path(path.time, path.position, source=path.source, lines=path.lines)
     prediction = predict(
         path,
         args.subject,
@@ -136,7 +156,29 @@ def add_predict_command(sub: Any) -> None:
         "x forward, y up, z right, origin at the lumbar base; a scalar-first unit quaternion of "
         "the hand frame). Without the quaternion columns the prediction is position-only.",
     )
-    pr.add_argument("hand", nargs="?", default=None, metavar="HAND", help="the hand path CSV")
+    pr.add_argument(
+        "hand",
+        nargs="?",
+        default=None,
+        metavar="HAND",
+        help="the hand path: a CSV (time,x,y,z[,qw,qx,qy,qz]), or a .trc/.c3d marker file "
+        "read through --markerset",
+    )
+    pr.add_argument(
+        "--markerset",
+        default=None,
+        help="for a .trc/.c3d HAND: the marker set file or shipped name that names its markers",
+    )
+    pr.add_argument(
+        "--static",
+        default=None,
+        help="for a .trc/.c3d HAND with a cluster marker set: the static trial (.trc/.c3d)",
+    )
+    pr.add_argument(
+        "--position-only",
+        action="store_true",
+        help="drop the hand's orientation: predict from the palm centre alone",
+    )
     add_report_folder_options(pr)
     pr.add_argument("--height", type=float, default=None, help="stature [m]")
     pr.add_argument("--mass", type=float, default=None, help="body mass [kg]")
