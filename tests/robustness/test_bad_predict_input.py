@@ -170,3 +170,35 @@ def test_a_waypoint_path_over_60000_frames_is_refused_naming_the_count():
         waypoint_path(hand_path([0.0, 600.0], ends), 100.0)
     path, index = waypoint_path(hand_path([0.0, 599.99], ends), 100.0)
     assert path.n_frames == 60_000 and index.tolist() == [0, 59_999]
+
+
+def test_a_marker_file_missing_a_marker_is_named(tmp_path, capsys):
+    """A TRC hand file without one of the hand cluster's markers: exit 2, the message names
+    the user's file (not the staged copy) and the marker; nothing is written."""
+    from dataclasses import replace
+
+    from rhubm_testing import UE_ADL, require_data
+
+    from rhubm_qp.cli import main
+    from rhubm_qp.datasets.io import read_vicon_csv
+    from rhubm_qp.datasets.io.marker_writers import write_trc
+
+    raw = require_data(UE_ADL) / "ADL003"
+    trial = read_vicon_csv(raw / "ADL003DR1.csv.gz")
+    keep = [i for i, n in enumerate(trial.names) if n != "RFB"]
+    cut = replace(
+        trial,
+        positions=trial.positions[:, keep],
+        names=tuple(trial.names[i] for i in keep),
+        gaps=trial.gaps[:, keep],
+        prefixes=tuple(trial.prefixes[i] for i in keep),
+    )
+    hand = write_trc(tmp_path / "my_drink.trc", cut)
+    static = write_trc(tmp_path / "static.trc", read_vicon_csv(raw / "ADL003_static.csv.gz"))
+    out = tmp_path / "out"
+    argv = ["predict", str(hand), "--out", str(out), "--height", "1.7", "--mass", "60"]
+    code = main([*argv, "--markerset", "ue_adl", "--static", str(static), "--figures", "none"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "my_drink.trc" in err and "RFB" in err and "subject_hand_R_1" not in err
+    assert not out.exists()
