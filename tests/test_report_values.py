@@ -308,7 +308,8 @@ def test_frames_csv_flags_and_errors_frame_by_frame(report):
         ("fit.csv", "participant,side,task,trial,elbow_median_mm,wrist_median_mm,"
          "shoulder_median_mm,hand_angle_median_deg,flagged_frames,frames,included"),
         ("measures.csv", "participant,side,task,trial,method,arm_rms_deg,elbow_rms_mm,"
-         "swivel_rms_deg,largest_joint_change_deg,largest_change_joint,largest_change_frame,"
+         "swivel_rms_deg,wrist_rms_mm,humerus_orientation_deg,forearm_orientation_deg,"
+         "hand_orientation_deg,largest_joint_change_deg,largest_change_joint,largest_change_frame,"
          "frames_over_speed,frames_outside_limits,frames_not_converged,frames,"
          "rajagopal_hand_median_deg,rajagopal_hand_max_deg,rajagopal_forearm_median_deg,"
          "rajagopal_forearm_max_deg,limits,training_data,included"),

@@ -85,3 +85,76 @@ def test_joint_changes_and_speed_ratios_on_uneven_time_steps():
     assert (joint, frame) == (best[1], best[2]) == (4, 6)
     assert deg == pytest.approx(math.degrees(best[0]))
     assert over_speed(np.array([np.nan, 1.0, 1.0 + 1e-7, 1.01, 3.0])) == 2
+
+
+def _mujoco_relative_rotations(model, q: np.ndarray) -> dict[str, list]:
+    """Per posture, the scipy Rotations of the humerus, forearm and hand DH bodies relative to
+    the torso's, from MuJoCo's ``xquat`` (an independent forward kinematics)."""
+    import mujoco
+    from scipy.spatial.transform import Rotation
+
+    mj = mujoco.MjModel.from_xml_string(model.mjcf())
+    data = mujoco.MjData(mj)
+    bodies = {
+        "torso": "torso_rotation_link",  # DH frames 3, 6, 8, 10: the segments' own frames
+        "humerus": "shoulder_rotation_link",
+        "forearm": "forearm_pronation_link",
+        "hand": "wrist_deviation_link",
+    }
+    out: dict[str, list] = {k: [] for k in bodies if k != "torso"}
+    for row in q:
+        data.qpos[:] = row
+        mujoco.mj_forward(mj, data)
+        rot = {}
+        for name, body in bodies.items():
+            w, x, y, z = data.body(body).xquat
+            rot[name] = Rotation.from_quat([x, y, z, w])
+        for name in out:
+            out[name].append(rot["torso"].inv() * rot[name])
+    return out
+
+
+def test_segment_orientation_and_wrist_errors_against_mujoco_and_scipy(model):
+    """The geodesic errors relative to the thorax, vectorised over frames, against MuJoCo's
+    body quaternions compared with scipy (the DH body frames differ from the anatomical ones
+    by constant rotations, which leave the angle of ``R_meas^T R_pred`` unchanged)."""
+    from rhubm_qp.evaluate.measures import segment_errors
+
+    rng = np.random.default_rng(11)
+    n = 6
+    middle = 0.5 * (model.lower + model.upper)
+    q_meas = middle + rng.uniform(-0.4, 0.4, (n, 10)) * (model.upper - model.lower) * 0.5
+    q_sim = q_meas + rng.uniform(-0.3, 0.3, (n, 10))
+    valid = np.ones(n, bool)
+    valid[1] = False
+    q_sim[4] = np.nan
+    keep = valid & np.all(np.isfinite(q_sim), axis=1)
+    meas = _mujoco_relative_rotations(model, q_meas[keep])
+    sim = _mujoco_relative_rotations(model, q_sim[keep])
+    got = segment_errors(model, q_sim, q_meas, valid)
+    for name in ("humerus", "forearm", "hand"):
+        angles = [(a.inv() * b).magnitude() for a, b in zip(meas[name], sim[name], strict=True)]
+        expected = math.degrees(math.sqrt(np.mean(np.square(angles))))
+        assert expected > 5.0  # not degenerate
+        assert got[f"{name}_orientation_deg"] == pytest.approx(expected, rel=1e-7)
+    wrist = [
+        np.linalg.norm(model.landmarks(b)["wrist"] - model.landmarks(a)["wrist"])
+        for a, b in zip(q_meas[keep], q_sim[keep], strict=True)
+    ]
+    assert got["wrist_rms_mm"] == pytest.approx(1e3 * math.sqrt(np.mean(np.square(wrist))))
+    # a torso error alone moves no segment relative to the thorax; the wrist moves
+    torso_only = q_meas.copy()
+    torso_only[:, :3] += 0.2
+    alone = segment_errors(model, torso_only, q_meas, valid)
+    assert alone["humerus_orientation_deg"] == pytest.approx(0.0, abs=1e-6)
+    assert alone["hand_orientation_deg"] == pytest.approx(0.0, abs=1e-6)
+    assert alone["wrist_rms_mm"] > 10.0
+    # the same posture in the other Y-X-Y solution (plane + 180, elevation negated, axial +
+    # 180): joint RMS counts 180 deg, the orientation errors nothing
+    flipped = q_meas.copy()
+    flipped[:, 3] += math.pi
+    flipped[:, 4] *= -1.0
+    flipped[:, 5] += math.pi
+    same = segment_errors(model, flipped, q_meas, valid)
+    assert max(same[k] for k in same) == pytest.approx(0.0, abs=1e-5)
+    assert all(map(math.isnan, segment_errors(model, q_sim, q_meas, np.zeros(n, bool)).values()))

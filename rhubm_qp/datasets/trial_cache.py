@@ -423,7 +423,47 @@ def load_trial(
     """A data set's trial, from ``cache`` when it holds a usable entry of this trial's key,
     else measured (and kept there). An entry there but not usable (module docstring) is
     measured afresh with a :class:`DataWarning` naming it. A data set without ``measure_key``
-    (a folder of ``.mot`` files, cheap to read) is always read."""
+    (a folder of ``.mot`` files, cheap to read) is always read.
+
+    The angles returned are canonical (:func:`canonical_trial`); the cache keeps them as
+    measured."""
+    return canonical_trial(_load_trial(dataset, participant, task, number, side, cache))
+
+
+def canonical_trial(trial: Any) -> Any:
+    """``trial`` with canonical measured angles (:func:`rhubm_qp.body.canonical.
+    canonical_angles`: shoulder elevation >= 0, each angle continuous along the trial), and a
+    note in its metadata saying what changed; the trial itself when nothing does."""
+    from rhubm_qp.body.canonical import ELEVATION, canonical_angles
+
+    q = np.asarray(trial.q, dtype=float)
+    canonical = canonical_angles(q)
+    if np.array_equal(canonical, q, equal_nan=True):
+        return trial
+    flipped = int(np.count_nonzero(q[:, ELEVATION] < 0.0))
+    shifted = [
+        j for j in range(q.shape[1]) if not np.allclose(canonical[:, j], q[:, j], equal_nan=True)
+    ]
+    words = []
+    if flipped:
+        words.append(
+            f"{flipped} frames with negative shoulder elevation given the equivalent Y-X-Y "
+            "solution (plane and axial rotation + 180 deg)"
+        )
+    others = sorted(set(shifted) - ({3, 4, 5} if flipped else set()))
+    if others:
+        words.append(f"joints {', '.join(str(j + 1) for j in others)} unwrapped along the trial")
+    out = CachedTrial.of(trial)
+    metadata = dict(out.metadata)
+    notes = [*metadata.get("notes", ())]
+    notes.append("measured angles made canonical: " + "; ".join(words or ["unwrapped"]))
+    metadata["notes"] = notes
+    return replace(out, q=canonical, metadata=metadata)
+
+
+def _load_trial(
+    dataset: Any, participant: str, task: str, number: int, side: str, cache: str | None
+) -> Any:
     key = None
     if cache is not None and hasattr(dataset, "measure_key"):
         key = dataset.measure_key(participant, task, number, side)
@@ -459,6 +499,7 @@ __all__ = [
     "CACHE_FORMAT",
     "CachedTrial",
     "TrialCache",
+    "canonical_trial",
     "check_cache_dir",
     "default_cache_dir",
     "load_trial",

@@ -8,6 +8,17 @@ motion's smoothness.
   redundancy parameter). Neither depends on the joint-angle convention, and neither blows up
   at the shoulder's hanging-arm singularity; the swivel is undefined (left out) on the frames
   where the arm is straight.
+* **Wrist position error** [mm]: the RMS of the distance between the predicted and the
+  measured wrist centres (the hand task holds the palm, so this is what the hand's
+  orientation error leaves at the wrist).
+* **Segment orientation errors** [deg]: per segment (humerus, forearm, hand), the RMS over the
+  reliable frames of the geodesic angle between its measured and predicted orientations
+  *relative to the thorax*: the angle of ``R_meas^T R_pred`` with ``R = R_torso^T R_segment``
+  (:meth:`~rhubm_qp.body.model.UpperBodyModel.segment_rotations`; the forearm is the radius
+  frame, so it carries the pronation). Relative to the thorax, so that a torso error is not
+  counted again in every arm segment; a rotation angle, so that it depends on no angle
+  sequence and is defined at the hanging-arm singularity, where the Y-X-Y shoulder angles are
+  not (two angle sets 180 deg apart in two angles are the same posture and score 0 here).
 * **Largest per-frame joint change** [deg]: per frame, the largest ``|q_k - q_{k-1}|`` over the
   joints; per trial its maximum, the joint and frame.
 * **Speed ratio**: per frame, the largest ``|q_k - q_{k-1}| / (v_j dt)`` over the joints, with
@@ -94,6 +105,48 @@ def posture_errors(model: Any, q_sim: Array, q_meas: Array, valid: Any) -> tuple
     return elbow_mm, swivel_deg
 
 
+#: The segments whose orientation relative to the thorax :func:`segment_errors` scores.
+ORIENTATION_SEGMENTS: tuple[str, ...] = ("humerus", "forearm", "hand")
+
+
+def rotation_angle(a: Array, b: Array) -> Array:
+    """Geodesic angle [rad] between rotation stacks ``a`` and ``b`` (..., 3, 3): the angle of
+    ``a^T b``, from the chordal distance (``|a - b|_F = 2 sqrt(2) sin(angle / 2)``, accurate
+    at small angles, where the trace formula's arccos is not)."""
+    chord = np.linalg.norm(np.asarray(a) - np.asarray(b), axis=(-2, -1))
+    return 2.0 * np.arcsin(np.clip(chord / (2.0 * math.sqrt(2.0)), 0.0, 1.0))
+
+
+def relative_orientations(model: Any, q: Array) -> dict[str, Array]:
+    """Orientations (N, 3, 3) of :data:`ORIENTATION_SEGMENTS` relative to the thorax
+    (``R_torso^T R_segment``) for postures ``q`` (N, 10)."""
+    rot = model.segment_rotations(np.atleast_2d(np.asarray(q, dtype=float)))
+    torso_t = np.swapaxes(rot["torso"], -1, -2)
+    return {name: torso_t @ rot[name] for name in ORIENTATION_SEGMENTS}
+
+
+def segment_errors(model: Any, q_sim: Array, q_meas: Array, valid: Any) -> dict[str, float]:
+    """``wrist_rms_mm`` and ``<segment>_orientation_deg`` of :data:`ORIENTATION_SEGMENTS`
+    (module docstring): RMS over the frames ``valid`` where both postures are finite (NaN
+    where there are none), vectorised over the frames."""
+    keep = (
+        np.asarray(valid, bool)
+        & np.all(np.isfinite(q_sim), axis=1)
+        & np.all(np.isfinite(q_meas), axis=1)
+    )
+    names = ["wrist_rms_mm", *(f"{s}_orientation_deg" for s in ORIENTATION_SEGMENTS)]
+    if not keep.any():
+        return dict.fromkeys(names, math.nan)
+    a, b = np.asarray(q_meas, float)[keep], np.asarray(q_sim, float)[keep]
+    wrist = np.linalg.norm(model.landmarks(b)["wrist"] - model.landmarks(a)["wrist"], axis=1)
+    out = {"wrist_rms_mm": float(np.sqrt(np.mean(wrist**2)) * 1e3)}
+    ra, rb = relative_orientations(model, a), relative_orientations(model, b)
+    for name in ORIENTATION_SEGMENTS:
+        angle = rotation_angle(ra[name], rb[name])
+        out[f"{name}_orientation_deg"] = float(np.rad2deg(np.sqrt(np.mean(angle**2))))
+    return out
+
+
 def joint_changes(q: Array, time: Array, limits: Array | None = None) -> tuple[Array, Array]:
     """Per frame (N,): the largest joint change from the previous frame [deg], and the largest
     speed ratio (module docstring; NaN at the first frame and where ``q`` is NaN).
@@ -135,9 +188,13 @@ def over_speed(ratio: Array) -> int:
 
 
 __all__ = [
+    "ORIENTATION_SEGMENTS",
     "SPEED_RATIO_TOL",
     "joint_changes",
     "largest_change",
     "over_speed",
     "posture_errors",
+    "relative_orientations",
+    "rotation_angle",
+    "segment_errors",
 ]

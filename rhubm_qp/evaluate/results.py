@@ -93,6 +93,10 @@ class MethodOutcome:
         elbow_rms_mm: Elbow-position RMS error [mm] over the reliable frames
             (:mod:`rhubm_qp.evaluate.measures`).
         swivel_rms_deg: Swivel-angle RMS error [deg] over the reliable frames.
+        wrist_rms_mm: Wrist-position RMS error [mm] over the reliable frames.
+        humerus_orientation_deg, forearm_orientation_deg, hand_orientation_deg: RMS over the
+            reliable frames of the geodesic orientation error [deg] of each segment relative
+            to the thorax (:func:`rhubm_qp.evaluate.measures.segment_errors`).
         joint_change_deg: Per frame (N,), the largest joint change from the previous frame
             [deg] (NaN where not tracked), or None.
         speed_ratio: Per frame (N,), the largest joint speed over its velocity limit, or None.
@@ -129,6 +133,10 @@ class MethodOutcome:
     segmentation: Any = None
     elbow_rms_mm: float = math.nan
     swivel_rms_deg: float = math.nan
+    wrist_rms_mm: float = math.nan
+    humerus_orientation_deg: float = math.nan
+    forearm_orientation_deg: float = math.nan
+    hand_orientation_deg: float = math.nan
     joint_change_deg: Array | None = None
     speed_ratio: Array | None = None
     velocity_limits_deg_s: tuple[float, ...] = ()
@@ -306,7 +314,8 @@ class Evaluation:
 
     def measure_rows(self) -> list[dict[str, Any]]:
         """Per trial and method (``measures.csv``): ``participant, side, task, trial, method,
-        arm_rms_deg, elbow_rms_mm, swivel_rms_deg, largest_joint_change_deg,
+        arm_rms_deg, elbow_rms_mm, swivel_rms_deg, wrist_rms_mm, humerus_orientation_deg,
+        forearm_orientation_deg, hand_orientation_deg, largest_joint_change_deg,
         largest_change_joint, largest_change_frame, frames_over_speed, frames_outside_limits,
         frames_not_converged, frames, rajagopal_hand_median_deg, rajagopal_hand_max_deg,
         rajagopal_forearm_median_deg, rajagopal_forearm_max_deg, limits, training_data,
@@ -327,6 +336,10 @@ class Evaluation:
                         "arm_rms_deg": m.arm_rms_deg,
                         "elbow_rms_mm": m.elbow_rms_mm,
                         "swivel_rms_deg": m.swivel_rms_deg,
+                        "wrist_rms_mm": m.wrist_rms_mm,
+                        "humerus_orientation_deg": m.humerus_orientation_deg,
+                        "forearm_orientation_deg": m.forearm_orientation_deg,
+                        "hand_orientation_deg": m.hand_orientation_deg,
                         "largest_joint_change_deg": change,
                         "largest_change_joint": self.joint_names[joint] if joint >= 0 else "",
                         "largest_change_frame": frame,

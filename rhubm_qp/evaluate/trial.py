@@ -178,9 +178,11 @@ def _measures(
         median_and_max,
         posture_errors,
         rajagopal_clamp_errors,
+        segment_errors,
     )
 
     elbow_mm, swivel_deg = posture_errors(trial.model, q_sim, q_meas, valid)
+    segments = segment_errors(trial.model, q_sim, q_meas, valid)
     own = getattr(method, "velocity_limits", None)
     limits = human_speed_limits() if own is None else np.asarray(own, dtype=float)
     change, ratio = joint_changes(q_sim, np.asarray(trial.time, float), limits)
@@ -191,6 +193,7 @@ def _measures(
     return {
         "elbow_rms_mm": elbow_mm,
         "swivel_rms_deg": swivel_deg,
+        **segments,
         "joint_change_deg": change,
         "speed_ratio": ratio,
         "velocity_limits_deg_s": tuple(np.round(np.rad2deg(limits), 6).tolist()),

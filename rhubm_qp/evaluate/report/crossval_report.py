@@ -1,7 +1,8 @@
 """Writing a cross-validation (``rhubm-qp crossval``) to a folder.
 
 Files: ``rms.csv`` (the columns of ``evaluate``'s ``rms.csv`` plus ``fold``), ``measures.csv``
-(``evaluate``'s per-trial measures plus ``fold``: elbow-position and swivel-angle RMS, the
+(``evaluate``'s per-trial measures plus ``fold``: elbow- and wrist-position and swivel-angle RMS,
+the segments' orientation errors relative to the thorax, the
 largest per-frame joint change, frames over the speed limits or outside the limits) and
 ``crossval.md``: per task, both arms pooled and then each arm, per method the mean RMS over the
 7 arm joints (joints 4-10; the torso is not measured in the UE ADL data, only fitted with a
@@ -9,12 +10,14 @@ prior), mean and st.d. over the held-out participants (each participant's trials
 first, over the trials that count in the means: :mod:`rhubm_qp.evaluate.results`), the
 paired difference to the first method (mean and median over participants: one participant's
 tracking failure can move the mean alone), on how many participants it is lower, the Wilcoxon
-signed-rank p over participants, the elbow-position [mm] and swivel-angle [deg]
-RMS, and the RMS per joint; then which method wins per task.
+signed-rank p over participants, the elbow- and wrist-position [mm], swivel-angle [deg] and
+humerus / forearm / hand orientation [deg] RMS, and the RMS per joint; then which method wins
+per task.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -67,18 +70,30 @@ def per_participant(
     return {p: np.nanmean(np.vstack(v), axis=0) for p, v in rows.items()}
 
 
-def _posture(
-    result: CrossValidation, task: str, label: str, side: str | None
-) -> tuple[float, float]:
-    """Mean over participants (each their trials' mean) of the elbow [mm] and swivel [deg] RMS."""
-    by: dict[str, list[tuple[float, float]]] = {}
+#: The per-trial posture errors of the tables, in their order: elbow, swivel, wrist, and the
+#: orientation errors relative to the thorax (:mod:`rhubm_qp.evaluate.measures`).
+POSTURE_FIELDS: tuple[str, ...] = (
+    "elbow_rms_mm",
+    "swivel_rms_deg",
+    "wrist_rms_mm",
+    "humerus_orientation_deg",
+    "forearm_orientation_deg",
+    "hand_orientation_deg",
+)
+
+
+def _posture(result: CrossValidation, task: str, label: str, side: str | None) -> dict[str, float]:
+    """Mean over participants (each their trials' mean) of each of :data:`POSTURE_FIELDS`."""
+    by: dict[str, list[list[float]]] = {}
     for o in result.evaluation.included_outcomes(task, side):
         m = o.method(label)
-        by.setdefault(o.key.participant, []).append((m.elbow_rms_mm, m.swivel_rms_deg))
+        by.setdefault(o.key.participant, []).append([getattr(m, f) for f in POSTURE_FIELDS])
     if not by:
-        return float("nan"), float("nan")
-    means = np.array([np.nanmean(np.array(v), axis=0) for v in by.values()])
-    return float(np.nanmean(means[:, 0])), float(np.nanmean(means[:, 1]))
+        return dict.fromkeys(POSTURE_FIELDS, float("nan"))
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a measure NaN on every trial
+        means = np.array([np.nanmean(np.array(v, dtype=float), axis=0) for v in by.values()])
+        return dict(zip(POSTURE_FIELDS, np.nanmean(means, axis=0).tolist(), strict=True))
 
 
 def _wilcoxon(diff: np.ndarray) -> float:
@@ -107,24 +122,30 @@ def task_comparison(result: CrossValidation, task: str, side: str | None = None)
         "",
         f"{SIDE_NAMES[side]}, {len(people)} held-out participants. Mean RMS over the 7 arm "
         f"joints [deg], per participant averaged over their trials; differences paired against "
-        f"`{base}`. Elbow-position RMS [mm] and swivel-angle RMS [deg] likewise.",
+        f"`{base}`. Elbow- and wrist-position RMS [mm], swivel-angle RMS [deg] and the "
+        "orientation errors of the humerus / forearm / hand relative to the thorax [deg] "
+        "(RMS of the geodesic angle: no angle convention) likewise.",
         "",
         "| method | 7-arm-joint mean RMS | difference: mean (median) | lower on | Wilcoxon p "
-        "| elbow [mm] | swivel [deg] |",
-        "|---|---|---|---|---|---|---|",
+        "| elbow [mm] | swivel [deg] | wrist [mm] | humerus / forearm / hand [deg] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for lab in labels:
         diff = arm[lab] - arm[base]
         better = int(np.sum(diff < 0.0))
-        elbow, swivel = _posture(result, task, lab, side)
+        posture = _posture(result, task, lab, side)
         cells = [
             f"`{lab}`",
             f"{np.mean(arm[lab]):.2f} ± {np.std(arm[lab], ddof=1) if len(people) > 1 else 0:.2f}",
             "-" if lab == base else f"{np.mean(diff):+.2f} ({np.median(diff):+.2f})",
             "-" if lab == base else f"{better}/{len(people)}",
             "-" if lab == base else f"{_wilcoxon(diff):.3f}",
-            f"{elbow:.0f}",
-            f"{swivel:.1f}",
+            f"{posture['elbow_rms_mm']:.0f}",
+            f"{posture['swivel_rms_deg']:.1f}",
+            f"{posture['wrist_rms_mm']:.0f}",
+            " / ".join(
+                f"{posture[f'{seg}_orientation_deg']:.1f}" for seg in ("humerus", "forearm", "hand")
+            ),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     best = min(labels, key=lambda lab: float(np.mean(arm[lab])))

@@ -112,8 +112,9 @@ def training_mark(evaluation: Evaluation, label: str, task: str | None = None) -
 
 
 def posture_table(evaluation: Evaluation) -> list[str]:
-    """Per task and side: elbow-position RMS [mm] / swivel-angle RMS [deg] per method, the
-    mean over the included trials."""
+    """Per task and side: the convention-free posture errors per method (elbow-position RMS
+    [mm] / swivel-angle RMS [deg], then wrist RMS [mm] and the humerus / forearm / hand
+    orientation errors relative to the thorax [deg]), the mean over the included trials."""
     labels = [spec.label for spec in evaluation.methods]
     sides: list[str | None] = [*evaluation.sides]
     if len(sides) > 1:
@@ -129,19 +130,39 @@ def posture_table(evaluation: Evaluation) -> list[str]:
         f"| task | arm | {header} |",
         "|" + "---|" * (2 + len(labels)),
     ]
+    second = [
+        "Wrist-position RMS error [mm]; geodesic orientation errors of the humerus / forearm / "
+        "hand relative to the thorax, RMS [deg] (the angle of `R_meas^T R_pred`, no angle "
+        "sequence), mean over the included trials.",
+        "",
+        f"| task | arm | {header} |",
+        "|" + "---|" * (2 + len(labels)),
+    ]
+
+    def mean(ms: list[Any], name: str) -> float:
+        values = np.array([getattr(m, name) for m in ms], dtype=float)
+        return float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
+
     for task in evaluation.tasks:
         for side in sides:
             chosen = evaluation.included_outcomes(task, side)
             if not chosen:
                 continue
-            cells = []
+            cells, more = [], []
             for lab in labels:
                 ms = [o.method(lab) for o in chosen]
-                elbow = np.nanmean([m.elbow_rms_mm for m in ms])
-                swivel = np.nanmean([m.swivel_rms_deg for m in ms])
-                cells.append(f"{elbow:.0f} / {swivel:.1f}{cell_mark(lab, chosen)}")
-            lines.append(f"| {task} | {SIDE_NAMES[side]} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
+                mark = cell_mark(lab, chosen)
+                elbow, swivel = mean(ms, "elbow_rms_mm"), mean(ms, "swivel_rms_deg")
+                cells.append(f"{elbow:.0f} / {swivel:.1f}{mark}")
+                angles = " / ".join(
+                    f"{mean(ms, f'{seg}_orientation_deg'):.1f}"
+                    for seg in ("humerus", "forearm", "hand")
+                )
+                more.append(f"{mean(ms, 'wrist_rms_mm'):.0f}; {angles}{mark}")
+            row = f"| {task} | {SIDE_NAMES[side]} | "
+            lines.append(row + " | ".join(cells) + " |")
+            second.append(row + " | ".join(more) + " |")
+    return [*lines, "", *second, ""]
 
 
 def motion_lines(evaluation: Evaluation, task: str) -> list[str]:
