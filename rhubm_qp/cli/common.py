@@ -122,3 +122,15 @@ def cache_from_args(args: argparse.Namespace) -> bool | str:
     if getattr(args, "no_cache", False):
         return False
     return str(args.cache) if getattr(args, "cache", None) else True
+
+
+def add_personalise_option(parser: argparse.ArgumentParser) -> None:
+    """``--personalise other-tasks`` (``evaluate``, ``crossval``)."""
+    parser.add_argument(
+        "--personalise",
+        choices=("other-tasks",),
+        default=None,
+        help="other-tasks: each method that reads a prior (qp_human, wln_human) also runs as "
+        "<method>+personal, its prior adapted per scored trial to the same person and arm on "
+        "their trials of the other tasks only (nothing of the scored task seen)",
+    )

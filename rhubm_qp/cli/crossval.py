@@ -120,8 +120,11 @@ def _learn_and_track(
         schedules=args.schedules,
         cache=cache,
         workers=workers,
+        personalise=args.personalise,
+        personal_dir=out / "personal" if args.personalise else None,
     )
     notes = [n for fold in (learner.notes.values() if learner else []) for n in fold]
+    notes += [f"personal prior {n}" for n in result.evaluation.personal_notes]
     if args.learn == "prior":
         (out / "folds.json").write_text(_folds_json(learner, result), encoding="utf-8")
     path = write_crossval_report(
@@ -193,8 +196,10 @@ def add_crossval_command(sub: Any) -> None:
         help="with --learn none: a prior file for the methods that read one (refused when it "
         "was trained on a held-out participant)",
     )
+    from rhubm_qp.cli.common import add_personalise_option
     from rhubm_qp.cli.fit import add_fit_options
 
+    add_personalise_option(cv)
     add_fit_options(cv)
     cv.add_argument(
         "--rule",

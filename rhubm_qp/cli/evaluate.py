@@ -12,6 +12,7 @@ from typing import Any
 from rhubm_qp.cli.common import (
     PRIOR_HELP,
     add_cache_options,
+    add_personalise_option,
     add_report_folder_options,
     add_trial_options,
     cache_from_args,
@@ -84,6 +85,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             min_reliable=args.min_reliable,
             schedules=args.schedules,
             cache=cache_from_args(args),
+            personalise=args.personalise,
         )
         _print_notes(evaluation.outcomes)
         for outcome in evaluation.failed:
@@ -151,6 +153,7 @@ def add_evaluate_command(sub: Any) -> None:
         "mypkg.mod:recipe:clearance=0.1 (default: %(default)s)",
     )
     ev.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
+    add_personalise_option(ev)
     add_trial_options(ev)
     ev.add_argument(
         "--min-reliable",

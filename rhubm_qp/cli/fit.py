@@ -70,6 +70,10 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     if out.exists() and not args.overwrite:
         raise RhubmError(f"--out {out} exists (pass --overwrite to replace it)")
     check_writable(out.parent)  # before the work; creates nothing
+    if args.personalise is not None:
+        return _personalise(args, folder, out)
+    if args.base is not None:
+        raise RhubmError("--base PRIOR: only with --personalise PARTICIPANT")
     settings = fit_settings_from_args(args)
     t0 = time.perf_counter()
     trials, errors = training_trials_from_args(args, folder, cache_from_args(args))
@@ -89,6 +93,44 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         f"({', '.join(prior.participants)}) in {time.perf_counter() - t0:.0f} s: RBF gamma "
         f"{hyper.get('gamma')}, lam {hyper.get('lam')}; alpha {ik['alpha']:.3f}, torso weight "
         f"{ik['weights'][0]:.1f}; written to {out} ({os.path.getsize(out) / 1024:.0f} kB)"
+    )
+    return 1 if errors else 0
+
+
+def _personalise(args: argparse.Namespace, folder: Path, out: Path) -> int:
+    """``fit DATA --personalise P --base PRIOR --out OUT``: the shared prior adapted to P on
+    the trials the options select (:func:`rhubm_qp.prior.personal.personalise_prior`)."""
+    import os
+    import time
+
+    from rhubm_qp.prior.personal import personal_record, personalise_prior
+    from rhubm_qp.prior.shipped import cached_prior
+
+    person = str(args.personalise).strip()
+    if not person or "," in person:
+        raise RhubmError(f"--personalise {args.personalise!r}: expected one participant id")
+    if args.participants is not None and _csv_list(args.participants) != [person]:
+        raise RhubmError("--personalise P reads P's trials: leave out --participants")
+    base = cached_prior(args.base)  # a bad file fails before any trial is read
+    t0 = time.perf_counter()
+    args.participants = person
+    trials, errors = training_trials_from_args(args, folder, cache_from_args(args))
+    if not trials:
+        raise RhubmError(f"no trial of {person} could be read: nothing to personalise on")
+    command = "rhubm-qp " + " ".join(shlex.quote(a) for a in args.argv)
+    prior = personalise_prior(base, trials, command=command)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_name(f".{out.name}.partial.npz")
+    prior.save(partial)
+    partial.replace(out)
+    record = personal_record(prior) or {}
+    value = f" {record.get('value'):g}" if record.get("choice") != "none" else ""
+    seen = " (the shared prior was trained on them too)" if person in base.participants else ""
+    print(
+        f"{len(trials)} trials of {person} ({', '.join(record.get('tasks', ()))}; "
+        f"{','.join(record.get('sides', ()))}) in {time.perf_counter() - t0:.1f} s: "
+        f"{record.get('method')}{value} on {args.base or 'the shipped prior'}{seen}; "
+        f"written to {out} ({os.path.getsize(out) / 1024:.0f} kB)"
     )
     return 1 if errors else 0
 
@@ -127,6 +169,18 @@ def add_fit_command(sub: Any) -> None:
     add_trial_options(fit)
     add_fit_options(fit)
     fit.add_argument("--no-lookup", action="store_true", help="no lookup table in the file")
+    fit.add_argument(
+        "--personalise",
+        metavar="PARTICIPANT",
+        help="instead of a shared prior: adapt the --base prior to this participant on their "
+        "trials (those --tasks/--sides select): a residual ridge on the shared prior, its "
+        "penalty chosen by leave-one-task-out inside those trials",
+    )
+    fit.add_argument(
+        "--base",
+        metavar="PRIOR",
+        help="with --personalise: the shared prior to adapt (default: the shipped one)",
+    )
     fit.add_argument("--jobs", type=int, default=1, help="worker processes reading the trials")
     fit.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     add_cache_options(fit)

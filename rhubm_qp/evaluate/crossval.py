@@ -15,6 +15,8 @@ its ``fold``. Training runs in this process, fold after fold, before the trackin
 
 from __future__ import annotations
 
+import contextlib
+import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -110,6 +112,8 @@ def crossval(
     schedules: str | Path | None = None,
     cache: bool | str | Path | None = None,
     workers: Any = None,
+    personalise: str | None = None,
+    personal_dir: str | Path | None = None,
 ) -> CrossValidation:
     """Leave-one-participant-out cross-validation (module docstring).
 
@@ -126,6 +130,10 @@ def crossval(
             found there are not read again.
         workers: A :class:`rhubm_qp._plumbing.parallel.Workers` to track on (e.g. those the training
             data were read on); overrides ``jobs`` and ``scheduler``.
+        personalise, personal_dir: As :func:`~rhubm_qp.evaluate.evaluate`: each fold's
+            prior-reading methods also run as ``<label>+personal``, the fold's prior (trained
+            without the held-out person) adapted per trial to the held-out person's arm on
+            their trials of the other tasks only.
 
     Raises:
         RhubmError: Fewer than 2 participants, no trial, bad arguments, a callback whose
@@ -180,28 +188,48 @@ def crossval(
         for key in group
     ]
     t1 = time.perf_counter()
-    outcomes = run_trials(
-        str(folder),
-        plan,
-        tol_mm=tol_mm,
-        tol_deg=tol_deg,
-        limits=limits,
-        schedules=schedules,
-        cache=cache,
-        workers=workers,
-        jobs=jobs,
-        scheduler=scheduler,
-        progress=progress,
-    )
+    table_specs = methods[1]
+    notes: tuple[str, ...] = ()
+    with contextlib.ExitStack() as stack:
+        if personalise is not None:
+            from rhubm_qp.evaluate.personal import (
+                check_personalise,
+                personal_specs,
+                personalised_plan,
+            )
+
+            check_personalise(personalise)
+            table_specs = personal_specs(methods[1])
+            if personal_dir is None:
+                personal_dir = stack.enter_context(
+                    tempfile.TemporaryDirectory(prefix="rhubm-personal-")
+                )
+            plan, notes = personalised_plan(
+                str(folder), plan, personal_dir, cache, workers, jobs, scheduler, progress
+            )
+        outcomes = run_trials(
+            str(folder),
+            plan,
+            tol_mm=tol_mm,
+            tol_deg=tol_deg,
+            limits=limits,
+            schedules=schedules,
+            cache=cache,
+            workers=workers,
+            jobs=jobs,
+            scheduler=scheduler,
+            progress=progress,
+        )
     _check_no_leak(outcomes)  # and again on every result
     evaluation = Evaluation(
         tuple(outcomes),
-        methods[1],
+        table_specs,
         JOINT_NAMES,
         time.perf_counter() - t1,
         tol_mm,
         tol_deg,
         limits,
+        personal_notes=notes,
     )
     return CrossValidation(evaluation, folds, methods, trained)
 
@@ -210,11 +238,14 @@ def _check_no_leak(outcomes: Sequence[Any]) -> None:
     """Refuse results of a method that learned from the participant it was evaluated on."""
     for outcome in outcomes:
         for m in getattr(outcome, "methods", ()):
-            if outcome.key.participant in m.training_participants:
+            if m.learned_from(outcome.key):
+                personal = [" ".join(t) for t in m.personal_trials]
                 raise RhubmError(
                     f"cross-validation leak: {m.label} on {outcome.key} learned from "
                     f"{outcome.key.participant} (its training participants: "
-                    f"{', '.join(m.training_participants)})"
+                    f"{', '.join(m.training_participants)}"
+                    + (f"; adapted on {', '.join(personal)}" if personal else "")
+                    + ")"
                 )
 
 

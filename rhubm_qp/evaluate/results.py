@@ -106,6 +106,8 @@ class MethodOutcome:
             own, else the model's), or None.
         training_participants: The people the method learned from (a posture prior), () for
             methods that learn nothing.
+        personal_trials: The ``(participant, side, task)`` a personal prior was adapted on
+            (:mod:`rhubm_qp.prior.personal`; ``<method>+personal``), () for the others.
         tracks_hand: False for a method that does not track the hand (``lookup``).
         limits: Which joint limits the method holds (and ``outside_limits`` counts against):
             ``"Table 3.8"``, ``"anatomical"`` or ``"subject"`` (Table 3.8 widened to the
@@ -142,6 +144,7 @@ class MethodOutcome:
     velocity_limits_deg_s: tuple[float, ...] = ()
     outside_limits: NDArray[np.bool_] | None = None
     training_participants: tuple[str, ...] = ()
+    personal_trials: tuple[tuple[str, str, str], ...] = ()
     tracks_hand: bool = True
     limits: str = ""
     limit_ranges: Any = None
@@ -152,6 +155,14 @@ class MethodOutcome:
     def arm_rms_deg(self) -> float:
         """Mean over the 7 arm joints of :attr:`rms_deg`."""
         return float(np.nanmean(self.rms_deg[3:]))
+
+    def learned_from(self, key: TrialKey) -> bool:
+        """True if the method learned from the trial ``key``'s data: its participant is one of
+        :attr:`training_participants`, or its participant, side and task are among
+        :attr:`personal_trials` (a personal prior adapted on that task of that arm)."""
+        if key.participant in self.training_participants:
+            return True
+        return (key.participant, key.side, key.task) in self.personal_trials
 
 
 @dataclass(frozen=True)
@@ -247,6 +258,8 @@ class Evaluation:
     tol_deg: float = 1.0
     limits: str = "table"
     min_reliable: float = MIN_RELIABLE_SHARE
+    #: With ``personalise``: one line per personal prior made (who, arm, task, the choice).
+    personal_notes: tuple[str, ...] = ()
 
     @property
     def failed(self) -> list[TrialOutcome]:
@@ -299,7 +312,7 @@ class Evaluation:
         for o in self.outcomes:
             included = int(self.included(o))
             for m in o.methods:
-                training = int(o.key.participant in m.training_participants)
+                training = int(m.learned_from(o.key))
                 for j, name in enumerate(self.joint_names):
                     rows.append(
                         {
@@ -356,7 +369,7 @@ class Evaluation:
                         "rajagopal_forearm_median_deg": m.rajagopal_forearm_deg[0],
                         "rajagopal_forearm_max_deg": m.rajagopal_forearm_deg[1],
                         "limits": m.limits,
-                        "training_data": int(o.key.participant in m.training_participants),
+                        "training_data": int(m.learned_from(o.key)),
                         "included": included,
                     }
                 )
@@ -368,7 +381,7 @@ class Evaluation:
         for o in self.outcomes:
             if o.ok:
                 m = o.method(label)
-                if o.key.participant in m.training_participants:
+                if m.learned_from(o.key):
                     seen.add(o.key.participant)
         return tuple(sorted(seen))
 

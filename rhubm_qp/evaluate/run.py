@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from rhubm_qp._plumbing.parallel import failure_message
 from rhubm_qp.body.validation import check_scheduler_address, check_tolerances
 from rhubm_qp.evaluate.results import MIN_RELIABLE_SHARE, Evaluation, TrialKey, TrialOutcome
-from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
+from rhubm_qp.evaluate.specs import MethodSpec, parse_methods, parse_sides
 from rhubm_qp.evaluate.trial import SUBJECT_LIMIT_MARGIN_DEG, evaluate_trial, subject_ranges
 from rhubm_qp.exceptions import MethodError, RhubmError, RhubmWarning
 
@@ -192,6 +192,8 @@ def evaluate(
     schedules: str | Path | None = None,
     cache: bool | str | Path | None = None,
     workers: Any = None,
+    personalise: str | None = None,
+    personal_dir: str | Path | None = None,
 ) -> Evaluation:
     """Evaluate methods on every trial of a data set folder.
 
@@ -225,6 +227,11 @@ def evaluate(
             pipeline's code and the options are those it was measured with.
         workers: A :class:`rhubm_qp._plumbing.parallel.Workers` to run on (kept for the
             report after); overrides ``jobs`` and ``scheduler``.
+        personalise: ``"other-tasks"``: each method that reads a prior also runs as
+            ``<label>+personal``, its prior adapted per trial to the same person and arm on
+            their trials of the other tasks only (:mod:`rhubm_qp.evaluate.personal`); None: no.
+        personal_dir: Where the personal prior files are written (None: a temporary folder
+            for the run).
 
     Each trial is one job (:class:`TrialJob`): the progress moves per trial, and which worker
     runs which trial changes no number.
@@ -263,30 +270,51 @@ def evaluate(
             f"sides={','.join(chosen)}"
         )
     t0 = time.perf_counter()
-    outcomes = run_trials(
-        str(folder),
-        [(key, specs) for key in keys],
-        tol_mm=tol_mm,
-        tol_deg=tol_deg,
-        limits=limits,
-        schedules=schedules,
-        cache=cache,
-        workers=workers,
-        jobs=jobs,
-        scheduler=scheduler,
-        progress=progress,
-    )
+    plan = [(key, specs) for key in keys]
+    labels = specs
+    notes: tuple[str, ...] = ()
+    with contextlib.ExitStack() as stack:
+        if personalise is not None:
+            from rhubm_qp.evaluate.personal import (
+                check_personalise,
+                personal_specs,
+                personalised_plan,
+            )
+
+            check_personalise(personalise)
+            labels = personal_specs(specs)
+            if personal_dir is None:
+                personal_dir = stack.enter_context(
+                    tempfile.TemporaryDirectory(prefix="rhubm-personal-")
+                )
+            plan, notes = personalised_plan(
+                str(folder), plan, personal_dir, cache, workers, jobs, scheduler, progress
+            )
+        outcomes = run_trials(
+            str(folder),
+            plan,
+            tol_mm=tol_mm,
+            tol_deg=tol_deg,
+            limits=limits,
+            schedules=schedules,
+            cache=cache,
+            workers=workers,
+            jobs=jobs,
+            scheduler=scheduler,
+            progress=progress,
+        )
     from rhubm_qp.body.joints import JOINT_NAMES
 
     return Evaluation(
         tuple(outcomes),
-        specs,
+        labels,
         JOINT_NAMES,
         time.perf_counter() - t0,
         tol_mm,
         tol_deg,
         limits,
         float(min_reliable),
+        personal_notes=notes,
     )
 
 
@@ -417,21 +445,8 @@ def _others(
     return {key: tuple(by_arm.get((key.participant, key.side), [])) for key in keys}
 
 
-def _sides(sides: str | Iterable[str] | None, present: Sequence[str]) -> list[str]:
-    """The sides asked for (``"R,L"`` or a list), checked; None: every side present."""
-    if sides is None:
-        return list(present)
-    items = sides.split(",") if isinstance(sides, str) else list(sides)
-    out = [s.strip().upper() for s in items if s.strip()]
-    bad = [s for s in out if s not in ("R", "L")]
-    if bad or not out:
-        raise RhubmError(f"sides: expected R, L or R,L, got {sides!r}")
-    absent = [s for s in out if s not in present]
-    if absent:
-        raise RhubmError(
-            f"sides: no {'/'.join(absent)} trials in the data (present: {','.join(present)})"
-        )
-    return list(dict.fromkeys(out))
+#: The sides' parser under its former name (measure, crossval, the training data use it).
+_sides = parse_sides
 
 
 def check_methods(

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -104,3 +104,20 @@ def parse_methods(methods: str | Sequence[str | MethodSpec] | None) -> list[Meth
     if not specs:
         raise RhubmError("no method to evaluate")
     return specs
+
+
+def parse_sides(sides: str | Iterable[str] | None, present: Sequence[str]) -> list[str]:
+    """The sides asked for (``"R,L"`` or a list), checked; None: every side present."""
+    if sides is None:
+        return list(present)
+    items = sides.split(",") if isinstance(sides, str) else list(sides)
+    out = [s.strip().upper() for s in items if s.strip()]
+    bad = [s for s in out if s not in ("R", "L")]
+    if bad or not out:
+        raise RhubmError(f"sides: expected R, L or R,L, got {sides!r}")
+    absent = [s for s in out if s not in present]
+    if absent:
+        raise RhubmError(
+            f"sides: no {'/'.join(absent)} trials in the data (present: {','.join(present)})"
+        )
+    return list(dict.fromkeys(out))

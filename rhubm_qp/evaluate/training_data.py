@@ -101,7 +101,7 @@ def collect_training_trials(
     from rhubm_qp._plumbing.parallel import run_in_parallel
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.datasets.trial_cache import resolve_cache
-    from rhubm_qp.evaluate.run import _sides
+    from rhubm_qp.evaluate.specs import parse_sides as _sides
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")

@@ -199,6 +199,7 @@ def _measures(
         "velocity_limits_deg_s": tuple(np.round(np.rad2deg(limits), 6).tolist()),
         "outside_limits": _pad(result.outside_limits, n, start, False, bool),
         "training_participants": tuple(getattr(method, "training_participants", ()) or ()),
+        "personal_trials": tuple(tuple(t) for t in (getattr(method, "personal_trials", ()) or ())),
         "tracks_hand": bool(getattr(method, "tracks_hand", True)),
         "limits": LIMIT_NAMES.get(ranges.source, ranges.source),
         "limit_ranges": ranges,

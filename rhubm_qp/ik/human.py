@@ -23,7 +23,10 @@ All three read one prior file (:mod:`rhubm_qp.prior`; ``prior=PATH``, default th
 :data:`~rhubm_qp.prior.shipped.SHIPPED_PRIOR`): the prior, its IK gains, its velocity limits
 and its lookup table. An option given here (``alpha``, ``weights``, ``elbow_cost``,
 ``max_velocity``) overrides the file's. Each method carries ``training_participants`` (the
-prior's), which the evaluation uses to mark results on those people as training data.
+prior's), which the evaluation uses to mark results on those people as training data; a
+personal prior (:mod:`rhubm_qp.prior.personal`) gives ``qp_human`` and ``wln_human`` the shared
+prior's people there and the person's adapted-on trials in ``personal_trials`` (participant,
+side, task), so that only those tasks of that person count as training data.
 """
 
 from __future__ import annotations
@@ -167,8 +170,19 @@ def qp_human(
         fallback=fallback,
         step_every_frame=True,
     )
-    method.training_participants = tuple(loaded.participants)  # type: ignore[attr-defined]
+    _mark_learned(method, loaded)
     return method
+
+
+def _mark_learned(method: Any, prior: Any) -> None:
+    """``training_participants`` (the shared prior's people) and ``personal_trials`` (the
+    ``(participant, side, task)`` a personal prior was adapted on, :mod:`rhubm_qp.prior.
+    personal`) of a method reading ``prior``: what the evaluation marks as training data."""
+    from rhubm_qp.prior.personal import learned_trials
+
+    shared, personal = learned_trials(prior)
+    method.training_participants = shared
+    method.personal_trials = personal
 
 
 def wln_human(
@@ -186,7 +200,7 @@ def wln_human(
     loaded = load_method_prior(prior)
     a, w, c_e = _gains(loaded, alpha, elbow_cost, weights)
     method = NullSpaceMethod(_prior_tasks(loaded, a, w, c_e), name="wln_human", damping=damping)
-    method.training_participants = tuple(loaded.participants)  # type: ignore[attr-defined]
+    _mark_learned(method, loaded)
     # not held (no inequality in a closed form): the ranges its results are checked against,
     # those of its QP twin
     method.joint_ranges = anatomical_ranges()  # type: ignore[attr-defined]

@@ -152,6 +152,7 @@ def task_comparison(result: CrossValidation, task: str, side: str | None = None)
     where = task if side is None else f"{task} ({SIDE_NAMES[side]})"
     lines += ["", f"**Lowest on {where}: `{best}`** ({np.mean(arm[best]):.2f} deg).", ""]
     lines += _human_answer(labels, arm, where)
+    lines += _personal_answer(labels, arm, where)
     joints = result.evaluation.joint_names[ARM]
     lines += ["| joint | " + " | ".join(f"`{lab}`" for lab in labels) + " |"]
     lines += ["|" + "---|" * (len(labels) + 1)]
@@ -216,6 +217,28 @@ def _human_answer(labels: list[str], arm: dict[str, np.ndarray], where: str) -> 
             f"lower on {int(np.sum(diff < 0))}/{diff.size} held-out participants."
         )
     return [*lines, ""]
+
+
+def _personal_answer(labels: list[str], arm: dict[str, np.ndarray], where: str) -> list[str]:
+    """ "Does personalising help?": each method against its ``+personal`` twin, over the
+    held-out participants."""
+    from rhubm_qp.evaluate.personal import PERSONAL_SUFFIX
+
+    lines = []
+    for lab in labels:
+        twin = lab + PERSONAL_SUFFIX
+        if twin not in arm:
+            continue
+        diff = arm[twin] - arm[lab]
+        a, b = float(np.mean(arm[lab])), float(np.mean(arm[twin]))
+        verdict = "tie" if abs(a - b) < 0.005 else ("yes" if b < a else "no")
+        lines.append(
+            f"- Does personalising help {lab} on {where}? **{verdict}**: {a:.2f} -> {b:.2f} deg "
+            f"({b - a:+.2f}; median over participants {np.median(diff):+.2f}), lower on "
+            f"{int(np.sum(diff < 0))}/{diff.size} held-out participants, the prior adapted on "
+            "their other tasks only."
+        )
+    return [*lines, ""] if lines else []
 
 
 __all__ = [

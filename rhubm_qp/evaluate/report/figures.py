@@ -47,7 +47,7 @@ def series_label(outcome: Any, method: Any) -> str:
     :mod:`rhubm_qp.evaluate.report.measures_summary`)."""
     from rhubm_qp.evaluate.report.measures_summary import TRAINING_DATA
 
-    learned = outcome.key.participant in method.training_participants
+    learned = method.learned_from(outcome.key)
     return f"{method.label} ({TRAINING_DATA})" if learned else method.label
 
 

@@ -31,8 +31,8 @@ def training_status(label: str, outcomes: Iterable[Any]) -> str:
         if not o.ok:
             continue
         m = o.method(label)
-        learned = learned or bool(m.training_participants)
-        if o.key.participant in m.training_participants:
+        learned = learned or bool(m.training_participants) or bool(m.personal_trials)
+        if m.learned_from(o.key):
             return TRAINING_DATA
     return HELD_OUT if learned else ""
 
@@ -235,12 +235,61 @@ def why_qp_human(evaluation: Evaluation, task: str, labels: dict[str, str]) -> l
     return [*words, ""]
 
 
+def personal_answer(evaluation: Evaluation) -> list[str]:
+    """With ``--personalise``: per task (and arm), for each method and its ``+personal`` twin,
+    does personalising help, by how much (7-arm-joint mean RMS over the included trials, and
+    the swivel error), on how many trials; then what each personal prior was adapted on."""
+    from rhubm_qp.evaluate.personal import PERSONAL_SUFFIX
+
+    labels = [spec.label for spec in evaluation.methods]
+    pairs = [(lab, lab + PERSONAL_SUFFIX) for lab in labels if lab + PERSONAL_SUFFIX in labels]
+    if not pairs:
+        return []
+    lines = [
+        "## Personalised: the same person's other tasks",
+        "",
+        "Each `<method>+personal` ran with the method's prior adapted, per scored trial, to the "
+        "same person and arm on their trials of the *other* tasks only (a residual ridge on the "
+        "shared prior, `rhubm_qp.prior.personal`): nothing of the scored task was seen. 7-arm-"
+        "joint mean RMS [deg] and swivel RMS [deg], mean over the included trials.",
+        "",
+    ]
+    sides: list[str | None] = [*evaluation.sides]
+    if len(sides) > 1:
+        sides.insert(0, None)
+    for task in evaluation.tasks:
+        for side in sides:
+            chosen = evaluation.included_outcomes(task, side)
+            if not chosen:
+                continue
+            for base, twin in pairs:
+                a = np.array([o.method(base).arm_rms_deg for o in chosen])
+                b = np.array([o.method(twin).arm_rms_deg for o in chosen])
+                sa = np.nanmean([o.method(base).swivel_rms_deg for o in chosen])
+                sb = np.nanmean([o.method(twin).swivel_rms_deg for o in chosen])
+                diff = float(np.nanmean(b) - np.nanmean(a))
+                verdict = "tie" if abs(diff) < 0.005 else ("yes" if diff < 0 else "no")
+                lower = int(np.sum(b < a))
+                mark = cell_mark(twin, chosen)
+                lines.append(
+                    f"- Does personalising help `{base}` on {task} ({SIDE_NAMES[side]})? "
+                    f"**{verdict}**: {np.nanmean(a):.2f} -> {np.nanmean(b):.2f} deg "
+                    f"({diff:+.2f}), lower on {lower}/{len(chosen)} trials; swivel {sa:.1f} -> "
+                    f"{sb:.1f} deg{mark}."
+                )
+    if evaluation.personal_notes:
+        lines += ["", "The personal priors (person, arm, scored task: what was chosen, on what):"]
+        lines += ["", *[f"- {n}" for n in evaluation.personal_notes]]
+    return [*lines, ""]
+
+
 __all__ = [
     "HELD_OUT",
     "TRAINING_DATA",
     "cell_mark",
     "header_mark",
     "motion_lines",
+    "personal_answer",
     "posture_table",
     "status_mark",
     "training_mark",

@@ -490,12 +490,17 @@ def write_summary(
 ) -> Path:
     """Write ``summary.md``; returns its path. ``timing``: ``tracking``, ``report`` and
     ``wall`` (from the command's start) [s], as known (:func:`wall_time_lines`)."""
-    from rhubm_qp.evaluate.report.measures_summary import posture_table, training_note
+    from rhubm_qp.evaluate.report.measures_summary import (
+        personal_answer,
+        posture_table,
+        training_note,
+    )
 
     lines = [f"# {title}", "", *_intro(evaluation, timing), *training_note(evaluation)]
     if any(evaluation.included(o) for o in evaluation.outcomes):
         lines += ["## Mean RMS of the 7 arm joints [deg]", "", *overview_table(evaluation), ""]
         lines += ["## Elbow position and swivel angle", "", *posture_table(evaluation)]
+        lines += personal_answer(evaluation)
     for task in evaluation.tasks:
         lines += _task_section(evaluation, task)
     if evaluation.excluded:

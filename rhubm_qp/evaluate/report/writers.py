@@ -138,7 +138,7 @@ def _frame_lines(outcome: Any, method: Any) -> str:
             finite(change),
             finite(ratio),
             outside,
-            np.full(n, int(key.participant in method.training_participants)),
+            np.full(n, int(method.learned_from(key))),
         ]
     ).astype(float)
     row = head.getvalue()[:-1].replace("%", "%%") + _FRAME_CELLS
