@@ -43,6 +43,8 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
     folder = Path(args.data_dir)
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
+    if args.fold_priors is not None and (args.learn != "none" or args.prior is not None):
+        raise RhubmError("--fold-priors DIR: only with --learn none and without --prior")
     out = Path(args.out).absolute()
     if args.methods is None:
         args.methods = "wln_cwm" if args.learn == "schedules" else DEFAULT_METHODS
@@ -101,6 +103,8 @@ def _learn_and_track(
             trials, out / "folds", args.methods, fit_settings_from_args(args), progress=say
         )
         train = learner
+    elif args.fold_priors is not None:
+        train = _fold_priors(Path(args.fold_priors), args.methods)
     else:
 
         def train(fold: Any) -> list[Any]:
@@ -136,6 +140,28 @@ def _learn_and_track(
         f"(training {result.seconds_training:.1f} s, tracking {ev.seconds:.1f} s)"
     )
     return line, bool(ev.failed), str(path.relative_to(out))
+
+
+def _fold_priors(folder: Path, methods: Any) -> Callable[[Any], Any]:
+    """``--fold-priors DIR``: each fold's methods that read a prior get
+    ``DIR/<fold>_<held out>/prior.npz`` (the layout of ``OUT/folds`` of ``--learn prior``),
+    their labels kept; a missing file is an error naming it."""
+    from rhubm_qp.evaluate.priors import PRIOR_OPTION, takes_prior
+    from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
+
+    def train(fold: Any) -> list[Any]:
+        path = folder.absolute() / f"{fold.number}_{fold.held_out}" / "prior.npz"
+        if not path.is_file():
+            raise RhubmError(f"--fold-priors: no prior of fold {fold.number} at {path}")
+        out = []
+        for spec in parse_methods(methods):
+            if takes_prior(spec):
+                options = tuple(o for o in spec.options if o[0] != PRIOR_OPTION)
+                spec = MethodSpec(spec.label, spec.method, (*options, (PRIOR_OPTION, str(path))))
+            out.append(spec)
+        return out
+
+    return train
 
 
 def _folds_json(learner: Any, result: Any) -> str:
@@ -195,6 +221,13 @@ def add_crossval_command(sub: Any) -> None:
         metavar="PRIOR",
         help="with --learn none: a prior file for the methods that read one (refused when it "
         "was trained on a held-out participant)",
+    )
+    cv.add_argument(
+        "--fold-priors",
+        metavar="DIR",
+        help="with --learn none: each fold's methods that read a prior get DIR/<fold>_<held "
+        "out>/prior.npz (the OUT/folds of an earlier --learn prior run): the same folds, "
+        "tracked again without fitting",
     )
     from rhubm_qp.cli.common import add_personalise_option
     from rhubm_qp.cli.fit import add_fit_options
