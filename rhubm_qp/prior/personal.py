@@ -102,6 +102,39 @@ def _residual_coef(prior: PosturePrior, x: Array, r: Array, kind: str, value: fl
     return np.asarray(np.linalg.solve(gram, phi.T @ r), dtype=float)
 
 
+def _inner_scores(
+    base: PosturePrior,
+    x: Array,
+    r: Array,
+    g: NDArray[Any],
+    labels: Sequence[str],
+    options: Sequence[tuple[str, float]],
+    stride: int,
+) -> dict[str, float]:
+    """Mean over the held-out groups of each candidate's arm RMS [deg] (the design built once,
+    one eigendecomposition per group for every penalty)."""
+    phi = base.regressor.design(x)
+    per: dict[str, list[float]] = {f"{kind}:{value:g}": [] for kind, value in options}
+    for label in labels:
+        held = g == label
+        fit = np.flatnonzero(~held)[::stride]
+        gram = phi[fit].T @ phi[fit]
+        eigvals, eigvecs = np.linalg.eigh(gram)
+        projected = eigvecs.T @ (phi[fit].T @ r[fit])
+        for kind, value in options:
+            if kind == "ridge":
+                beta = eigvecs @ (
+                    projected / (np.maximum(eigvals, 0.0) + value * fit.size)[:, None]
+                )
+                predicted = phi[held] @ beta
+            elif kind == "offset":
+                predicted = np.broadcast_to(value * r[fit].mean(axis=0), r[held].shape)
+            else:
+                predicted = np.zeros_like(r[held])
+            per[f"{kind}:{value:g}"].append(_arm_rms_deg(r[held] - predicted))
+    return {k: float(np.mean(v)) for k, v in per.items()}
+
+
 def _arm_rms_deg(err: Array) -> float:
     cols = list(ARM_COLUMNS)
     return float(np.rad2deg(np.sqrt(np.mean(err[:, cols] ** 2, axis=0))).mean())
@@ -155,14 +188,7 @@ def personalise_prior(
     labels = list(dict.fromkeys(groups))
     scores: dict[str, float] = {}
     if len(labels) > 1 and len(options) > 1:
-        for kind, value in options:
-            per = []
-            for label in labels:
-                held = g == label
-                fit = np.flatnonzero(~held)[::stride]
-                beta = _residual_coef(base, x[fit], r[fit], kind, value)
-                per.append(_arm_rms_deg(r[held] - base.regressor.design(x[held]) @ beta))
-            scores[f"{kind}:{value:g}"] = float(np.mean(per))
+        scores = _inner_scores(base, x, r, g, labels, options, stride)
         best = min(scores, key=lambda k: scores[k])
         kind, value = best.split(":")[0], float(best.split(":")[1])
     else:
