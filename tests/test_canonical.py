@@ -53,7 +53,7 @@ def test_negative_elevation_takes_the_same_posture_with_elevation_positive(model
     assert needs_canonical(q) and not needs_canonical(c)
 
 
-def test_angles_are_unwrapped_along_the_trial_and_their_median_brought_into_range():
+def test_angles_are_unwrapped_along_the_trial_and_turned_into_the_anatomical_ranges():
     t = np.linspace(0.0, 1.0, 50)
     q = np.zeros((50, 10))
     q[:, 4] = 0.5
@@ -65,7 +65,9 @@ def test_angles_are_unwrapped_along_the_trial_and_their_median_brought_into_rang
     q[10, 8] = np.nan
     c = canonical_angles(q)
     assert np.nanmax(np.abs(np.diff(c, axis=0))) < 0.1  # continuous
-    np.testing.assert_allclose(c[:, 5], 2.6 + 1.0 * t, atol=1e-12)  # median 3.1 < pi: kept
+    # 149..206 deg of internal rotation: one turn down, -211..-154 deg, lies in the anatomical
+    # -230..160 deg on every frame (as written, half the frames are past 160)
+    np.testing.assert_allclose(c[:, 5], 2.6 + 1.0 * t - 2.0 * np.pi, atol=1e-12)
     np.testing.assert_allclose(c[:, 7], 0.3, atol=1e-12)
     assert np.isnan(c[10, 8]) and np.isnan(q[10, 8])
     np.testing.assert_array_equal(q[:, 4], 0.5)  # the input is not changed
@@ -103,15 +105,19 @@ def test_load_trial_returns_canonical_angles_and_says_so(model):
 
 
 def test_the_shipped_trials_are_canonical_already():
-    """On the shipped UE ADL trials canonical_angles is the identity, bit for bit (all 128
-    checked once, CHANGELOG; here one, as the other data tests read it): making the angles
-    canonical changes no shipped number."""
+    """On the shipped UE ADL trials as measured canonical_angles is the identity, bit for bit
+    (all 128 checked once, CHANGELOG; here the one whose forearm is pronated past 180 deg:
+    ADL001's right forward reach, pronation median +182 deg, inside the anatomical -10..190).
+    Read the same trial one turn off, at -178 deg (outside every range), it comes back."""
     from rhubm_testing import SHARED_DATA, require_data
 
     from rhubm_qp.datasets import open_dataset
-    from rhubm_qp.datasets.trial_cache import load_trial
 
     ds = open_dataset(require_data(SHARED_DATA / "ue_adl"))
-    trial = load_trial(ds, "ADL002", "forward_reach", 1, "R", None)
-    assert trial.q.shape[0] > 100 and np.all(trial.q[:, 4] > 0.0)
+    trial = ds.load("ADL001", "forward_reach", 1, side="R")  # as measured: no canonical pass
+    pronation = np.rad2deg(np.median(trial.q[:, 7]))
+    assert 180.0 < pronation < 190.0 and np.all(trial.q[:, 4] > 0.0)
     assert not needs_canonical(trial.q)
+    off = trial.q.copy()
+    off[:, 7] -= 2.0 * np.pi  # the median rule alone would keep it in [-180, 180)
+    np.testing.assert_allclose(canonical_angles(off), trial.q, atol=1e-12)
