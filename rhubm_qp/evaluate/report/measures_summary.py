@@ -70,6 +70,11 @@ def training_note(evaluation: Evaluation) -> list[str]:
             continue
         people = evaluation.trained_on(spec.label)
         who = f"{', '.join(learned)} ({_count(len(learned), 'participant')})"
+        if spec.label.endswith("+personal"):
+            who += (
+                ", then adapted per scored trial to the same person and arm on their other tasks "
+                "only"
+            )
         if not people:
             lines.append(
                 f"**`{spec.label}` is {HELD_OUT}.** Its prior was trained on {who}; none of "
