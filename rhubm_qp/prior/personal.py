@@ -87,6 +87,20 @@ def _rows(prior: PosturePrior, trials: Sequence[TrainingTrial]) -> tuple[Array, 
     return np.vstack(xs), np.vstack(ys), groups
 
 
+#: The residual kinds fitted by ridge, and which design columns each uses: ``ridge`` all (the
+#: RBF, linear and constant columns), ``bounded`` the RBF and constant columns only (no linear
+#: trend: far from the person's frames the residual tends to a constant offset).
+RIDGE_KINDS: tuple[str, ...] = ("ridge", "bounded")
+
+
+def _columns(prior: PosturePrior, kind: str) -> NDArray[np.intp]:
+    reg = prior.regressor
+    m, f = reg.centres.shape
+    if kind == "bounded":
+        return np.r_[np.arange(m), m + f]
+    return np.arange(m + f + 1)
+
+
 def _residual_coef(prior: PosturePrior, x: Array, r: Array, kind: str, value: float) -> Array:
     """The coefficients ``beta`` (M + F + 1, 13) added to the shared prior's."""
     reg = prior.regressor
@@ -96,10 +110,12 @@ def _residual_coef(prior: PosturePrior, x: Array, r: Array, kind: str, value: fl
     if kind == "offset":
         beta[-1] = value * r.mean(axis=0)  # the constant column
         return beta
-    phi = reg.design(x)
+    cols = _columns(prior, kind)
+    phi = reg.design(x)[:, cols]
     gram = phi.T @ phi
     gram[np.diag_indices_from(gram)] += value * phi.shape[0]
-    return np.asarray(np.linalg.solve(gram, phi.T @ r), dtype=float)
+    beta[cols] = np.linalg.solve(gram, phi.T @ r)
+    return beta
 
 
 def _inner_scores(
@@ -112,20 +128,22 @@ def _inner_scores(
     stride: int,
 ) -> dict[str, float]:
     """Mean over the held-out groups of each candidate's arm RMS [deg] (the design built once,
-    one eigendecomposition per group for every penalty)."""
-    phi = base.regressor.design(x)
+    one eigendecomposition per group and residual kind for every penalty)."""
+    full = base.regressor.design(x)
     per: dict[str, list[float]] = {f"{kind}:{value:g}": [] for kind, value in options}
+    kinds = [k for k in RIDGE_KINDS if any(kind == k for kind, _ in options)]
     for label in labels:
         held = g == label
         fit = np.flatnonzero(~held)[::stride]
-        gram = phi[fit].T @ phi[fit]
-        eigvals, eigvecs = np.linalg.eigh(gram)
-        projected = eigvecs.T @ (phi[fit].T @ r[fit])
+        solved = {}
+        for k in kinds:
+            phi = full[:, _columns(base, k)]
+            eigvals, eigvecs = np.linalg.eigh(phi[fit].T @ phi[fit])
+            solved[k] = (phi, np.maximum(eigvals, 0.0), eigvecs, eigvecs.T @ (phi[fit].T @ r[fit]))
         for kind, value in options:
-            if kind == "ridge":
-                beta = eigvecs @ (
-                    projected / (np.maximum(eigvals, 0.0) + value * fit.size)[:, None]
-                )
+            if kind in solved:
+                phi, eigvals, eigvecs, projected = solved[kind]
+                beta = eigvecs @ (projected / (eigvals + value * fit.size)[:, None])
                 predicted = phi[held] @ beta
             elif kind == "offset":
                 predicted = np.broadcast_to(value * r[fit].mean(axis=0), r[held].shape)
@@ -180,7 +198,9 @@ def personalise_prior(
     t0 = time.perf_counter()
     options = list(candidates() if choices is None else choices)
     for kind, value in options:
-        if kind not in ("none", "offset", "ridge") or not (math.isfinite(value) and value >= 0.0):
+        if kind not in ("none", "offset", *RIDGE_KINDS) or not (
+            math.isfinite(value) and value >= 0.0
+        ):
             raise PriorError(f"personalise: unknown candidate {(kind, value)!r}")
     x, y, groups = _rows(base, trials)
     r = y - base.regressor.predict(x)
@@ -203,7 +223,12 @@ def personalise_prior(
         "sides": sides,
         "tasks": sorted({str(t.task) for t in trials if t.task is not None}),
         "trials": [f"{t.participant} {t.task} #{t.number} ({t.side})" for t in trials],
-        "method": {"none": "shared prior", "offset": "offset", "ridge": "residual ridge"}[kind],
+        "method": {
+            "none": "shared prior",
+            "offset": "offset",
+            "ridge": "residual ridge",
+            "bounded": "bounded residual ridge",
+        }[kind],
         "choice": kind,
         "value": value,
         "inner_groups": labels,
