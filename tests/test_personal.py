@@ -65,6 +65,14 @@ def test_the_residual_ridge_is_the_augmented_least_squares_solution(shared, pers
     np.testing.assert_allclose(got.regressor.coef - shared.regressor.coef, beta, atol=1e-8)
     np.testing.assert_array_equal(got.regressor.centres, shared.regressor.centres)
     assert personal_record(got)["choice"] == "ridge" and personal_record(got)["value"] == lam
+    # the bounded kind: no linear trend, the RBF and constant columns only
+    bounded = personalise_prior(shared, mine, choices=[("bounded", lam)], stride=3)
+    cols = np.r_[np.arange(shared.regressor.centres.shape[0]), m - 1]
+    sub = np.vstack([phi[:, cols], np.sqrt(lam * n) * np.eye(cols.size)])
+    target = np.vstack([r, np.zeros((cols.size, r.shape[1]))])
+    expected = np.zeros_like(beta)
+    expected[cols] = np.linalg.lstsq(sub, target, rcond=None)[0]
+    np.testing.assert_allclose(bounded.regressor.coef - shared.regressor.coef, expected, atol=1e-8)
 
 
 def test_a_style_the_shared_prior_lacks_is_learned_from_other_tasks(shared, person, tmp_path):
