@@ -23,10 +23,12 @@ trial there is nothing to choose on: :data:`DEFAULT_CHOICE`.
 
 Why this family (leave-one-participant-out on the 8 shipped people, both arms, the base prior
 of each fold trained without the person, adapted on the person's same-arm trials of the other
-three tasks, scored on the fourth; the prior alone, mean 7-arm-joint RMS): shared prior 6.51
-deg; offset shrunk by 0.5-0.75: 5.93-5.95; residual ridge at a fixed ``lam`` 1e-3 / 1e-2 / 0.1
-/ 1: 10.1 / 7.15 / 6.00 / 5.74 (a free residual overfits three tasks); the penalty chosen per
-person and arm inside their other tasks, as here: 5.28 (docs, *Personalising*).
+three tasks, scored on the fourth; the prior alone, mean 7-arm-joint RMS): shared prior 5.74
+deg; offset shrunk by 0.5-0.75: 4.92-4.77; residual ridge at a fixed ``lam`` 0.1 / 0.3 / 1 / 3 /
+10: 4.46 / 4.31 / 4.29 / 4.35 / 4.49; the choice per person and arm inside their other tasks, as
+here: 4.48, a little behind the best fixed penalties, which were picked on the held-out people
+and so are not a fair choice (docs, *Personalising*). Tracked with ``qp_human`` it is 0.4-1.4 deg
+better than the shared prior on every task.
 
 The result lists the person among its participants and records, in ``metadata["personal"]``,
 who and which trials it was adapted on (participant, sides, tasks, trials), the choice and the
