@@ -45,6 +45,8 @@ def _crossval(args: argparse.Namespace, cache: str) -> int:
     folder = Path(args.data_dir)
     if not folder.is_dir():
         raise RhubmError(f"DATA_DIR {folder} is not a folder")
+    if args.fold_priors is not None and (args.learn != "none" or args.prior is not None):
+        raise RhubmError("--fold-priors DIR: only with --learn none and without --prior")
     out = Path(args.out).absolute()
     if args.methods is None:
         args.methods = "wln_cwm" if args.learn == "schedules" else DEFAULT_METHODS
@@ -104,6 +106,8 @@ def _learn_and_track(
             trials, out / "folds", args.methods, fit_settings_from_args(args), progress=say
         )
         train = learner
+    elif args.fold_priors is not None:
+        train = _fold_priors(Path(args.fold_priors), args.methods)
     else:
 
         def train(fold: Any) -> list[Any]:
@@ -124,8 +128,11 @@ def _learn_and_track(
         cache=cache,
         workers=workers,
         protocol=args.protocol,
+        personalise=args.personalise,
+        personal_dir=out / "personal" if args.personalise else None,
     )
     notes = [n for fold in (learner.notes.values() if learner else []) for n in fold]
+    notes += [f"personal prior {n}" for n in result.evaluation.personal_notes]
     if args.learn == "prior":
         (out / "folds.json").write_text(_folds_json(learner, result), encoding="utf-8")
     path = write_crossval_report(
@@ -137,6 +144,28 @@ def _learn_and_track(
         f"(training {result.seconds_training:.1f} s, tracking {ev.seconds:.1f} s)"
     )
     return line, bool(ev.failed), str(path.relative_to(out))
+
+
+def _fold_priors(folder: Path, methods: Any) -> Callable[[Any], Any]:
+    """``--fold-priors DIR``: each fold's methods that read a prior get
+    ``DIR/<fold>_<held out>/prior.npz`` (the layout of ``OUT/folds`` of ``--learn prior``),
+    their labels kept; a missing file is an error naming it."""
+    from rhubm_qp.evaluate.priors import PRIOR_OPTION, takes_prior
+    from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
+
+    def train(fold: Any) -> list[Any]:
+        path = folder.absolute() / f"{fold.number}_{fold.held_out}" / "prior.npz"
+        if not path.is_file():
+            raise RhubmError(f"--fold-priors: no prior of fold {fold.number} at {path}")
+        out = []
+        for spec in parse_methods(methods):
+            if takes_prior(spec):
+                options = tuple(o for o in spec.options if o[0] != PRIOR_OPTION)
+                spec = MethodSpec(spec.label, spec.method, (*options, (PRIOR_OPTION, str(path))))
+            out.append(spec)
+        return out
+
+    return train
 
 
 def _folds_json(learner: Any, result: Any) -> str:
@@ -198,8 +227,17 @@ def add_crossval_command(sub: Any) -> None:
         "was trained on a held-out participant)",
     )
     cv.add_argument("--protocol", default="measured", help=PROTOCOL_HELP)
+    cv.add_argument(
+        "--fold-priors",
+        metavar="DIR",
+        help="with --learn none: each fold's methods that read a prior get DIR/<fold>_<held "
+        "out>/prior.npz (the OUT/folds of an earlier --learn prior run): the same folds, "
+        "tracked again without fitting",
+    )
+    from rhubm_qp.cli.common import add_personalise_option
     from rhubm_qp.cli.fit import add_fit_options
 
+    add_personalise_option(cv)
     add_fit_options(cv)
     cv.add_argument(
         "--rule",

@@ -13,6 +13,7 @@ from rhubm_qp.cli.common import (
     PRIOR_HELP,
     PROTOCOL_HELP,
     add_cache_options,
+    add_personalise_option,
     add_report_folder_options,
     add_trial_options,
     cache_from_args,
@@ -88,6 +89,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             min_reliable=args.min_reliable,
             schedules=args.schedules,
             cache=cache_from_args(args),
+            personalise=args.personalise,
         )
         _print_notes(evaluation.outcomes)
         for outcome in evaluation.failed:
@@ -157,6 +159,7 @@ def add_evaluate_command(sub: Any) -> None:
     )
     ev.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
     ev.add_argument("--protocol", default="measured", help=PROTOCOL_HELP)
+    add_personalise_option(ev)
     add_trial_options(ev)
     ev.add_argument(
         "--min-reliable",

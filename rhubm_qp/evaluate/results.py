@@ -93,6 +93,10 @@ class MethodOutcome:
         elbow_rms_mm: Elbow-position RMS error [mm] over the reliable frames
             (:mod:`rhubm_qp.evaluate.measures`).
         swivel_rms_deg: Swivel-angle RMS error [deg] over the reliable frames.
+        wrist_rms_mm: Wrist-position RMS error [mm] over the reliable frames.
+        humerus_orientation_deg, forearm_orientation_deg, hand_orientation_deg: RMS over the
+            reliable frames of the geodesic orientation error [deg] of each segment relative
+            to the thorax (:func:`rhubm_qp.evaluate.measures.segment_errors`).
         joint_change_deg: Per frame (N,), the largest joint change from the previous frame
             [deg] (NaN where not tracked), or None.
         speed_ratio: Per frame (N,), the largest joint speed over its velocity limit, or None.
@@ -102,6 +106,8 @@ class MethodOutcome:
             own, else the model's), or None.
         training_participants: The people the method learned from (a posture prior), () for
             methods that learn nothing.
+        personal_trials: The ``(participant, side, task)`` a personal prior was adapted on
+            (:mod:`rhubm_qp.prior.personal`; ``<method>+personal``), () for the others.
         tracks_hand: False for a method that does not track the hand (``lookup``).
         limits: Which joint limits the method holds (and ``outside_limits`` counts against):
             ``"Table 3.8"``, ``"anatomical"`` or ``"subject"`` (Table 3.8 widened to the
@@ -129,11 +135,16 @@ class MethodOutcome:
     segmentation: Any = None
     elbow_rms_mm: float = math.nan
     swivel_rms_deg: float = math.nan
+    wrist_rms_mm: float = math.nan
+    humerus_orientation_deg: float = math.nan
+    forearm_orientation_deg: float = math.nan
+    hand_orientation_deg: float = math.nan
     joint_change_deg: Array | None = None
     speed_ratio: Array | None = None
     velocity_limits_deg_s: tuple[float, ...] = ()
     outside_limits: NDArray[np.bool_] | None = None
     training_participants: tuple[str, ...] = ()
+    personal_trials: tuple[tuple[str, str, str], ...] = ()
     tracks_hand: bool = True
     limits: str = ""
     limit_ranges: Any = None
@@ -144,6 +155,14 @@ class MethodOutcome:
     def arm_rms_deg(self) -> float:
         """Mean over the 7 arm joints of :attr:`rms_deg`."""
         return float(np.nanmean(self.rms_deg[3:]))
+
+    def learned_from(self, key: TrialKey) -> bool:
+        """True if the method learned from the trial ``key``'s data: its participant is one of
+        :attr:`training_participants`, or its participant, side and task are among
+        :attr:`personal_trials` (a personal prior adapted on that task of that arm)."""
+        if key.participant in self.training_participants:
+            return True
+        return (key.participant, key.side, key.task) in self.personal_trials
 
 
 @dataclass(frozen=True)
@@ -239,6 +258,8 @@ class Evaluation:
     tol_deg: float = 1.0
     limits: str = "table"
     min_reliable: float = MIN_RELIABLE_SHARE
+    #: With ``personalise``: one line per personal prior made (who, arm, task, the choice).
+    personal_notes: tuple[str, ...] = ()
 
     @property
     def failed(self) -> list[TrialOutcome]:
@@ -291,7 +312,7 @@ class Evaluation:
         for o in self.outcomes:
             included = int(self.included(o))
             for m in o.methods:
-                training = int(o.key.participant in m.training_participants)
+                training = int(m.learned_from(o.key))
                 for j, name in enumerate(self.joint_names):
                     rows.append(
                         {
@@ -306,7 +327,8 @@ class Evaluation:
 
     def measure_rows(self) -> list[dict[str, Any]]:
         """Per trial and method (``measures.csv``): ``participant, side, task, trial, method,
-        arm_rms_deg, elbow_rms_mm, swivel_rms_deg, largest_joint_change_deg,
+        arm_rms_deg, elbow_rms_mm, swivel_rms_deg, wrist_rms_mm, humerus_orientation_deg,
+        forearm_orientation_deg, hand_orientation_deg, largest_joint_change_deg,
         largest_change_joint, largest_change_frame, frames_over_speed, frames_outside_limits,
         frames_not_converged, frames, rajagopal_hand_median_deg, rajagopal_hand_max_deg,
         rajagopal_forearm_median_deg, rajagopal_forearm_max_deg, limits, training_data,
@@ -327,6 +349,10 @@ class Evaluation:
                         "arm_rms_deg": m.arm_rms_deg,
                         "elbow_rms_mm": m.elbow_rms_mm,
                         "swivel_rms_deg": m.swivel_rms_deg,
+                        "wrist_rms_mm": m.wrist_rms_mm,
+                        "humerus_orientation_deg": m.humerus_orientation_deg,
+                        "forearm_orientation_deg": m.forearm_orientation_deg,
+                        "hand_orientation_deg": m.hand_orientation_deg,
                         "largest_joint_change_deg": change,
                         "largest_change_joint": self.joint_names[joint] if joint >= 0 else "",
                         "largest_change_frame": frame,
@@ -343,7 +369,7 @@ class Evaluation:
                         "rajagopal_forearm_median_deg": m.rajagopal_forearm_deg[0],
                         "rajagopal_forearm_max_deg": m.rajagopal_forearm_deg[1],
                         "limits": m.limits,
-                        "training_data": int(o.key.participant in m.training_participants),
+                        "training_data": int(m.learned_from(o.key)),
                         "included": included,
                     }
                 )
@@ -355,7 +381,7 @@ class Evaluation:
         for o in self.outcomes:
             if o.ok:
                 m = o.method(label)
-                if o.key.participant in m.training_participants:
+                if m.learned_from(o.key):
                     seen.add(o.key.participant)
         return tuple(sorted(seen))
 

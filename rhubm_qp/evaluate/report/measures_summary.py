@@ -31,8 +31,8 @@ def training_status(label: str, outcomes: Iterable[Any]) -> str:
         if not o.ok:
             continue
         m = o.method(label)
-        learned = learned or bool(m.training_participants)
-        if o.key.participant in m.training_participants:
+        learned = learned or bool(m.training_participants) or bool(m.personal_trials)
+        if m.learned_from(o.key):
             return TRAINING_DATA
     return HELD_OUT if learned else ""
 
@@ -70,6 +70,11 @@ def training_note(evaluation: Evaluation) -> list[str]:
             continue
         people = evaluation.trained_on(spec.label)
         who = f"{', '.join(learned)} ({_count(len(learned), 'participant')})"
+        if spec.label.endswith("+personal"):
+            who += (
+                ", then adapted per scored trial to the same person and arm on their other tasks "
+                "only"
+            )
         if not people:
             lines.append(
                 f"**`{spec.label}` is {HELD_OUT}.** Its prior was trained on {who}; none of "
@@ -112,8 +117,9 @@ def training_mark(evaluation: Evaluation, label: str, task: str | None = None) -
 
 
 def posture_table(evaluation: Evaluation) -> list[str]:
-    """Per task and side: elbow-position RMS [mm] / swivel-angle RMS [deg] per method, the
-    mean over the included trials."""
+    """Per task and side: the convention-free posture errors per method (elbow-position RMS
+    [mm] / swivel-angle RMS [deg], then wrist RMS [mm] and the humerus / forearm / hand
+    orientation errors relative to the thorax [deg]), the mean over the included trials."""
     labels = [spec.label for spec in evaluation.methods]
     sides: list[str | None] = [*evaluation.sides]
     if len(sides) > 1:
@@ -129,19 +135,39 @@ def posture_table(evaluation: Evaluation) -> list[str]:
         f"| task | arm | {header} |",
         "|" + "---|" * (2 + len(labels)),
     ]
+    second = [
+        "Wrist-position RMS error [mm]; geodesic orientation errors of the humerus / forearm / "
+        "hand relative to the thorax, RMS [deg] (the angle of `R_meas^T R_pred`, no angle "
+        "sequence), mean over the included trials.",
+        "",
+        f"| task | arm | {header} |",
+        "|" + "---|" * (2 + len(labels)),
+    ]
+
+    def mean(ms: list[Any], name: str) -> float:
+        values = np.array([getattr(m, name) for m in ms], dtype=float)
+        return float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
+
     for task in evaluation.tasks:
         for side in sides:
             chosen = evaluation.included_outcomes(task, side)
             if not chosen:
                 continue
-            cells = []
+            cells, more = [], []
             for lab in labels:
                 ms = [o.method(lab) for o in chosen]
-                elbow = np.nanmean([m.elbow_rms_mm for m in ms])
-                swivel = np.nanmean([m.swivel_rms_deg for m in ms])
-                cells.append(f"{elbow:.0f} / {swivel:.1f}{cell_mark(lab, chosen)}")
-            lines.append(f"| {task} | {SIDE_NAMES[side]} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
+                mark = cell_mark(lab, chosen)
+                elbow, swivel = mean(ms, "elbow_rms_mm"), mean(ms, "swivel_rms_deg")
+                cells.append(f"{elbow:.0f} / {swivel:.1f}{mark}")
+                angles = " / ".join(
+                    f"{mean(ms, f'{seg}_orientation_deg'):.1f}"
+                    for seg in ("humerus", "forearm", "hand")
+                )
+                more.append(f"{mean(ms, 'wrist_rms_mm'):.0f}; {angles}{mark}")
+            row = f"| {task} | {SIDE_NAMES[side]} | "
+            lines.append(row + " | ".join(cells) + " |")
+            second.append(row + " | ".join(more) + " |")
+    return [*lines, "", *second, ""]
 
 
 def motion_lines(evaluation: Evaluation, task: str) -> list[str]:
@@ -214,12 +240,61 @@ def why_qp_human(evaluation: Evaluation, task: str, labels: dict[str, str]) -> l
     return [*words, ""]
 
 
+def personal_answer(evaluation: Evaluation) -> list[str]:
+    """With ``--personalise``: per task (and arm), for each method and its ``+personal`` twin,
+    does personalising help, by how much (7-arm-joint mean RMS over the included trials, and
+    the swivel error), on how many trials; then what each personal prior was adapted on."""
+    from rhubm_qp.evaluate.personal import PERSONAL_SUFFIX
+
+    labels = [spec.label for spec in evaluation.methods]
+    pairs = [(lab, lab + PERSONAL_SUFFIX) for lab in labels if lab + PERSONAL_SUFFIX in labels]
+    if not pairs:
+        return []
+    lines = [
+        "## Personalised: the same person's other tasks",
+        "",
+        "Each `<method>+personal` ran with the method's prior adapted, per scored trial, to the "
+        "same person and arm on their trials of the *other* tasks only (a residual ridge on the "
+        "shared prior, `rhubm_qp.prior.personal`): nothing of the scored task was seen. 7-arm-"
+        "joint mean RMS [deg] and swivel RMS [deg], mean over the included trials.",
+        "",
+    ]
+    sides: list[str | None] = [*evaluation.sides]
+    if len(sides) > 1:
+        sides.insert(0, None)
+    for task in evaluation.tasks:
+        for side in sides:
+            chosen = evaluation.included_outcomes(task, side)
+            if not chosen:
+                continue
+            for base, twin in pairs:
+                a = np.array([o.method(base).arm_rms_deg for o in chosen])
+                b = np.array([o.method(twin).arm_rms_deg for o in chosen])
+                sa = np.nanmean([o.method(base).swivel_rms_deg for o in chosen])
+                sb = np.nanmean([o.method(twin).swivel_rms_deg for o in chosen])
+                diff = float(np.nanmean(b) - np.nanmean(a))
+                verdict = "tie" if abs(diff) < 0.005 else ("yes" if diff < 0 else "no")
+                lower = int(np.sum(b < a))
+                mark = cell_mark(twin, chosen)
+                lines.append(
+                    f"- Does personalising help `{base}` on {task} ({SIDE_NAMES[side]})? "
+                    f"**{verdict}**: {np.nanmean(a):.2f} -> {np.nanmean(b):.2f} deg "
+                    f"({diff:+.2f}), lower on {lower}/{len(chosen)} trials; swivel {sa:.1f} -> "
+                    f"{sb:.1f} deg{mark}."
+                )
+    if evaluation.personal_notes:
+        lines += ["", "The personal priors (person, arm, scored task: what was chosen, on what):"]
+        lines += ["", *[f"- {n}" for n in evaluation.personal_notes]]
+    return [*lines, ""]
+
+
 __all__ = [
     "HELD_OUT",
     "TRAINING_DATA",
     "cell_mark",
     "header_mark",
     "motion_lines",
+    "personal_answer",
     "posture_table",
     "status_mark",
     "training_mark",

@@ -138,7 +138,7 @@ def _frame_lines(outcome: Any, method: Any) -> str:
             finite(change),
             finite(ratio),
             outside,
-            np.full(n, int(key.participant in method.training_participants)),
+            np.full(n, int(method.learned_from(key))),
         ]
     ).astype(float)
     row = head.getvalue()[:-1].replace("%", "%%") + _FRAME_CELLS
@@ -154,6 +154,10 @@ MEASURE_COLUMNS = [
     "arm_rms_deg",
     "elbow_rms_mm",
     "swivel_rms_deg",
+    "wrist_rms_mm",
+    "humerus_orientation_deg",
+    "forearm_orientation_deg",
+    "hand_orientation_deg",
     "largest_joint_change_deg",
     "largest_change_joint",
     "largest_change_frame",
@@ -173,6 +177,10 @@ _MEASURE_DIGITS = {
     "arm_rms_deg": 6,
     "elbow_rms_mm": 3,
     "swivel_rms_deg": 4,
+    "wrist_rms_mm": 3,
+    "humerus_orientation_deg": 4,
+    "forearm_orientation_deg": 4,
+    "hand_orientation_deg": 4,
     "largest_joint_change_deg": 4,
     "rajagopal_hand_median_deg": 2,
     "rajagopal_hand_max_deg": 2,
