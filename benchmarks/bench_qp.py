@@ -15,23 +15,36 @@ through the single-posture fast path (``rhubm_qp.criteria.weights.CombinedWeight
 Then where the time of our step goes, and the per-solver table: the full ``QPMethod("cwm")``
 step and the solve alone (a prebuilt problem) for each installed backend.
 
-Run: python benchmarks/bench_qp.py
+Last, **the step against the bare solver** (issue 29): ``qp_cwm`` and ``qp_human`` track the
+bundled sample's trials (ADL003 forward reach and drink, right arm); every step the tracker
+takes is timed (best of ``--tracks`` runs of the same deterministic track), its QP is rebuilt
+(untimed, ``QPMethod.build``) and, after the track, solved alone by ``daqp.solve`` on
+DAQP's own stacked arrays (what the step hands DAQP: the bare call, no wrapper) and by
+``qpsolvers.solve_qp(..., solver="daqp")``. The ratio is the sum of the steps' times over the
+sum of the bare calls' times, measured in the same process one after the other.
+
+Run: python benchmarks/bench_qp.py [--bare-only] [--tracks 3]
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable
 from itertools import cycle
+from typing import Any
 
+import daqp
 import mink
 import mujoco
 import numpy as np
+import qpsolvers
 
 import rhubm_qp
 from rhubm_qp.criteria import LM
 from rhubm_qp.criteria.weights import CombinedWeights, combined_weights
-from rhubm_qp.ik import QPMethod, StepState, available_solvers, qp_method, solve_ik
+from rhubm_qp.ik import QPMethod, StepState, available_solvers, get_method, qp_method, solve_ik
+from rhubm_qp.ik.solve import SOLVER_TOLERANCES
 
 POSTURES = 256
 CALLS = 2000
@@ -164,5 +177,126 @@ def main() -> None:
         print(f"{solver:10s} {step_us:14.1f} {solve_us:16.1f} {ratio:16.2f}x")
 
 
+class _Recorder:
+    """A step method timing each step of the method it wraps and keeping its QP (rebuilt after
+    the timed call, with the same state) as DAQP's stacked arrays."""
+
+    def __init__(self, method: QPMethod) -> None:
+        self.method = method
+        self.times: list[float] = []
+        self.problems: list[tuple[Any, ...]] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.method, name)
+
+    def step(self, model: Any, q: Any, error6: Any, state: StepState) -> Any:
+        start = time.perf_counter()
+        result = self.method.step(model, q, error6, state)
+        self.times.append(time.perf_counter() - start)
+        problem = self.method.build(model, q, error6, state)
+        self.problems.append(_daqp_arrays(problem))
+        return result
+
+
+def _daqp_arrays(problem: qpsolvers.Problem) -> tuple[Any, ...]:
+    """``(H, f, A, bupper, blower, sense)`` of a problem, stacked as DAQP takes them, and the
+    problem for qpsolvers."""
+    n = problem.q.shape[0]
+    rows, upper, lower, sense = [], [], [], []
+    if problem.lb is not None or problem.ub is not None:
+        upper.append(problem.ub if problem.ub is not None else np.full(n, 1e30))
+        lower.append(problem.lb if problem.lb is not None else np.full(n, -1e30))
+        sense.append(np.zeros(n, dtype=np.intc))
+    if problem.G is not None and problem.h is not None:
+        rows.append(problem.G)
+        upper.append(problem.h)
+        lower.append(np.full(problem.h.shape[0], -1e30))
+        sense.append(np.zeros(problem.h.shape[0], dtype=np.intc))
+    if problem.A is not None and problem.b is not None:
+        rows.append(problem.A)
+        upper.append(problem.b)
+        lower.append(problem.b)
+        sense.append(np.full(problem.b.shape[0], 5, dtype=np.intc))
+    A = np.ascontiguousarray(np.vstack(rows)) if rows else np.zeros((0, n))
+    return (
+        np.ascontiguousarray(problem.P),
+        np.ascontiguousarray(problem.q),
+        A,
+        np.concatenate(upper),
+        np.concatenate(lower),
+        np.concatenate(sense),
+        problem,
+    )
+
+
+def bare_solver(tracks: int = 3) -> None:
+    """The step against the bare solver on the same QPs (module docstring)."""
+    from rhubm_qp.datasets import open_dataset
+    from rhubm_qp.datasets.sample import sample_folder
+    from rhubm_qp.ik import track
+
+    dataset = open_dataset(sample_folder())
+    trials = [dataset.load("ADL003", task, 1) for task in ("forward_reach", "drink")]
+    settings = SOLVER_TOLERANCES["daqp"]
+    print()
+    print("the step against the bare solver on the same QPs (sample: ADL003 forward reach, drink)")
+    header = (
+        f"{'method':9s} {'steps':>6s} {'step [us]':>10s} {'daqp.solve [us]':>16s} "
+        f"{'qpsolvers [us]':>15s} {'step / daqp.solve':>18s} {'qpsolvers / daqp':>17s}"
+    )
+    print(header)
+    for name in ("qp_cwm", "qp_human"):
+        best: list[float] | None = None
+        problems: list[tuple[Any, ...]] = []
+        for _ in range(tracks):
+            recorder = _Recorder(get_method(name))
+            for trial in trials:
+                track(
+                    trial.model,
+                    trial.hand,
+                    trial.q[0],
+                    method=recorder,
+                    time=trial.time,
+                    task=trial.task,
+                )
+            best = recorder.times if best is None else list(map(min, best, recorder.times))
+            problems = recorder.problems
+        assert best is not None
+        bare = [float("inf")] * len(problems)
+        wrapped = [float("inf")] * len(problems)
+        for _ in range(5):  # best of 5 per QP
+            for i, (H, f, A, bu, bl, sense, problem) in enumerate(problems):
+                t0 = time.perf_counter()
+                daqp.solve(H, f, A, bu, bl, sense, **settings)
+                t1 = time.perf_counter()
+                qpsolvers.solve_qp(
+                    problem.P,
+                    problem.q,
+                    problem.G,
+                    problem.h,
+                    problem.A,
+                    problem.b,
+                    problem.lb,
+                    problem.ub,
+                    solver="daqp",
+                    **settings,
+                )
+                t2 = time.perf_counter()
+                bare[i] = min(bare[i], t1 - t0)
+                wrapped[i] = min(wrapped[i], t2 - t1)
+        steps = len(best)
+        step_us, bare_us, wrapped_us = (sum(v) / steps * 1e6 for v in (best, bare, wrapped))
+        print(
+            f"{name:9s} {steps:6d} {step_us:10.1f} {bare_us:16.1f} {wrapped_us:15.1f} "
+            f"{step_us / bare_us:17.2f}x {wrapped_us / bare_us:16.2f}x"
+        )
+
+
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--bare-only", action="store_true", help="only the bare-solver table")
+    parser.add_argument("--tracks", type=int, default=3, help="tracks timed per method")
+    args = parser.parse_args()
+    if not args.bare_only:
+        main()
+    bare_solver(args.tracks)

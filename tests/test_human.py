@@ -23,6 +23,7 @@ from rhubm_qp.body.anatomical_ranges import (
 )
 from rhubm_qp.body.joint_ranges import default_ranges
 from rhubm_qp.body.joint_speeds import HUMAN_SPEED_LIMITS_DEG_S, joint_speeds, speed_limits
+from rhubm_qp.body.kinematics import dh_frames
 from rhubm_qp.body.kinematics.multi import MultiChain
 from rhubm_qp.exceptions import MethodError, PriorError, TaskDefinitionError
 from rhubm_qp.ik import StepState, get_method, track
@@ -278,6 +279,39 @@ def test_surrogate_reproduces_the_tracker(model):
     surrogate = track_surrogate(rows, gains, max_iter=8)
     for a, b in zip(surrogate, tracked, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-6)
+
+
+def test_surrogate_rows_do_not_depend_on_each_other(model):
+    """The surrogate computes only the rows still moving (a trial past its end, a point
+    within the tolerances): every trial of a batch gets exactly (bit for bit) the postures it
+    gets alone, with trials of different lengths and people in the batch."""
+    prior = tiny_prior(model)
+    tall = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.9, mass=80.0))
+    rows = []
+    for person, n, seed in ((model, 60, 1), (tall, 25, 2), (model, 40, 4)):
+        q, hand, _ = _trajectory(person, n=n, seed=seed)
+        pred = prior.predict(person, hand)
+        rows.append(SurrogateTrial(person, hand, q[0], pred.q, pred.elbow, q))
+    gains = IKGains(alpha=0.3, weights=DEFAULT_GAINS.weights, elbow_cost=25.0)
+    together = track_surrogate(rows, gains, max_iter=8)
+    for row, batched in zip(rows, together, strict=True):
+        alone = track_surrogate([row], gains, max_iter=8)[0]
+        assert batched.shape == alone.shape == row.q_star.shape
+        np.testing.assert_array_equal(batched, alone)
+
+
+def test_multi_chain_subset_is_its_rows():
+    people = [rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=h, mass=70.0)) for h in (1.6, 1.9)]
+    chain = MultiChain([people[0], people[1], people[0]])
+    q = np.random.default_rng(3).uniform(-1, 1, size=(3, 10))
+    hand, jac, frames = chain.hand_and_jacobian(q)
+    rows = np.array([2, 1])
+    sub_hand, sub_jac, sub_frames = chain.subset(rows).hand_and_jacobian(q[rows])
+    np.testing.assert_array_equal(sub_hand, hand[rows])
+    np.testing.assert_array_equal(sub_jac, jac[rows])
+    np.testing.assert_array_equal(sub_frames, frames[rows])
+    for b, person in zip(rows, (people[0], people[1]), strict=True):
+        np.testing.assert_allclose(frames[b], dh_frames(person, q[b][None])[0], atol=1e-14)
 
 
 def test_multi_chain_equals_each_persons_model():

@@ -100,6 +100,48 @@ def test_rbf_ridge_learns_a_smooth_function_and_cv_picks_a_sensible_width(rng):
     )
 
 
+def test_shared_designs_are_the_fresh_ones(rng):
+    """An inner-CV fold's centres and ridge statistics are kept per process and found again
+    by the rows' bytes (the out-of-fold prior of a fit, another fold's inner fold): a fit with
+    the designs kept gives bit for bit what a fit computing them afresh gives, and rows that
+    differ in one value are another design."""
+    from rhubm_qp.prior import rbf_ridge
+
+    x, y = _toy(rng, 240)
+    groups = np.repeat(["a", "b", "c"], 80)
+    grid = {"gammas": (0.5, 2.0), "lams": (1e-6, 1e-4), "n_centres": 30}
+    rbf_ridge._DESIGNS.clear()
+    rbf_ridge._CENTRES.clear()
+    fresh, fresh_cv = fit_rbf_ridge(x, y, groups, **grid)
+    assert len(rbf_ridge._DESIGNS) == 3 * 2 + 1  # 3 inner folds x 2 widths, the final fit
+    kept = dict(rbf_ridge._DESIGNS)
+    again, again_cv = fit_rbf_ridge(x, y, groups, **grid)
+    assert rbf_ridge._DESIGNS.keys() == kept.keys()  # every design found again
+    np.testing.assert_array_equal(again.coef, fresh.coef)
+    np.testing.assert_array_equal(again_cv.scores, fresh_cv.scores)
+    # the out-of-fold case: the rows without group "a", alone, at the chosen pair
+    held = groups == "a"
+    alone, _ = fit_rbf_ridge(
+        x[~held],
+        y[~held],
+        groups[~held],
+        gammas=(fresh_cv.gamma,),
+        lams=(fresh_cv.lam,),
+        n_centres=30,
+    )
+    assert rbf_ridge._DESIGNS.keys() == kept.keys()
+    centres = choose_centres(x[~held], 30, seed=0)
+    direct = ridge_statistics(x[~held], y[~held], centres, fresh_cv.gamma).solve(fresh_cv.lam)
+    np.testing.assert_array_equal(alone.coef, direct.coef)
+    assert not alone.centres.flags.writeable  # shared: nobody may change them
+    changed = x.copy()
+    changed[5, 0] += 1e-9
+    fit_rbf_ridge(changed, y, groups, **grid)
+    # new: the inner folds holding out "b" or "c" (2 x 2 widths) and the final fit; the folds
+    # holding out "a" (row 5's group) are found again
+    assert len(rbf_ridge._DESIGNS) == len(kept) + 2 * 2 + 1
+
+
 def test_predict_one_equals_the_batch(rng):
     x, y = _toy(rng, 200)
     model, _ = fit_rbf_ridge(x, y, np.zeros(200), gammas=(2.0,), lams=(1e-4,), n_centres=30)

@@ -188,6 +188,31 @@ def test_soft_fallback_when_infeasible(model, rng):
     assert info.value.problem is not None and info.value.problem.A is not None
 
 
+def test_daqp_on_kept_arrays_equals_the_quadprog_solution(model, rng):
+    """DAQP is called on constraint arrays kept per problem shape and filled in place: one
+    problem after another of the same shape (a box with and then without its upper side, other
+    rows, other bounds) each gets the solution of its own numbers, that of another solver
+    (quadprog, Goldfarb-Idnani) to 1e-9; nothing of the previous problem remains."""
+    import qpsolvers
+
+    kin = model.single_kinematics()
+    for k in range(4):
+        kin.at(random_q(model, rng, 1)[0])
+        P = np.diag(rng.uniform(1.0, 5.0, 10))
+        c = rng.normal(size=10) * 0.1
+        G, h = rng.normal(size=(3, 10)), rng.uniform(0.01, 0.05, 3)
+        lb, ub = -rng.uniform(0.01, 0.03, 10), rng.uniform(0.01, 0.03, 10)
+        A, b = kin.jacobian[:2].copy(), rng.normal(size=2) * 1e-3
+        problem = qpsolvers.Problem(P, c, G, h, A, b, lb, None if k % 2 else ub)
+        ours = solve_ik(problem, "daqp")
+        if "quadprog" in available_solvers():
+            reference = solve_ik(problem, "quadprog")
+        else:
+            reference = qpsolvers.solve_problem(problem, solver="daqp").x
+        np.testing.assert_allclose(ours, reference, atol=1e-9)
+        assert np.all(ours >= lb) and (k % 2 or np.all(ours <= ub))
+
+
 def test_solve_ik_raises_with_the_problem(model, rng):
     kin = model.single_kinematics().at(random_q(model, rng, 1)[0])
     hand = HandPoseTask(model)

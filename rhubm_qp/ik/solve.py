@@ -28,6 +28,7 @@ NaN step is the tracker's ``step_failed``).
 from __future__ import annotations
 
 import math
+import threading
 import warnings
 import weakref
 from collections.abc import Sequence
@@ -318,42 +319,86 @@ def solve_ik(problem: qpsolvers.Problem, solver: str = "daqp") -> Array:
     return x
 
 
-def _solve_daqp(problem: qpsolvers.Problem) -> Array | None:
-    """DAQP called directly (qpsolvers' wrapper costs about 8 us per call)."""
+class _DaqpWorkspace:
+    """DAQP's stacked constraint arrays for one problem shape, filled in place every solve.
+
+    DAQP takes ``blower <= [x; A x] <= bupper``: the box first, then the inequality rows
+    ``G`` (lower bound -1e30), then the equality rows (``sense`` 5, both bounds ``b``). The
+    constant parts (the open lower bounds, ``sense``) are written once; a solve copies ``G``,
+    ``A``, ``h``, ``b`` and the box into the kept arrays, so the solver sees the same numbers
+    as a freshly stacked problem (and returns the same step) without any array being built.
+    """
+
+    __slots__ = ("A", "blower", "box", "bupper", "m_eq", "m_in", "sense")
+
+    def __init__(self, n: int, box: bool, m_in: int, m_eq: int) -> None:
+        rows = (n if box else 0) + m_in + m_eq
+        self.box = n if box else 0
+        self.m_in, self.m_eq = m_in, m_eq
+        self.A = np.zeros((m_in + m_eq, n))
+        self.bupper = np.full(rows, 1e30)
+        self.blower = np.full(rows, -1e30)
+        self.sense = np.zeros(rows, dtype=np.intc)
+        if m_eq:
+            self.sense[rows - m_eq :] = 5
+
+    def fill(self, problem: qpsolvers.Problem) -> None:
+        box, m_in = self.box, self.m_in
+        if box:
+            self.bupper[:box] = 1e30 if problem.ub is None else problem.ub
+            self.blower[:box] = -1e30 if problem.lb is None else problem.lb
+        if m_in:
+            self.A[:m_in] = problem.G
+            self.bupper[box : box + m_in] = problem.h
+        if self.m_eq:
+            self.A[m_in:] = problem.A
+            self.bupper[box + m_in :] = problem.b
+            self.blower[box + m_in :] = problem.b
+
+
+#: The workspaces by problem shape, per thread (a step method's problems keep one shape).
+_WORKSPACES = threading.local()
+_DAQP_SETTINGS = SOLVER_TOLERANCES["daqp"]
+_FLOAT = np.dtype(np.float64)
+
+
+def _workspace(problem: qpsolvers.Problem) -> _DaqpWorkspace:
     n = problem.q.shape[0]
-    blocks: list[Array] = []
-    upper: list[Array] = []
-    lower: list[Array] = []
-    if problem.lb is not None or problem.ub is not None:
-        upper.append(problem.ub if problem.ub is not None else np.full(n, 1e30))
-        lower.append(problem.lb if problem.lb is not None else np.full(n, -1e30))
-    G, h, A_eq, b_eq = problem.G, problem.h, problem.A, problem.b
-    m_eq = 0
-    if G is not None and h is not None:
-        blocks.append(G)
-        upper.append(h)
-        lower.append(np.full(h.shape[0], -1e30))
-    if A_eq is not None and b_eq is not None:
-        m_eq = b_eq.shape[0]
-        blocks.append(A_eq)
-        upper.append(b_eq)
-        lower.append(b_eq)
-    A = np.vstack(blocks) if len(blocks) > 1 else (blocks[0] if blocks else np.zeros((0, n)))
-    bupper = np.concatenate(upper) if upper else np.zeros(0)
-    blower = np.concatenate(lower) if lower else np.zeros(0)
-    sense = np.zeros(bupper.shape[0], dtype=np.intc)
-    if m_eq:
-        sense[-m_eq:] = 5
+    box = problem.lb is not None or problem.ub is not None
+    G, h, A, b = problem.G, problem.h, problem.A, problem.b
+    m_in = h.shape[0] if G is not None and h is not None else 0
+    m_eq = b.shape[0] if A is not None and b is not None else 0
+    key = (n, box, m_in, m_eq)
+    kept = getattr(_WORKSPACES, "by_shape", None)
+    if kept is None:
+        kept = _WORKSPACES.by_shape = {}
+    workspace = kept.get(key)
+    if workspace is None:
+        workspace = kept[key] = _DaqpWorkspace(n, box, m_in, m_eq)
+    return workspace
+
+
+def _contiguous(a: Array) -> Array:
+    if a.__class__ is np.ndarray and a.dtype is _FLOAT and a.flags.c_contiguous:
+        return a
+    return np.ascontiguousarray(a, dtype=float)
+
+
+def _solve_daqp(problem: qpsolvers.Problem) -> Array | None:
+    """DAQP called directly (qpsolvers' wrapper costs about 8 us per call), on the kept
+    constraint arrays of the problem's shape (:class:`_DaqpWorkspace`)."""
+    workspace = _workspace(problem)
+    workspace.fill(problem)
     x, _, exitflag, _ = daqp.solve(
-        np.ascontiguousarray(problem.P, dtype=float),
-        np.ascontiguousarray(problem.q, dtype=float),
-        np.ascontiguousarray(A, dtype=float),
-        bupper,
-        blower,
-        sense,
-        **SOLVER_TOLERANCES["daqp"],
+        _contiguous(problem.P),
+        _contiguous(problem.q),
+        workspace.A,
+        workspace.bupper,
+        workspace.blower,
+        workspace.sense,
+        **_DAQP_SETTINGS,
     )
-    return np.array(x, dtype=float) if exitflag > 0 else None
+    return x if exitflag > 0 else None
 
 
 def _solve_qpsolvers(problem: qpsolvers.Problem, solver: str) -> Array | None:

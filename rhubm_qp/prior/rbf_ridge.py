@@ -15,8 +15,11 @@ one prediction costs microseconds, and the file holds only the centres and coeff
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -210,13 +213,74 @@ def fit_rbf_ridge(
     if len(labels) > 1 and scores.size > 1:
         for label in labels:
             held = g == label
-            centres = choose_centres(x[~held], n_centres, seed)
+            centres = kept_centres(x[~held], n_centres, seed)
             for i, gamma in enumerate(gammas):
-                stats = ridge_statistics(x[~held], y[~held], centres, gamma)
+                stats = kept_statistics(x[~held], y[~held], centres, gamma)
                 for j, lam in enumerate(lams):
                     err = stats.solve(lam).predict(x[held])[:, cols] - y[held][:, cols]
                     scores[i, j] += np.sqrt(np.mean(err**2, axis=0)).mean() / len(labels)
     best_i, best_j = (int(k) for k in np.unravel_index(int(np.argmin(scores)), scores.shape))
-    centres = choose_centres(x, n_centres, seed)
-    model = ridge_statistics(x, y, centres, gammas[best_i]).solve(lams[best_j])
+    centres = kept_centres(x, n_centres, seed)
+    model = kept_statistics(x, y, centres, gammas[best_i]).solve(lams[best_j])
     return model, CVResult(gammas, lams, scores, gammas[best_i], lams[best_j], labels)
+
+
+# ------------------------------------------------------------------ shared designs
+#: Designs kept per process (:func:`kept_statistics`): an inner-CV fold's, about 1 MB each.
+CACHED_DESIGNS = 48
+_DESIGNS: OrderedDict[tuple[Any, ...], RidgeFit] = OrderedDict()
+_CENTRES: OrderedDict[tuple[Any, ...], Array] = OrderedDict()
+
+
+def _digest(*arrays: Array) -> bytes:
+    """A digest of arrays' shapes, dtypes and bytes (what the kept designs are keyed by)."""
+    digest = hashlib.blake2b(digest_size=20)
+    for a in arrays:
+        digest.update(repr((a.shape, a.dtype.str)).encode())
+        digest.update(np.ascontiguousarray(a).tobytes())
+    return digest.digest()
+
+
+def _keep(cache: OrderedDict[tuple[Any, ...], Any], key: tuple[Any, ...], value: Any) -> None:
+    """Keep ``value`` (the oldest entry leaves past :data:`CACHED_DESIGNS`)."""
+    cache[key] = value
+    while len(cache) > CACHED_DESIGNS:
+        cache.popitem(last=False)
+
+
+def _read_only(*arrays: Array) -> None:
+    for array in arrays:
+        array.flags.writeable = False  # shared by every hit: nobody may change it
+
+
+def kept_centres(x: Array, n_centres: int, seed: int = 0) -> Array:
+    """:func:`choose_centres` of ``x``, kept per process by the rows' bytes (read-only).
+
+    The same rows recur: an inner-CV fold's training rows (everyone but the held-out person)
+    are the rows of that person's out-of-fold prior in the same fit
+    (:mod:`rhubm_qp.prior.fit`), and across the folds of a cross-validation that run in one
+    process, outer fold A's inner fold B trains on outer fold B's inner fold A's rows. A hit
+    returns what the computation gives on the same bytes (it is deterministic).
+    """
+    key = (_digest(x), int(n_centres), int(seed))
+    centres = _CENTRES.get(key)
+    if centres is None:
+        centres = choose_centres(x, n_centres, seed)
+        _read_only(centres)
+        _keep(_CENTRES, key, centres)
+        return centres
+    _CENTRES.move_to_end(key)
+    return centres
+
+
+def kept_statistics(x: Array, y: Array, centres: Array, gamma: float) -> RidgeFit:
+    """:func:`ridge_statistics`, kept per process like :func:`kept_centres` (read-only)."""
+    key = (_digest(x, y, centres), float(gamma))
+    fit = _DESIGNS.get(key)
+    if fit is None:
+        fit = ridge_statistics(x, y, centres, gamma)
+        _read_only(fit.eigvals, fit.eigvecs, fit.projected, fit.mean)
+        _keep(_DESIGNS, key, fit)
+        return fit
+    _DESIGNS.move_to_end(key)
+    return fit

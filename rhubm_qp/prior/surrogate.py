@@ -103,45 +103,68 @@ def track_surrogate(
     out = np.empty((rows, steps, NUM_JOINTS))
     out[:, 0] = q
     tol_p, tol_r = tol_mm * 1e-3, math.radians(tol_deg)
-    kkt = np.zeros((rows, 16, 16))
-    kkt[:, 10:, 10:] = -KKT_DAMPING * np.eye(6)
     diag = np.arange(NUM_JOINTS)
-    error = np.empty((rows, 6))
+    everyone = np.arange(rows)
     for k in range(1, steps):
-        start = q.copy()
-        qt = start + alpha * _wrap(q_star[:, k] - start)
-        if c_e > 0.0:
-            f0 = chain.frames(start)
-            e_start, s_start = f0[:, _ELBOW, :3, 3], f0[:, _SHOULDER, :3, 3]
-            e_target = e_start + alpha * (s_start + arm[:, None] * elbow_rel[:, k] - e_start)
-        active = lengths > k  # rows past their trial's end stop moving
+        # Only the rows that still move are computed (module docstring, *Cost*): the trials
+        # not past their end, then at each iteration those not yet within the tolerances.
+        live = everyone[lengths > k] if lengths.min() <= k else everyone
+        sub = chain if live.shape[0] == rows else chain.subset(live)
+        q_live = q[live]
+        qt = q_live + alpha * _wrap(q_star[live, k] - q_live)
+        goal = target[live, k]
+        e_target: Array | None = None
+        moving = np.arange(live.shape[0])  # positions in ``live`` of the rows computed
         for it in range(max_iter):
-            hand, jac, frames = chain.hand_and_jacobian(q)
-            error[:, :3] = target[:, k, :3, 3] - hand[:, :3, 3]
-            error[:, 3:] = log_so3(target[:, k, :3, :3] @ np.swapaxes(hand[:, :3, :3], 1, 2))
-            pe = np.linalg.norm(error[:, :3], axis=1)
-            ae = np.linalg.norm(error[:, 3:], axis=1)
-            done = (pe <= tol_p) & (ae <= tol_r)
-            moving = active & ~done if it > 0 else active
-            if not moving.any():
-                break
-            sub = np.maximum(pe / STEP_POSITION_M, ae / STEP_ANGLE_RAD)
-            command = error / np.where(sub > 1.0, np.ceil(sub), 1.0)[:, None]
-            hess = np.zeros((rows, NUM_JOINTS, NUM_JOINTS))
+            if moving.shape[0] < live.shape[0]:
+                part = sub.subset(moving)
+                hand, frames = part.hand_and_frames(q_live[moving])
+            else:
+                part = sub
+                hand, frames = sub.hand_and_frames(q_live)
+            if c_e > 0.0 and e_target is None:  # iteration 0: the frames at the point's start
+                e_start, s_start = frames[:, _ELBOW, :3, 3], frames[:, _SHOULDER, :3, 3]
+                e_target = e_start + alpha * (
+                    s_start + arm[live, None] * elbow_rel[live, k] - e_start
+                )
+            error = np.empty((moving.shape[0], 6))
+            error[:, :3] = goal[moving, :3, 3] - hand[:, :3, 3]
+            error[:, 3:] = log_so3(goal[moving, :3, :3] @ np.swapaxes(hand[:, :3, :3], 1, 2))
+            squared = error * error
+            pe = np.sqrt(squared[:, :3].sum(axis=1))  # np.linalg.norm's sum, without its checks
+            ae = np.sqrt(squared[:, 3:].sum(axis=1))
+            if it > 0:  # a row within the tolerances stays there (its posture stops moving)
+                keep = ~((pe <= tol_p) & (ae <= tol_r))
+                if not keep.any():
+                    break
+                if not keep.all():
+                    moving, frames, hand = moving[keep], frames[keep], hand[keep]
+                    error, pe, ae = error[keep], pe[keep], ae[keep]
+                    part = part.subset(np.nonzero(keep)[0])
+            jac = part.jacobian(frames, hand)
+            count = moving.shape[0]
+            scale = np.maximum(pe / STEP_POSITION_M, ae / STEP_ANGLE_RAD)
+            command = error / np.where(scale > 1.0, np.ceil(scale), 1.0)[:, None]
+            here = q_live[moving]
+            hess = np.zeros((count, NUM_JOINTS, NUM_JOINTS))
             hess[:, diag, diag] = w
-            grad = w * (qt - q)
-            if c_e > 0.0:
-                je = chain.point_jacobian(frames, _ELBOW)
+            grad = w * (qt[moving] - here)
+            if c_e > 0.0 and e_target is not None:
+                je = part.point_jacobian(frames, _ELBOW)
                 hess += c_e * np.swapaxes(je, 1, 2) @ je
-                grad += c_e * np.einsum("bji,bj->bi", je, e_target - frames[:, _ELBOW, :3, 3])
+                grad += c_e * np.einsum(
+                    "bji,bj->bi", je, e_target[moving] - frames[:, _ELBOW, :3, 3]
+                )
             hess[:, diag, diag] += 1e-12  # a zero weight must not make the system singular
+            kkt = np.zeros((count, 16, 16))
+            kkt[:, 10:, 10:] = -KKT_DAMPING * np.eye(6)
             kkt[:, :10, :10] = hess
             kkt[:, :10, 10:] = np.swapaxes(jac, 1, 2)
             kkt[:, 10:, :10] = jac
             rhs = np.concatenate([grad, command], axis=1)
             dq = np.linalg.solve(kkt, rhs[..., None])[:, :10, 0]
-            dq[~moving] = 0.0
-            q = q + dq
+            q_live[moving] = here + dq
+        q[live] = q_live
         out[:, k] = q
     return [out[b, : lengths[b]] for b in range(rows)]
 
