@@ -167,3 +167,36 @@ def test_evaluate_marks_training_data_and_reports_the_measures(tmp_path):
     e_pred = arm_landmarks(outcome.model, m.q[ok])[1]
     rms = np.sqrt(np.mean(elbow_error(e_meas, e_pred) ** 2)) * 1e3
     assert float(measures["qp_human"]["elbow_rms_mm"]) == pytest.approx(rms, abs=1e-3)
+
+
+def test_the_folds_fitted_on_workers_are_the_folds_fitted_here(tmp_path):
+    """``crossval --jobs 2`` fits the folds' priors on the workers (PriorLearner.train_folds):
+    the same prior files, byte for byte but the timings, and the same notes as fitting each
+    fold in this process, the fitted gains included."""
+    from rhubm_qp._plumbing.parallel import Workers
+    from rhubm_qp.evaluate.crossval import lopo_folds
+    from rhubm_qp.evaluate.learned_priors import PriorLearner
+    from rhubm_qp.evaluate.training_data import collect_training_trials
+    from rhubm_qp.prior.fit import FitSettings
+
+    people = ["ADL003", "ADL004", "ADL006"]
+    trials, _ = collect_training_trials(
+        require_data(UE_ADL), participants=people, tasks=["forward_reach"], cache=False
+    )
+    settings = FitSettings(stride=20, n_centres=30, max_evaluations=4)
+    folds = lopo_folds(people)
+    here = PriorLearner(trials, tmp_path / "here", "ln,qp_human", settings)
+    specs_here = {fold.number: here(fold) for fold in folds}
+    there = PriorLearner(trials, tmp_path / "there", "ln,qp_human", settings)
+    with Workers(2) as workers:
+        specs_there = there.train_folds(folds, workers)
+    assert here.notes == there.notes and sorted(there.notes) == [1, 2, 3]
+    for fold in folds:
+        a, b = specs_here[fold.number], specs_there[fold.number]
+        assert [s.label for s in a] == [s.label for s in b] == ["ln", "qp_human"]
+        name = f"{fold.number}_{fold.held_out}/prior.npz"
+        mine, theirs = load_prior(tmp_path / "here" / name), load_prior(tmp_path / "there" / name)
+        assert mine.ik["alpha"] == theirs.ik["alpha"] and mine.ik["weights"] == theirs.ik["weights"]
+        assert mine.metadata["hyperparameters"] == theirs.metadata["hyperparameters"]
+        np.testing.assert_array_equal(mine.regressor.coef, theirs.regressor.coef)
+        assert fold.held_out not in theirs.participants

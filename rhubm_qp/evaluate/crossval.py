@@ -148,8 +148,9 @@ def crossval(
         raise RhubmError(f"no trial in {folder} matches participants={people} tasks={tasks}")
     t0 = time.perf_counter()
     methods: dict[int, tuple[MethodSpec, ...]] = {}
+    given = _train_folds(train, folds, workers, jobs, scheduler)
     for fold in folds:
-        specs = tuple(parse_methods(train(fold)))
+        specs = tuple(parse_methods(given[fold.number] if given else train(fold)))
         built = _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
         for spec, method in zip(specs, built, strict=True):  # a leak fails before any tracking
             seen = tuple(getattr(method, "training_participants", ()) or ())
@@ -204,6 +205,26 @@ def crossval(
         limits,
     )
     return CrossValidation(evaluation, folds, methods, trained)
+
+
+def _train_folds(
+    train: Train, folds: Sequence[Fold], workers: Any, jobs: int, scheduler: Any
+) -> dict[int, Any] | None:
+    """The folds' methods from a callback that trains folds on worker processes (one with a
+    ``train_folds(folds, workers)`` method: :class:`~rhubm_qp.evaluate.learned_priors.
+    PriorLearner`), on ``workers`` or on new ones of ``jobs``/``scheduler``; None for any
+    other callback (called per fold, in this process) or with one job."""
+    train_folds = getattr(train, "train_folds", None)
+    if train_folds is None:
+        return None
+    if workers is not None:
+        return dict(train_folds(folds, workers)) if workers.parallel else None
+    if jobs <= 1 and scheduler is None:
+        return None
+    from rhubm_qp._plumbing.parallel import Workers
+
+    with Workers(jobs, scheduler) as own:
+        return dict(train_folds(folds, own))
 
 
 def _check_no_leak(outcomes: Sequence[Any]) -> None:

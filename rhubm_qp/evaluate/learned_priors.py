@@ -15,7 +15,7 @@ person can reach their own predictions.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +53,28 @@ class PriorLearner:
     settings: Any = None
     notes: dict[int, list[str]] = field(default_factory=dict)
     progress: Any = None
+
+    def train_folds(self, folds: Sequence[Fold], workers: Any) -> dict[int, list[MethodSpec]]:
+        """Every fold's methods, the folds fitted on ``workers`` (a
+        :class:`rhubm_qp._plumbing.parallel.Workers`; one fold a job, as :meth:`__call__`
+        fits it there, without progress messages): the folds' fits are independent, and
+        each worker keeps the inner-CV designs that its folds share
+        (:func:`rhubm_qp.prior.rbf_ridge.kept_statistics`). :attr:`notes` as per fold."""
+        quiet = replace(self, progress=None, notes={})
+        say = self.progress
+        held = {fold.number: fold.held_out for fold in folds}
+
+        def done(count: int, total: int, outcome: Any) -> None:
+            if say is not None:
+                say(f"fold {outcome[0]} ({held[outcome[0]]} held out) fitted ({count}/{total})")
+
+        jobs = [(quiet, fold) for fold in folds]
+        results = workers.run(_fit_fold, jobs, len(folds), done)
+        out: dict[int, list[MethodSpec]] = {}
+        for number, specs, notes in results:
+            out[number] = specs
+            self.notes[number] = notes
+        return out
 
     def __call__(self, fold: Fold) -> list[MethodSpec]:
         from rhubm_qp.prior.fit import fit_human_prior
@@ -103,6 +125,13 @@ class PriorLearner:
                 spec = MethodSpec(spec.label, spec.method, (*options, (PRIOR_OPTION, str(path))))
             out.append(spec)
         return out
+
+
+def _fit_fold(job: tuple[PriorLearner, Fold]) -> list[tuple[int, list[MethodSpec], list[str]]]:
+    """A worker's job of :meth:`PriorLearner.train_folds`: ``[(fold number, methods, notes)]``."""
+    learner, fold = job
+    specs = learner(fold)
+    return [(fold.number, specs, learner.notes[fold.number])]
 
 
 __all__ = ["DEFAULT_METHODS", "HUMAN_METHODS", "PriorLearner"]

@@ -226,8 +226,9 @@ def fit_rbf_ridge(
 
 
 # ------------------------------------------------------------------ shared designs
-#: Designs kept per process (:func:`kept_statistics`): an inner-CV fold's, about 1 MB each.
-CACHED_DESIGNS = 48
+#: Designs kept per process (:func:`kept_statistics`): an inner-CV fold's, about 1 MB each
+#: (a fit of the shipped data makes 22: the last four folds' a worker trained).
+CACHED_DESIGNS = 96
 _DESIGNS: OrderedDict[tuple[Any, ...], RidgeFit] = OrderedDict()
 _CENTRES: OrderedDict[tuple[Any, ...], Array] = OrderedDict()
 
