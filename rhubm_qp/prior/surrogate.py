@@ -16,6 +16,15 @@ at least one step per point (the prior moves the posture even where the hand is 
 target), iterations until 1 mm / 1 deg or ``max_iter``. What it leaves out are the velocity
 and anatomical limits, which on the shipped data change the mean arm RMS by less than 0.01
 deg (issue-11 research); it is a surrogate for choosing gains, not a method.
+
+**Cost.** The gain search runs it about 30 times on every training trial (a fold of the shipped
+data: 112 trials, 1336 points). Each point computes only the rows that still move: the trials
+not past their end, and after the first step those not yet within the tolerances (a row within
+them stays there: its posture no longer changes), through
+:meth:`~rhubm_qp.body.kinematics.multi.MultiChain.subset`. Every row's numbers are its own
+(batched products, a batched solve), so a row's postures are bit for bit those it gets alone
+or in the full batch (``tests/test_human.py``); on that fold a pass costs 2-3x less than with
+every row at every iteration, with the same postures to the bit.
 """
 
 from __future__ import annotations
