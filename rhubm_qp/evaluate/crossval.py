@@ -166,8 +166,10 @@ def crossval(
         raise RhubmError(f"no trial in {folder} matches participants={people} tasks={tasks}")
     t0 = time.perf_counter()
     methods: dict[int, tuple[MethodSpec, ...]] = {}
+    given = _train_folds(train, folds, workers, jobs, scheduler)
     for fold in folds:
-        specs = tuple(with_protocols(parse_methods(train(fold)), protocol))
+        fold_specs = parse_methods(given[fold.number] if given else train(fold))
+        specs = tuple(with_protocols(fold_specs, protocol))
         _check_protocol_priors(specs, fold)
         built = _check_run_arguments(specs, jobs, tol_mm, tol_deg, schedules)
         for spec, method in zip(specs, built, strict=True):  # a leak fails before any tracking
@@ -260,6 +262,26 @@ def _check_protocol_priors(specs: Sequence[MethodSpec], fold: Fold) -> None:
                 f"training participants: {', '.join(seen)}); give each fold a prior of its own "
                 "(crossval --learn prior, or a method with a prior option in each fold)"
             )
+
+
+def _train_folds(
+    train: Train, folds: Sequence[Fold], workers: Any, jobs: int, scheduler: Any
+) -> dict[int, Any] | None:
+    """The folds' methods from a callback that trains folds on worker processes (one with a
+    ``train_folds(folds, workers)`` method: :class:`~rhubm_qp.evaluate.learned_priors.
+    PriorLearner`), on ``workers`` or on new ones of ``jobs``/``scheduler``; None for any
+    other callback (called per fold, in this process) or with one job."""
+    train_folds = getattr(train, "train_folds", None)
+    if train_folds is None:
+        return None
+    if workers is not None:
+        return dict(train_folds(folds, workers)) if workers.parallel else None
+    if jobs <= 1 and scheduler is None:
+        return None
+    from rhubm_qp._plumbing.parallel import Workers
+
+    with Workers(jobs, scheduler) as own:
+        return dict(train_folds(folds, own))
 
 
 def _check_no_leak(outcomes: Sequence[Any]) -> None:
