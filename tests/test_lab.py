@@ -479,3 +479,22 @@ def test_a_left_anatomical_arm_is_the_mirrored_right_one(tmp_path):
     q_left = dataset.load("P01", "lift", 1, "L").q
     q_right = dataset.load("P01", "lift", 1, "R").q
     assert np.array_equal(q_left, q_right, equal_nan=True)
+
+
+def test_track_and_animate_take_the_markerset_option(lab, tmp_path, capsys):
+    """track and animate read a lab folder without markerset.toml through --markerset, and
+    track's angles are those of the folder with its own markerset.toml."""
+    data = tmp_path / "NOSET"
+    shutil.copytree(lab, data)
+    (data / "markerset.toml").unlink()
+    one = ["--participant", PID, "--task", "drink", "--trial", "1"]
+    assert main(["track", str(data), *one, "--method", "ln", "--out", str(tmp_path / "a.csv")]) == 2
+    assert "markerset.toml" in capsys.readouterr().err
+    argv = ["track", str(data), *one, "--method", "ln", "--markerset", "ue_adl"]
+    assert main([*argv, "--out", str(tmp_path / "b.csv")]) == 0, capsys.readouterr().err
+    own = ["track", str(lab), *one, "--method", "ln", "--out", str(tmp_path / "c.csv")]
+    assert main(own) == 0, capsys.readouterr().err
+    assert (tmp_path / "b.csv").read_bytes() == (tmp_path / "c.csv").read_bytes()
+    video = ["animate", str(data), *one, "--methods", "ln", "--markerset", "ue_adl"]
+    assert main([*video, "--out", str(tmp_path / "v.gif"), "--fps", "2"]) == 0
+    assert (tmp_path / "v.gif").stat().st_size > 0

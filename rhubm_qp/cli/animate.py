@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp.cli.common import PRIOR_HELP
+from rhubm_qp.cli.common import PRIOR_HELP, add_markerset_option
 from rhubm_qp.cli.common import check_writable as _check_writable
 from rhubm_qp.cli.common import csv_list as _csv_list
 from rhubm_qp.exceptions import RhubmError
@@ -77,6 +77,7 @@ def add_animate_command(sub: Any) -> None:
     an.add_argument("--out", required=True, help="output file (.mp4 or .gif)")
     an.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     an.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
+    add_markerset_option(an)
     an.add_argument("--fps", type=float, default=20.0, help="video frame rate (default 20)")
     an.add_argument("--dpi", type=float, default=100.0, help="100: 960x544 pixels (default)")
     an.add_argument(

@@ -40,18 +40,24 @@ def add_trial_options(parser: argparse.ArgumentParser, *, sides: bool = True) ->
         help="comma-separated tasks: reach_across, comb_hair, drink, forward_reach, or a lab "
         "folder's own task names (default: all)",
     )
-    parser.add_argument(
-        "--markerset",
-        metavar="FILE|NAME",
-        help="a lab folder's marker set: a TOML file or a shipped name (ue_adl, "
-        "pyomeca_boxlifting, isb_wu2005 ...), instead of DATA_DIR/markerset.toml",
-    )
+    add_markerset_option(parser)
     if sides:
         parser.add_argument(
             "--sides",
             help="arms: R, L or R,L (default: every side present in DATA_DIR); a left arm is "
             "measured mirrored into the right-arm model",
         )
+
+
+def add_markerset_option(parser: argparse.ArgumentParser) -> None:
+    """``--markerset FILE|NAME``: a lab folder's marker set (every command that reads trials;
+    :func:`rhubm_qp.cli.main` hands it to the data sets through :data:`MARKERSET_ENV`)."""
+    parser.add_argument(
+        "--markerset",
+        metavar="FILE|NAME",
+        help="a lab folder's marker set: a TOML file or a shipped name (ue_adl, "
+        "pyomeca_boxlifting, isb_wu2005 ...), instead of DATA_DIR/markerset.toml",
+    )
 
 
 #: The variable that hands ``--markerset`` to the data sets (and to the workers started by the

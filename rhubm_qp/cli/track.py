@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rhubm_qp.cli.common import PRIOR_HELP
+from rhubm_qp.cli.common import PRIOR_HELP, add_markerset_option
 from rhubm_qp.exceptions import RhubmError
 
 
@@ -94,6 +94,7 @@ def add_track_command(sub: Any) -> None:
     tr.add_argument("--out", required=True, help="output file (.mot or .csv)")
     tr.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     tr.add_argument("--prior", metavar="PRIOR", help=PRIOR_HELP)
+    add_markerset_option(tr)
     tr.add_argument("--tol-mm", type=float, default=1.0)
     tr.add_argument("--tol-deg", type=float, default=1.0)
     tr.set_defaults(func=_cmd_track)
