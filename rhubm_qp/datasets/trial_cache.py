@@ -81,6 +81,10 @@ _OFF = frozenset({"", "0", "off", "no", "false", "none"})
 
 #: The entry format (bumped when the layout of an entry changes; another format is absent).
 CACHE_FORMAT = 2
+#: The format of an arm's setup entry (a string: never taken for a trial's entry, nor back).
+SETUP_FORMAT = "arm-setup-1"
+#: The sub-folder of the arms' setups.
+ARMS_FOLDER = "arms"
 #: The largest entry read [bytes] (an entry of a 100 000-frame trial is about 15 MB).
 MAX_ENTRY_BYTES = 512 * 1024 * 1024
 _MAX_INDEX_BYTES = 64 * 1024
@@ -166,19 +170,36 @@ class TrialCache:
             data = _encode(key, cached)
         except (TypeError, ValueError):  # metadata of a kind JSON cannot hold: not kept
             return cached
+        self._write(self.path(key), key, data, CACHE_FORMAT)
+        return cached
+
+    def put_setup(self, key: str, setup: Any) -> None:
+        """Keep an arm's :class:`~rhubm_qp.datasets.trials.ParticipantSetup` under ``key``
+        (the arm's key: "The arm's setup" in the module docstring); nothing is kept when the
+        folder cannot be written or a note JSON cannot hold."""
+        try:
+            data = _encode_setup(key, setup)
+        except (TypeError, ValueError):
+            return
+        self._write(self.setup_path(key), key, data, SETUP_FORMAT)
+
+    def setup_path(self, key: str) -> Path:
+        """The data file (``.npz``) of an arm's setup: in the sub-folder ``arms``."""
+        return self.folder / ARMS_FOLDER / f"{key}.npz"
+
+    def _write(self, path: Path, key: str, data: bytes, fmt: int | str) -> None:
         index = json.dumps(
             {
-                "format": CACHE_FORMAT,
+                "format": fmt,
                 "key": key,
                 "size": len(data),
                 "sha256": hashlib.sha256(data).hexdigest(),
             },
             sort_keys=True,
         ).encode()
-        path = self.path(key)
         written = []
         try:
-            self.folder.mkdir(parents=True, exist_ok=True)
+            path.parent.mkdir(parents=True, exist_ok=True)
             for target, payload in ((path, data), (path.with_suffix(".json"), index)):
                 tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
                 written.append(tmp)
@@ -187,7 +208,6 @@ class TrialCache:
         except OSError:
             for tmp in written:
                 tmp.unlink(missing_ok=True)
-        return cached
 
     def get(self, key: str) -> CachedTrial | None:
         """The trial kept under ``key``, or None (absent, or not usable: :meth:`lookup`)."""
@@ -202,19 +222,36 @@ class TrialCache:
         if not path.exists() and not index_path.exists():
             return None, None
         try:
-            return _decode(key, _checked_bytes(key, path, index_path)), None
+            return _decode(key, _checked_bytes(key, path, index_path, CACHE_FORMAT)), None
+        except CacheEntryError as exc:
+            return None, str(exc)
+
+    def lookup_setup(
+        self, key: str, participant: str, side: str, markerset: Any
+    ) -> tuple[Any, str | None]:
+        """``(setup, None)`` for a usable arm entry of ``participant``'s ``side`` (its
+        calibration on ``markerset``, the view's); ``(None, None)`` when there is none; ``(None,
+        why)`` when one is there but is not used (the checks of a trial's entry, then the
+        arm's: which arm, shapes, dtypes, finite numbers)."""
+        path = self.setup_path(key)
+        index_path = path.with_suffix(".json")
+        if not path.exists() and not index_path.exists():
+            return None, None
+        try:
+            data = _checked_bytes(key, path, index_path, SETUP_FORMAT)
+            return _decode_setup(key, data, participant, side, markerset), None
         except CacheEntryError as exc:
             return None, str(exc)
 
 
-def _checked_bytes(key: str, path: Path, index_path: Path) -> bytes:
+def _checked_bytes(key: str, path: Path, index_path: Path, fmt: int | str) -> bytes:
     """The ``.npz`` bytes of the entry after every check of its index (module docstring)."""
     try:
         index = json.loads(read_regular(index_path, _MAX_INDEX_BYTES))
     except (OSError, RhubmError, ValueError) as exc:
         raise CacheEntryError(f"its index {index_path.name} cannot be read ({exc})") from None
-    if not isinstance(index, dict) or index.get("format") != CACHE_FORMAT:
-        raise CacheEntryError(f"{index_path.name} is not an entry of format {CACHE_FORMAT}")
+    if not isinstance(index, dict) or index.get("format") != fmt:
+        raise CacheEntryError(f"{index_path.name} is not an entry of format {fmt}")
     if index.get("key") != key:
         raise CacheEntryError("its stored key is not the key asked for")
     size = index.get("size")
@@ -287,13 +324,7 @@ def _encode(key: str, cached: CachedTrial) -> bytes:
     }
     arrays |= {f"fit_{n}": np.asarray(getattr(fit, n), np.float64) for n in _FIT_FLOAT}
     arrays |= {f"fit_{n}": np.asarray(getattr(fit, n), np.bool_) for n in _FIT_BOOL}
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_STORED) as archive:
-        for name in sorted(arrays):
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            with archive.open(info, "w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.ascontiguousarray(arrays[name]))
-    return buffer.getvalue()
+    return _write_npz(arrays)
 
 
 def _decode(key: str, data: bytes) -> CachedTrial:
@@ -349,6 +380,192 @@ def _decode(key: str, data: bytes) -> CachedTrial:
         raise CacheEntryError(
             f"its content is not a measured trial ({type(exc).__name__})"
         ) from None
+
+
+#: The (3,) vectors of a :class:`~rhubm_qp.datasets.mocap.calibration.Calibration`.
+_CAL_VECTORS = ("up", "elbow", "wrist", "gh_prior", "gh_acromion", "gh_humerus")
+#: Its mappings of arrays, with the shape of each array (None: any number of rows).
+_CAL_MAPPINGS: dict[str, tuple[int | None, ...]] = {
+    "references": (None, 3),
+    "landmarks": (3,),
+    "rotations": (3, 3),
+}
+
+
+def _pairs(mapping: Any) -> list[list[Any]]:
+    """A mapping as ``[[key, value], ...]`` in its own order (JSON objects would be sorted)."""
+    return [[str(k), v] for k, v in mapping.items()]
+
+
+def _write_npz(arrays: dict[str, NDArray[Any]]) -> bytes:
+    """The ``.npz`` bytes of ``arrays`` (fixed member dates: the same bytes for the same data)."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_STORED) as archive:
+        for name in sorted(arrays):
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            with archive.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.ascontiguousarray(arrays[name]))
+    return buffer.getvalue()
+
+
+def _encode_setup(key: str, setup: Any) -> bytes:
+    """The ``.npz`` bytes of an arm's setup entry (module docstring, "The arm's setup"): the
+    calibration's arrays as they are, the rest as JSON (floats at ``repr`` precision)."""
+    from rhubm_qp.body.subject import LENGTH_FIELDS
+
+    cal, info = setup.calibration, setup.subject_info
+    subject = info.subject
+    arrays: dict[str, NDArray[Any]] = {
+        name: np.asarray(getattr(cal, name), np.float64) for name in _CAL_VECTORS
+    }
+    names: dict[str, list[str]] = {}
+    for mapping in _CAL_MAPPINGS:
+        items = list(getattr(cal, mapping).items())
+        names[mapping] = [str(k) for k, _ in items]
+        for i, (_, value) in enumerate(items):
+            arrays[f"{mapping}.{i}"] = np.asarray(value, np.float64)
+    score = None
+    if cal.score is not None:
+        score = {"rms": float(cal.score.rms), "n_frames": int(cal.score.n_frames)}
+        arrays["score_centre_a"] = np.asarray(cal.score.centre_a, np.float64)
+        arrays["score_centre_b"] = np.asarray(cal.score.centre_b, np.float64)
+        arrays["score_singular_values"] = np.asarray(cal.score.singular_values, np.float64)
+    meta = {
+        "key": key,
+        "participant": subject.name,
+        "side": cal.markerset.side,
+        "markerset": cal.markerset.name,
+        "names": names,
+        "up_source": cal.up_source,
+        "source": cal.source,
+        "score": score,
+        "subject": {
+            "height": float(subject.height),
+            "mass": float(subject.mass),
+            "name": subject.name,
+            "measured": sorted(subject.measured),
+            **{n: float(getattr(subject, n)) for n in LENGTH_FIELDS},
+        },
+        "sources": _pairs(info.sources),
+        "tape": _pairs({k: float(v) for k, v in info.tape.items()}),
+        "tape_minus_static": _pairs({k: float(v) for k, v in info.tape_minus_static.items()}),
+        "warnings": [str(w) for w in info.warnings],
+        "notes": [str(n) for n in setup.notes],
+    }
+    text = json.dumps(meta, allow_nan=False)
+    arrays["meta_json"] = np.frombuffer(text.encode(), dtype=np.uint8)
+    return _write_npz(arrays)
+
+
+def _decode_setup(key: str, data: bytes, participant: str, side: str, markerset: Any) -> Any:
+    """The arm's setup of an entry's checked bytes, its calibration on ``markerset`` (never
+    unpickled; which arm, shapes, dtypes and finiteness checked)."""
+    from types import MappingProxyType
+
+    from rhubm_qp.body.model import UpperBodyModel
+    from rhubm_qp.body.subject import Subject
+    from rhubm_qp.body.subject_from_data import SubjectFromData
+    from rhubm_qp.datasets.mocap.calibration import Calibration
+    from rhubm_qp.datasets.mocap.joint_centres import ScoreResult
+    from rhubm_qp.datasets.trials import ParticipantSetup
+
+    def array(name: str, shape: tuple[int | None, ...]) -> Array:
+        if name not in arrays:
+            raise CacheEntryError(f"array {name} is missing")
+        value = arrays[name]
+        ok = value.dtype == np.float64 and value.ndim == len(shape)
+        ok = ok and all(s is None or s == n for s, n in zip(shape, value.shape, strict=False))
+        if not ok or value.size == 0:
+            raise CacheEntryError(f"array {name} is not of shape {shape} (float64)")
+        if not np.all(np.isfinite(value)):
+            raise CacheEntryError(f"array {name} holds a number that is not finite")
+        return value
+
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            arrays = {name: npz[name] for name in npz.files}
+        meta = json.loads(bytes(arrays.pop("meta_json")).decode())
+        if meta.get("key") != key:
+            raise CacheEntryError("its stored key is not the key asked for")
+        if (meta["participant"], meta["side"], meta["markerset"]) != (
+            participant,
+            side,
+            markerset.name,
+        ):
+            raise CacheEntryError(f"it is not the setup of {participant}'s arm {side}")
+        mappings = {}
+        for mapping, shape in _CAL_MAPPINGS.items():
+            names = [str(n) for n in meta["names"][mapping]]
+            mappings[mapping] = MappingProxyType(
+                {n: array(f"{mapping}.{i}", shape) for i, n in enumerate(names)}
+            )
+        if set(arrays) - {"meta_json"} != set(_setup_array_names(mappings, meta["score"])):
+            raise CacheEntryError("its arrays are not those of an arm's setup")
+        score = None
+        if meta["score"] is not None:
+            rms, n_frames = meta["score"]["rms"], meta["score"]["n_frames"]
+            if not (isinstance(rms, float) and np.isfinite(rms) and isinstance(n_frames, int)):
+                raise CacheEntryError("its SCoRE numbers are not valid")
+            score = ScoreResult(
+                centre_a=array("score_centre_a", (3,)),
+                centre_b=array("score_centre_b", (3,)),
+                rms=rms,
+                n_frames=n_frames,
+                singular_values=array("score_singular_values", (6,)),
+            )
+        cal = Calibration(
+            markerset=markerset,
+            references=mappings["references"],
+            landmarks=mappings["landmarks"],
+            up=array("up", (3,)),
+            up_source=str(meta["up_source"]),
+            elbow=array("elbow", (3,)),
+            wrist=array("wrist", (3,)),
+            gh_prior=array("gh_prior", (3,)),
+            gh_acromion=array("gh_acromion", (3,)),
+            gh_humerus=array("gh_humerus", (3,)),
+            score=score,
+            rotations=mappings["rotations"],
+            source=str(meta["source"]),
+        )
+        numbers = dict(meta["subject"])
+        for name, value in numbers.items():
+            if name not in ("name", "measured") and not (
+                isinstance(value, float) and np.isfinite(value)
+            ):
+                raise CacheEntryError(f"its subject's {name} is not a finite number")
+        subject = Subject(**{**numbers, "measured": frozenset(numbers["measured"])})
+
+        def floats(pairs: Any) -> MappingProxyType[str, float]:
+            out = {str(k): v for k, v in pairs}
+            if not all(isinstance(v, float) and np.isfinite(v) for v in out.values()):
+                raise CacheEntryError("a tape length is not a finite number")
+            return MappingProxyType(out)
+
+        info = SubjectFromData(
+            subject=subject,
+            sources=MappingProxyType({str(k): str(v) for k, v in meta["sources"]}),
+            tape=floats(meta["tape"]),
+            tape_minus_static=floats(meta["tape_minus_static"]),
+            warnings=tuple(str(w) for w in meta["warnings"]),
+        )
+        notes = tuple(str(n) for n in meta["notes"])
+        return ParticipantSetup(cal, info, UpperBodyModel(subject), notes)
+    except CacheEntryError:
+        raise
+    except Exception as exc:  # a foreign file that passed the hash: a miss, never an error
+        raise CacheEntryError(
+            f"its content is not an arm's setup ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+def _setup_array_names(mappings: dict[str, Any], score: Any) -> list[str]:
+    """The arrays an arm's setup entry holds (besides ``meta_json``)."""
+    names = [*_CAL_VECTORS]
+    names += [f"{m}.{i}" for m, values in mappings.items() for i in range(len(values))]
+    if score is not None:
+        names += ["score_centre_a", "score_centre_b", "score_singular_values"]
+    return names
 
 
 def check_cache_dir(folder: str | Path, *, explicit: bool = True) -> Path | None:
@@ -469,6 +686,8 @@ def _load_trial(
         key = dataset.measure_key(participant, task, number, side)
     if key is None or cache is None:
         return dataset.load(participant, task, number, side=side)
+    if hasattr(dataset, "setup_store"):  # the arm's setup kept there too (module docstring)
+        dataset.setup_store = cache
     store = TrialCache(cache)
     found, why = store.lookup(key)
     if found is not None:
@@ -497,6 +716,7 @@ def _trial_path(dataset: Any, participant: str, task: str, number: int, side: st
 __all__ = [
     "CACHE_ENV",
     "CACHE_FORMAT",
+    "SETUP_FORMAT",
     "CachedTrial",
     "TrialCache",
     "canonical_trial",

@@ -71,10 +71,16 @@ def measure_key(trial: TrialFile, arm: str) -> str:
     )
 
 
+def setup_key(arm: str) -> str:
+    """SHA-256 (hex) of an arm's setup (calibration, subject, notes) in the measured-trial
+    cache: its arm's key (:func:`arm_key`: every file the setup reads, the options, the code)."""
+    return digest("rhubm-qp arm setup", arm)
+
+
 def pin_code_fingerprint() -> str:
     """The fingerprint of the measurement's code, computed now and kept for this process (and
     for the processes forked from it: :mod:`~.preload`)."""
     return source_fingerprint(_PIPELINE_MODULE)
 
 
-__all__ = ["arm_key", "measure_key", "pin_code_fingerprint"]
+__all__ = ["arm_key", "measure_key", "pin_code_fingerprint", "setup_key"]

@@ -45,9 +45,10 @@ from rhubm_qp.datasets.io import MarkerTrial
 from rhubm_qp.datasets.mocap import FitWeights, measure_motion
 from rhubm_qp.datasets.mocap.gaps import MAX_GAP_FRAMES
 from rhubm_qp.datasets.mocap.thorax import ThoraxShape
-from rhubm_qp.exceptions import RhubmError
+from rhubm_qp.exceptions import DataWarning, RhubmError
 
 from ..trials import DatasetError, ParticipantSetup, TrialFile, UEADLTrial
+from .keys import setup_key
 from .layout import Layout, Side, check_side
 from .participant import build_setup, read_trial
 
@@ -91,6 +92,11 @@ class UEADL:
         self.lowpass_hz = lowpass_hz
         self.thorax: ThoraxShape = thorax
         self._setups: dict[tuple[str, str, str | None], ParticipantSetup] = {}
+        #: The measured-trial cache folder that keeps the arms' setups (None: each view
+        #: calibrates its arms itself); set by :func:`~rhubm_qp.datasets.trial_cache.
+        #: load_trial` for a trial it keeps there.
+        self.setup_store: str | None = None
+        self._kept: set[tuple[str, str]] = set()
         self._read_ahead: dict[Path, MarkerTrial] = {}
         self._info: tuple[str | None, dict[str, dict[str, Any]]] | None = None
 
@@ -147,18 +153,65 @@ class UEADL:
             # the files read ahead for another arm's setup and not loaded here: let them go,
             # so that a worker holds the raw trials of one arm at most
             self._read_ahead.clear()
-            self._setups[key] = build_setup(
-                participant,
-                side,
-                self.static_path(participant),
-                files,
-                self.anthropometrics(participant),
-                cache=self._read_ahead,
-                markerset=self._markerset(side),
-                read=self._read,
-                row_source=self._row_source,
-            )
+            arm = key[2]
+            setup = self._stored_setup(participant, side, arm)
+            if setup is None:
+                setup = build_setup(
+                    participant,
+                    side,
+                    self.static_path(participant),
+                    files,
+                    self.anthropometrics(participant),
+                    cache=self._read_ahead,
+                    markerset=self._markerset(side),
+                    read=self._read,
+                    row_source=self._row_source,
+                )
+            elif self.setup_store is not None and arm is not None:
+                self._kept.add((self.setup_store, arm))  # read from there: not written again
+            self._setups[key] = setup
+        if self.setup_store is not None and key[2] is not None:
+            self._keep_setup(key[2], self._setups[key])
         return self._setups[key]
+
+    def _keep_setup(self, arm: str, setup: ParticipantSetup) -> None:
+        """Keep an arm's setup in :attr:`setup_store`, once per store and arm in this view,
+        unless it was read from there."""
+        from ..trial_cache import TrialCache
+
+        assert self.setup_store is not None
+        if (self.setup_store, arm) in self._kept:
+            return
+        TrialCache(self.setup_store).put_setup(setup_key(arm), setup)
+        self._kept.add((self.setup_store, arm))
+
+    def _stored_setup(
+        self, participant: str, side: Side, arm: str | None
+    ) -> ParticipantSetup | None:
+        """The arm's setup kept in :attr:`setup_store` under its key (:func:`~.keys.
+        setup_key`), or None: none kept, or one not usable (a :class:`~rhubm_qp.exceptions.
+        DataWarning` says why, and the arm is calibrated afresh and kept again)."""
+        if self.setup_store is None or arm is None:
+            return None
+        import warnings
+
+        from rhubm_qp.datasets.mocap import ue_adl_markerset
+
+        from ..trial_cache import TrialCache
+
+        store = TrialCache(self.setup_store)
+        key = setup_key(arm)
+        markerset = self._markerset(side)
+        markerset = ue_adl_markerset(side) if markerset is None else markerset
+        found, why = store.lookup_setup(key, participant, side, markerset)
+        if why is not None:
+            warnings.warn(
+                f"{participant} arm {side}: measured-trial cache entry {store.setup_path(key)} of "
+                f"the arm's setup not used ({why}); calibrated afresh",
+                DataWarning,
+                stacklevel=3,
+            )
+        return found
 
     # the hooks of a view of another layout (rhubm_qp.datasets.lab): the marker set, the reader
     _row_source = "ADLinfo.xlsx"
