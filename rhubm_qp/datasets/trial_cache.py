@@ -35,6 +35,26 @@ A shared cache (``--cache /shared/cache`` on a cluster) must therefore be writab
 people whose measurements every user of it accepts (a group folder, not a world-writable one;
 README, "Re-running fast").
 
+**The arm's setup.** A data set view calibrates an arm (the static trial, the SCoRE centre
+pooled over every movement trial of the arm, the subject; about 1.5 s for a UE ADL arm) before
+it measures its first trial there. So that two workers of one run (or two runs) never calibrate
+the same arm, :func:`load_trial` hands the cache folder to a view that keeps its arms' setups
+(``setup_store``: the UE ADL view, not the lab layout's, which caches nothing), and the view keeps
+each :class:`~rhubm_qp.datasets.trials.ParticipantSetup` in the sub-folder ``arms`` under the
+arm's key (:func:`~rhubm_qp.datasets.ue_adl.keys.setup_key`: the arm's key, which hashes every
+file the setup reads, the options and the code, this codec included): ``arms/<key>.npz``, the
+calibration's arrays (the (3,) centres and axes, the cluster references, landmarks and frames,
+the SCoRE centres and singular values) and one array of UTF-8 JSON (the names in their order,
+the SCoRE numbers, the subject's numbers, its sources and tapes, the notes), and
+``arms/<key>.json``, the index of a trial's entry with the format :data:`SETUP_FORMAT`. It is
+read with the same checks (bounded regular files, the key, the SHA-256), then: the entry is of
+the participant and arm asked for, holds exactly the arrays of a setup, each float64 of its
+shape and finite, and finite subject and tape numbers; otherwise it counts as absent, with a
+:class:`~rhubm_qp.exceptions.DataWarning`, and the arm is calibrated afresh and kept again. The
+marker set is not stored: the view's own is used. A trial measured with a setup from the cache
+is the same, bit for bit, as with the setup computed (the arrays stored as they are, the numbers
+at ``repr`` precision; ``tests/test_arm_cache.py`` compares the reports byte for byte).
+
 **The folder is checked before any work** (:func:`check_cache_dir`, called by
 :func:`resolve_cache`): a folder named on purpose (``--cache DIR``, ``cache=DIR``,
 ``$RHUBM_QP_CACHE``) that is a file, or cannot be created or written in, is a

@@ -1,6 +1,7 @@
 """The UE ADL database as trials of measured joint angles, either arm.
 
-Per participant and side, once (cached): :func:`~.participant.build_setup` (calibration, pooled
+Per participant and side, once (kept in the view, and in the measured-trial cache under the arm's
+key: :mod:`rhubm_qp.datasets.trial_cache`): :func:`~.participant.build_setup` (calibration, pooled
 SCoRE centre, subject). Per trial: :func:`~rhubm_qp.datasets.mocap.pipeline.measure_motion`. A left
 arm is read mirrored, as a right arm (:mod:`~.participant`).
 
