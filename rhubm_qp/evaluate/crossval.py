@@ -15,8 +15,6 @@ its ``fold``. Training runs in this process, fold after fold, before the trackin
 
 from __future__ import annotations
 
-import contextlib
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -30,7 +28,7 @@ from rhubm_qp.evaluate.protocols import (
     with_protocols,
 )
 from rhubm_qp.evaluate.results import Evaluation, TrialKey
-from rhubm_qp.evaluate.run import _check_run_arguments, run_trials
+from rhubm_qp.evaluate.run import _check_run_arguments, run_plan
 from rhubm_qp.evaluate.specs import MethodSpec, parse_methods
 from rhubm_qp.exceptions import RhubmError
 
@@ -201,38 +199,22 @@ def crossval(
         for key in group
     ]
     t1 = time.perf_counter()
-    table_specs = methods[1]
-    notes: tuple[str, ...] = ()
-    with contextlib.ExitStack() as stack:
-        if personalise is not None:
-            from rhubm_qp.evaluate.personal import (
-                check_personalise,
-                personal_specs,
-                personalised_plan,
-            )
-
-            check_personalise(personalise)
-            table_specs = personal_specs(methods[1])
-            if personal_dir is None:
-                personal_dir = stack.enter_context(
-                    tempfile.TemporaryDirectory(prefix="rhubm-personal-")
-                )
-            plan, notes = personalised_plan(
-                str(folder), plan, personal_dir, cache, workers, jobs, scheduler, progress
-            )
-        outcomes = run_trials(
-            str(folder),
-            plan,
-            tol_mm=tol_mm,
-            tol_deg=tol_deg,
-            limits=limits,
-            schedules=schedules,
-            cache=cache,
-            workers=workers,
-            jobs=jobs,
-            scheduler=scheduler,
-            progress=progress,
-        )
+    outcomes, table_specs, notes = run_plan(
+        str(folder),
+        plan,
+        methods[1],
+        personalise=personalise,
+        personal_dir=personal_dir,
+        tol_mm=tol_mm,
+        tol_deg=tol_deg,
+        limits=limits,
+        schedules=schedules,
+        cache=cache,
+        workers=workers,
+        jobs=jobs,
+        scheduler=scheduler,
+        progress=progress,
+    )
     _check_no_leak(outcomes)  # and again on every result
     evaluation = Evaluation(
         tuple(outcomes),

@@ -278,39 +278,22 @@ def evaluate(
             f"sides={','.join(chosen)}"
         )
     t0 = time.perf_counter()
-    plan = [(key, specs) for key in keys]
-    labels = specs
-    notes: tuple[str, ...] = ()
-    with contextlib.ExitStack() as stack:
-        if personalise is not None:
-            from rhubm_qp.evaluate.personal import (
-                check_personalise,
-                personal_specs,
-                personalised_plan,
-            )
-
-            check_personalise(personalise)
-            labels = personal_specs(specs)
-            if personal_dir is None:
-                personal_dir = stack.enter_context(
-                    tempfile.TemporaryDirectory(prefix="rhubm-personal-")
-                )
-            plan, notes = personalised_plan(
-                str(folder), plan, personal_dir, cache, workers, jobs, scheduler, progress
-            )
-        outcomes = run_trials(
-            str(folder),
-            plan,
-            tol_mm=tol_mm,
-            tol_deg=tol_deg,
-            limits=limits,
-            schedules=schedules,
-            cache=cache,
-            workers=workers,
-            jobs=jobs,
-            scheduler=scheduler,
-            progress=progress,
-        )
+    outcomes, labels, notes = run_plan(
+        str(folder),
+        [(key, specs) for key in keys],
+        specs,
+        personalise=personalise,
+        personal_dir=personal_dir,
+        tol_mm=tol_mm,
+        tol_deg=tol_deg,
+        limits=limits,
+        schedules=schedules,
+        cache=cache,
+        workers=workers,
+        jobs=jobs,
+        scheduler=scheduler,
+        progress=progress,
+    )
     from rhubm_qp.body.joints import JOINT_NAMES
 
     return Evaluation(
@@ -324,6 +307,62 @@ def evaluate(
         float(min_reliable),
         personal_notes=notes,
     )
+
+
+def run_plan(
+    folder: str,
+    plan: Sequence[tuple[TrialKey, tuple[MethodSpec, ...]]],
+    table_specs: tuple[MethodSpec, ...],
+    *,
+    personalise: str | None,
+    personal_dir: str | Path | None,
+    tol_mm: float,
+    tol_deg: float,
+    limits: str,
+    schedules: str | Path | None,
+    cache: bool | str | Path | None,
+    workers: Any,
+    jobs: int = 1,
+    scheduler: str | Any | None = None,
+    progress: bool | Callable[[int, int, TrialOutcome], None] = False,
+) -> tuple[list[TrialOutcome], tuple[MethodSpec, ...], tuple[str, ...]]:
+    """:func:`run_trials` of ``plan``, with ``personalise`` (``"other-tasks"``) each method that
+    reads a prior also as ``<label>+personal`` (:mod:`rhubm_qp.evaluate.personal`; the personal
+    prior files in ``personal_dir``, None: a temporary folder for the run), as
+    :func:`evaluate` and :func:`~rhubm_qp.evaluate.crossval.crossval` run it: the outcomes,
+    the specs of the tables (``table_specs``, with the personal ones) and the personal notes."""
+    notes: tuple[str, ...] = ()
+    with contextlib.ExitStack() as stack:
+        if personalise is not None:
+            from rhubm_qp.evaluate.personal import (
+                check_personalise,
+                personal_specs,
+                personalised_plan,
+            )
+
+            check_personalise(personalise)
+            table_specs = personal_specs(table_specs)
+            if personal_dir is None:
+                personal_dir = stack.enter_context(
+                    tempfile.TemporaryDirectory(prefix="rhubm-personal-")
+                )
+            plan, notes = personalised_plan(
+                folder, plan, personal_dir, cache, workers, jobs, scheduler, progress
+            )
+        outcomes = run_trials(
+            folder,
+            plan,
+            tol_mm=tol_mm,
+            tol_deg=tol_deg,
+            limits=limits,
+            schedules=schedules,
+            cache=cache,
+            workers=workers,
+            jobs=jobs,
+            scheduler=scheduler,
+            progress=progress,
+        )
+    return outcomes, table_specs, notes
 
 
 def run_trials(
