@@ -115,6 +115,12 @@ def with_protocols(
     return out
 
 
+def protocol_key(spec: MethodSpec) -> tuple[str, str]:
+    """What a cold protocol's setup depends on besides the trial: the protocol and its prior
+    (the methods of one protocol share the setup of a trial)."""
+    return protocol_of(spec), str(dict(spec.options).get(PROTOCOL_PRIOR_OPTION, "shipped"))
+
+
 def protocol_prior(spec: MethodSpec) -> Any:
     """The loaded prior of a cold protocol's spec (:data:`PROTOCOL_PRIOR_OPTION`)."""
     from rhubm_qp.ik.human import load_method_prior
@@ -217,6 +223,7 @@ __all__ = [
     "ProtocolSetup",
     "cold_subject",
     "parse_protocols",
+    "protocol_key",
     "protocol_of",
     "protocol_prior",
     "protocol_setup",

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.evaluate.protocols import protocol_setup
+from rhubm_qp.evaluate.protocols import protocol_key, protocol_setup
 from rhubm_qp.evaluate.results import (
     FitSummary,
     MethodOutcome,
@@ -81,6 +81,7 @@ def evaluate_trial(
     start = int(np.argmax(valid))
     outcomes = []
     protocol_notes: dict[str, list[str]] = {}  # what a cold protocol changed: its methods
+    setups: dict[tuple[str, str], Any] = {}
     n = q_meas.shape[0]
     # per schedules folder (None: the ``schedule`` argument): the schedule, and it on this trial
     placed: dict[str | None, tuple[Any, Any, Any]] = {}
@@ -105,7 +106,12 @@ def evaluate_trial(
         tracked_model = trial.model if model is None else model
         hand = trial.hand[start:]
         q_start = q_meas[start]
-        setup = protocol_setup(spec, trial, hand, trial.time[start:], tracked_model.ranges)
+        cold = protocol_key(spec)  # one setup per protocol and prior, whatever the methods
+        if cold not in setups:
+            setups[cold] = protocol_setup(
+                spec, trial, hand, trial.time[start:], tracked_model.ranges
+            )
+        setup = setups[cold]
         if setup is not None:  # a cold protocol: nothing of the arm measured
             if setup.position_only:
                 method = position_only_method(method)
