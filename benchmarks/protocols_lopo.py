@@ -9,8 +9,9 @@ each protocol, both arms, every trial. It prints the mean 7-arm-joint RMS [deg] 
 arm and task over the held-out people, with the converged share, and writes the rows to
 ``--out`` (the ``rms.csv`` columns plus ``fold``).
 
-Usage: ``python benchmarks/protocols_lopo.py --folds /tmp/predict_work/folds --out P.csv
-[--jobs 2] [--methods qp_human] [--summary]``.
+Usage: ``python benchmarks/protocols_lopo.py --folds CV/folds --out P.csv [--jobs 2]
+[--methods qp_human] [--summary]`` (``CV`` the report folder of a ``crossval --learn prior``
+run).
 """
 
 from __future__ import annotations
@@ -57,7 +58,9 @@ def main() -> int:
     from rhubm_qp.evaluate.priors import with_prior
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--folds", default="/tmp/predict_work/folds")
+    ap.add_argument(
+        "--folds", help="the fold priors: <n>_<participant>/prior.npz (not with --summary)"
+    )
     ap.add_argument("--out", required=True)
     ap.add_argument("--data", default=str(DATA))
     ap.add_argument("--jobs", type=int, default=2)
@@ -70,6 +73,8 @@ def main() -> int:
     if args.summary:
         print(table(out))
         return 0
+    if args.folds is None:
+        ap.error("--folds DIR is needed to track (the OUT/folds of crossval --learn prior)")
     folds = {p.name.split("_", 1)[1]: p / "prior.npz" for p in Path(args.folds).iterdir()}
 
     def train(fold):
