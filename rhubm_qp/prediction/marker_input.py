@@ -22,7 +22,6 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -111,7 +110,7 @@ def read_hand_markers(
         poses = poses.copy()
         poses[:, :3, :3] = MIRROR @ poses[:, :3, :3] @ MIRROR
         poses[:, :3, 3] = poses[:, :3, 3] @ MIRROR
-    notes: list[Any] = [
+    notes: list[str] = [
         f"hand from the markers of {source.name} (marker set {markerset}, side {side}"
         + (f", static trial {Path(static).name}" if static is not None else "")
         + "): the pose the measurement puts the hand in; nothing of the measured arm is used"
@@ -123,7 +122,7 @@ def read_hand_markers(
         )
     rotation = None if position_only else poses[:, :3, :3]
     out = hand_path(time, poses[:, :3, 3], rotation=rotation, source=str(source))
-    return out, tuple(str(n) for n in notes)
+    return out, tuple(notes)
 
 
 __all__ = ["MARKER_SUFFIXES", "is_marker_file", "read_hand_markers"]
