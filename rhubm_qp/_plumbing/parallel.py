@@ -161,9 +161,15 @@ class Workers:
 
     def _processes(self) -> Any:
         if self._pool is None:
+            import os
             from concurrent.futures import ProcessPoolExecutor
 
-            executor = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_context())
+            executor = ProcessPoolExecutor(
+                max_workers=self.jobs,
+                mp_context=_start_context(),
+                initializer=watch_submitter,
+                initargs=(os.getpid(),),
+            )
             self._pool = _Pool(executor)
         return self._pool
 
@@ -307,6 +313,52 @@ class _Pool:
                 process.terminate()
         for process in processes:
             process.join(timeout=5.0)
+
+
+#: How often a worker looks whether its submitter is still there, where the platform cannot
+#: wait for it (no ``os.pidfd_open``): seconds.
+WATCH_INTERVAL_S = 0.5
+
+
+def watch_submitter(pid: int) -> None:
+    """End this worker process as soon as process ``pid`` (the one that made the pool) ends:
+    the initializer of every worker of :class:`Workers`.
+
+    :meth:`_Pool.shutdown` terminates the workers the executor lists, but a worker being forked
+    at the moment of a SIGTERM (a job submitted as a result arrives) is not listed yet, and a
+    submitter killed outright (SIGKILL, the out-of-memory killer) terminates none. Such a
+    worker would run its job to the end for nobody, holding the command's stderr open (a test
+    reading it waits) and the files it writes. A daemon thread waits for ``pid`` to end
+    (``os.pidfd_open`` on Linux: no polling, and no mistake if the number is reused; else a
+    check every :data:`WATCH_INTERVAL_S`) and then leaves with ``os._exit(1)``: nothing of a
+    job nobody will collect is worth finishing. A worker's parent is the fork server, not the
+    submitter, so the parent-death signal of Linux (``PR_SET_PDEATHSIG``) would not do."""
+    import os
+    import threading
+
+    def watch() -> None:
+        import select
+        import time
+
+        try:
+            handle = os.pidfd_open(pid) if hasattr(os, "pidfd_open") else None
+        except ProcessLookupError:  # gone already
+            os._exit(1)
+        except OSError:  # a kernel without pidfd (before Linux 5.3): poll
+            handle = None
+        if handle is not None:
+            select.select([handle], [], [])
+            os._exit(1)
+        while True:
+            time.sleep(WATCH_INTERVAL_S)
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except PermissionError:  # there, under another user (a reused number): wait on
+                pass
+
+    threading.Thread(target=watch, name="rhubm-qp-watch-submitter", daemon=True).start()
 
 
 def _call(
@@ -481,4 +533,11 @@ def run_in_parallel(
         return own.run(worker, jobs_list, total, progress, desc)
 
 
-__all__ = ["Progress", "Running", "Workers", "import_modules", "run_in_parallel"]
+__all__ = [
+    "Progress",
+    "Running",
+    "Workers",
+    "import_modules",
+    "run_in_parallel",
+    "watch_submitter",
+]

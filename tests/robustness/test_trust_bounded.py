@@ -109,3 +109,53 @@ def test_sigterm_leaves_no_process_and_no_staging_folder(tmp_path: Path, moment:
             os.killpg(proc.pid, signal.SIGKILL)
         for line in _ours(proc.pid):  # never leave ours behind, even when the test fails
             os.kill(int(line.split()[0]), signal.SIGKILL)
+
+
+def _workers(session: int) -> set[str]:
+    """The worker processes of the session: the children of its fork server."""
+    listing = subprocess.run(
+        ["ps", "-ww", "-e", "-o", "pid=,ppid=,sid=,args="], capture_output=True, text=True,
+        check=True,
+    ).stdout.splitlines()  # fmt: skip
+    rows = [line.split(None, 3) for line in listing]
+    ours = [row for row in rows if len(row) == 4 and row[2] == str(session)]
+    servers = {row[0] for row in ours if "multiprocessing.forkserver" in row[3]}
+    return {row[0] for row in ours if row[1] in servers}
+
+
+def test_a_killed_command_leaves_no_worker_running_its_job(tmp_path: Path) -> None:
+    """SIGKILL gives the command no chance to end its workers: each ends itself when the
+    command is gone (``watch_submitter``), instead of running its trial to the end."""
+    if shutil.which("ps") is None or not (UE_ADL / PID).is_dir():
+        pytest.skip("needs ps and the shared data")
+    folder = tmp_path / "data"
+    (folder / PID).mkdir(parents=True)
+    for name in ("_static", "FR1", "FR2", "DR1", "AR1"):
+        shutil.copy(UE_ADL / PID / f"{PID}{name}.csv.gz", folder / PID)
+    args = ["evaluate", str(folder), "--out", str(tmp_path / "out"), "--methods",
+            "ln,wln_cwm,qp_cwm,qp_human", "--jobs", "2", "--figures", "none"]  # fmt: skip
+    proc = subprocess.Popen(
+        [*CLI, *args], env=_env(), start_new_session=True, stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        workers: set[str] = set()
+        while time.monotonic() < deadline and proc.poll() is None and len(workers) < 2:
+            workers = _workers(proc.pid)
+            time.sleep(0.02)
+        if proc.poll() is not None:
+            pytest.skip("the command ended before its workers started")
+        time.sleep(0.5)  # into their first jobs
+        proc.kill()
+        proc.wait(timeout=10)
+        left = workers
+        for _ in range(30):  # a worker notices at once (pidfd) or within half a second
+            left = workers & {line.split()[0] for line in _ours(proc.pid)}  # orphans too
+            if not left:
+                break
+            time.sleep(0.1)
+        assert not left, _ours(proc.pid)
+    finally:
+        for line in _ours(proc.pid):
+            os.kill(int(line.split()[0]), signal.SIGKILL)
