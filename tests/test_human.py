@@ -137,6 +137,71 @@ def test_frame_prior_predicts_once_per_point(model):
     assert len(calls) == 1
 
 
+def test_frame_prior_carries_the_start_posture_residual(model):
+    """Along a trajectory, the prediction is the prior's plus k times the start posture's
+    residual from the prior's posture for the target it holds (point 0's), the scaled elbow
+    likewise; kept for the trajectory (a restart of the point from another seed does not form
+    it again), formed again for a new one (an earlier point, other targets)."""
+    prior = tiny_prior(model)
+    q, hand, _ = _trajectory(model, n=10, seed=5)
+    q0 = q[0] + 0.05  # a start posture unlike the prior's
+    arm = model.subject.upper_arm + model.subject.forearm
+    pred = prior.predict(model, hand)
+    lm = model.landmarks(q0)
+    dq = wrap(q0 - pred.q[0])
+    de = (lm["elbow"] - lm["shoulder"]) / arm - pred.elbow[0]
+    kin = model.single_kinematics()
+    for k in (0.0, 0.4, 1.0):
+        shared = FramePrior(prior, start_offset=k)
+        state = StepState(frame=1, frame_target=hand[1], frame_start=q0, targets=hand)
+        q_star, elbow_star, shoulder, _ = shared.at(kin.at(q0), state)
+        np.testing.assert_allclose(q_star, pred.q[1] + k * dq, atol=1e-12)
+        np.testing.assert_allclose(
+            elbow_star, shoulder + arm * (pred.elbow[1] + k * de), atol=1e-12
+        )
+        start = q[3] - 0.02  # later points start elsewhere: the residual stays the start's
+        for seed in (start, start + 0.1):  # the point, then its restart from another seed
+            state = StepState(frame=4, frame_target=hand[4], frame_start=seed, targets=hand)
+            q_star, *_ = shared.at(kin.at(seed), state)
+            np.testing.assert_allclose(q_star, pred.q[4] + k * dq, atol=1e-12)
+        again = StepState(frame=1, frame_target=hand[1], frame_start=q[0], targets=hand)
+        q_star, *_ = shared.at(kin.at(q[0]), again)  # a new trajectory from another start
+        np.testing.assert_allclose(q_star, pred.q[1] + k * wrap(q[0] - pred.q[0]), atol=1e-12)
+    outside = FramePrior(prior, start_offset=1.0).at(kin.at(q0), None)  # no tracker, no start
+    np.testing.assert_allclose(outside[0], prior.predict(model, kin.at(q0).hand).q[0], atol=1e-12)
+    for bad in (-0.1, 1.5, True, "1"):
+        with pytest.raises(TaskDefinitionError):
+            FramePrior(prior, start_offset=bad)
+
+
+def test_a_held_hand_keeps_the_start_posture_with_the_full_offset(model):
+    """A hand held where the start posture puts it: with the whole residual carried (k = 1)
+    every point's target is the start posture, and qp_human stays there exactly; without it
+    (k = 0) the posture drifts toward the prior's."""
+    prior = tiny_prior(model)
+    q0 = 0.5 * (model.lower + model.upper) + 0.08
+    hand = np.repeat(model.hand_pose(q0)[None], 40, axis=0)
+    time = np.arange(40) * 0.01
+    kept = track(model, hand, q0, method="qp_human", prior=prior, start_offset=1.0, time=time)
+    np.testing.assert_allclose(kept.q, np.repeat(q0[None], 40, axis=0), atol=1e-9)
+    drift = track(model, hand, q0, method="qp_human", prior=prior, start_offset=0.0, time=time)
+    assert np.abs(drift.q[-1] - q0).max() > math.radians(0.5)
+    assert kept.all_converged and drift.all_converged
+
+
+def test_gains_start_offset_read_and_checked():
+    """The start offset round-trips; a section written before it existed (gains, no
+    start_offset) reads as 0, what those gains were fitted with; an empty one as the default."""
+    assert IKGains.from_dict(IKGains(start_offset=0.3).to_dict()).start_offset == 0.3
+    assert IKGains.from_dict({"alpha": 0.02}).start_offset == 0.0
+    assert IKGains.from_dict({}).start_offset == DEFAULT_GAINS.start_offset == 1.0
+    for bad in (-0.5, 1.01, float("nan"), True):
+        with pytest.raises(PriorError, match="start_offset"):
+            IKGains(start_offset=bad)
+    with pytest.raises(PriorError):
+        IKGains.from_dict({"alpha": 0.1, "start_offset": "most"})
+
+
 def test_frame_velocity_limit_bounds_the_points_total_change(model):
     limit = FrameVelocityLimit(max_velocity=1.0)
     q = 0.5 * (model.lower + model.upper)
@@ -252,12 +317,14 @@ def test_qp_human_equals_its_closed_form_where_no_limit_binds(model):
     assert axial_rotation(closed.q).max() > math.radians(AXIAL_ROTATION_DEG[1])
 
 
-def test_surrogate_reproduces_the_tracker(model):
-    """The batched closed-form surrogate (all trials at once, KKT by numpy) against the tracker
-    running wln_human without damping, frame by frame."""
+@pytest.mark.parametrize("offset", [0.0, 0.6, 1.0])
+def test_surrogate_reproduces_the_tracker(model, offset):
+    """The batched closed-form surrogate (all trials at once, KKT by numpy, the start offset
+    added to the predicted rows) against the tracker running wln_human without damping (the
+    offset formed per point by FramePrior), frame by frame."""
     prior = tiny_prior(model)
     rows, tracked = [], []
-    gains = IKGains(alpha=0.2, weights=DEFAULT_GAINS.weights, elbow_cost=25.0)
+    gains = IKGains(alpha=0.2, weights=DEFAULT_GAINS.weights, elbow_cost=25.0, start_offset=offset)
     for seed in (1, 2):
         q, hand, time = _trajectory(model, n=60, seed=seed)
         pred = prior.predict(model, hand)
@@ -271,6 +338,7 @@ def test_surrogate_reproduces_the_tracker(model):
                 prior=prior,
                 alpha=0.2,
                 elbow_cost=25.0,
+                start_offset=offset,
                 damping=None,
                 time=time,
                 max_iter=8,

@@ -92,7 +92,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         f"{len(trials)} trials of {len(prior.participants)} participants "
         f"({', '.join(prior.participants)}) in {time.perf_counter() - t0:.0f} s: RBF gamma "
         f"{hyper.get('gamma')}, lam {hyper.get('lam')}; alpha {ik['alpha']:.3f}, torso weight "
-        f"{ik['weights'][0]:.1f}; written to {out} ({os.path.getsize(out) / 1024:.0f} kB)"
+        f"{ik['weights'][0]:.1f}, start offset {ik.get('start_offset', 0.0):.2f}; written to "
+        f"{out} ({os.path.getsize(out) / 1024:.0f} kB)"
     )
     return 1 if errors else 0
 
@@ -141,7 +142,8 @@ def add_fit_options(parser: Any) -> None:
         "--gains",
         choices=("fit", "default"),
         default="fit",
-        help="IK gains: fit the blend alpha and the torso weight on the training trials' "
+        help="IK gains: fit the blend alpha, the torso weight and the start offset on the "
+        "training trials' "
         "out-of-fold priors (surrogate of the QP), or keep the defaults (default: %(default)s)",
     )
     parser.add_argument(
@@ -158,10 +160,11 @@ def add_fit_command(sub: Any) -> None:
         "one file",
         description="Train everything qp_human learns from DATA_DIR (both arms of each "
         "participant in one cross-validation group): the posture prior (RBF ridge, width and "
-        "penalty by an inner leave-one-participant-out grid), the IK gains (alpha and the "
-        "torso weight, on out-of-fold priors), the joint velocity limits (1.5 x the peak "
-        "speeds, torso floor 60 deg/s) and the lookup table, into one .npz file that lists "
-        "its training participants and the package version. Use it with --prior PRIOR or "
+        "penalty by an inner leave-one-participant-out grid), the IK gains (alpha, the torso "
+        "weight and the start offset, on out-of-fold priors), the joint velocity limits (1.5 "
+        "x the peak speeds, torso floor 60 deg/s) and the lookup table, into one .npz file "
+        "that lists its training participants and the package version. Use it with --prior "
+        "PRIOR or "
         "qp_human:prior=PRIOR.",
     )
     fit.add_argument("data_dir", metavar="DATA_DIR")

@@ -110,7 +110,8 @@ class PriorLearner:
         self.notes[fold.number] = [
             f"fold {fold.number} ({fold.held_out} held out): prior on {len(mine)} trials of "
             f"{', '.join(sorted(training))}; RBF gamma {hyper.get('gamma')}, lam "
-            f"{hyper.get('lam')}; alpha {gains.alpha:.3f}, torso weight {gains.weights[0]:.1f}"
+            f"{hyper.get('lam')}; alpha {gains.alpha:.3f}, torso weight {gains.weights[0]:.1f}, "
+            f"start offset {gains.start_offset:.2f}"
             + (
                 f" (surrogate arm RMS {fit.get('start_arm_rms_deg')} -> "
                 f"{fit.get('best_arm_rms_deg')} deg on the training folds)"

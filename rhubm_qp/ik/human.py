@@ -6,12 +6,14 @@ name           method
 =============  ===========================================================================
 qp_human       QP: the hand task hard; in its null space the posture-prior task (the
                prior's posture for the point's target hand pose, blended per point,
-               per-joint weights) and the elbow-prior task; anatomical joint limits
-               (:func:`~rhubm_qp.body.anatomical_ranges.anatomical_ranges`) with the linear
-               limit on the shoulder's axial rotation ``q4 + q6``; joint speed limits on each
-               point's total change. Fallback (hand target out of reach within the limits):
-               the hand task relaxed to a stiff cost *inside the same limits*, so the
-               fallback never moves a joint faster than its limit either.
+               per-joint weights, carrying the start posture's residual from the prior:
+               :class:`~rhubm_qp.tasks.FramePrior`) and the elbow-prior task; anatomical
+               joint limits (:func:`~rhubm_qp.body.anatomical_ranges.anatomical_ranges`)
+               with the linear limit on the shoulder's axial rotation ``q4 + q6``; joint
+               speed limits on each point's total change. Fallback (hand target out of
+               reach within the limits): the hand task relaxed to a stiff cost *inside the
+               same limits*, so the fallback never moves a joint faster than its limit
+               either.
 wln_human      the same costs in closed form (:class:`~rhubm_qp.ik.null_space.NullSpaceMethod`,
                damped like WLN), no inequality: equal to ``qp_human`` wherever no limit
                binds, so the two side by side show what the limits do
@@ -73,8 +75,12 @@ def _weights(value: Any) -> Any:
 
 
 def _gains(
-    prior: PosturePrior, alpha: float | None, elbow_cost: float | None, weights: Any
-) -> tuple[float, Any, float]:
+    prior: PosturePrior,
+    alpha: float | None,
+    elbow_cost: float | None,
+    weights: Any,
+    start_offset: float | None = None,
+) -> tuple[float, Any, float, float]:
     from rhubm_qp.prior.gains import IKGains
 
     gains = IKGains.from_dict(prior.ik)
@@ -82,13 +88,16 @@ def _gains(
         gains.alpha if alpha is None else float(alpha),
         gains.weights if weights is None else _weights(weights),
         gains.elbow_cost if elbow_cost is None else float(elbow_cost),
+        gains.start_offset if start_offset is None else float(start_offset),
     )
 
 
-def _prior_tasks(prior: PosturePrior, alpha: float, weights: Any, elbow_cost: float) -> list[Any]:
+def _prior_tasks(
+    prior: PosturePrior, alpha: float, weights: Any, elbow_cost: float, start_offset: float
+) -> list[Any]:
     from rhubm_qp.tasks import ElbowPriorTask, FramePrior, PosturePriorTask
 
-    shared = FramePrior(prior)
+    shared = FramePrior(prior, start_offset=start_offset)
     tasks: list[Any] = [PosturePriorTask(prior=shared, alpha=alpha, weights=weights)]
     if elbow_cost > 0.0:
         tasks.append(ElbowPriorTask(prior=shared, cost=elbow_cost, alpha=alpha))
@@ -100,6 +109,7 @@ def qp_human(
     alpha: float | None = None,
     weights: Any = None,
     elbow_cost: float | None = None,
+    start_offset: float | None = None,
     max_velocity: Any = None,
     velocity_scale: float = 1.0,
     velocity: bool = True,
@@ -117,6 +127,8 @@ def qp_human(
         alpha: Blend per point in (0, 1] (None: the file's).
         weights: Posture weights (10,) >= 0 [1/rad^2], or text ``a/b/.../j`` (None: the file's).
         elbow_cost: Elbow-position cost >= 0 [1/m^2] (0: no elbow term; None: the file's).
+        start_offset: Share in [0, 1] of the start posture's residual from the prior carried
+            along the trajectory (:class:`~rhubm_qp.tasks.FramePrior`; None: the file's).
         max_velocity: Joint speed limits [rad/s] (number, (10,), by joint name; None: the
             file's, :mod:`rhubm_qp.body.joint_speeds`).
         velocity_scale: Factor > 0 on the speed limits.
@@ -136,8 +148,8 @@ def qp_human(
 
     positive(velocity_scale, "velocity_scale")
     loaded = load_method_prior(prior)
-    a, w, c_e = _gains(loaded, alpha, elbow_cost, weights)
-    tasks = _prior_tasks(loaded, a, w, c_e)
+    a, w, c_e, k = _gains(loaded, alpha, elbow_cost, weights, start_offset)
+    tasks = _prior_tasks(loaded, a, w, c_e, k)
     tasks.append(
         HandPoseTask(
             position_cost=1.0 / SOFT_HAND_SCALE[0],
@@ -191,6 +203,7 @@ def wln_human(
     weights: Any = None,
     elbow_cost: float | None = None,
     damping: DampingSpec = VARIABLE_DAMPING,
+    start_offset: float | None = None,
 ) -> NullSpaceMethod:
     """``wln_human``: ``qp_human``'s costs in closed form, no inequality limits (module
     docstring). Options as :func:`qp_human`; ``damping`` as WLN's."""
@@ -198,8 +211,8 @@ def wln_human(
     from rhubm_qp.ik.null_space import NullSpaceMethod
 
     loaded = load_method_prior(prior)
-    a, w, c_e = _gains(loaded, alpha, elbow_cost, weights)
-    method = NullSpaceMethod(_prior_tasks(loaded, a, w, c_e), name="wln_human", damping=damping)
+    a, w, c_e, k = _gains(loaded, alpha, elbow_cost, weights, start_offset)
+    method = NullSpaceMethod(_prior_tasks(loaded, a, w, c_e, k), name="wln_human", damping=damping)
     _mark_learned(method, loaded)
     # not held (no inequality in a closed form): the ranges its results are checked against,
     # those of its QP twin

@@ -10,12 +10,13 @@ it):
 2. **out-of-fold priors**: for each training participant, the prior at the chosen width and
    penalty trained without them, predicting their trials (what the gains are fitted on: the
    gains then see the prior's error on people it has not seen, as the method will);
-3. **the IK gains** (``gains="fit"``): the blend ``alpha`` and the torso weight (the two that
-   vary most between people and that the research found to matter; the other weights stay at
-   :data:`~rhubm_qp.prior.gains.DEFAULT_GAINS`), by Nelder-Mead on the mean 7-arm-joint RMS of
-   the closed-form surrogate of the QP (:mod:`rhubm_qp.prior.surrogate`) over the training
-   trials with their out-of-fold priors, from the defaults; ``gains="default"`` keeps the
-   defaults (the research found fixed gains as good as fitted ones);
+3. **the IK gains** (``gains="fit"``): the blend ``alpha``, the torso weight (the two that
+   vary most between people and that the research found to matter) and the start offset (the
+   share of the start posture's residual the prior's targets carry, :class:`~rhubm_qp.tasks.
+   FramePrior`; the other weights stay at :data:`~rhubm_qp.prior.gains.DEFAULT_GAINS`), by
+   Nelder-Mead on the mean 7-arm-joint RMS of the closed-form surrogate of the QP
+   (:mod:`rhubm_qp.prior.surrogate`) over the training trials with their out-of-fold priors,
+   from the defaults; ``gains="default"`` keeps the defaults;
 4. **the velocity limits** (:func:`rhubm_qp.body.joint_speeds.speed_limits`: 1.5 x the peak speed,
    torso floor 60 deg/s) from the trials' times;
 5. **the lookup table** (:func:`~rhubm_qp.prior.lookup.build_lookup`) of the same trials, for
@@ -45,7 +46,7 @@ from rhubm_qp.prior.posture_prior import PosturePrior, TrainingTrial, train_prio
 from rhubm_qp.prior.surrogate import SurrogateTrial, surrogate_score
 
 #: The gains ``gains="fit"`` searches (the rest stay at their defaults).
-FREE_GAINS = ("alpha", "torso")
+FREE_GAINS = ("alpha", "torso", "start_offset")
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class FitSettings:
     lams: tuple[float, ...] = (1e-4, 1e-3, 1e-2)
     seed: int = 0
     gains: Literal["fit", "default"] = "fit"
-    max_evaluations: int = 30
+    max_evaluations: int = 40
     gain_stride: int = 1
     lookup_stride: int = LOOKUP_STRIDE
     lookup: bool = True
@@ -102,26 +103,28 @@ Progress = Callable[[str], None]
 
 
 def _pack(gains: IKGains) -> np.ndarray:
-    a = gains.alpha
-    return np.array([math.log(a / (1.0 - a)), math.log(gains.weights[0])])
+    a = min(gains.alpha, 1.0 - 1e-6)  # alpha 1: the logit's edge
+    return np.array([math.log(a / (1.0 - a)), math.log(gains.weights[0]), gains.start_offset])
 
 
 def _unpack(theta: np.ndarray, base: IKGains) -> IKGains:
     alpha = 1.0 / (1.0 + math.exp(-float(theta[0])))
     alpha = min(max(alpha, 1e-4), 1.0)
     torso = math.exp(float(np.clip(theta[1], -12.0, 12.0)))
+    offset = float(np.clip(theta[2], 0.0, 1.0))  # flat beyond [0, 1]: Nelder-Mead comes back
     g = base.with_group_weight("torso", torso)
-    return IKGains(alpha, g.weights, g.elbow_cost, g.velocity_limits_deg_s)
+    return IKGains(alpha, g.weights, g.elbow_cost, g.velocity_limits_deg_s, offset)
 
 
 def fit_gains(
     trials: Sequence[SurrogateTrial],
     start: IKGains = DEFAULT_GAINS,
-    max_evaluations: int = 30,
+    max_evaluations: int = 40,
     progress: Progress | None = None,
 ) -> tuple[IKGains, dict[str, Any]]:
-    """Alpha and the torso weight minimising :func:`~rhubm_qp.prior.surrogate.surrogate_score`
-    (Nelder-Mead on the logit of alpha and the log of the weight, from ``start``).
+    """Alpha, the torso weight and the start offset minimising
+    :func:`~rhubm_qp.prior.surrogate.surrogate_score` (Nelder-Mead on the logit of alpha, the
+    log of the weight and the offset clipped to [0, 1], from ``start``).
 
     Returns:
         The gains, and a record: the start and best scores [deg], evaluations, seconds.
@@ -147,7 +150,8 @@ def fit_gains(
             "maxfev": int(max_evaluations),
             "xatol": 0.05,
             "fatol": 0.005,
-            "initial_simplex": x0 + np.array([[0.0, 0.0], [0.8, 0.0], [0.0, 0.8]]),
+            "initial_simplex": x0
+            + np.array([[0.0, 0.0, 0.0], [0.8, 0.0, 0.0], [0.0, 0.8, 0.0], [0.0, 0.0, -0.5]]),
         },
     )
     best = _unpack(result.x, start)
@@ -213,7 +217,9 @@ def fit_human_prior(
     else:
         limits = np.asarray(HUMAN_SPEED_LIMITS_DEG_S)
         velocity = {"note": "no frame times: the package's default limits"}
-    gains = IKGains(gains.alpha, gains.weights, gains.elbow_cost, tuple(limits.tolist()))
+    gains = IKGains(
+        gains.alpha, gains.weights, gains.elbow_cost, tuple(limits.tolist()), gains.start_offset
+    )
     lookup = build_lookup(trials, settings.lookup_stride) if settings.lookup else None
     from rhubm_qp._plumbing.version import __version__
 

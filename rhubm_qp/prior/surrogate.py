@@ -10,7 +10,9 @@ the equality-constrained least-squares step
     \\min_{dq}\\ \\tfrac12 \\sum_j w_j (q_j + dq_j - q_{t,j})^2
         + \\tfrac12 c_E |E(q) + J_E dq - E_t|^2 \\quad \\text{s.t.}\\quad J dq = e
 
-solved here through its KKT system for all rows at once (:class:`~rhubm_qp.body.kinematics.multi.
+(the prior's targets carrying the start offset of the gains, as
+:class:`~rhubm_qp.tasks.FramePrior` forms them) solved here through its KKT system for all rows
+at once (:class:`~rhubm_qp.body.kinematics.multi.
 MultiChain`), with the tracker's rules: the error subdivided to 10 mm / 5 deg per iteration,
 at least one step per point (the prior moves the posture even where the hand is already on
 target), iterations until 1 mm / 1 deg or ``max_iter``. What it leaves out are the velocity
@@ -109,6 +111,12 @@ def track_surrogate(
     c_e = float(gains.elbow_cost)
     alpha = float(gains.alpha)
     q = np.stack([np.asarray(t.q0, dtype=float) for t in trials])
+    k_offset = float(gains.start_offset)
+    if k_offset > 0.0:  # the start posture's residual carried (rhubm_qp.tasks.FramePrior)
+        _, frames0 = chain.hand_and_frames(q)
+        measured = (frames0[:, _ELBOW, :3, 3] - frames0[:, _SHOULDER, :3, 3]) / arm[:, None]
+        q_star = q_star + k_offset * _wrap(q - q_star[:, 0])[:, None]
+        elbow_rel = elbow_rel + k_offset * (measured - elbow_rel[:, 0])[:, None]
     out = np.empty((rows, steps, NUM_JOINTS))
     out[:, 0] = q
     tol_p, tol_r = tol_mm * 1e-3, math.radians(tol_deg)

@@ -10,6 +10,7 @@ import numpy as np
 
 from rhubm_qp.body.joints import LANDMARK_FRAME
 from rhubm_qp.exceptions import TaskDefinitionError
+from rhubm_qp.tasks.posture_task import wrap
 
 if TYPE_CHECKING:
     from rhubm_qp.body.kinematics import PostureKinematics
@@ -32,13 +33,34 @@ class FramePrior:
     when the state carries the whole trajectory (``state.targets``), the prior predicts every
     point at once at the first (vectorised: about 2 us per point instead of 35).
 
+    **The start offset.** Along a trajectory, the prediction carries ``k`` times the
+    residual of the trajectory's start posture ``q_0`` (``state.frame_start`` at point 0) from
+    the prior's posture for the first target: ``q*_k + k wrap(q_0 - q*_0)``, and the scaled
+    elbow offset likewise, ``e*_k + k ((E_0 - S_0) / L - e*_0)`` (``E_0``, ``S_0`` the elbow
+    and shoulder centres at ``q_0``). The start posture is what the tracker is given; its
+    residual is the person's own style where the prior's typical one misses it (the swivel of
+    an elbow carried further out, a pronation held), and it persists along the movement: on
+    leave-one-participant-out of the shipped data (issue 28) the largest single gain of the
+    prior's research (``docs/prior.md``). The residual is formed at the first point of a
+    trajectory the prior is asked about (the tracker takes no step at point 0, whose hand is
+    the start's: point 1, started from ``q_0``), against the prior's prediction for the
+    previous point's target (the one that start posture holds), and kept for the trajectory
+    (a new one: another ``state.targets`` or model, or a point before the last seen; a restart
+    of a point from another seed does not form it again). Outside a tracker (no
+    ``state.frame_target``) there is no start, and no offset.
+
     Args:
         prior: The trained prior.
+        start_offset: ``k`` in [0, 1] (0: the prior's prediction as it is).
     """
 
-    def __init__(self, prior: PosturePrior) -> None:
+    def __init__(self, prior: PosturePrior, start_offset: float = 0.0) -> None:
         if not hasattr(prior, "for_model"):
             raise TaskDefinitionError(f"FramePrior: expected a PosturePrior, got {prior!r}")
+        k = start_offset
+        if isinstance(k, bool) or not (isinstance(k, int | float) and 0.0 <= k <= 1.0):
+            raise TaskDefinitionError(f"FramePrior start_offset: expected in [0, 1], got {k!r}")
+        self.start_offset = float(k)
         self.prior = prior
         self._bound: weakref.WeakKeyDictionary[Any, ModelPrior] = weakref.WeakKeyDictionary()
         self._key: tuple[Any, ...] | None = None
@@ -49,6 +71,9 @@ class FramePrior:
         self._batch_for: tuple[int, int] | None = None
         self._batch_value: tuple[Array, Array] | None = None
         self._batch_targets: Any = None
+        self._offset: tuple[Array, Array] | None = None  # (q residual, scaled elbow residual)
+        self._offset_for: tuple[int, Any] | None = None  # (id(model), the trajectory's targets)
+        self._last_frame = -1
 
     def start(self, kinematics: PostureKinematics, state: StepState | None) -> Array:
         """The posture [rad] (10,) the point started from (the current one outside a tracker)."""
@@ -75,6 +100,8 @@ class FramePrior:
             else:
                 q_star, elbow_scaled = self._predict(model, state.frame_target, state)
             value = self._place(kinematics, model, q0, q_star, elbow_scaled)
+            if self.start_offset > 0.0:
+                value = self._carry(model, state, q0, value, elbow_scaled)
             self._seen, self._seen_start, self._key = seen, state.frame_start, None
             self._value = value
             return value
@@ -111,6 +138,38 @@ class FramePrior:
         arm = self._arm(model)
         return (np.array(q_star), shoulder + arm * np.asarray(elbow_scaled), shoulder, elbow)
 
+    def _carry(
+        self,
+        model: Any,
+        state: StepState,
+        q0: Array,
+        value: tuple[Array, Array, Array, Array],
+        elbow_scaled: Array,
+    ) -> tuple[Array, Array, Array, Array]:
+        """The point's prediction ``value`` (:meth:`_place`'s, at its start posture ``q0``)
+        with the start offset (class docstring); ``elbow_scaled`` the prior's scaled elbow
+        offset of the point."""
+        q_star, _, shoulder, elbow = value
+        arm = self._arm(model)
+        frame, last = state.frame, self._last_frame
+        self._last_frame = frame
+        held = self._offset_for
+        if held is None or held[0] != id(model) or held[1] is not state.targets or frame < last:
+            # the trajectory's first point asked about: its start posture against the prior's
+            # prediction for the previous point's target (the one that posture reached)
+            q_ref, e_ref = q_star, elbow_scaled
+            if frame > 0 and state.targets is not None:
+                batch = self._batch(model, state)
+                if batch is not None:
+                    q_ref, e_ref = batch[0][frame - 1], batch[1][frame - 1]
+                else:
+                    q_ref, e_ref = self._predict(model, state.targets[frame - 1], state)
+            self._offset = (wrap(q0 - q_ref), (elbow - shoulder) / arm - e_ref)
+            self._offset_for = (id(model), state.targets)  # kept alive: the id stays its own
+        k = self.start_offset
+        dq, de = self._offset  # type: ignore[misc]
+        return (q_star + k * dq, shoulder + arm * (elbow_scaled + k * de), shoulder, elbow)
+
     def _batch(self, model: Any, state: Any) -> tuple[Array, Array] | None:
         """The prior's predictions for every target of the state's trajectory, computed once
         per trajectory (None without one, or a prior with a phase feature)."""
@@ -146,6 +205,8 @@ class FramePrior:
         state["_key"] = state["_value"] = state["_kinematics"] = state["_seen_start"] = None
         state["_seen"] = ()
         state["_batch_for"] = state["_batch_value"] = state["_batch_targets"] = None
+        state["_offset"] = state["_offset_for"] = None
+        state["_last_frame"] = -1
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -153,11 +214,15 @@ class FramePrior:
         self._bound = weakref.WeakKeyDictionary()
 
     def __repr__(self) -> str:
-        return f"FramePrior(participants={list(self.prior.participants)})"
+        return (
+            f"FramePrior(participants={list(self.prior.participants)}, "
+            f"start_offset={self.start_offset})"
+        )
 
 
 def as_frame_prior(prior: Any) -> FramePrior:
-    """A :class:`FramePrior` from one, a :class:`~rhubm_qp.prior.PosturePrior` or a prior file."""
+    """A :class:`FramePrior` from one, a :class:`~rhubm_qp.prior.PosturePrior` or a prior file
+    (these without a start offset: pass a FramePrior to have one)."""
     if isinstance(prior, FramePrior):
         return prior
     if prior is None:
