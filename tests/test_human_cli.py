@@ -42,7 +42,8 @@ def test_the_shipped_prior_says_what_it_is():
     assert prior.metadata["package_version"]
     assert prior.metadata["command"].startswith("rhubm-qp fit ")
     assert prior.ik["velocity_limits_deg_s"] == list(HUMAN_SPEED_LIMITS_DEG_S)
-    assert prior.ik["fit"]["free"] == ["alpha", "torso"]
+    assert prior.ik["fit"]["free"] == ["alpha", "torso", "start_offset"]
+    assert 0.0 <= prior.ik["start_offset"] <= 1.0  # fitted, not the default read of old files
     assert prior.lookup is not None and set(prior.lookup.participants) == set(SHIPPED_PEOPLE)
     assert SHIPPED_PRIOR.stat().st_size < 200_000
 

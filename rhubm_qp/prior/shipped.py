@@ -4,13 +4,18 @@
 (``../shared/data/ue_adl`` beside a checkout; both arms, trials 1-2 of reach across, comb hair,
 drink and forward reach) by the documented command (README, "The learned posture prior")::
 
-    rhubm-qp fit ../shared/data/ue_adl --out rhubm_qp/prior/human_prior.npz
+    rhubm-qp fit ../shared/data/ue_adl --out rhubm_qp/prior/human_prior.npz --overwrite
+        --jobs 2 --quiet
+
+(702 s on 2 cores shared at load 8; RBF gamma 2.0, lam 1e-4; alpha 0.047, torso weight 155.6,
+start offset 0.85: the surrogate's mean arm RMS on its training trials' out-of-fold priors
+3.92 -> 3.83 deg)
 
 so ``qp_human``, ``wln_human`` and ``lookup`` work out of the box on anyone's data; its
 ``metadata`` lists the training participants, which an evaluation on those same people marks as
 training data, not accuracy.
 
-``rhubm_qp/data/human_prior_no_ADL003.npz`` (:data:`DEMO_PRIOR`, about 60 kB: no lookup table) is
+``rhubm_qp/prior/human_prior_no_ADL003.npz`` (:data:`DEMO_PRIOR`, about 60 kB: no lookup table) is
 the same fit on the 7 participants other than ADL003, the bundled sample's participant, so that
 ``rhubm-qp demo`` shows ``qp_human`` held out, on a person its prior never saw. It was made, from
 the checkout's root, by exactly this command (its ``metadata["command"]``; one line, broken
@@ -18,10 +23,11 @@ here for width)::
 
     rhubm-qp fit ../shared/data/ue_adl
         --participants ADL001,ADL002,ADL004,ADL005,ADL006,ADL007,ADL008
-        --out rhubm_qp/data/human_prior_no_ADL003.npz --no-lookup --jobs 2 --quiet
+        --out rhubm_qp/prior/human_prior_no_ADL003.npz --no-lookup --overwrite --jobs 2 --quiet
 
-(112 trials of 7 participants, 339 s on 2 shared cores; RBF gamma 2.0, lam 1e-4; alpha 0.020,
-torso weight 203.8).
+(112 trials of 7 participants, 638 s on 2 cores shared at load 8-14; RBF gamma 2.0, lam 1e-4;
+alpha 0.064, torso weight 140.8, start offset 0.78: the same gains as fold ADL003 of
+``rhubm-qp crossval``, the same fit).
 """
 
 from __future__ import annotations
