@@ -25,9 +25,10 @@ the median of the eight folds' inner-CV picks, rounded: alpha 0.1, weights torso
 shoulder 1 (x3), elbow 4, pronation 0.01 (the prior's least reliable joint), wrist 5 (x2),
 elbow cost 40. Fitting all six per fold was no better than these fixed values (4.37 vs 4.28 deg
 mean arm RMS), so ``rhubm-qp fit`` refits at most alpha and the torso weight, and the start
-offset (default 1: the person's residual at the start posture kept, issue 28's research: the
-largest single gain of that search, 4.97 -> about 3.9 deg mean arm RMS on leave-one-participant-
-out, ``docs/prior.md``).
+offset (default 1: the person's residual at the start posture kept whole). The offset is issue
+28's research's largest gain: ``qp_human`` on leave-one-participant-out of the shipped data,
+4.97 / 5.14 / 5.46 / 4.27 -> 3.82 / 4.00 / 4.15 / 3.76 deg mean arm RMS per task, each fold
+fitting its own (0.75-1.0; ``docs/prior.md``).
 """
 
 from __future__ import annotations
