@@ -437,7 +437,14 @@ def test_rajagopal_clamping_columns_match_the_summary(demo):
             for p in ("hand", "forearm")
             for s in ("median", "max")
         )
-        assert cell == f"hand {hm:.1f} / {hx:.1f}; forearm {fm:.1f} / {fx:.1f}"
+        # the CSV holds 2 decimals, the summary 1 of the unrounded number: rounding the CSV's
+        # again may move the last digit by one (32.349 -> "32.35" -> 32.4, the summary 32.3)
+        hand_part, forearm_part = cell.removeprefix("hand ").split("; forearm ")
+        shown = [float(v) for v in (*hand_part.split(" / "), *forearm_part.split(" / "))]
+        np.testing.assert_allclose(shown, [hm, hx, fm, fx], atol=0.05 + 1e-9)
+        assert (
+            cell == f"hand {shown[0]:.1f} / {shown[1]:.1f}; forearm {shown[2]:.1f} / {shown[3]:.1f}"
+        )
     forward = [r for r in rows if r["task"] == "forward_reach"]
     assert min(float(r["rajagopal_hand_median_deg"]) for r in forward) > 40.0  # pro_sup > 90
     assert "Use `model_<participant>.osim` with the `_rhubm.mot` files whenever" in text
