@@ -107,6 +107,25 @@ def test_a_fit_csv_with_its_frames_out_of_order_is_refused(tmp_path):
         read_fit(path)
 
 
+def test_a_fit_csv_with_a_short_row_or_a_bad_number_is_refused_naming_the_line(tmp_path):
+    from rhubm_qp.datasets.measured import MeasuredWriter, read_fit
+
+    writer = MeasuredWriter(tmp_path)
+    writer.add(_measured_trial([4]))
+    writer.close()
+    path = tmp_path / "fit.csv"
+    good = path.read_text().splitlines(keepends=True)
+    short = [*good[:7], ",".join(good[7].split(",")[:5]) + "\n", *good[8:]]
+    path.write_text("".join(short))
+    with pytest.raises(DataFormatError, match=r"fit\.csv.*line 8.*5 cells, expected 10"):
+        read_fit(path)
+    cells = good[9].split(",")
+    cells[7] = "'=1+1"  # an escaped formula where a residual belongs
+    path.write_text("".join([*good[:9], ",".join(cells), *good[10:]]))
+    with pytest.raises(DataFormatError, match=r"line 2.*convert string to float: '=1\+1'"):
+        read_fit(path)
+
+
 # ---------------------------------------------------------------------- the trial cache
 KEY_A, KEY_B = "a" * 64, "b" * 64
 

@@ -292,34 +292,85 @@ def read_trials(path: Path) -> list[TrialRow]:
 def read_fit(path: Path) -> dict[TrialId, FrameRecord]:
     """``fit.csv``: per trial, the flags and residuals of its frames (in frame order).
 
+    Read by columns (a data set's file has one row per frame of every trial, 69,000 for the
+    shipped one, and every worker of an evaluation reads it): each column converted at once,
+    its cells unescaped (:func:`_unescape`) only when one of them is escaped. A bad cell falls
+    back to the trial-by-trial conversion, which names the trial's first line.
+
     Raises:
-        DataFormatError: A missing column, a bad number, or frames out of order (names the
-            line).
+        DataFormatError: A missing column, a short row, a bad number, or frames out of order
+            (names the line).
     """
-    rows = _rows(path, FIT_COLUMNS)
-    grouped: dict[TrialId, list[tuple[int, dict[str, str]]]] = {}
+    with path.open(newline="") as handle:
+        reader = csv.reader(handle)
+        header = [_unescape(name) for name in next(reader, [])]
+        missing = [c for c in FIT_COLUMNS if c not in header]
+        if missing:
+            raise DataFormatError(path, f"missing column(s) {missing}", 1)
+        rows = list(reader)
+    index = {name: header.index(name) for name in FIT_COLUMNS}
+    width = max(index.values()) + 1
     for line, row in enumerate(rows, start=2):
-        try:
-            ident = (row["participant"], row["side"], row["task"], int(row["trial"]))
-        except ValueError:
-            raise DataFormatError(path, f"trial {row['trial']!r} is not a number", line) from None
-        grouped.setdefault(ident, []).append((line, row))
-    out = {}
-    for ident, items in grouped.items():
-        try:
-            frames = [int(r["frame"]) for _, r in items]
-            flags = np.array([r["flagged"] not in ("0", "") for _, r in items], bool)
-            values = {
-                name: np.array([float(r[column]) for _, r in items])
-                for column, name in FIT_FIELDS.items()
-            }
-        except ValueError as exc:
-            raise DataFormatError(path, f"{ident}: {exc}", items[0][0]) from None
-        if frames != list(range(len(frames))):
+        if len(row) < width:
             raise DataFormatError(
-                path, f"{ident}: frames are not 0, 1, 2, ... in order", items[0][0]
+                path, f"{len(row)} cells, expected {len(header)} (the header's)", line
             )
-        out[ident] = FrameRecord(flags, FrameFit(**values))
+
+    def column(name: str) -> list[str]:
+        j = index[name]
+        cells = [row[j] for row in rows]
+        if any(cell[:1] == "'" for cell in cells):
+            cells = [_unescape(cell) for cell in cells]
+        return cells
+
+    trials = column("trial")
+    numbers: dict[str, int] = {}
+    for line, text in enumerate(trials, start=2):
+        if text not in numbers:
+            try:
+                numbers[text] = int(text)
+            except ValueError:
+                raise DataFormatError(path, f"trial {text!r} is not a number", line) from None
+    groups: dict[TrialId, list[int]] = {}
+    idents = zip(
+        column("participant"), column("side"), column("task"), [numbers[t] for t in trials],
+        strict=True,
+    )  # fmt: skip
+    for i, ident in enumerate(idents):
+        groups.setdefault(ident, []).append(i)
+    frames_text = column("frame")
+    flagged_text = column("flagged")
+    values_text = {name: column(c) for c, name in FIT_FIELDS.items()}
+    try:
+        frames_all = np.array(frames_text, dtype=np.int64) if rows else np.zeros(0, np.int64)
+        values_all = {
+            name: np.array(cells, dtype=float) if rows else np.zeros(0)
+            for name, cells in values_text.items()
+        }
+    except (ValueError, OverflowError):
+        frames_all = None
+    flags_all = np.array([cell not in ("0", "") for cell in flagged_text], bool)
+    out = {}
+    for ident, items in groups.items():
+        first_line = items[0] + 2
+        if frames_all is None:  # a bad cell somewhere: this trial's, named, or none here
+            try:
+                frames = np.array([int(frames_text[i]) for i in items], dtype=np.int64)
+                values = {
+                    name: np.array([float(cells[i]) for i in items])
+                    for name, cells in values_text.items()
+                }
+            except ValueError as exc:
+                raise DataFormatError(path, f"{ident}: {exc}", first_line) from None
+        else:
+            take = np.asarray(items)
+            frames = frames_all[take]
+            values = {name: cells[take] for name, cells in values_all.items()}
+        if not np.array_equal(frames, np.arange(len(items))):
+            raise DataFormatError(
+                path, f"{ident}: frames are not 0, 1, 2, ... in order", first_line
+            )
+        out[ident] = FrameRecord(flags_all[np.asarray(items)], FrameFit(**values))
     return out
 
 
