@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+import rhubm_qp
 from rhubm_qp.evaluate.measures import joint_changes, largest_change, over_speed, posture_errors
 
 
@@ -158,3 +159,42 @@ def test_segment_orientation_and_wrist_errors_against_mujoco_and_scipy(model):
     same = segment_errors(model, flipped, q_meas, valid)
     assert max(same[k] for k in same) == pytest.approx(0.0, abs=1e-5)
     assert all(map(math.isnan, segment_errors(model, q_sim, q_meas, np.zeros(n, bool)).values()))
+
+
+def test_the_kinematics_memo_answers_as_the_model_bit_for_bit_and_stays_unharmed():
+    """The memo the measures of a trial share (``KinematicsMemo``): the model's own landmarks,
+    hand poses and segment rotations to the last bit, each array computed once, fresh arrays
+    (written into, they change nothing remembered), and at most ``size`` arrays kept."""
+    from rhubm_qp.evaluate.measures import KinematicsMemo
+
+    model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.7, mass=65.0))
+    rng = np.random.default_rng(3)
+    span = model.upper - model.lower
+    qs = [model.lower + span * rng.uniform(0.1, 0.9, size=(n, 10)) for n in (40, 5, 40)]
+    memo = KinematicsMemo(model, size=2)
+    calls = []
+    real = model.frames
+
+    def counted(q):
+        calls.append(len(q))
+        return real(q)
+
+    memo.model = type(
+        "Counting", (), {"frames": staticmethod(counted), "geometry": model.geometry}
+    )()
+    for _ in range(2):
+        for q in qs[:2]:
+            for name, value in memo.landmarks(q).items():
+                np.testing.assert_array_equal(value, model.landmarks(q)[name])
+            np.testing.assert_array_equal(memo.hand_pose(q), model.hand_pose(q))
+            for name, value in memo.segment_rotations(q).items():
+                np.testing.assert_array_equal(value, model.segment_rotations(q)[name])
+    assert calls == [40, 5]  # once per array, though asked 3 x 2 times each
+    memo.landmarks(qs[0])["elbow"][:] = 0.0  # a caller writing into what it got
+    memo.hand_pose(qs[0])[:] = 0.0
+    np.testing.assert_array_equal(memo.landmarks(qs[0])["elbow"], model.landmarks(qs[0])["elbow"])
+    np.testing.assert_array_equal(memo.hand_pose(qs[0]), model.hand_pose(qs[0]))
+    assert calls == [40, 5]
+    memo.landmarks(qs[2])  # equal shape, other values: computed; the oldest (qs[1]) forgotten
+    memo.landmarks(qs[1])
+    assert calls == [40, 5, 40, 5]

@@ -52,6 +52,62 @@ Array = NDArray[np.float64]
 SPEED_RATIO_TOL = 1e-6
 
 
+class KinematicsMemo:
+    """A model's batched kinematics for the measures of one trial, each distinct posture array
+    computed once: the measures of every method ask for the measured postures' landmarks and
+    segment orientations again, and several measures ask for the same tracked postures
+    (about 11 batched forward kinematics per method before, 3-4 now).
+
+    It answers :meth:`landmarks`, :meth:`hand_pose` and :meth:`segment_rotations` of (N, 10)
+    arrays as the model does (the same operations on the same DH frames of
+    :meth:`UpperBodyModel.frames <rhubm_qp.body.model.UpperBodyModel.frames>`, so the same
+    bits), fresh arrays each time (a caller may write into them), and passes anything else
+    to the model. An array is remembered by its exact bytes (shape and values), the last
+    :attr:`size` of them.
+    """
+
+    def __init__(self, model: Any, size: int = 8) -> None:
+        self.model = model
+        self.size = size
+        self._memo: dict[tuple[tuple[int, ...], bytes], Array] = {}
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.model, name)
+
+    def _frames(self, q: Any) -> Array:
+        arr = np.ascontiguousarray(q, dtype=float)
+        if arr.ndim != 2:
+            raise ValueError(f"KinematicsMemo: expected postures (N, 10), got shape {arr.shape}")
+        key = (arr.shape, arr.tobytes())
+        frames = self._memo.pop(key, None)
+        if frames is None:
+            frames = self.model.frames(arr)  # (N, 12, 4, 4): DH frames 0..10 and the hand
+        self._memo[key] = frames  # the newest last
+        while len(self._memo) > self.size:
+            del self._memo[next(iter(self._memo))]
+        return frames
+
+    def landmarks(self, q: Any) -> dict[str, Array]:
+        from rhubm_qp.body.joints import LANDMARK_FRAME
+
+        frames = self._frames(q)
+        points = {name: frames[:, k, :3, 3].copy() for name, k in LANDMARK_FRAME.items()}
+        points["hand"] = frames[:, 11, :3, 3].copy()
+        return points
+
+    def hand_pose(self, q: Any) -> Array:
+        return self._frames(q)[:, 11].copy()
+
+    def segment_rotations(self, q: Any) -> dict[str, Array]:
+        from rhubm_qp.body.joints import SEGMENT_FRAME
+
+        frames = self._frames(q)
+        neutral = self.model.geometry.neutral_frames
+        return {
+            name: frames[:, k, :3, :3] @ neutral[k, :3, :3].T for name, k in SEGMENT_FRAME.items()
+        }
+
+
 def rajagopal_clamp_errors(model: Any, q: Array) -> tuple[Array, Array]:
     """Per frame (N,): the hand-orientation and forearm-direction errors [deg] that
     ``Rajagopal2016.osim``'s clamping and locked wrist cause (module docstring); NaN where ``q``
@@ -190,6 +246,7 @@ def over_speed(ratio: Array) -> int:
 __all__ = [
     "ORIENTATION_SEGMENTS",
     "SPEED_RATIO_TOL",
+    "KinematicsMemo",
     "joint_changes",
     "largest_change",
     "over_speed",

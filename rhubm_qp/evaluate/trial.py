@@ -59,6 +59,7 @@ def evaluate_trial(
             overrides it (:mod:`rhubm_qp.evaluate.schedules`). A schedule with a segmentation
             rule gets the trial's phases from its motion.
     """
+    from rhubm_qp.evaluate.measures import KinematicsMemo
     from rhubm_qp.ik import get_method, track
     from rhubm_qp.ik.cold_start import position_only_method, prior_start
 
@@ -69,6 +70,7 @@ def evaluate_trial(
     defaults: dict[str | None, list[str]] = {}  # the methods tracked without a schedule
     q_meas = np.asarray(trial.q, float)
     valid = ~np.asarray(trial.flags, bool)
+    kinematics = KinematicsMemo(trial.model)  # the measures' kinematics, shared by the methods
     if not valid.any():
         reasons = tuple((getattr(trial, "metadata", None) or {}).get("flag_reasons", ()) or ())
         why = f": {'; '.join(str(r) for r in reasons[-2:])}" if reasons else ""
@@ -141,7 +143,7 @@ def evaluate_trial(
         q_sim = np.full_like(q_meas, np.nan)
         q_sim[start:] = result.q
         rms = np.rad2deg(rms_per_joint(q_sim[start:], q_meas[start:], valid[start:]))
-        extra = _measures(trial, method, result, q_sim, q_meas, valid, start, n, model)
+        extra = _measures(trial, method, result, q_sim, q_meas, valid, start, n, model, kinematics)
         if setup is not None and setup.training_participants:
             seen = (*extra["training_participants"], *setup.training_participants)
             extra["training_participants"] = tuple(dict.fromkeys(seen))
@@ -213,11 +215,14 @@ def _measures(
     start: int,
     n: int,
     model: Any = None,
+    kinematics: Any = None,
 ) -> dict[str, Any]:
     """The :class:`MethodOutcome` fields of :mod:`rhubm_qp.evaluate.measures` (``model``: the
-    one tracked with, None: the trial's)."""
+    one tracked with, None: the trial's; ``kinematics``: the trial model's
+    :class:`~rhubm_qp.evaluate.measures.KinematicsMemo`, shared by the trial's methods)."""
     from rhubm_qp.body.joint_speeds import human_speed_limits
     from rhubm_qp.evaluate.measures import (
+        KinematicsMemo,
         joint_changes,
         median_and_max,
         posture_errors,
@@ -225,12 +230,13 @@ def _measures(
         segment_errors,
     )
 
-    elbow_mm, swivel_deg = posture_errors(trial.model, q_sim, q_meas, valid)
-    segments = segment_errors(trial.model, q_sim, q_meas, valid)
+    kinematics = KinematicsMemo(trial.model) if kinematics is None else kinematics
+    elbow_mm, swivel_deg = posture_errors(kinematics, q_sim, q_meas, valid)
+    segments = segment_errors(kinematics, q_sim, q_meas, valid)
     own = getattr(method, "velocity_limits", None)
     limits = human_speed_limits() if own is None else np.asarray(own, dtype=float)
     change, ratio = joint_changes(q_sim, np.asarray(trial.time, float), limits)
-    hand_deg, forearm_deg = rajagopal_clamp_errors(trial.model, q_sim)
+    hand_deg, forearm_deg = rajagopal_clamp_errors(kinematics, q_sim)
     ranges = getattr(method, "joint_ranges", None)
     if ranges is None:
         ranges = (trial.model if model is None else model).ranges
