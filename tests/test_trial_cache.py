@@ -119,6 +119,63 @@ def test_the_code_fingerprint_covers_every_module_the_measurement_imports():
     assert upstream - {"rhubm_qp"} <= covered
 
 
+def test_the_code_fingerprint_finds_imports_nested_in_any_block(tmp_path):
+    """Imports in functions, classes, branches, loops, try/except/finally, with and match, at
+    any depth: each found, as a walk over every node of the tree finds them."""
+    import ast
+    import textwrap
+
+    source = textwrap.dedent(
+        """
+        import rhubm_qp.a
+        def f():
+            import rhubm_qp.b
+            class C:
+                def g(self):
+                    for _ in ():
+                        while True:
+                            import rhubm_qp.c
+                    else:
+                        import rhubm_qp.d
+        if x:
+            pass
+        elif y:
+            import rhubm_qp.e
+        else:
+            import rhubm_qp.f
+        try:
+            import rhubm_qp.g
+        except ImportError:
+            import rhubm_qp.h
+        else:
+            import rhubm_qp.i
+        finally:
+            import rhubm_qp.j
+        with open(p) as h:
+            async def k():
+                async with h:
+                    import rhubm_qp.k
+        match v:
+            case 1:
+                import rhubm_qp.l
+            case _:
+                from rhubm_qp import m
+        lambda: __import__("rhubm_qp.not_a_statement")
+        """
+    )
+    path = tmp_path / "mod.py"
+    path.write_text(source)
+    found = set(_fingerprint._imports(path, "rhubm_qp.mod"))
+    walked = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            walked |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            walked.add(node.module)
+    assert walked == {f"rhubm_qp.{c}" for c in "abcdefghijkl"} | {"rhubm_qp"}
+    assert found == walked
+
+
 def test_a_broken_entry_is_a_miss_and_the_cache_location(tmp_path, monkeypatch):
     store = TrialCache(tmp_path)
     store.path("k").write_bytes(b"not an entry")

@@ -182,11 +182,32 @@ def _closure(module: str) -> set[Path]:
     return seen
 
 
+def _statements(body: list[ast.stmt]) -> Iterable[ast.stmt]:
+    """Every statement of ``body`` and of the statements nested in it, at any depth (function
+    and class bodies, branches, loops, ``try``/``with``/``match`` blocks): where an import
+    statement can be. Expressions are not entered: no import statement is in one, and they
+    are most of a module's nodes (``ast.walk`` over every node took about 4x as long)."""
+    todo = list(reversed(body))
+    while todo:
+        node = todo.pop()
+        yield node
+        nested: list[ast.stmt] = []
+        for field in ("body", "orelse", "finalbody"):
+            block = getattr(node, field, None)
+            if isinstance(block, list):
+                nested += [n for n in block if isinstance(n, ast.stmt)]
+        for handler in getattr(node, "handlers", None) or ():  # try / try*
+            nested += handler.body
+        for case in getattr(node, "cases", None) or ():  # match
+            nested += case.body
+        todo.extend(reversed(nested))
+
+
 def _imports(path: Path, name: str) -> Iterable[str]:
     """The package modules a source file imports (absolute and relative, at any depth)."""
     tree = ast.parse(path.read_bytes(), filename=str(path))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    for node in ast.walk(tree):
+    for node in _statements(tree.body):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield alias.name
