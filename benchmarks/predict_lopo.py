@@ -23,7 +23,8 @@ R_pos          R without the hand orientation (its default: the orientation esti
                fold prior's lookup table)
 =============  ==================================================================================
 
-Usage: ``python benchmarks/predict_lopo.py --out /tmp/lopo.csv [--fit] [--participants ADL001,...]
+Usage: ``python benchmarks/predict_lopo.py --out lopo.csv --folds FOLDS [--fit]
+[--participants ADL001,...]
 [--protocols A,C,...]`` (``--fit`` fits the missing fold priors; without it only the
 participants whose fold prior is cached are predicted; one process: run two with disjoint
 ``--participants`` on two cores).
@@ -125,7 +126,7 @@ def main() -> int:
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
-    ap.add_argument("--folds", default="/tmp/predict_work/folds")
+    ap.add_argument("--folds", required=True, help="the fold priors' folder (made with --fit)")
     ap.add_argument("--participants", default=None)
     ap.add_argument("--protocols", default=",".join(PROTOCOLS))
     ap.add_argument("--sides", default="R,L")
