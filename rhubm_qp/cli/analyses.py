@@ -211,7 +211,7 @@ def add_analysis_commands(sub: Any) -> None:
         "the phase where it is significantly higher) or all_others (the fraction where it is "
         "significantly higher than every other) (default: %(default)s)",
     )
-    dom.add_argument("--jobs", type=int, default=1, help="processes that run the work: this one and N - 1 workers (default: 1)")
+    dom.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     dom.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     dom.add_argument("--quiet", action="store_true", help="no progress bar")
     dom.set_defaults(func=_cmd_analyse_dominance)
@@ -259,6 +259,6 @@ def add_analysis_commands(sub: Any) -> None:
     ex.add_argument("--samples", type=int, default=10, help="frames per trial (default: 10)")
     ex.add_argument("--steps", type=int, default=8, help="configurations each side (default: 8)")
     ex.add_argument("--spacing", type=float, default=0.05, help="path between configurations [rad]")
-    ex.add_argument("--jobs", type=int, default=1, help="processes that run the work: this one and N - 1 workers (default: 1)")
+    ex.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     ex.add_argument("--quiet", action="store_true", help="no progress bar")
     ex.set_defaults(func=_cmd_analyse_extrema)

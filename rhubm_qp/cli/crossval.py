@@ -247,7 +247,7 @@ def add_crossval_command(sub: Any) -> None:
     )
     cv.add_argument("--alpha", type=float, default=0.05, help="SPM alpha per test")
     add_trial_options(cv)
-    cv.add_argument("--jobs", type=int, default=1, help="processes that run the work: this one and N - 1 workers (default: 1)")
+    cv.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     cv.add_argument("--tol-mm", type=float, default=1.0)
     cv.add_argument("--tol-deg", type=float, default=1.0)
     cv.add_argument("--limits", choices=("table", "subject"), default="table")

@@ -168,7 +168,7 @@ def add_evaluate_command(sub: Any) -> None:
         help="least share of reliable measured frames for a trial to count in the means "
         "(default: %(default)s); the others are kept in rms.csv with included=0",
     )
-    ev.add_argument("--jobs", type=int, default=1, help="processes that run the work: this one and N - 1 workers (default: 1)")
+    ev.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     ev.add_argument("--scheduler", help="dask.distributed scheduler address (overrides --jobs)")
     ev.add_argument("--tol-mm", type=float, default=1.0, help="position tolerance [mm], in (0, 50]")
     ev.add_argument(

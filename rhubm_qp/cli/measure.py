@@ -65,7 +65,7 @@ def add_measure_command(sub: Any) -> None:
     me.add_argument("data_dir", metavar="DATA_DIR")
     me.add_argument("--out", required=True, metavar="MEASURED", help="the folder to write")
     add_trial_options(me)
-    me.add_argument("--jobs", type=int, default=1, help="processes that run the work: this one and N - 1 workers (default: 1)")
+    me.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     me.add_argument("--scheduler", help="dask.distributed scheduler address (overrides --jobs)")
     me.add_argument(
         "--overwrite", action="store_true", help="replace a measured folder already at --out"
