@@ -96,101 +96,6 @@ def test_more_workers_than_jobs(monkeypatch):
     assert results == {0: ["result 0"]} and pool.now == 1.0
 
 
-class QueuedPool:
-    """``submit`` as a process pool of ``slots`` workers that queue what they are handed
-    (FIFO, the first idle worker takes the next), on a clock shared with the caller: the
-    caller's own jobs (``caller_job``) advance the clock by their duration, and the pool's
-    jobs that end by then are done. ``wait`` advances the clock to the next end."""
-
-    def __init__(self, slots: int, duration):
-        self.duration = duration
-        self.now = 0.0
-        self.free_at = [0.0] * slots
-        self.queue: list[tuple[int, Future]] = []
-        self.events: list[tuple[float, int, Future]] = []
-        self.ran: dict[int, str] = {}
-        self.end = 0.0
-
-    def _dispatch(self) -> None:
-        while self.queue:
-            worker = min(range(len(self.free_at)), key=lambda w: self.free_at[w])
-            if self.free_at[worker] > self.now:
-                return
-            job, future = self.queue.pop(0)
-            if not future.set_running_or_notify_cancel():  # taken back by the caller
-                continue
-            self.ran[job] = f"worker {worker}"
-            end = self.now + self.duration(job)
-            self.free_at[worker] = end
-            heapq.heappush(self.events, (end, job, future))
-
-    def _advance(self, to: float) -> None:
-        while True:
-            self._dispatch()
-            if not self.events or self.events[0][0] > to:
-                break
-            end, job, future = heapq.heappop(self.events)
-            self.now = max(self.now, end)
-            self.end = max(self.end, end)
-            future.set_result([f"result {job}"])
-        self.now = max(self.now, to)
-        self._dispatch()
-
-    def submit(self, fn, job):
-        future: Future = Future()
-        self.queue.append((job, future))
-        self._dispatch()
-        return future
-
-    def wait(self, futures, return_when):
-        assert self.events, "waiting with nothing running"
-        self._advance(self.events[0][0])
-        return {f for f in futures if f.done()}, {f for f in futures if not f.done()}
-
-    def caller_job(self, job):
-        self.ran[job] = "caller"
-        self._advance(self.now + self.duration(job))
-        self.end = max(self.end, self.now)
-        return [f"result {job}"]
-
-
-def test_the_caller_works_beside_its_worker_and_the_worker_never_waits(monkeypatch):
-    """jobs=2 with the caller running jobs: this process and one worker share the arms, the
-    worker always has its next jobs queued (three handed over), so 32 unit jobs end at 16,
-    no one idle."""
-    pool = QueuedPool(1, lambda job: 1.0)
-    monkeypatch.setattr(concurrent.futures, "wait", pool.wait)
-    groups = [arm for arm in "ABCD" for _ in range(8)]
-    jobs = list(range(32))
-    results = dict(_grouped_completed(pool, 1, pool.caller_job, jobs, groups, caller=True, depth=3))
-    assert results == {i: [f"result {i}"] for i in jobs}
-    by_arm = {arm: {pool.ran[i] for i, g in enumerate(groups) if g == arm} for arm in "ABCD"}
-    # whole arms each: a worker queued ahead never takes a share of another's arm
-    assert by_arm == {"A": {"worker 0"}, "B": {"caller"}, "C": {"worker 0"}, "D": {"caller"}}
-    assert pool.end == 16.0
-
-
-def test_a_slow_caller_leaves_the_rest_to_the_worker(monkeypatch):
-    """The caller's jobs take 3x as long (a loaded core): the worker, never waiting for it,
-    does most of the work, and the tail is shared: 20 jobs end at 15 (the best split: 15
-    on the worker, 5 on the caller)."""
-    pool = QueuedPool(1, lambda job: 1.0)
-    monkeypatch.setattr(concurrent.futures, "wait", pool.wait)
-
-    def slow_caller(job):
-        pool.ran[job] = "caller"
-        pool._advance(pool.now + 3.0)
-        pool.end = max(pool.end, pool.now)
-        return [f"result {job}"]
-
-    jobs = list(range(20))
-    results = dict(_grouped_completed(pool, 1, slow_caller, jobs, ["A"] * 20, caller=True, depth=3))
-    assert sorted(results) == jobs
-    mine = [j for j in jobs if pool.ran[j] == "caller"]
-    assert len(mine) == 5 and pool.end == 15.0
-    assert mine == [15, 16, 17, 18, 19]  # the worker from the front, the caller from the back
-
-
 def _pid_job(job):
     return [(job, os.getpid())]
 
@@ -198,20 +103,12 @@ def _pid_job(job):
 def test_grouped_results_come_back_in_job_order_on_real_workers():
     jobs = list(range(12))
     groups = [j // 3 for j in jobs]
-    with Workers(2, caller_runs=False) as workers:
+    with Workers(2) as workers:
         workers.warm(["rhubm_qp.exceptions"])
         out = workers.run(_pid_job, jobs, groups=groups)
         plain = workers.run(_pid_job, jobs)
     assert [j for j, _ in out] == jobs == [j for j, _ in plain]
     assert all(pid != os.getpid() for _, pid in out)
-    assert len({pid for _, pid in out + plain}) <= 2
-    with Workers(3) as workers:  # this process and two workers
-        assert workers.processes == 2
-        out = workers.run(_pid_job, jobs, groups=groups)
-        plain = workers.run(_pid_job, jobs)
-        pids = {pid for _, pid in out + plain}
-        assert len(pids - {os.getpid()}) <= 2  # who ran what depends on the timing
-    assert [j for j, _ in out] == jobs == [j for j, _ in plain]
     with pytest.raises(RhubmError, match="groups: expected 12 keys, got 2"):
         Workers(2).start(_pid_job, jobs, groups=[0, 1])
     # in this process (jobs=1) the groups change nothing
@@ -238,7 +135,7 @@ def test_jobs_see_the_path_environment_and_folder_of_their_submission(
     if method not in mp.get_all_start_methods():
         pytest.skip(f"no {method} here")
     monkeypatch.setenv("RHUBM_QP_START_METHOD", method)
-    with Workers(2, caller_runs=False) as workers:  # every job on a worker process
+    with Workers(2) as workers:
         workers.warm()
         assert workers.run(_pid_job, [0, 1])  # the workers are up
         for value in ("first", "second"):
@@ -274,7 +171,7 @@ def test_fork_server_workers_start_with_the_code_fingerprint_pinned(monkeypatch)
     if "forkserver" not in mp.get_all_start_methods():
         pytest.skip("no fork server here")
     monkeypatch.setenv("RHUBM_QP_START_METHOD", "forkserver")
-    with Workers(2, caller_runs=False) as workers:
+    with Workers(2) as workers:
         assert workers.run(_fingerprint_job, [0, 1]) == [1, 1]
 
 
@@ -287,7 +184,7 @@ def twice(job):  # defined in the script's __main__, pickled by reference
 
 
 if __name__ == "__main__":
-    with Workers(2, caller_runs=False) as workers:
+    with Workers(2) as workers:
         print(workers.run(twice, [1, 2, 3], groups=["a", "a", "b"]))
 """
 
@@ -323,7 +220,7 @@ def where(job):
 
 
 if __name__ == "__main__":
-    with Workers(2, caller_runs=False) as workers:
+    with Workers(2) as workers:
         print(workers.run(where, [0, 1])[0])
 """
 

@@ -186,17 +186,14 @@ def test_recipes_reach_worker_processes():
     from rhubm_testing import UE_ADL, require_data
 
     require_data(UE_ADL)
-    from rhubm_qp._plumbing.parallel import Workers
-
     register_method("user_baseline_test", user_terms.baseline, replace=True)
-    with Workers(2, caller_runs=False) as workers:  # every trial on a worker process
-        evaluation = evaluate(
-            UE_ADL,
-            "qp_wln,user_terms:baseline,user_baseline_test",
-            participants=["ADL001", "ADL002"],
-            tasks=["drink"],
-            workers=workers,
-        )
+    evaluation = evaluate(
+        UE_ADL,
+        "qp_wln,user_terms:baseline,user_baseline_test",
+        participants=["ADL001", "ADL002"],
+        tasks=["drink"],
+        jobs=2,
+    )
     assert [s.method for s in evaluation.methods] == ["qp_wln", *["user_terms:baseline"] * 2]
     assert len(evaluation.outcomes) >= 2
     for outcome in evaluation.outcomes:

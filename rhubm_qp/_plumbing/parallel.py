@@ -38,32 +38,18 @@ class Workers:
     """Where jobs run, kept between runs (a context manager; :meth:`close` ends the workers).
 
     Args:
-        jobs: Processes on this machine that run jobs (1: this one alone).
+        jobs: Worker processes on this machine (1: in this process).
         scheduler: A ``dask.distributed`` scheduler address (``"tcp://host:8786"``) or
             ``Client``; overrides ``jobs``. A client given is used, not closed.
-        caller_runs: With ``jobs > 1``: this process is one of the ``jobs``, running jobs as
-            it collects the results, beside ``jobs - 1`` worker processes (the default); False:
-            ``jobs`` worker processes, this one only waits.
-
-    **Why this process works too.** It has its imports done when the first jobs are handed
-    over, while the worker processes are still being forked from the fork server (which may
-    still be importing :data:`PRELOAD`): it starts at once, instead of idling for the whole
-    run. On two cores, ``--jobs 2`` is this process and one worker: the second core works from
-    the start, and one process fewer imports the package and reads the data set's tables.
-    Its jobs run in its main thread, so Ctrl-C or SIGTERM stops them as any code (nothing
-    is left running); the results and their order are the same whoever ran a job.
 
     Raises:
         RhubmError: ``jobs`` not an integer >= 1.
     """
 
-    def __init__(
-        self, jobs: int = 1, scheduler: str | Any | None = None, caller_runs: bool = True
-    ) -> None:
+    def __init__(self, jobs: int = 1, scheduler: str | Any | None = None) -> None:
         if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
             raise RhubmError(f"jobs: expected an integer >= 1, got {jobs!r}")
         self.jobs = jobs
-        self.caller_runs = bool(caller_runs)
         self.scheduler = scheduler
         self._pool: Any = None
         self._client: Any = None
@@ -94,13 +80,6 @@ class Workers:
         return self.scheduler is not None
 
     @property
-    def processes(self) -> int:
-        """The worker processes on this machine (0: none; the jobs run here)."""
-        if self.scheduler is not None or self.jobs == 1:
-            return 0
-        return self.jobs - 1 if self.caller_runs else self.jobs
-
-    @property
     def parallel(self) -> bool:
         """True when jobs run outside this process."""
         return self.scheduler is not None or self.jobs > 1
@@ -117,7 +96,7 @@ class Workers:
         if context.get_start_method() == "forkserver":
             return self
         pool = self._processes()
-        for _ in range(self.processes):  # one each: a job goes to an idle worker, or a new one
+        for _ in range(self.jobs):  # one each: a job goes to an idle worker, or a new one
             pool.submit(import_modules, (*PRELOAD, *modules))
         return self
 
@@ -155,17 +134,12 @@ class Workers:
         """Hand the jobs to the workers now (in this process: when collected), so that this
         process can do other work meanwhile; :meth:`Running.collect` gathers the results.
 
-        With ``groups`` (one hashable key per job) and worker processes, a worker that
-        finishes a job of a group gets the group's next job (:func:`_grouped_completed`):
-        each group stays on one worker, as long as another worker has an unstarted group to
-        take, and the last groups are shared so that no worker idles at the end. With
-        ``caller_runs`` (the default) this process is one of those workers: it runs its jobs
-        when the results are collected, and each worker process has :data:`CALLER_DEPTH`
-        jobs handed over at a time, so that it does not wait for this process (which takes
-        back the ones not started when nothing else is left); the jobs without ``groups`` are
-        taken in order. Without ``caller_runs`` a worker process has one job at a time, and
-        without ``groups`` all jobs are handed over at once (so on dask, which places jobs
-        itself). The results, and their order, are the same either way.
+        With ``groups`` (one hashable key per job) and worker processes, the jobs go out one
+        per free worker, and a worker that finishes a job of a group gets the group's next job
+        (:func:`_grouped_completed`): each group stays on one worker, as long as another
+        worker has an unstarted group to take, and the last groups are shared so that no
+        worker idles at the end. Without ``groups`` (or on dask, which places jobs itself) all
+        jobs are handed over at once. The results, and their order, are the same either way.
 
         Raises:
             RhubmError: ``groups`` not one key per job.
@@ -176,16 +150,7 @@ class Workers:
         if self.scheduler is not None:
             futures = self._dask().map(worker, jobs_list, pure=False)
             return Running(jobs_list, _dask_completed(futures))
-        if self.jobs > 1 and self.caller_runs and len(jobs_list) > 1:
-            # this process and jobs - 1 workers; every job its own group if none are given
-            pool = self._processes()
-            keys = range(len(jobs_list)) if groups is None else groups
-            completed = _grouped_completed(
-                pool, self.processes, worker, jobs_list, keys, caller=True, depth=CALLER_DEPTH
-            )
-            return Running(jobs_list, completed)
-        alone = len(jobs_list) > 1 or self._pool is not None
-        if self.jobs > 1 and not self.caller_runs and alone:
+        if self.jobs > 1 and (len(jobs_list) > 1 or self._pool is not None):
             pool = self._processes()
             if groups is not None:
                 completed = _grouped_completed(pool, self.jobs, worker, jobs_list, groups)
@@ -200,7 +165,7 @@ class Workers:
             from concurrent.futures import ProcessPoolExecutor
 
             executor = ProcessPoolExecutor(
-                max_workers=self.processes,
+                max_workers=self.jobs,
                 mp_context=_start_context(),
                 initializer=watch_submitter,
                 initargs=(os.getpid(),),
@@ -226,12 +191,6 @@ class Workers:
                 self._own_client = True
         return self._client
 
-
-#: Jobs handed to each worker process at a time when this process runs jobs too
-#: (:meth:`Workers.start`): the worker's next jobs are queued while this process is in a job
-#: of its own (which may take a few of the worker's); at the end this process takes back the
-#: queued jobs not started (:func:`_take_back`), so a deep queue costs no idle time there.
-CALLER_DEPTH = 3
 
 #: The environment variable choosing how worker processes start: ``forkserver`` (the default
 #: where the platform has it) or ``spawn``.
@@ -501,34 +460,23 @@ def _grouped_completed(
     worker: Callable[[Any], list[Any]],
     jobs_list: list[Any],
     groups: Sequence[Hashable],
-    caller: bool = False,
-    depth: int = 1,
 ) -> Iterator[tuple[int, list[Any]]]:
-    """The jobs on ``pool`` (``slots`` worker processes) and, with ``caller``, in this process
-    too, as one more worker that runs its jobs as the results are collected.
-
-    Each worker (a slot) takes the next job of its group; with none left, the first job of
-    the next unstarted group; with none either, the last job of the group with the most left,
-    after which it goes on from the back of that group while its owner goes on from the
-    front. A slot has at most ``depth`` jobs handed over at a time: with ``depth=1`` (at most
-    one per worker process) the worker that finished a job is the one that takes the next (the
-    only one idle), so a group stays on one process; a ``depth`` of 2 keeps a process busy
-    while this process runs a job of its own (the follow-up is queued before the job ends).
-    The first jobs are submitted now, the others as the results are collected: a finished
-    job's follow-up is submitted before its result is handed on (the worker does not wait)
-    and before this process starts a job of its own."""
+    """The jobs on ``pool`` (``slots`` worker processes), at most one per worker at a time, so
+    that the worker that finished a job is the one that takes the next (the only one idle):
+    the next job of its group; with none left, the first job of the next unstarted group; with
+    none either, the last job of the group with the most left, after which that worker goes on
+    from the back of the group while its owner goes on from the front. The first jobs are
+    submitted now, the others as the results are collected."""
     from collections import deque
 
     left: dict[Hashable, deque[int]] = {}
     for i, group in enumerate(groups):
         left.setdefault(group, deque()).append(i)
     unstarted = deque(left)
-    # per slot (the processes', then this process's): its group, whether it goes from the back
-    state: list[tuple[Hashable | None, bool]] = [(None, False)] * (slots + 1)
-    running: dict[Any, tuple[int, int]] = {}  # a job handed over: (its index, its slot)
+    # a job running: (its index, its group, whether its worker goes on from the back)
+    running: dict[Any, tuple[int, Hashable, bool]] = {}
 
-    def take(slot: int, share: bool = True) -> int | None:
-        group, back = state[slot]
+    def submit(group: Hashable | None, back: bool) -> None:
         if group is None or not left[group]:
             group, back = None, False
             while unstarted and group is None:
@@ -536,54 +484,25 @@ def _grouped_completed(
                 group = fresh if left[fresh] else None
             if group is None:  # share the group with the most left
                 group, back = max(left, key=lambda g: len(left[g])), True
-                if not left[group] or not share:
-                    return None
-        state[slot] = (group, back)
-        return left[group].pop() if back else left[group].popleft()
+                if not left[group]:
+                    return
+        index = left[group].pop() if back else left[group].popleft()
+        running[pool.submit(worker, jobs_list[index])] = (index, group, back)
 
-    def submit(slot: int) -> None:
-        # a share of another's group only for a slot with nothing else handed over: queued
-        # ahead, it would take a job its owner may run sooner
-        idle = all(s != slot for _, s in running.values())
-        index = take(slot, share=idle)
-        if index is not None:
-            running[pool.submit(worker, jobs_list[index])] = (index, slot)
-
-    for _ in range(depth):  # now, not when first collected
-        for slot in range(slots):
-            submit(slot)
+    for _ in range(min(slots, len(jobs_list))):  # now, not when first collected
+        submit(None, False)
 
     def completed() -> Iterator[tuple[int, list[Any]]]:
         from concurrent import futures
 
-        while True:
-            for future in [f for f in running if f.done()]:
-                index, slot = running.pop(future)
-                for _ in range(depth - sum(s == slot for _, s in running.values())):
-                    submit(slot)  # back to its depth (a slot short of jobs earlier too)
+        while running:
+            done, _ = futures.wait(running, return_when=futures.FIRST_COMPLETED)
+            for future in done:
+                index, group, back = running.pop(future)
+                submit(group, back)  # before the result is read: the worker does not wait
                 yield index, future.result()
-            if caller:
-                mine = take(slots)
-                if mine is None:  # none left to take: one a worker has not started yet
-                    mine = _take_back(running)
-                if mine is not None:
-                    yield mine, worker(jobs_list[mine])
-                    continue
-            if not running:
-                return
-            futures.wait(running, return_when=futures.FIRST_COMPLETED)
 
     return completed()
-
-
-def _take_back(running: dict[Any, tuple[int, int]]) -> int | None:
-    """The index of the newest job handed to a worker process that has not started (a
-    cancelled future: the pool will not run it), taken from ``running``; None if every job
-    handed over has started (or sits in the pool's call queue, which cannot be cancelled)."""
-    for future in reversed(list(running)):
-        if future.cancel():
-            return running.pop(future)[0]
-    return None
 
 
 def _dask_completed(futures: list[Any]) -> Iterator[tuple[int, list[Any]]]:

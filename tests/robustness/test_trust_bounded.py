@@ -87,7 +87,7 @@ def test_sigterm_leaves_no_process_and_no_staging_folder(tmp_path: Path, moment:
             staging = list(tmp_path.glob(".out.*"))
             if moment == "report" and staging:
                 break
-            if moment == "workers" and _workers(proc.pid):  # a worker forked, at work
+            if moment == "workers" and len(_ours(proc.pid)) >= 4:  # the command, server, 2
                 break
             time.sleep(0.02)
         if proc.poll() is not None:
@@ -141,7 +141,7 @@ def test_a_killed_command_leaves_no_worker_running_its_job(tmp_path: Path) -> No
     try:
         deadline = time.monotonic() + 120
         workers: set[str] = set()
-        while time.monotonic() < deadline and proc.poll() is None and not workers:
+        while time.monotonic() < deadline and proc.poll() is None and len(workers) < 2:
             workers = _workers(proc.pid)
             time.sleep(0.02)
         if proc.poll() is not None:
