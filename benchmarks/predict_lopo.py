@@ -21,6 +21,9 @@ R              ``predict`` with height and mass only, its default: the lengths f
                ratio per length; :func:`rhubm_qp.body.stature.learned_ratios`)
 R_pos          R without the hand orientation (its default: the orientation estimated from the
                fold prior's lookup table)
+L5_pos1        L5_pos with the measured orientation of the first frame given
+               (``start_orientation``: one known hand orientation, a resting pose)
+R_pos1         R_pos likewise
 =============  ==================================================================================
 
 Usage: ``python benchmarks/predict_lopo.py --out lopo.csv --folds FOLDS [--fit]
@@ -42,7 +45,7 @@ import numpy as np
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "ue_adl"
 TASKS = ("reach_across", "comb_hair", "drink", "forward_reach")
-PROTOCOLS = ("A", "L5", "L5_pos", "C", "C_pos", "R", "R_pos")
+PROTOCOLS = ("A", "L5", "L5_pos", "L5_pos1", "C", "C_pos", "R", "R_pos", "R_pos1")
 
 
 def fold_priors(folder: Path, data: Path, fit: bool) -> dict[str, Path]:
@@ -123,6 +126,7 @@ def main() -> int:
     from rhubm_qp.body.joint_speeds import human_speed_limits
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.prediction import hand_path, predict
+    from rhubm_qp.prediction.hand_input import MIRROR
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
@@ -189,7 +193,10 @@ def main() -> int:
                     if (pid, side, task, proto) in done:
                         continue
                     t0 = time.time()
-                    pos_only = proto.endswith("_pos")
+                    pos_only = proto.endswith(("_pos", "_pos1"))
+                    known = None
+                    if proto.endswith("_pos1"):  # the first frame's measured orientation
+                        known = h[0, :3, :3] if side == "R" else MIRROR @ h[0, :3, :3] @ MIRROR
                     # the HAND input: the measured hand in the base frame (a left hand
                     # un-mirrored, as a user gives it)
                     path = hand_path(t, h[:, :3, 3], rotation=None if pos_only else h[:, :3, :3])
@@ -222,6 +229,7 @@ def main() -> int:
                             prior=prior,
                             allow_unreachable=True,
                             task=task,
+                            start_orientation=known,
                             **kw,
                         )
                         q = p.q

@@ -488,3 +488,59 @@ def test_a_marker_file_gives_the_hand_through_the_marker_set(tmp_path, capsys, s
     capsys.readouterr()
     assert main([*argv[:2], "--out", str(tmp_path / "x"), *argv[4:]]) == 2
     assert "--markerset" in capsys.readouterr().err
+
+
+def test_a_known_start_orientation_turns_the_estimate_by_one_hand_frame_rotation(tmp_path, capsys):
+    """``start_orientation`` (``--start-orientation``): the position-only estimate turned by
+    one constant rotation in the hand frame, so that the first frame is the given orientation
+    (a left hand's given in its own frame, mirrored inside) and every frame-to-frame change of
+    the estimate (in the base frame) is kept; refused for a path that gives its orientation."""
+    from scipy.spatial.transform import Rotation
+
+    from rhubm_qp.exceptions import RhubmError
+    from rhubm_qp.prediction.hand_input import matrix_to_quaternion
+    from rhubm_qp.prediction.run import anchor_orientation
+
+    est = Rotation.random(30, random_state=4).as_matrix()
+    known = Rotation.random(random_state=5).as_matrix()
+    turned, angle = anchor_orientation(est, known)
+    np.testing.assert_allclose(turned[0], known, atol=1e-12)
+    np.testing.assert_allclose(  # the changes from frame to frame (base frame), as estimated
+        turned[1:] @ np.swapaxes(turned[:-1], 1, 2),
+        est[1:] @ np.swapaxes(est[:-1], 1, 2),
+        atol=1e-12,
+    )
+    offset = Rotation.from_matrix(est[0].T @ known).magnitude()
+    assert angle == pytest.approx(offset, abs=1e-9)
+
+    trial, start, _ = _measured("L")
+    s = trial.subject
+    h = trial.hand[start:]
+    path = hand_path(trial.time[start:], h[:, :3, 3]).mirrored()  # as the user gives it
+    first = MIRROR @ h[0, :3, :3] @ MIRROR  # the left hand's own frame
+    quat = matrix_to_quaternion(first[None])[0]
+    plain = rhubm_qp.predict(path, height=s.height, mass=s.mass, side="L", task="drink")
+    known_p = rhubm_qp.predict(
+        path, height=s.height, mass=s.mass, side="L", task="drink", start_orientation=quat
+    )
+    np.testing.assert_allclose(known_p.targets[0, :3, :3], h[0, :3, :3], atol=1e-9)
+    rel = np.einsum("nji,njk->nik", plain.targets[:, :3, :3], known_p.targets[:, :3, :3])
+    np.testing.assert_allclose(rel, np.broadcast_to(rel[0], rel.shape), atol=1e-9)
+    assert "turned by" in known_p.notes[-1] and known_p.result.converged.mean() >= 0.99
+    with pytest.raises(RhubmError, match="only for a position-only path"):
+        rhubm_qp.predict(
+            hand_path(trial.time[start:], h[:, :3, 3], rotation=h[:, :3, :3]),
+            height=s.height, mass=s.mass, start_orientation=quat,
+        )  # fmt: skip
+    with pytest.raises(RhubmError, match=r"norm 2\.0000"):
+        rhubm_qp.predict(path, height=s.height, mass=s.mass, side="L", start_orientation=2 * quat)
+    hand_file = tmp_path / "hand.csv"
+    write_hand_csv(hand_file, path)
+    args = ["predict", str(hand_file), "--out", str(tmp_path / "out"), "--height",
+            str(s.height), "--mass", str(s.mass), "--side", "L", "--figures", "none"]  # fmt: skip
+    assert main([*args, "--start-orientation", ",".join(f"{v:.12f}" for v in quat)]) == 0
+    assert "turned by" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as bad:
+        main([*args, "--start-orientation", "1,0,0"])
+    assert bad.value.code == 2
+    assert "expected QW,QX,QY,QZ" in capsys.readouterr().err

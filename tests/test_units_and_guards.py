@@ -124,6 +124,14 @@ def test_a_fit_csv_with_a_short_row_or_a_bad_number_is_refused_naming_the_line(t
     path.write_text("".join([*good[:9], ",".join(cells), *good[10:]]))
     with pytest.raises(DataFormatError, match=r"line 2.*convert string to float: '=1\+1'"):
         read_fit(path)
+    path.write_text("".join([*good[:9], "\n", *good[9:], "\n"]))  # blank lines: skipped
+    blank = read_fit(path)[("P07", "R", "reach", 2)]
+    np.testing.assert_array_equal(np.nonzero(blank.flags)[0], [4])
+    cells = good[12].split(",")
+    cells[4] = "9" * 20  # a frame number beyond any integer type
+    path.write_text("".join([*good[:12], "\n", ",".join(cells), *good[13:]]))
+    with pytest.raises(DataFormatError, match=r"line 2:.*too large"):
+        read_fit(path)
 
 
 # ---------------------------------------------------------------------- the trial cache

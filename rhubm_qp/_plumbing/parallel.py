@@ -346,8 +346,11 @@ def watch_submitter(pid: int) -> None:
             os._exit(1)
         except OSError:  # a kernel without pidfd (before Linux 5.3): poll
             handle = None
-        if handle is not None:
-            select.select([handle], [], [])
+        if handle is not None:  # poll, not select: a descriptor may be >= FD_SETSIZE
+            waiting = select.poll()
+            waiting.register(handle, select.POLLIN)
+            while not waiting.poll():
+                pass
             os._exit(1)
         while True:
             time.sleep(WATCH_INTERVAL_S)

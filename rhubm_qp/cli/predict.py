@@ -55,6 +55,17 @@ def read_start(path: str | Path) -> Any:
     return q
 
 
+def _quaternion(text: str) -> tuple[float, ...]:
+    """``--start-orientation``: four comma-separated numbers."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 4:
+        raise argparse.ArgumentTypeError(f"expected QW,QX,QY,QZ (four numbers), got {text!r}")
+    return values
+
+
 def _cmd_predict(args: argparse.Namespace) -> int:
     from rhubm_qp.evaluate.priors import with_prior
     from rhubm_qp.evaluate.report import check_report_target
@@ -124,6 +135,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         tol_mm=args.tol_mm,
         tol_deg=args.tol_deg,
         task=args.task,
+        start_orientation=args.start_orientation,
         **lengths,
     )
     command = "rhubm-qp " + " ".join(getattr(args, "argv", []) or [])
@@ -178,6 +190,14 @@ def add_predict_command(sub: Any) -> None:
         "--position-only",
         action="store_true",
         help="drop the hand's orientation: predict from the palm centre alone",
+    )
+    pr.add_argument(
+        "--start-orientation",
+        type=_quaternion,
+        default=None,
+        metavar="QW,QX,QY,QZ",
+        help="position-only: the hand's orientation at the first frame, if known (a resting "
+        "pose; a unit quaternion in HAND's frame): the estimate is turned to match it",
     )
     add_report_folder_options(pr)
     pr.add_argument("--height", type=float, default=None, help="stature [m]")

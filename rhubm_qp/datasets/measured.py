@@ -307,14 +307,18 @@ def read_fit(path: Path) -> dict[TrialId, FrameRecord]:
         missing = [c for c in FIT_COLUMNS if c not in header]
         if missing:
             raise DataFormatError(path, f"missing column(s) {missing}", 1)
-        rows = list(reader)
-    index = {name: header.index(name) for name in FIT_COLUMNS}
-    width = max(index.values()) + 1
-    for line, row in enumerate(rows, start=2):
-        if len(row) < width:
-            raise DataFormatError(
-                path, f"{len(row)} cells, expected {len(header)} (the header's)", line
-            )
+        index = {name: header.index(name) for name in FIT_COLUMNS}
+        width = max(index.values()) + 1
+        rows: list[list[str]] = []
+        numbers_of_lines: list[int] = []  # each row's line in the file (csv.DictReader's)
+        for row in reader:
+            if not row:  # a blank line, skipped as csv.DictReader skips it
+                continue
+            if len(row) < width:
+                text = f"{len(row)} cells, expected {len(header)} (the header's)"
+                raise DataFormatError(path, text, reader.line_num)
+            rows.append(row)
+            numbers_of_lines.append(reader.line_num)
 
     def column(name: str) -> list[str]:
         j = index[name]
@@ -325,7 +329,7 @@ def read_fit(path: Path) -> dict[TrialId, FrameRecord]:
 
     trials = column("trial")
     numbers: dict[str, int] = {}
-    for line, text in enumerate(trials, start=2):
+    for line, text in zip(numbers_of_lines, trials, strict=True):
         if text not in numbers:
             try:
                 numbers[text] = int(text)
@@ -352,7 +356,7 @@ def read_fit(path: Path) -> dict[TrialId, FrameRecord]:
     flags_all = np.array([cell not in ("0", "") for cell in flagged_text], bool)
     out = {}
     for ident, items in groups.items():
-        first_line = items[0] + 2
+        first_line = numbers_of_lines[items[0]]
         if frames_all is None:  # a bad cell somewhere: this trial's, named, or none here
             try:
                 frames = np.array([int(frames_text[i]) for i in items], dtype=np.int64)
@@ -360,7 +364,7 @@ def read_fit(path: Path) -> dict[TrialId, FrameRecord]:
                     name: np.array([float(cells[i]) for i in items])
                     for name, cells in values_text.items()
                 }
-            except ValueError as exc:
+            except (ValueError, OverflowError) as exc:
                 raise DataFormatError(path, f"{ident}: {exc}", first_line) from None
         else:
             take = np.asarray(items)

@@ -63,10 +63,12 @@ class KinematicsMemo:
     :meth:`UpperBodyModel.frames <rhubm_qp.body.model.UpperBodyModel.frames>`, so the same
     bits), fresh arrays each time (a caller may write into them), and passes anything else
     to the model. An array is remembered by its exact bytes (shape and values), the last
-    :attr:`size` of them.
+    :attr:`size` used (4: a method's measures ask for the measured, the tracked, the tracked
+    finite and the Rajagopal-shown postures; the measured stay, used by every method), about
+    6 kB per frame of the trial.
     """
 
-    def __init__(self, model: Any, size: int = 8) -> None:
+    def __init__(self, model: Any, size: int = 4) -> None:
         self.model = model
         self.size = size
         self._memo: dict[tuple[tuple[int, ...], bytes], Array] = {}

@@ -22,7 +22,10 @@ posture prior in the hand task's null space, with anatomical and speed limits).
    point ``R <- R(q*(p, R))`` of the prior's own posture
    (:func:`~rhubm_qp.ik.cold_start.estimate_orientation`) as its
    features' orientation. A method without a hand task of that kind (the closed forms LN,
-   WLN...) always tracks the estimate.
+   WLN...) always tracks the estimate. A known orientation at the first frame
+   (``start_orientation``, ``--start-orientation``: a resting pose) turns the estimate by one
+   constant hand-frame rotation (:func:`anchor_orientation`), since most of its error is the
+   person's own, constant through a movement.
 4. **The start posture** is the prior's for the first frame, ``prior.predict(model,
    hand[:1])``, moved onto the first hand pose by the method itself without its per-frame
    speed limits (a predicted posture is not a measured one: it may be further from that pose
@@ -40,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp.exceptions import RhubmError, UnreachableHandError
-from rhubm_qp.prediction.hand_input import HandPath, hand_path, read_hand_csv
+from rhubm_qp.prediction.hand_input import MIRROR, HandPath, hand_path, read_hand_csv
 from rhubm_qp.prediction.reach import ReachCheck, check_reach
 
 Array = NDArray[np.float64]
@@ -108,8 +111,6 @@ class Prediction:
     @property
     def hand_achieved(self) -> Array:
         """(N, 4, 4) the predicted hand pose, in the frame the path was given in."""
-        from rhubm_qp.prediction.hand_input import MIRROR
-
         pose = np.asarray(self.model.hand_pose(self.q), float)
         if self.side == "L":
             pose = pose.copy()
@@ -264,6 +265,39 @@ def _method_object(method: Any, prior: Any, position_only: bool) -> Any:
     return position_only_method(stepper)
 
 
+def anchor_orientation(rotation: Array, known: Array) -> tuple[Array, float]:
+    """``(rotation @ C, angle of C [rad])``: the estimated hand rotations (N, 3, 3) turned by
+    the constant hand-frame rotation ``C = rotation[0]^T known`` that makes the first frame's
+    ``known`` (3, 3)."""
+    offset = rotation[0].T @ known
+    cos = (np.trace(offset) - 1.0) / 2.0
+    return rotation @ offset, float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _rotation_of(value: Any, name: str) -> Array:
+    """A rotation matrix (3, 3) from a unit quaternion ``(qw, qx, qy, qz)`` (normalised when
+    within :data:`~rhubm_qp.prediction.hand_input.QUATERNION_TOLERANCE` of unit norm) or a
+    rotation matrix (checked orthonormal with det +1)."""
+    from rhubm_qp.prediction.hand_input import QUATERNION_TOLERANCE, quaternion_to_matrix
+
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise RhubmError(f"{name}: not finite: {value!r}")
+    if arr.shape == (4,):
+        norm = float(np.linalg.norm(arr))
+        if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+            raise RhubmError(
+                f"{name}: a quaternion of norm {norm:.4f}, expected a unit quaternion "
+                "(qw, qx, qy, qz)"
+            )
+        return quaternion_to_matrix((arr / norm)[None])[0]
+    if arr.shape == (3, 3):
+        if not np.allclose(arr.T @ arr, np.eye(3), atol=1e-6) or np.linalg.det(arr) < 0:
+            raise RhubmError(f"{name}: not a rotation matrix (orthonormal, det +1)")
+        return arr
+    raise RhubmError(f"{name}: expected a quaternion (4,) or a rotation (3, 3), got {arr.shape}")
+
+
 def predict(
     hand: Any,
     subject: Any = None,
@@ -281,6 +315,7 @@ def predict(
     task: str | None = None,
     ratios: str | dict[str, float] = "ue_adl",
     orientation: str = "lookup",
+    start_orientation: Any = None,
     **lengths: float | None,
 ) -> Prediction:
     """Predict the arm motion of a person for a hand path (module docstring).
@@ -306,6 +341,13 @@ def predict(
         orientation: Position-only paths: ``"lookup"`` (the orientation estimated from the
             prior's lookup table and tracked, :mod:`~rhubm_qp.prior.orientation`) or
             ``"free"`` (the hand task's orientation rows dropped).
+        start_orientation: Position-only paths: the hand's orientation at the first frame,
+            if known (a resting pose), as a unit quaternion ``(qw, qx, qy, qz)`` or a rotation
+            matrix, in the path's frame (a left hand's as in the ``HAND`` CSV). The estimate of
+            every frame is turned by the one hand-frame rotation that makes it this at the
+            first frame (:func:`anchor_orientation`): most of the estimate's error is the
+            person's own way of holding the hand, constant through a movement
+            (docs, *Where position-only stops*).
 
     Raises:
         UnreachableHandError: A frame out of reach and not ``allow_unreachable``.
@@ -354,7 +396,21 @@ def predict(
                 + (f", of the task {task}" if task in getattr(loaded.lookup, "tasks", ()) else "")
                 + ")"
             )
+        if start_orientation is not None:
+            known = _rotation_of(start_orientation, "start_orientation")
+            if side == "L":
+                known = MIRROR @ known @ MIRROR
+            rotation, turned = anchor_orientation(rotation, known)
+            notes.append(
+                f"position-only: the estimated orientation turned by {np.rad2deg(turned):.1f} deg "
+                "(in the hand frame) to the given start orientation at the first frame"
+            )
     else:
+        if start_orientation is not None:
+            raise RhubmError(
+                "start_orientation: only for a position-only path (this one gives the "
+                "hand's orientation on every frame)"
+            )
         rotation = right.rotation
     targets = right.poses(rotation)
     reach = check_reach(
@@ -422,6 +478,7 @@ def predict(
 __all__ = [
     "LENGTH_OPTIONS",
     "Prediction",
+    "anchor_orientation",
     "person",
     "predict",
     "read_subject_toml",

@@ -61,9 +61,15 @@ def test_a_gzip_bomb_is_stopped_at_the_cap_naming_the_file(tmp_path: Path) -> No
 def _ours(session: int) -> list[str]:
     """The processes of the session (the command and everything it started), as ps shows."""
     listing = subprocess.run(
-        ["ps", "-e", "-o", "pid=,sid=,args="], capture_output=True, text=True, check=True
+        ["ps", "-e", "-o", "pid=,sid=,stat=,args="], capture_output=True, text=True, check=True
     ).stdout
-    return [line for line in listing.splitlines() if line.split()[1] == str(session)]
+    # a zombie (stat Z) has ended: only its parent (init, for an orphan) has yet to reap it
+    rows = [line.split(None, 3) for line in listing.splitlines()]
+    return [
+        " ".join((row[0], row[1], row[3] if len(row) > 3 else ""))
+        for row in rows
+        if len(row) >= 3 and row[1] == str(session) and not row[2].startswith("Z")
+    ]
 
 
 @pytest.mark.parametrize("moment", ["workers", "report"])
