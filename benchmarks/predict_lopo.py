@@ -21,9 +21,13 @@ R              ``predict`` with height and mass only, its default: the lengths f
                ratio per length; :func:`rhubm_qp.body.stature.learned_ratios`)
 R_pos          R without the hand orientation (its default: the orientation estimated from the
                fold prior's lookup table)
+L5_pos1        L5_pos with the measured orientation of the first frame given
+               (``start_orientation``: one known hand orientation, a resting pose)
+R_pos1         R_pos likewise
 =============  ==================================================================================
 
-Usage: ``python benchmarks/predict_lopo.py --out /tmp/lopo.csv [--fit] [--participants ADL001,...]
+Usage: ``python benchmarks/predict_lopo.py --out lopo.csv --folds FOLDS [--fit]
+[--participants ADL001,...]
 [--protocols A,C,...]`` (``--fit`` fits the missing fold priors; without it only the
 participants whose fold prior is cached are predicted; one process: run two with disjoint
 ``--participants`` on two cores).
@@ -41,7 +45,7 @@ import numpy as np
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "ue_adl"
 TASKS = ("reach_across", "comb_hair", "drink", "forward_reach")
-PROTOCOLS = ("A", "L5", "L5_pos", "C", "C_pos", "R", "R_pos")
+PROTOCOLS = ("A", "L5", "L5_pos", "L5_pos1", "C", "C_pos", "R", "R_pos", "R_pos1")
 
 
 def fold_priors(folder: Path, data: Path, fit: bool) -> dict[str, Path]:
@@ -122,10 +126,11 @@ def main() -> int:
     from rhubm_qp.body.joint_speeds import human_speed_limits
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.prediction import hand_path, predict
+    from rhubm_qp.prediction.hand_input import MIRROR
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
-    ap.add_argument("--folds", default="/tmp/predict_work/folds")
+    ap.add_argument("--folds", required=True, help="the fold priors' folder (made with --fit)")
     ap.add_argument("--participants", default=None)
     ap.add_argument("--protocols", default=",".join(PROTOCOLS))
     ap.add_argument("--sides", default="R,L")
@@ -188,7 +193,10 @@ def main() -> int:
                     if (pid, side, task, proto) in done:
                         continue
                     t0 = time.time()
-                    pos_only = proto.endswith("_pos")
+                    pos_only = proto.endswith(("_pos", "_pos1"))
+                    known = None
+                    if proto.endswith("_pos1"):  # the first frame's measured orientation
+                        known = h[0, :3, :3] if side == "R" else MIRROR @ h[0, :3, :3] @ MIRROR
                     # the HAND input: the measured hand in the base frame (a left hand
                     # un-mirrored, as a user gives it)
                     path = hand_path(t, h[:, :3, 3], rotation=None if pos_only else h[:, :3, :3])
@@ -221,6 +229,7 @@ def main() -> int:
                             prior=prior,
                             allow_unreachable=True,
                             task=task,
+                            start_orientation=known,
                             **kw,
                         )
                         q = p.q
