@@ -88,15 +88,55 @@ def _pad(arrays: Sequence[Array], length: int) -> Array:
     return out
 
 
+_DAMPED = -KKT_DAMPING * np.eye(6)
+
+
+def _start_frames(
+    chain: MultiChain,
+    q: Array,
+    live: NDArray[np.intp],
+    kept: NDArray[np.bool_],
+    kept_frames: Array,
+    kept_hand: Array,
+) -> tuple[Array, Array]:
+    """``(hand, frames)`` of the live rows at their postures ``q`` (a point's first
+    iteration): a row's kept frames (:func:`track_surrogate`), the others' computed."""
+    reuse = kept[live]
+    if not reuse.any():
+        return chain.hand_and_frames(q)
+    hand, frames = kept_hand[live], kept_frames[live]
+    if not reuse.all():
+        fresh = np.nonzero(~reuse)[0]
+        hand[fresh], frames[fresh] = chain.subset(fresh).hand_and_frames(q[fresh])
+    return hand, frames
+
+
 def track_surrogate(
     trials: Sequence[SurrogateTrial],
-    gains: IKGains,
+    gains: IKGains | Sequence[IKGains],
     *,
     tol_mm: float = 1.0,
     tol_deg: float = 1.0,
     max_iter: int = 8,
 ) -> list[Array]:
-    """The postures (N, 10) [rad] of every trial (module docstring)."""
+    """The postures (N, 10) [rad] of every trial (module docstring).
+
+    ``gains``: one for every trial, or one per trial (the blend and the weights may differ
+    between rows, the elbow cost may not: :func:`surrogate_scores` runs several gain searches'
+    candidates as one batch). A row's postures are those it gets alone with its gains, bit for
+    bit.
+
+    Raises:
+        ValueError: Not one gain per trial, or gains of different elbow costs.
+    """
+    per_row = [gains] * len(trials) if isinstance(gains, IKGains) else list(gains)
+    if len(per_row) != len(trials) or not trials:
+        raise ValueError(
+            f"track_surrogate: {len(per_row)} gains for {len(trials)} trials (one, or one per "
+            "trial, and at least one trial)"
+        )
+    if len({float(g.elbow_cost) for g in per_row}) != 1:
+        raise ValueError("track_surrogate: the rows' gains must share one elbow cost")
     chain = MultiChain([t.model for t in trials])
     lengths = np.array([t.hand.shape[0] for t in trials])
     steps = int(lengths.max())
@@ -105,27 +145,37 @@ def track_surrogate(
     elbow_rel = _pad([t.elbow for t in trials], steps)
     arm = np.array([float(t.model.subject.upper_arm + t.model.subject.forearm) for t in trials])
     rows = len(trials)
-    w = np.asarray(gains.weights, dtype=float)
-    c_e = float(gains.elbow_cost)
-    alpha = float(gains.alpha)
+    w_rows = np.array([g.weights for g in per_row], dtype=float)  # (rows, 10)
+    alpha_rows = np.array([float(g.alpha) for g in per_row])
+    c_e = float(per_row[0].elbow_cost)
     q = np.stack([np.asarray(t.q0, dtype=float) for t in trials])
     out = np.empty((rows, steps, NUM_JOINTS))
     out[:, 0] = q
     tol_p, tol_r = tol_mm * 1e-3, math.radians(tol_deg)
     diag = np.arange(NUM_JOINTS)
     everyone = np.arange(rows)
+    # The frames of the posture a row ended its last point with, where it did not move after
+    # them (it stopped within the tolerances): the next point starts from that posture, so
+    # its first iteration takes them instead of computing them again (the same numbers).
+    kept_frames = np.empty((rows, NUM_JOINTS + 1, 4, 4))
+    kept_hand = np.empty((rows, 4, 4))
+    kept = np.zeros(rows, bool)
     for k in range(1, steps):
         # Only the rows that still move are computed (module docstring, *Cost*): the trials
         # not past their end, then at each iteration those not yet within the tolerances.
         live = everyone[lengths > k] if lengths.min() <= k else everyone
         sub = chain if live.shape[0] == rows else chain.subset(live)
         q_live = q[live]
+        alpha, w_live = alpha_rows[live, None], w_rows[live]
         qt = q_live + alpha * _wrap(q_star[live, k] - q_live)
         goal = target[live, k]
         e_target: Array | None = None
         moving = np.arange(live.shape[0])  # positions in ``live`` of the rows computed
         for it in range(max_iter):
-            if moving.shape[0] < live.shape[0]:
+            if it == 0:
+                part = sub
+                hand, frames = _start_frames(sub, q_live, live, kept, kept_frames, kept_hand)
+            elif moving.shape[0] < live.shape[0]:
                 part = sub.subset(moving)
                 hand, frames = part.hand_and_frames(q_live[moving])
             else:
@@ -144,6 +194,8 @@ def track_surrogate(
             ae = np.sqrt(squared[:, 3:].sum(axis=1))
             if it > 0:  # a row within the tolerances stays there (its posture stops moving)
                 keep = ~((pe <= tol_p) & (ae <= tol_r))
+                done = live[moving[~keep]]
+                kept_frames[done], kept_hand[done], kept[done] = frames[~keep], hand[~keep], True
                 if not keep.any():
                     break
                 if not keep.all():
@@ -155,9 +207,13 @@ def track_surrogate(
             scale = np.maximum(pe / STEP_POSITION_M, ae / STEP_ANGLE_RAD)
             command = error / np.where(scale > 1.0, np.ceil(scale), 1.0)[:, None]
             here = q_live[moving]
-            hess = np.zeros((count, NUM_JOINTS, NUM_JOINTS))
+            kkt = np.zeros((count, 16, 16))  # the Hessian built in its upper-left block
+            hess = kkt[:, :10, :10]
+            w = w_live[moving]
             hess[:, diag, diag] = w
-            grad = w * (qt[moving] - here)
+            rhs = np.empty((count, 16, 1))
+            grad = rhs[:, :10, 0]
+            np.multiply(w, qt[moving] - here, out=grad)
             if c_e > 0.0 and e_target is not None:
                 je = part.point_jacobian(frames, _ELBOW)
                 hess += c_e * np.swapaxes(je, 1, 2) @ je
@@ -165,14 +221,13 @@ def track_surrogate(
                     "bji,bj->bi", je, e_target[moving] - frames[:, _ELBOW, :3, 3]
                 )
             hess[:, diag, diag] += 1e-12  # a zero weight must not make the system singular
-            kkt = np.zeros((count, 16, 16))
-            kkt[:, 10:, 10:] = -KKT_DAMPING * np.eye(6)
-            kkt[:, :10, :10] = hess
+            kkt[:, 10:, 10:] = _DAMPED
             kkt[:, :10, 10:] = np.swapaxes(jac, 1, 2)
             kkt[:, 10:, :10] = jac
-            rhs = np.concatenate([grad, command], axis=1)
-            dq = np.linalg.solve(kkt, rhs[..., None])[:, :10, 0]
+            rhs[:, 10:, 0] = command
+            dq = np.linalg.solve(kkt, rhs)[:, :10, 0]
             q_live[moving] = here + dq
+            kept[live[moving]] = False  # moved: its frames are no longer its posture's
         q[live] = q_live
         out[:, k] = q
     return [out[b, : lengths[b]] for b in range(rows)]
@@ -193,10 +248,37 @@ def surrogate_score(trials: Sequence[SurrogateTrial], gains: IKGains, **options:
     return float(np.mean([arm_rms_deg(t, q) for t, q in zip(trials, tracked, strict=True)]))
 
 
+def surrogate_scores(
+    problems: Sequence[tuple[Sequence[SurrogateTrial], IKGains]], **options: Any
+) -> list[float]:
+    """:func:`surrogate_score` of every ``(trials, gains)``, all rows in one batch.
+
+    The pass's cost is mostly per iteration, not per row (the longest trial sets the number
+    of points, and late points have few rows left), so several problems cost little more
+    than one; every problem's score is the one it gets alone, to the bit (rows are
+    independent: :func:`track_surrogate`). Problems of different elbow costs run as separate
+    batches.
+    """
+    scores: list[float] = [0.0] * len(problems)
+    by_cost: dict[float, list[int]] = {}
+    for i, (_, gains) in enumerate(problems):
+        by_cost.setdefault(float(gains.elbow_cost), []).append(i)
+    for group in by_cost.values():
+        rows = [t for i in group for t in problems[i][0]]
+        gains = [problems[i][1] for i in group for _ in problems[i][0]]
+        tracked = iter(track_surrogate(rows, gains, **options))
+        for i in group:
+            trials = problems[i][0]
+            rms = [arm_rms_deg(t, next(tracked)) for t in trials]
+            scores[i] = float(np.mean(rms))
+    return scores
+
+
 __all__ = [
     "KKT_DAMPING",
     "SurrogateTrial",
     "arm_rms_deg",
     "surrogate_score",
+    "surrogate_scores",
     "track_surrogate",
 ]
