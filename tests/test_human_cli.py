@@ -169,10 +169,37 @@ def test_evaluate_marks_training_data_and_reports_the_measures(tmp_path):
     assert float(measures["qp_human"]["elbow_rms_mm"]) == pytest.approx(rms, abs=1e-3)
 
 
+#: What ``main`` at 94268bf (before the folds were fitted together, the surrogate's kept
+#: frames and the kept trial rows) chose and fitted in the three folds of
+#: :func:`test_the_folds_fitted_on_workers_are_the_folds_fitted_here`: RBF width, penalty,
+#: alpha, torso weight, the first coefficient and the sum of the coefficients' magnitudes.
+#: Recorded on the development machine; another BLAS may round the last digits differently.
+MAIN_FOLDS = {
+    "ADL003": (
+        5.0,
+        1e-4,
+        0.10000000000000002,
+        133.532455709548,
+        -0.01083634644197406,
+        59.5476497693205,
+    ),
+    "ADL004": (5.0, 1e-4, 0.1, 60.0, 0.007368337693945923, 60.1491883313995),
+    "ADL006": (
+        1.0,
+        1e-4,
+        0.10000000000000002,
+        133.532455709548,
+        0.022954048235094962,
+        95.0079731628204,
+    ),
+}
+
+
 def test_the_folds_fitted_on_workers_are_the_folds_fitted_here(tmp_path):
-    """``crossval --jobs 2`` fits the folds' priors on the workers (PriorLearner.train_folds):
-    the same prior files, byte for byte but the timings, and the same notes as fitting each
-    fold in this process, the fitted gains included."""
+    """``crossval --jobs 2`` fits the folds' priors on the workers (PriorLearner.train_folds,
+    the folds of a worker together: their gain searches in lockstep): the same prior files,
+    byte for byte but the timings, and the same notes as fitting each fold alone in this
+    process, the fitted gains included; and what ``main`` chose and fitted (:data:`MAIN_FOLDS`)."""
     from rhubm_qp._plumbing.parallel import Workers
     from rhubm_qp.evaluate.crossval import lopo_folds
     from rhubm_qp.evaluate.learned_priors import PriorLearner
@@ -200,3 +227,10 @@ def test_the_folds_fitted_on_workers_are_the_folds_fitted_here(tmp_path):
         assert mine.metadata["hyperparameters"] == theirs.metadata["hyperparameters"]
         np.testing.assert_array_equal(mine.regressor.coef, theirs.regressor.coef)
         assert fold.held_out not in theirs.participants
+        gamma, lam, alpha, torso, first, total = MAIN_FOLDS[fold.held_out]
+        hyper = theirs.metadata["hyperparameters"]
+        assert (hyper["gamma"], hyper["lam"]) == (gamma, lam)
+        assert theirs.ik["alpha"] == pytest.approx(alpha, rel=1e-12)
+        assert theirs.ik["weights"][0] == pytest.approx(torso, rel=1e-12)
+        assert theirs.regressor.coef[0, 0] == pytest.approx(first, rel=1e-9)
+        assert np.abs(theirs.regressor.coef).sum() == pytest.approx(total, rel=1e-12)

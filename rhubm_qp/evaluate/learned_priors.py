@@ -56,10 +56,14 @@ class PriorLearner:
 
     def train_folds(self, folds: Sequence[Fold], workers: Any) -> dict[int, list[MethodSpec]]:
         """Every fold's methods, the folds fitted on ``workers`` (a
-        :class:`rhubm_qp._plumbing.parallel.Workers`; one fold a job, as :meth:`__call__`
-        fits it there, without progress messages): the folds' fits are independent, and
-        each worker keeps the inner-CV designs that its folds share
-        (:func:`rhubm_qp.prior.rbf_ridge.kept_statistics`). :attr:`notes` as per fold."""
+        :class:`rhubm_qp._plumbing.parallel.Workers`), without progress messages per stage.
+
+        The folds go out in as many groups as there are worker processes (one fold a job on
+        dask, which places jobs itself), and a worker fits its group's folds together
+        (:func:`~rhubm_qp.prior.fit.fit_human_priors`): their gain searches run in lockstep,
+        one surrogate batch per evaluation, and their inner-CV designs are shared
+        (:func:`rhubm_qp.prior.rbf_ridge.kept_statistics`). Every fold's prior file and notes
+        are those :meth:`__call__` gives it (but the timings). :attr:`notes` as per fold."""
         quiet = replace(self, progress=None, notes={})
         say = self.progress
         held = {fold.number: fold.held_out for fold in folds}
@@ -68,36 +72,59 @@ class PriorLearner:
             if say is not None:
                 say(f"fold {outcome[0]} ({held[outcome[0]]} held out) fitted ({count}/{total})")
 
-        jobs = [(quiet, fold) for fold in folds]
-        results = workers.run(_fit_fold, jobs, len(folds), done)
+        groups = len(folds) if getattr(workers, "scheduler", None) is not None else workers.jobs
+        groups = max(1, min(int(groups), len(folds)))
+        jobs = [(quiet, tuple(folds[g::groups])) for g in range(groups)]
+        results = {r[0]: r for r in workers.run(_fit_folds, jobs, len(folds), done)}
         out: dict[int, list[MethodSpec]] = {}
-        for number, specs, notes in results:
-            out[number] = specs
-            self.notes[number] = notes
+        for fold in folds:  # in the folds' order, whatever the groups
+            _, specs, notes = results[fold.number]
+            out[fold.number] = specs
+            self.notes[fold.number] = notes
         return out
 
-    def __call__(self, fold: Fold) -> list[MethodSpec]:
-        from rhubm_qp.prior.fit import fit_human_prior
-        from rhubm_qp.prior.gains import IKGains
-
+    def _training(self, fold: Fold) -> list[Any]:
+        """The fold's training trials (none of its held-out participant's)."""
         training = set(fold.training)
         mine = [t for t in self.trials if t.participant in training]
         if not mine:
             raise RhubmError(f"fold {fold.number}: no training trial")
         if any(t.participant == fold.held_out for t in mine):
             raise RhubmError(f"fold {fold.number}: {fold.held_out} is among its training trials")
+        return mine
+
+    def __call__(self, fold: Fold) -> list[MethodSpec]:
+        from rhubm_qp.prior.fit import fit_human_prior
+
+        mine = self._training(fold)
         say = None
         if self.progress is not None:
 
             def say(message: str) -> None:
                 self.progress(f"fold {fold.number} ({fold.held_out} held out): {message}")
 
-        prior = fit_human_prior(
-            mine,
+        prior = fit_human_prior(mine, self.settings, command=_command(fold), progress=say)
+        return self._keep(fold, prior, len(mine))
+
+    def fit_together(self, folds: Sequence[Fold]) -> dict[int, list[MethodSpec]]:
+        """:meth:`__call__` of every fold, fitted together in this process (the lockstep of
+        :meth:`train_folds`' workers), without progress messages."""
+        from rhubm_qp.prior.fit import fit_human_priors
+
+        trainings = [self._training(fold) for fold in folds]
+        priors = fit_human_priors(
+            [(mine, _command(fold)) for mine, fold in zip(trainings, folds, strict=True)],
             self.settings,
-            command=f"crossval fold {fold.number}: trained without {fold.held_out}",
-            progress=say,
         )
+        return {
+            fold.number: self._keep(fold, prior, len(mine))
+            for fold, prior, mine in zip(folds, priors, trainings, strict=True)
+        }
+
+    def _keep(self, fold: Fold, prior: Any, trials: int) -> list[MethodSpec]:
+        """Write a fold's prior, note it, and return the fold's methods."""
+        from rhubm_qp.prior.gains import IKGains
+
         if fold.held_out in prior.participants:
             raise RhubmError(f"fold {fold.number}: the prior lists {fold.held_out}")
         folder = Path(self.out).absolute() / f"{fold.number}_{fold.held_out}"  # dask workers
@@ -108,8 +135,8 @@ class PriorLearner:
         hyper = prior.metadata.get("hyperparameters", {})
         fit = prior.ik.get("fit", {})
         self.notes[fold.number] = [
-            f"fold {fold.number} ({fold.held_out} held out): prior on {len(mine)} trials of "
-            f"{', '.join(sorted(training))}; RBF gamma {hyper.get('gamma')}, lam "
+            f"fold {fold.number} ({fold.held_out} held out): prior on {trials} trials of "
+            f"{', '.join(sorted(fold.training))}; RBF gamma {hyper.get('gamma')}, lam "
             f"{hyper.get('lam')}; alpha {gains.alpha:.3f}, torso weight {gains.weights[0]:.1f}"
             + (
                 f" (surrogate arm RMS {fit.get('start_arm_rms_deg')} -> "
@@ -127,11 +154,18 @@ class PriorLearner:
         return out
 
 
-def _fit_fold(job: tuple[PriorLearner, Fold]) -> list[tuple[int, list[MethodSpec], list[str]]]:
-    """A worker's job of :meth:`PriorLearner.train_folds`: ``[(fold number, methods, notes)]``."""
-    learner, fold = job
-    specs = learner(fold)
-    return [(fold.number, specs, learner.notes[fold.number])]
+def _command(fold: Fold) -> str:
+    return f"crossval fold {fold.number}: trained without {fold.held_out}"
+
+
+def _fit_folds(
+    job: tuple[PriorLearner, Sequence[Fold]],
+) -> list[tuple[int, list[MethodSpec], list[str]]]:
+    """A worker's job of :meth:`PriorLearner.train_folds`: ``[(fold number, methods, notes)]``
+    of its group of folds, fitted together."""
+    learner, folds = job
+    specs = learner.fit_together(folds)
+    return [(fold.number, specs[fold.number], learner.notes[fold.number]) for fold in folds]
 
 
 __all__ = ["DEFAULT_METHODS", "HUMAN_METHODS", "PriorLearner"]

@@ -30,6 +30,7 @@ the one file.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -42,7 +43,7 @@ from rhubm_qp.exceptions import PriorError
 from rhubm_qp.prior.gains import DEFAULT_GAINS, IKGains
 from rhubm_qp.prior.lookup import LOOKUP_STRIDE, build_lookup
 from rhubm_qp.prior.posture_prior import PosturePrior, TrainingTrial, train_prior
-from rhubm_qp.prior.surrogate import SurrogateTrial, surrogate_score
+from rhubm_qp.prior.surrogate import SurrogateTrial, surrogate_score, surrogate_scores
 
 #: The gains ``gains="fit"`` searches (the rest stay at their defaults).
 FREE_GAINS = ("alpha", "torso")
@@ -114,25 +115,20 @@ def _unpack(theta: np.ndarray, base: IKGains) -> IKGains:
     return IKGains(alpha, g.weights, g.elbow_cost, g.velocity_limits_deg_s)
 
 
-def fit_gains(
-    trials: Sequence[SurrogateTrial],
-    start: IKGains = DEFAULT_GAINS,
-    max_evaluations: int = 30,
-    progress: Progress | None = None,
+def _search(
+    score: Callable[[IKGains], float],
+    start: IKGains,
+    max_evaluations: int,
+    progress: Progress | None,
 ) -> tuple[IKGains, dict[str, Any]]:
-    """Alpha and the torso weight minimising :func:`~rhubm_qp.prior.surrogate.surrogate_score`
-    (Nelder-Mead on the logit of alpha and the log of the weight, from ``start``).
-
-    Returns:
-        The gains, and a record: the start and best scores [deg], evaluations, seconds.
-    """
+    """The Nelder-Mead search of :func:`fit_gains`, the surrogate score given as ``score``."""
     from scipy.optimize import minimize
 
     t0 = time.perf_counter()
     seen: list[float] = []
 
     def objective(theta: np.ndarray) -> float:
-        value = surrogate_score(trials, _unpack(theta, start))
+        value = score(_unpack(theta, start))
         seen.append(value)
         if progress is not None:
             progress(f"gains: evaluation {len(seen)}, mean arm RMS {value:.3f} deg")
@@ -163,6 +159,210 @@ def fit_gains(
     return best, record
 
 
+def fit_gains(
+    trials: Sequence[SurrogateTrial],
+    start: IKGains = DEFAULT_GAINS,
+    max_evaluations: int = 30,
+    progress: Progress | None = None,
+) -> tuple[IKGains, dict[str, Any]]:
+    """Alpha and the torso weight minimising :func:`~rhubm_qp.prior.surrogate.surrogate_score`
+    (Nelder-Mead on the logit of alpha and the log of the weight, from ``start``).
+
+    Returns:
+        The gains, and a record: the start and best scores [deg], evaluations, seconds.
+    """
+    return _search(lambda gains: surrogate_score(trials, gains), start, max_evaluations, progress)
+
+
+def fit_gains_together(
+    problems: Sequence[Sequence[SurrogateTrial]],
+    start: IKGains = DEFAULT_GAINS,
+    max_evaluations: int = 30,
+    progress: Sequence[Progress | None] | None = None,
+) -> list[tuple[IKGains, dict[str, Any]]]:
+    """:func:`fit_gains` of several independent problems (the folds of a cross-validation that
+    one process fits), their searches in lockstep: each search runs in a thread of its own
+    and waits at each evaluation until every search still running has asked for one; the
+    candidates are then scored as one surrogate batch
+    (:func:`~rhubm_qp.prior.surrogate.surrogate_scores`) and each search gets its own score.
+
+    A surrogate pass costs mostly per iteration, not per row, so k searches cost well under k
+    times one. Every search sees exactly the scores it sees alone (a row's postures do not
+    depend on the other rows), so each result is :func:`fit_gains`' of its problem, to the bit
+    (``tests/test_prior_training.py``); only the ``seconds`` of the record are the shared
+    search's.
+    """
+    count = len(problems)
+    says: list[Progress | None] = [None] * count if progress is None else list(progress)
+    if count == 1:
+        return [fit_gains(problems[0], start, max_evaluations, says[0])]
+    step = _Lockstep(count)
+    results: list[tuple[IKGains, dict[str, Any]] | None] = [None] * count
+
+    def run(index: int) -> None:
+        try:
+            results[index] = _search(
+                lambda gains: step.score(index, gains), start, max_evaluations, says[index]
+            )
+        except BaseException as exc:  # handed to the coordinator, which raises it
+            step.fail(exc)
+        finally:
+            step.leave()
+
+    threads = [threading.Thread(target=run, args=(i,), daemon=True) for i in range(count)]
+    for thread in threads:
+        thread.start()
+    try:
+        step.coordinate(problems)
+    finally:
+        step.stop()
+        for thread in threads:
+            thread.join()
+    if step.error is not None:
+        raise step.error
+    return [r for r in results if r is not None]
+
+
+class _Lockstep:
+    """The meeting point of :func:`fit_gains_together`'s searches (one lock, one condition)."""
+
+    def __init__(self, count: int) -> None:
+        self.cond = threading.Condition()
+        self.active = count
+        self.asked: dict[int, IKGains] = {}
+        self.answers: dict[int, float] = {}
+        self.error: BaseException | None = None
+        self.stopped = False
+
+    def score(self, index: int, gains: IKGains) -> float:
+        """A search's evaluation: wait for the batch, return this search's score."""
+        with self.cond:
+            self.asked[index] = gains
+            self.cond.notify_all()
+            while index not in self.answers:
+                if self.stopped:
+                    raise PriorError("gain search stopped: another search failed")
+                self.cond.wait()
+            return self.answers.pop(index)
+
+    def fail(self, exc: BaseException) -> None:
+        with self.cond:
+            if self.error is None:
+                self.error = exc
+            self.cond.notify_all()
+
+    def leave(self) -> None:
+        with self.cond:
+            self.active -= 1
+            self.cond.notify_all()
+
+    def stop(self) -> None:
+        with self.cond:
+            self.stopped = True
+            self.cond.notify_all()
+
+    def coordinate(self, problems: Sequence[Sequence[SurrogateTrial]]) -> None:
+        """Score the asked candidates, a batch each time every running search has asked."""
+        while True:
+            with self.cond:
+                while self.error is None and self.active > 0 and len(self.asked) < self.active:
+                    self.cond.wait()
+                if self.error is not None or self.active == 0:
+                    return
+                asked, self.asked = self.asked, {}
+            order = sorted(asked)
+            scores = surrogate_scores([(problems[i], asked[i]) for i in order])
+            with self.cond:
+                self.answers.update(zip(order, scores, strict=True))
+                self.cond.notify_all()
+
+
+@dataclass
+class _Fitting:
+    """A fit between its stages (:func:`fit_human_priors`): the prior, its search's rows."""
+
+    trials: list[TrainingTrial]
+    people: list[str]
+    prior: PosturePrior
+    rows: list[SurrogateTrial] | None
+    seconds: dict[str, float]
+    started: float
+    command: str
+
+
+def _start_fit(
+    trials: Sequence[TrainingTrial], settings: FitSettings, command: str, say: Progress
+) -> _Fitting:
+    """Steps 1-2 of the module docstring: the prior and the gain search's rows."""
+    trials = list(trials)
+    people = list(dict.fromkeys(t.participant for t in trials))
+    if len(people) < 2:
+        raise PriorError(
+            f"fitting needs trials of at least 2 participants (inner cross-validation), got "
+            f"{people}"
+        )
+    t0 = time.perf_counter()
+    say(f"prior: {len(trials)} trials of {len(people)} participants, inner grid")
+    prior, cv = train_prior(
+        trials,
+        stride=settings.stride,
+        gammas=settings.gammas,
+        lams=settings.lams,
+        n_centres=settings.n_centres,
+        seed=settings.seed,
+        command=command,
+    )
+    seconds = {"prior": round(time.perf_counter() - t0, 1)}
+    rows = None
+    if settings.gains == "fit":
+        t1 = time.perf_counter()
+        chosen = trials[:: settings.gain_stride]
+        rows = _out_of_fold(chosen, people, cv.gamma, cv.lam, settings, say)
+        seconds["out_of_fold_priors"] = round(time.perf_counter() - t1, 1)
+    return _Fitting(trials, people, prior, rows, seconds, t0, command)
+
+
+def _finish_fit(
+    fitting: _Fitting,
+    settings: FitSettings,
+    searched: tuple[IKGains, dict[str, Any]] | None,
+    say: Progress,
+) -> PosturePrior:
+    """Steps 3-5 of the module docstring, the gains searched (None: the defaults)."""
+    trials = fitting.trials
+    gains = DEFAULT_GAINS
+    gain_record: dict[str, Any] = {"free": [], "note": "defaults (gains='default')"}
+    if searched is not None and fitting.rows is not None:
+        gains, gain_record = searched
+        gain_record["trials"] = len(fitting.rows)
+    timed = [(t.q, t.time, t.valid) for t in trials if t.time is not None]
+    if timed:
+        limits, peaks = speed_limits(timed)
+        velocity = {"peaks_deg_s": np.round(peaks, 1).tolist(), "trials": len(timed)}
+    else:
+        limits = np.asarray(HUMAN_SPEED_LIMITS_DEG_S)
+        velocity = {"note": "no frame times: the package's default limits"}
+    gains = IKGains(gains.alpha, gains.weights, gains.elbow_cost, tuple(limits.tolist()))
+    lookup = build_lookup(trials, settings.lookup_stride) if settings.lookup else None
+    from rhubm_qp._plumbing.version import __version__
+
+    sides = sorted({t.side for t in trials if t.side is not None})
+    out = fitting.prior.with_ik(**gains.to_dict(), fit=gain_record, velocity=velocity)
+    out = out.with_lookup(lookup).with_metadata(
+        package_version=__version__,
+        training_participants=fitting.people,
+        training_sides=sides,
+        training_trials=[
+            f"{t.participant} {t.task} #{t.number} ({t.side})" for t in trials if t.task is not None
+        ],
+        fit_settings=settings.to_dict(),
+        fit_seconds={**fitting.seconds, "total": round(time.perf_counter() - fitting.started, 1)},
+        command=fitting.command,
+    )
+    say(f"done in {time.perf_counter() - fitting.started:.0f} s")
+    return out
+
+
 def fit_human_prior(
     trials: Sequence[TrainingTrial],
     settings: FitSettings | None = None,
@@ -177,61 +377,39 @@ def fit_human_prior(
             usable frame.
     """
     settings = FitSettings() if settings is None else settings
-    trials = list(trials)
-    people = list(dict.fromkeys(t.participant for t in trials))
-    if len(people) < 2:
-        raise PriorError(
-            f"fitting needs trials of at least 2 participants (inner cross-validation), got "
-            f"{people}"
-        )
     say = progress or (lambda message: None)
-    t0 = time.perf_counter()
-    say(f"prior: {len(trials)} trials of {len(people)} participants, inner grid")
-    prior, cv = train_prior(
-        trials,
-        stride=settings.stride,
-        gammas=settings.gammas,
-        lams=settings.lams,
-        n_centres=settings.n_centres,
-        seed=settings.seed,
-        command=command,
-    )
-    seconds = {"prior": round(time.perf_counter() - t0, 1)}
-    gains = DEFAULT_GAINS
-    gain_record: dict[str, Any] = {"free": [], "note": "defaults (gains='default')"}
-    if settings.gains == "fit":
-        t1 = time.perf_counter()
-        chosen = trials[:: settings.gain_stride]
-        rows = _out_of_fold(chosen, people, cv.gamma, cv.lam, settings, say)
-        seconds["out_of_fold_priors"] = round(time.perf_counter() - t1, 1)
-        gains, gain_record = fit_gains(rows, DEFAULT_GAINS, settings.max_evaluations, say)
-        gain_record["trials"] = len(rows)
-    timed = [(t.q, t.time, t.valid) for t in trials if t.time is not None]
-    if timed:
-        limits, peaks = speed_limits(timed)
-        velocity = {"peaks_deg_s": np.round(peaks, 1).tolist(), "trials": len(timed)}
-    else:
-        limits = np.asarray(HUMAN_SPEED_LIMITS_DEG_S)
-        velocity = {"note": "no frame times: the package's default limits"}
-    gains = IKGains(gains.alpha, gains.weights, gains.elbow_cost, tuple(limits.tolist()))
-    lookup = build_lookup(trials, settings.lookup_stride) if settings.lookup else None
-    from rhubm_qp._plumbing.version import __version__
+    fitting = _start_fit(trials, settings, command, say)
+    searched = None
+    if fitting.rows is not None:
+        searched = fit_gains(fitting.rows, DEFAULT_GAINS, settings.max_evaluations, say)
+    return _finish_fit(fitting, settings, searched, say)
 
-    sides = sorted({t.side for t in trials if t.side is not None})
-    out = prior.with_ik(**gains.to_dict(), fit=gain_record, velocity=velocity)
-    out = out.with_lookup(lookup).with_metadata(
-        package_version=__version__,
-        training_participants=people,
-        training_sides=sides,
-        training_trials=[
-            f"{t.participant} {t.task} #{t.number} ({t.side})" for t in trials if t.task is not None
-        ],
-        fit_settings=settings.to_dict(),
-        fit_seconds={**seconds, "total": round(time.perf_counter() - t0, 1)},
-        command=command,
+
+def fit_human_priors(
+    jobs: Sequence[tuple[Sequence[TrainingTrial], str]],
+    settings: FitSettings | None = None,
+) -> list[PosturePrior]:
+    """:func:`fit_human_prior` of every ``(trials, command)``, the gain searches in lockstep
+    (:func:`fit_gains_together`): the priors of a cross-validation's folds that one process
+    fits, each the one :func:`fit_human_prior` gives (but the timings), in less time. The
+    folds' priors are trained one after the other first (they share inner-CV designs:
+    :func:`~rhubm_qp.prior.rbf_ridge.kept_statistics`). No progress messages.
+
+    Raises:
+        PriorError: As :func:`fit_human_prior`, for any job.
+    """
+    settings = FitSettings() if settings is None else settings
+
+    def quiet(message: str) -> None:
+        pass
+
+    fittings = [_start_fit(trials, settings, command, quiet) for trials, command in jobs]
+    searching = [f for f in fittings if f.rows is not None]
+    found = fit_gains_together(
+        [f.rows for f in searching if f.rows is not None], DEFAULT_GAINS, settings.max_evaluations
     )
-    say(f"done in {time.perf_counter() - t0:.0f} s")
-    return out
+    searched = dict(zip((id(f) for f in searching), found, strict=True))
+    return [_finish_fit(f, settings, searched.get(id(f)), quiet) for f in fittings]
 
 
 def _out_of_fold(
@@ -272,4 +450,11 @@ def _out_of_fold(
     return rows
 
 
-__all__ = ["FREE_GAINS", "FitSettings", "fit_gains", "fit_human_prior"]
+__all__ = [
+    "FREE_GAINS",
+    "FitSettings",
+    "fit_gains",
+    "fit_gains_together",
+    "fit_human_prior",
+    "fit_human_priors",
+]
