@@ -17,6 +17,7 @@ arm).
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +31,7 @@ from rhubm_qp.exceptions import PriorError
 from rhubm_qp.prior.features import PriorFeatures
 from rhubm_qp.prior.io import read_prior_file, write_prior_file
 from rhubm_qp.prior.lookup import LookupTable
-from rhubm_qp.prior.rbf_ridge import CVResult, RBFRidge, fit_rbf_ridge
+from rhubm_qp.prior.rbf_ridge import CVResult, RBFRidge, _digest, fit_rbf_ridge
 
 Array = NDArray[np.float64]
 
@@ -200,6 +201,61 @@ def training_targets(model: Any, q: Array) -> Array:
     return np.hstack([q, (lm["elbow"] - lm["shoulder"]) / arm])
 
 
+#: Trials whose training rows are kept per process (:func:`trial_rows`).
+KEPT_TRIALS = 512
+_ROWS: OrderedDict[tuple[Any, ...], tuple[Any, Array, Array]] = OrderedDict()
+
+
+def _trial_rows(
+    tr: TrainingTrial, features: PriorFeatures, stride: int
+) -> tuple[Array, Array] | None:
+    q = np.asarray(tr.q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != 10:
+        raise PriorError(f"{tr.participant}: q must be (N, 10), got {q.shape}")
+    keep = np.ones(q.shape[0], bool) if tr.valid is None else np.asarray(tr.valid, bool)
+    keep &= np.all(np.isfinite(q), axis=1)
+    idx = np.nonzero(keep)[0][:: max(1, int(stride))]
+    if idx.size == 0:
+        return None
+    hand = tr.model.hand_pose(q)
+    # phase from the whole trial, then the rows kept
+    x = features.compute(tr.model, hand, task=tr.task)[idx]
+    return x, training_targets(tr.model, q[idx])
+
+
+def trial_rows(
+    tr: TrainingTrial, features: PriorFeatures, stride: int
+) -> tuple[Array, Array] | None:
+    """A trial's training rows ``(features (n, F), targets (n, 13))`` for :func:`train_prior`:
+    every ``stride``-th reliable, finite frame (None: no such frame).
+
+    Kept per process (read-only; :data:`KEPT_TRIALS`, the oldest leaves first): a fit trains
+    the prior and then an out-of-fold prior per participant on the same trials, and the folds
+    of a cross-validation that one process fits share most of theirs, so each trial's hand
+    poses, features and targets were computed nine times a fold. The key is the trial's
+    model (the object, kept with the entry: a model is not changed after it is built), the
+    bytes of its angles and reliable frames, its task, the feature map and the stride; a hit
+    returns what the computation gives on the same inputs (it is deterministic).
+    """
+    q = np.asarray(tr.q)
+    valid = None if tr.valid is None else np.asarray(tr.valid)
+    arrays = [q] if valid is None else [q, valid]
+    key = (id(tr.model), _digest(*arrays), tr.task, features, int(stride))
+    entry = _ROWS.get(key)
+    if entry is not None and entry[0] is tr.model:
+        _ROWS.move_to_end(key)
+        return entry[1], entry[2]
+    rows = _trial_rows(tr, features, stride)
+    if rows is None:
+        return None
+    for array in rows:
+        array.flags.writeable = False  # shared by every hit: nobody may change it
+    _ROWS[key] = (tr.model, *rows)
+    while len(_ROWS) > KEPT_TRIALS:
+        _ROWS.popitem(last=False)
+    return rows
+
+
 def train_prior(
     trials: Iterable[TrainingTrial],
     features: PriorFeatures | None = None,
@@ -232,20 +288,12 @@ def train_prior(
     features = PriorFeatures() if features is None else features
     xs, ys, gs = [], [], []
     for tr in trials:
-        q = np.asarray(tr.q, dtype=float)
-        if q.ndim != 2 or q.shape[1] != 10:
-            raise PriorError(f"{tr.participant}: q must be (N, 10), got {q.shape}")
-        keep = np.ones(q.shape[0], bool) if tr.valid is None else np.asarray(tr.valid, bool)
-        keep &= np.all(np.isfinite(q), axis=1)
-        idx = np.nonzero(keep)[0][:: max(1, int(stride))]
-        if idx.size == 0:
+        rows = trial_rows(tr, features, stride)
+        if rows is None:
             continue
-        hand = tr.model.hand_pose(q)
-        # phase from the whole trial, then the rows kept
-        x = features.compute(tr.model, hand, task=tr.task)[idx]
-        xs.append(x)
-        ys.append(training_targets(tr.model, q[idx]))
-        gs.extend([tr.participant] * idx.size)
+        xs.append(rows[0])
+        ys.append(rows[1])
+        gs.extend([tr.participant] * rows[0].shape[0])
     if not xs:
         raise PriorError("no usable training frame")
     x_all, y_all = np.vstack(xs), np.vstack(ys)
