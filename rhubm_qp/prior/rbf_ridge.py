@@ -110,8 +110,10 @@ def choose_centres(x: Array, n_centres: int, seed: int = 0, iterations: int = 10
         d2 = x2[:, None] - 2.0 * (x @ centres.T) + np.einsum("kf,kf->k", centres, centres)
         label = np.argmin(d2, axis=1)
         counts = np.bincount(label, minlength=k)
-        sums = np.zeros_like(centres)
-        np.add.at(sums, label, x)
+        # per column, the rows added in order: np.add.at(sums, label, x)'s sums, cheaper
+        sums = np.stack(
+            [np.bincount(label, weights=x[:, f], minlength=k) for f in range(x.shape[1])], axis=1
+        )
         filled = counts > 0
         centres[filled] = sums[filled] / counts[filled, None]
     return centres
@@ -216,8 +218,11 @@ def fit_rbf_ridge(
             centres = kept_centres(x[~held], n_centres, seed)
             for i, gamma in enumerate(gammas):
                 stats = kept_statistics(x[~held], y[~held], centres, gamma)
+                phi = None  # the held-out rows' design: the same for every penalty
                 for j, lam in enumerate(lams):
-                    err = stats.solve(lam).predict(x[held])[:, cols] - y[held][:, cols]
+                    model = stats.solve(lam)
+                    phi = model.design(x[held]) if phi is None else phi
+                    err = (phi @ model.coef + model.mean)[:, cols] - y[held][:, cols]
                     scores[i, j] += np.sqrt(np.mean(err**2, axis=0)).mean() / len(labels)
     best_i, best_j = (int(k) for k in np.unravel_index(int(np.argmin(scores)), scores.shape))
     centres = kept_centres(x, n_centres, seed)
