@@ -275,3 +275,17 @@ def test_trial_rows_are_kept_and_a_changed_trial_is_computed_again(model):
     assert pp.trial_rows(trial, features, 5)[0].shape[0] == 16  # type: ignore[index]
     with pytest.raises(PriorError, match="q must be"):
         pp.trial_rows(TrainingTrial("A", model, q[:, :9]), features, 3)
+
+
+def test_one_blas_thread_is_one_and_then_what_it_was():
+    """A training job on a worker runs with one OpenBLAS thread (rhubm_qp._plumbing.blas);
+    the number before comes back after the block, an error inside included."""
+    from rhubm_qp._plumbing.blas import blas_threads, one_blas_thread
+
+    before = blas_threads()
+    if before is None:
+        pytest.skip("numpy's BLAS here is not OpenBLAS")
+    with pytest.raises(RuntimeError), one_blas_thread():
+        assert blas_threads() == 1
+        raise RuntimeError
+    assert blas_threads() == before

@@ -162,9 +162,13 @@ def _fit_folds(
     job: tuple[PriorLearner, Sequence[Fold]],
 ) -> list[tuple[int, list[MethodSpec], list[str]]]:
     """A worker's job of :meth:`PriorLearner.train_folds`: ``[(fold number, methods, notes)]``
-    of its group of folds, fitted together."""
+    of its group of folds, fitted together, with one BLAS thread (the workers are one a core:
+    :mod:`rhubm_qp._plumbing.blas`)."""
+    from rhubm_qp._plumbing.blas import one_blas_thread
+
     learner, folds = job
-    specs = learner.fit_together(folds)
+    with one_blas_thread():
+        specs = learner.fit_together(folds)
     return [(fold.number, specs[fold.number], learner.notes[fold.number]) for fold in folds]
 
 
