@@ -159,19 +159,25 @@ def _rows(model: rhubm_qp.UpperBodyModel) -> list[SurrogateTrial]:
 
 
 @pytest.mark.parametrize(
-    "gains",
+    ("gains", "options"),
     [
-        DEFAULT_GAINS,
-        IKGains(alpha=0.02, weights=(200.0,) * 3 + DEFAULT_GAINS.weights[3:], elbow_cost=40.0),
-        IKGains(alpha=0.5, weights=DEFAULT_GAINS.weights, elbow_cost=0.0),
+        (DEFAULT_GAINS, {}),
+        (
+            IKGains(alpha=0.02, weights=(200.0,) * 3 + DEFAULT_GAINS.weights[3:], elbow_cost=40.0),
+            {},
+        ),
+        (IKGains(alpha=0.5, weights=DEFAULT_GAINS.weights, elbow_cost=0.0), {}),
+        # few iterations, tight tolerances: rows stop within them at one point and run out
+        # of iterations at the next (their kept frames must not be used after they moved)
+        (DEFAULT_GAINS, {"max_iter": 2, "tol_mm": 0.05, "tol_deg": 0.05}),
     ],
 )
-def test_the_surrogate_gives_the_plain_computations_postures(model, gains):
+def test_the_surrogate_gives_the_plain_computations_postures(model, gains, options):
     """The kept frames (a row that stopped within the tolerances starts its next point from
     them) and the Hessian built in place change no bit of any posture."""
     rows = _rows(model)
-    fast = track_surrogate(rows, gains)
-    plain = _plain_surrogate(rows, gains)
+    fast = track_surrogate(rows, gains, **options)
+    plain = _plain_surrogate(rows, gains, **options)
     for a, b in zip(fast, plain, strict=True):
         np.testing.assert_array_equal(a, b)
     assert max(np.abs(a[-1] - a[0]).max() for a in fast) > 0.1  # the postures move
