@@ -186,11 +186,11 @@ def fit_gains_together(
     candidates are then scored as one surrogate batch
     (:func:`~rhubm_qp.prior.surrogate.surrogate_scores`) and each search gets its own score.
 
-    A surrogate pass costs mostly per iteration, not per row, so k searches cost well under k
-    times one. Every search sees exactly the scores it sees alone (a row's postures do not
-    depend on the other rows), so each result is :func:`fit_gains`' of its problem, to the bit
-    (``tests/test_prior_training.py``); only the ``seconds`` of the record are the shared
-    search's.
+    Part of a surrogate pass's cost is per iteration, whatever the rows, so k searches cost
+    less than k times one. Every search sees exactly the scores it sees alone (a row's
+    postures do not depend on the other rows), so each result is :func:`fit_gains`' of its
+    problem, to the bit (``tests/test_prior_training.py``); only the ``seconds`` of the
+    record are the shared search's.
     """
     count = len(problems)
     says: list[Progress | None] = [None] * count if progress is None else list(progress)

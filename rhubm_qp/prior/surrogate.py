@@ -253,11 +253,11 @@ def surrogate_scores(
 ) -> list[float]:
     """:func:`surrogate_score` of every ``(trials, gains)``, all rows in one batch.
 
-    The pass's cost is mostly per iteration, not per row (the longest trial sets the number
-    of points, and late points have few rows left), so several problems cost little more
-    than one; every problem's score is the one it gets alone, to the bit (rows are
-    independent: :func:`track_surrogate`). Problems of different elbow costs run as separate
-    batches.
+    Part of a pass's cost is per iteration, whatever the rows (the longest trial sets the
+    number of points, and late points have few rows left): about a third of a pass over a
+    fold of the shipped data, so that a batch of k such problems costs less than k passes.
+    Every problem's score is the one it gets alone, to the bit (rows are independent:
+    :func:`track_surrogate`). Problems of different elbow costs run as separate batches.
     """
     scores: list[float] = [0.0] * len(problems)
     by_cost: dict[float, list[int]] = {}
@@ -265,8 +265,8 @@ def surrogate_scores(
         by_cost.setdefault(float(gains.elbow_cost), []).append(i)
     for group in by_cost.values():
         rows = [t for i in group for t in problems[i][0]]
-        gains = [problems[i][1] for i in group for _ in problems[i][0]]
-        tracked = iter(track_surrogate(rows, gains, **options))
+        per_row = [problems[i][1] for i in group for _ in problems[i][0]]
+        tracked = iter(track_surrogate(rows, per_row, **options))
         for i in group:
             trials = problems[i][0]
             rms = [arm_rms_deg(t, next(tracked)) for t in trials]
