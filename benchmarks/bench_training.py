@@ -15,7 +15,17 @@ Each run starts with empty per-process caches (designs, centres, trial rows). It
 wall and CPU seconds of both, their ratio, and whether every fold's chosen width, penalty,
 gains and fitted arrays are identical.
 
-Run: python benchmarks/bench_training.py [--held ADL001,ADL003] [--baseline main]
+Both run with one BLAS thread (``--blas one``, as a worker of ``crossval`` now trains:
+:mod:`rhubm_qp._plumbing.blas`), or numpy's default (``--blas default``).
+
+Measured (issue 29, the shared 2-core machine at load 6-11, one BLAS thread, main at 94268bf):
+one fold (ADL002 held out) 64.8 -> 57.1 s CPU (1.14x); two folds (ADL001, ADL003) 106.7 ->
+79.0 s CPU (1.35x); identical choices and arrays. A worker of ``crossval --jobs 2`` fits four
+folds together: 105-110 s CPU at load 2-5, against about 75 s CPU a fold before. With
+numpy's default BLAS threads one fold's prior alone took 35 s CPU against 6.4 s with one, at
+load 5 (:mod:`rhubm_qp._plumbing.blas`).
+
+Run: python benchmarks/bench_training.py [--held ADL001,ADL003] [--baseline main] [--blas one]
 """
 
 from __future__ import annotations
@@ -105,7 +115,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--held", default="ADL001,ADL003", help="the folds (held-out people)")
     parser.add_argument("--baseline", default="main", help="a git revision, or 'here'")
+    parser.add_argument(
+        "--blas",
+        choices=("one", "default"),
+        default="one",
+        help="BLAS threads of both runs: one (as crossval's workers now train) or numpy's default",
+    )
     args = parser.parse_args()
+    from rhubm_qp._plumbing.blas import blas_threads, one_blas_thread
+
+    if args.blas == "one":
+        with one_blas_thread():
+            run(args)
+    else:
+        run(args)
+    print(f"BLAS threads after: {blas_threads()} (during: {args.blas})")
+
+
+def run(args: argparse.Namespace) -> None:
     from rhubm_qp.evaluate.training_data import collect_training_trials
     from rhubm_qp.prior import fit, posture_prior, rbf_ridge, surrogate
 
