@@ -21,7 +21,7 @@ Both run with one BLAS thread (``--blas one``, as a worker of ``crossval`` now t
 Measured (issue 29, the shared 2-core machine at load 6-11, one BLAS thread, main at 94268bf):
 one fold (ADL002 held out) 64.8 -> 57.1 s CPU (1.14x); two folds (ADL001, ADL003) 106.7 ->
 79.0 s CPU (1.35x); identical choices and arrays. A worker of ``crossval --jobs 2`` fits four
-folds together: 105-110 s CPU at load 2-5, against about 75 s CPU a fold before. With
+folds together: 105-110 s CPU at load 2-5, against about 70 s CPU a fold before. With
 numpy's default BLAS threads one fold's prior alone took 35 s CPU against 6.4 s with one, at
 load 5 (:mod:`rhubm_qp._plumbing.blas`).
 
