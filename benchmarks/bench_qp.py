@@ -21,18 +21,30 @@ takes is timed (best of ``--tracks`` runs of the same deterministic track), its 
 (untimed, ``QPMethod.build``) and, after the track, solved alone by ``daqp.solve`` on
 DAQP's own stacked arrays (what the step hands DAQP: the bare call, no wrapper) and by
 ``qpsolvers.solve_qp(..., solver="daqp")``. The ratio is the sum of the steps' times over the
-sum of the bare calls' times, measured in the same process one after the other.
+sum of the bare calls' times, measured in the same process one after the other. Each method is
+timed on both of its paths in the same process: ``fast``, the compiled step of the built-in
+configurations (:mod:`rhubm_qp.ik.fast_step`, with numba), and ``general``, the same method
+with its fast step switched off (what any method with a task or limit of yours takes: the
+terms' objects, :func:`~rhubm_qp.ik.build_ik`, :func:`~rhubm_qp.ik.solve_ik`). Both take the
+same steps (the table says whether every step's ``dq`` was equal to 1e-12). Without numba
+(``--no-jit`` sets ``RHUBM_QP_NO_JIT=1`` for this process) only the general path exists, and
+it runs with the numpy kinematics and weights: the pure-numpy fallback.
 
-Run: python benchmarks/bench_qp.py [--bare-only] [--tracks 3]
+Run: python benchmarks/bench_qp.py [--bare-only] [--tracks 3] [--no-jit]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 from collections.abc import Callable
 from itertools import cycle
 from typing import Any
+
+if "--no-jit" in sys.argv:  # before rhubm_qp is imported: read once, at import
+    os.environ["RHUBM_QP_NO_JIT"] = "1"
 
 import daqp
 import mink
@@ -185,6 +197,13 @@ class _Recorder:
         self.method = method
         self.times: list[float] = []
         self.problems: list[tuple[Any, ...]] = []
+        self.steps: list[Any] = []
+        self.prepared = 0.0
+
+    def prepare_track(self, model: Any, state: StepState) -> None:
+        start = time.perf_counter()
+        self.method.prepare_track(model, state)
+        self.prepared += time.perf_counter() - start
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.method, name)
@@ -193,6 +212,7 @@ class _Recorder:
         start = time.perf_counter()
         result = self.method.step(model, q, error6, state)
         self.times.append(time.perf_counter() - start)
+        self.steps.append(result.dq)
         problem = self.method.build(model, q, error6, state)
         self.problems.append(_daqp_arrays(problem))
         return result
@@ -233,7 +253,6 @@ def bare_solver(tracks: int = 3) -> None:
     """The step against the bare solver on the same QPs (module docstring)."""
     from rhubm_qp.datasets import open_dataset
     from rhubm_qp.datasets.sample import sample_folder
-    from rhubm_qp.ik import track
 
     dataset = open_dataset(sample_folder())
     trials = [dataset.load("ADL003", task, 1) for task in ("forward_reach", "drink")]
@@ -244,58 +263,97 @@ def bare_solver(tracks: int = 3) -> None:
         f"{'method':9s} {'steps':>6s} {'step [us]':>10s} {'daqp.solve [us]':>16s} "
         f"{'qpsolvers [us]':>15s} {'step / daqp.solve':>18s} {'qpsolvers / daqp':>17s}"
     )
-    print(header)
+    print(header.replace("method   ", "method    path   "))
+    from rhubm_qp._plumbing.jit import ENABLED
+
+    paths = ("fast", "general") if ENABLED else ("general",)
     for name in ("qp_cwm", "qp_human"):
-        best: list[float] | None = None
-        problems: list[tuple[Any, ...]] = []
-        for _ in range(tracks):
-            recorder = _Recorder(get_method(name))
-            for trial in trials:
-                track(
-                    trial.model,
-                    trial.hand,
-                    trial.q[0],
-                    method=recorder,
-                    time=trial.time,
-                    task=trial.task,
+        reference: list[Any] | None = None
+        for path in paths:
+            method = get_method(name)
+            if path == "general":
+                method._fast = None  # the general path (what any user-added term takes)
+            elif method._fast is None:
+                raise SystemExit(f"{name}: no fast step (not a built-in configuration?)")
+            best, problems, steps = _timed_tracks(method, trials, tracks)
+            bare, wrapped = _bare_times(problems, settings)
+            count = len(best)
+            step_us, bare_us, wrapped_us = (sum(v) / count * 1e6 for v in (best, bare, wrapped))
+            same = ""
+            if reference is None:
+                reference = steps
+            else:
+                worst = max(
+                    float(np.abs(a - b).max()) for a, b in zip(reference, steps, strict=True)
                 )
-            best = recorder.times if best is None else list(map(min, best, recorder.times))
-            problems = recorder.problems
-        assert best is not None
-        bare = [float("inf")] * len(problems)
-        wrapped = [float("inf")] * len(problems)
-        for _ in range(5):  # best of 5 per QP
-            for i, (H, f, A, bu, bl, sense, problem) in enumerate(problems):
-                t0 = time.perf_counter()
-                daqp.solve(H, f, A, bu, bl, sense, **settings)
-                t1 = time.perf_counter()
-                qpsolvers.solve_qp(
-                    problem.P,
-                    problem.q,
-                    problem.G,
-                    problem.h,
-                    problem.A,
-                    problem.b,
-                    problem.lb,
-                    problem.ub,
-                    solver="daqp",
-                    **settings,
-                )
-                t2 = time.perf_counter()
-                bare[i] = min(bare[i], t1 - t0)
-                wrapped[i] = min(wrapped[i], t2 - t1)
-        steps = len(best)
-        step_us, bare_us, wrapped_us = (sum(v) / steps * 1e6 for v in (best, bare, wrapped))
-        print(
-            f"{name:9s} {steps:6d} {step_us:10.1f} {bare_us:16.1f} {wrapped_us:15.1f} "
-            f"{step_us / bare_us:17.2f}x {wrapped_us / bare_us:16.2f}x"
-        )
+                same = f"  (dq vs fast: max {worst:.1e})"
+            print(
+                f"{name:9s} {path:7s}{count:6d} {step_us:10.1f} {bare_us:16.1f} "
+                f"{wrapped_us:15.1f} {step_us / bare_us:17.2f}x {wrapped_us / bare_us:16.2f}x{same}"
+            )
+
+
+def _timed_tracks(
+    method: Any, trials: list[Any], tracks: int
+) -> tuple[list[float], list[tuple[Any, ...]], list[Any]]:
+    """Best-of-``tracks`` time of every step of the method on the trials, their QPs (as DAQP
+    takes them) and their steps."""
+    from rhubm_qp.ik import track
+
+    best: list[float] | None = None
+    problems: list[tuple[Any, ...]] = []
+    steps: list[Any] = []
+    for _ in range(tracks):
+        recorder = _Recorder(method)
+        for trial in trials:
+            track(
+                trial.model,
+                trial.hand,
+                trial.q[0],
+                method=recorder,
+                time=trial.time,
+                task=trial.task,
+            )
+        best = recorder.times if best is None else list(map(min, best, recorder.times))
+        problems, steps = recorder.problems, recorder.steps
+    assert best is not None
+    return best, problems, steps
+
+
+def _bare_times(
+    problems: list[tuple[Any, ...]], settings: dict[str, Any]
+) -> tuple[list[float], list[float]]:
+    """Best of 5 times of ``daqp.solve`` and of qpsolvers' DAQP on each QP."""
+    bare = [float("inf")] * len(problems)
+    wrapped = [float("inf")] * len(problems)
+    for _ in range(5):  # best of 5 per QP
+        for i, (H, f, A, bu, bl, sense, problem) in enumerate(problems):
+            t0 = time.perf_counter()
+            daqp.solve(H, f, A, bu, bl, sense, **settings)
+            t1 = time.perf_counter()
+            qpsolvers.solve_qp(
+                problem.P,
+                problem.q,
+                problem.G,
+                problem.h,
+                problem.A,
+                problem.b,
+                problem.lb,
+                problem.ub,
+                solver="daqp",
+                **settings,
+            )
+            t2 = time.perf_counter()
+            bare[i] = min(bare[i], t1 - t0)
+            wrapped[i] = min(wrapped[i], t2 - t1)
+    return bare, wrapped
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser()
     parser.add_argument("--bare-only", action="store_true", help="only the bare-solver table")
     parser.add_argument("--tracks", type=int, default=3, help="tracks timed per method")
+    parser.add_argument("--no-jit", action="store_true", help="without numba (numpy fallback)")
     args = parser.parse_args()
     if not args.bare_only:
         main()

@@ -30,6 +30,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp._plumbing.jit import njit
+
 Array = NDArray[np.float64]
 
 #: Below this angle [rad] ``phi / sin(phi)`` is replaced by its series ``1 + phi^2 / 6``.
@@ -146,7 +148,22 @@ def _log_so3_single(r: list[float]) -> tuple[float, float, float, float]:
     Returns the rotation vector and its angle. Pure-Python arithmetic: for one 3x3 matrix this is
     several times faster than the array version (no temporaries).
     """
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    return _log_so3_entries(*r)
+
+
+def _log_so3_entries(
+    r00: float,
+    r01: float,
+    r02: float,
+    r10: float,
+    r11: float,
+    r12: float,
+    r20: float,
+    r21: float,
+    r22: float,
+) -> tuple[float, float, float, float]:
+    """:func:`_log_so3_single` of the 9 entries as arguments (plain floats; also compiled, for
+    :func:`pose_error_single`'s kernel)."""
     sx, sy, sz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
     sin_phi = math.sqrt(sx * sx + sy * sy + sz * sz)
     cos_phi = 0.5 * (r00 + r11 + r22 - 1.0)
@@ -157,18 +174,43 @@ def _log_so3_single(r: list[float]) -> tuple[float, float, float, float]:
     one_minus_cos = 1.0 - cos_phi
     d0, d1, d2 = r00 - cos_phi, r11 - cos_phi, r22 - cos_phi  # (1 - cos) k_i^2
     if d0 >= d1 and d0 >= d2:
-        c = (d0, 0.5 * (r10 + r01), 0.5 * (r20 + r02))
+        c0, c1, c2 = d0, 0.5 * (r10 + r01), 0.5 * (r20 + r02)
         pivot = d0
     elif d1 >= d2:
-        c = (0.5 * (r01 + r10), d1, 0.5 * (r21 + r12))
+        c0, c1, c2 = 0.5 * (r01 + r10), d1, 0.5 * (r21 + r12)
         pivot = d1
     else:
-        c = (0.5 * (r02 + r20), 0.5 * (r12 + r21), d2)
+        c0, c1, c2 = 0.5 * (r02 + r20), 0.5 * (r12 + r21), d2
         pivot = d2
     scale = phi / math.sqrt(max(pivot * one_minus_cos, 1e-300))
-    if c[0] * sx + c[1] * sy + c[2] * sz < 0.0:
+    if c0 * sx + c1 * sy + c2 * sz < 0.0:
         scale = -scale
-    return scale * c[0], scale * c[1], scale * c[2], phi
+    return scale * c0, scale * c1, scale * c2, phi
+
+
+def _pose_error_into(tc: Array, tt: Array, out: Array) -> tuple[float, float]:
+    """:func:`pose_error_single` as scalar loops (compiled: :data:`_POSE_ERROR`)."""
+    m00 = tt[0, 0] * tc[0, 0] + tt[0, 1] * tc[0, 1] + tt[0, 2] * tc[0, 2]
+    m01 = tt[0, 0] * tc[1, 0] + tt[0, 1] * tc[1, 1] + tt[0, 2] * tc[1, 2]
+    m02 = tt[0, 0] * tc[2, 0] + tt[0, 1] * tc[2, 1] + tt[0, 2] * tc[2, 2]
+    m10 = tt[1, 0] * tc[0, 0] + tt[1, 1] * tc[0, 1] + tt[1, 2] * tc[0, 2]
+    m11 = tt[1, 0] * tc[1, 0] + tt[1, 1] * tc[1, 1] + tt[1, 2] * tc[1, 2]
+    m12 = tt[1, 0] * tc[2, 0] + tt[1, 1] * tc[2, 1] + tt[1, 2] * tc[2, 2]
+    m20 = tt[2, 0] * tc[0, 0] + tt[2, 1] * tc[0, 1] + tt[2, 2] * tc[0, 2]
+    m21 = tt[2, 0] * tc[1, 0] + tt[2, 1] * tc[1, 1] + tt[2, 2] * tc[1, 2]
+    m22 = tt[2, 0] * tc[2, 0] + tt[2, 1] * tc[2, 1] + tt[2, 2] * tc[2, 2]
+    wx, wy, wz, phi = _LOG_SO3(m00, m01, m02, m10, m11, m12, m20, m21, m22)
+    px = tt[0, 3] - tc[0, 3]
+    py = tt[1, 3] - tc[1, 3]
+    pz = tt[2, 3] - tc[2, 3]
+    out[0], out[1], out[2] = px, py, pz
+    out[3], out[4], out[5] = wx, wy, wz
+    return math.sqrt(px * px + py * py + pz * pz), phi
+
+
+#: The compiled log and pose error (numba, the ``fast`` extra), or None (the numpy code).
+_LOG_SO3 = njit(_log_so3_entries)
+_POSE_ERROR = njit(_pose_error_into) if _LOG_SO3 is not None else None
 
 
 def pose_error_single(
@@ -177,8 +219,19 @@ def pose_error_single(
     """One pose's error (:func:`pose_error`) written into ``out`` (6,); returns (position [m],
     angle [rad]).
 
-    The tracker's hot path: no validation, one small matmul, the log in plain floats.
+    The tracker's hot path: no validation, one small matmul, the log in plain floats; with
+    numba (the ``fast`` extra) all of it compiled in one call (the same operations, to
+    rounding: numpy's 3 x 3 product may fuse a multiply and an add).
     """
+    if _POSE_ERROR is not None:
+        return _POSE_ERROR(transform_current, transform_target, out)
+    return _pose_error_numpy(transform_current, transform_target, out)
+
+
+def _pose_error_numpy(
+    transform_current: Array, transform_target: Array, out: Array
+) -> tuple[float, float]:
+    """:func:`pose_error_single` without numba (the tests compare the two)."""
     rc = transform_current[:3, :3]
     rt = transform_target[:3, :3]
     dp = transform_target[:3, 3] - transform_current[:3, 3]

@@ -87,6 +87,15 @@ class CriterionContext:
         object.__setattr__(self, "payload", payload)
 
     @classmethod
+    def unchecked(cls, direction: Array, payload: float) -> CriterionContext:
+        """A context of a float direction (3,) or (6,) and a payload already checked by the
+        caller (the tracker: one per trajectory point, from validated hand poses), without
+        ``__post_init__``'s checks (about 10 us each, once per point): the same object."""
+        context = object.__new__(cls)
+        context.__dict__.update(direction=direction, weights=None, payload=payload)
+        return context
+
+    @classmethod
     def for_payload(cls, name: str, direction: Any = None) -> CriterionContext:
         """A context holding one of the Table 3.3 objects (see :data:`PAYLOADS`).
 

@@ -213,13 +213,15 @@ def _rows(path: Path, required: Iterable[str]) -> list[dict[str, str]]:
         missing = [c for c in required if c not in (reader.fieldnames or [])]
         if missing:
             raise DataFormatError(path, f"missing column(s) {missing}", 1)
-        return [{k: _unescape(v) for k, v in row.items()} for row in reader]
+        from rhubm_qp.datasets.io.csv_cells import unescape_cell
 
-
-def _unescape(value: Any) -> Any:
-    from rhubm_qp.datasets.io.csv_cells import unescape_cell
-
-    return unescape_cell(value) if isinstance(value, str) else value
+        rows = list(reader)
+    # only a cell starting with "'" can be escaped (a fit.csv holds ~10^6 plain numbers)
+    for row in rows:
+        for key, value in row.items():
+            if isinstance(value, str) and value[:1] == "'":
+                row[key] = unescape_cell(value)
+    return rows
 
 
 def read_subjects(path: Path) -> dict[tuple[str, str | None], Subject]:

@@ -44,10 +44,11 @@ from numpy.typing import NDArray
 from rhubm_qp.body.validation import nonnegative, positive
 from rhubm_qp.criteria.step_state import StepState
 from rhubm_qp.exceptions import QPError, TaskDefinitionError
+from rhubm_qp.ik.fast_step import fast_step_for
 from rhubm_qp.ik.solve import RELAXED_WEIGHT, build_ik, check_solver, solve_ik
 from rhubm_qp.ik.state import Status, StepResult
 from rhubm_qp.limits import Limit
-from rhubm_qp.tasks import HAND_SITE, Task, configuration_for
+from rhubm_qp.tasks import HAND_SITE, FramePrior, Task, configuration_for
 
 if TYPE_CHECKING:
     from rhubm_qp.body.kinematics import PostureKinematics
@@ -190,6 +191,7 @@ class QPMethod:
         )
         self._linear = tuple(limit for limit in self.limits if hasattr(limit, "outside"))
         self._models: weakref.WeakKeyDictionary[Any, _ModelData] = weakref.WeakKeyDictionary()
+        self._fast = fast_step_for(self)
 
     # ------------------------------------------------------------ kinematics
     def _data(self, model: UpperBodyModel) -> _ModelData:
@@ -261,10 +263,32 @@ class QPMethod:
         )
         return problem, terms
 
+    def prepare_track(self, model: UpperBodyModel, state: StepState) -> None:
+        """Called by the tracker once before a track's first step (``state`` holds the whole
+        trajectory, ``state.targets``): work shared by every step of the track done once
+        (the posture prior's batch prediction, :class:`~rhubm_qp.tasks.FramePrior`, which
+        the first step would otherwise do). Changes no step."""
+        if state.targets is None:
+            return
+        for task in self.tasks:
+            prior = getattr(task, "frame_prior", None)
+            if isinstance(prior, FramePrior):
+                prior.prepare(model, state)
+
     # ------------------------------------------------------------------ step
     def step(self, model: UpperBodyModel, q: Array, error6: Array, state: StepState) -> StepResult:
-        """One QP step removing ``error6`` [m; rad] (falls back as in the module docstring)."""
+        """One QP step removing ``error6`` [m; rad] (falls back as in the module docstring).
+
+        The built-in configurations take it through the compiled kernels when numba is
+        installed (:mod:`rhubm_qp.ik.fast_step`: the same problem, the same solver, the same
+        step); any other method, and any step the kernels leave, through :meth:`build` and
+        :func:`~rhubm_qp.ik.solve_ik`."""
         q_arr = np.asarray(q, dtype=float)
+        fast = self._fast
+        if fast is not None:
+            result = fast.step(self, model, q_arr, error6, state)
+            if result is not None:
+                return result
         kinematics = self.kinematics(model, q_arr, state)
         hard = self.equalities == "hard"
         problem, terms = self._build(kinematics, error6, state, hard)
@@ -292,11 +316,13 @@ class QPMethod:
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_models"] = None  # rebuilt per model after unpickling (MuJoCo data is not picklable)
+        state["_fast"] = None  # its arrays are views of one buffer: rebuilt after unpickling
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._models = weakref.WeakKeyDictionary()
+        self._fast = fast_step_for(self)
 
     def __repr__(self) -> str:
         tasks = ", ".join(map(repr, self.tasks))

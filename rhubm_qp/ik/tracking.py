@@ -81,9 +81,15 @@ def _context_factory(schedule: Schedule | None, hand: Array) -> Any:
     else:
         directions = np.zeros((1, 6))
     payload = schedule.payload_kg if schedule is not None else 0.0
+    # the first point's context checked (shape, finiteness, the payload); the others are made
+    # of the same validated numbers, without the checks (one context per point)
+    checked = CriterionContext(direction=directions[0], payload=payload)
+    payload = checked.payload
 
     def context(k: int) -> Any:
-        return CriterionContext(direction=directions[k], payload=payload)
+        if k == 0:
+            return checked
+        return CriterionContext.unchecked(np.array(directions[k], dtype=float), payload)
 
     return context
 
@@ -231,6 +237,9 @@ def track(
         middle = np.clip(0.5 * (lower + upper), lower, upper)
         base_reach = _reach(model)
     anchor = q  # the posture of the last converged point (a restart's first start)
+    prepare = getattr(stepper, "prepare_track", None)
+    if prepare is not None:  # work shared by the track's steps, done once (QPMethod)
+        prepare(model, state)
 
     def attempt(q: Array, k: int, target: Array) -> tuple[Any, ...]:
         """Steps from ``q`` toward the point's target: (q, pos, ang, steps, converged, status,

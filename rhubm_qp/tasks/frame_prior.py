@@ -111,6 +111,13 @@ class FramePrior:
         arm = self._arm(model)
         return (np.array(q_star), shoulder + arm * np.asarray(elbow_scaled), shoulder, elbow)
 
+    def prepare(self, model: Any, state: StepState) -> None:
+        """The predictions for every target of the state's trajectory (``state.targets``),
+        computed now (a tracker calls it before the first point, :meth:`rhubm_qp.ik.QPMethod.
+        prepare_track`) rather than in the first point's step: the same arrays, kept for the
+        steps."""
+        self._batch(model, state)
+
     def _batch(self, model: Any, state: Any) -> tuple[Array, Array] | None:
         """The prior's predictions for every target of the state's trajectory, computed once
         per trajectory (None without one, or a prior with a phase feature)."""

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.body.kinematics.hessian import LEVI_CIVITA_9, ChainHessian, chain_hessian
+from rhubm_qp.body.kinematics.kernels import CHAIN
 from rhubm_qp.exceptions import TaskDefinitionError
 
 Array = NDArray[np.float64]
@@ -73,6 +74,7 @@ class PostureKinematics:
         trig[:, 1, 1, 0], trig[:, 0, 1, 1] = ca, ca
         trig[:, 1, 2, 0], trig[:, 0, 2, 1] = sa, sa
         self._trig_coefficients = trig.reshape(NUM_JOINTS, 2, 16)
+        self._template_rows = self._template.reshape(NUM_JOINTS, 16)
         self._cos_sin = np.empty((NUM_JOINTS, 1, 2))
         self._link = np.empty((NUM_JOINTS, 1, 16))
         self._links = [self._link[i].reshape(4, 4) for i in range(NUM_JOINTS)]
@@ -95,7 +97,35 @@ class PostureKinematics:
         self._q: Array | None = None  # the posture held, as a read-only array (on first read)
 
     def __call__(self, q: Array) -> tuple[Array, Array]:
-        """Hand pose (4, 4) and Jacobian (6, 10) at ``q`` (float (10,) [rad]), new arrays."""
+        """Hand pose (4, 4) and Jacobian (6, 10) at ``q`` (float (10,) [rad]), new arrays.
+
+        With numba (the ``fast`` extra) one compiled pass
+        (:func:`rhubm_qp.body.kinematics.kernels.chain`, the same numbers to rounding), else
+        the numpy code below."""
+        self._key = q.tobytes()
+        if CHAIN is not None:
+            hand = np.empty((4, 4))
+            jac = np.empty((6, NUM_JOINTS))
+            CHAIN(
+                q,
+                self._sign,
+                self._offset,
+                self._trig_coefficients,
+                self._template_rows,
+                self._tool,
+                self._frames,
+                hand,
+                jac,
+            )
+            self._hand, self.jacobian = hand, jac
+            self._hessians = {}
+            self._stale = False
+            self._q = None
+            return hand, jac
+        return self._numpy_chain(q)
+
+    def _numpy_chain(self, q: Array) -> tuple[Array, Array]:
+        """:meth:`__call__` in numpy (without numba; the tests compare the two)."""
         self._key = q.tobytes()
         th = np.multiply(self._sign, q, out=self._theta)
         th += self._offset

@@ -106,6 +106,17 @@ class WeightComponents:
     A: float = 1.0
     B: float = 1.0
 
+    @classmethod
+    def unchecked(
+        cls, link: Array, joint_limit: Array, gradient: Array, A: float, B: float
+    ) -> WeightComponents:
+        """``WeightComponents(link, joint_limit, gradient, A, B)`` built without the frozen
+        dataclass's ``__init__`` (its five ``object.__setattr__`` calls cost about 1.5 us, a
+        tenth of a compiled QP step, :mod:`rhubm_qp.ik.fast_step`): the same object."""
+        components = object.__new__(cls)
+        components.__dict__.update(link=link, joint_limit=joint_limit, gradient=gradient, A=A, B=B)
+        return components
+
     @property
     def total(self) -> Array:
         """``W = W_link + A W_jointlimit + B W_gradient`` (eq. 6.20), the WLN diagonal."""

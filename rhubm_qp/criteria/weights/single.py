@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp._plumbing.jit import njit
 from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.criteria import Criterion, CriterionContext, get_criterion
 from rhubm_qp.criteria.criterion import DEFAULT_STEP
@@ -59,6 +60,56 @@ _SAFE_GAP = 1e-100
 def _read_only(values: Array) -> Array:
     values.setflags(write=False)
     return values
+
+
+def joint_limit_into(
+    q: Array,
+    q_prev: Array,
+    has_prev: bool,
+    lower: Array,
+    upper: Array,
+    span2: Array,
+    k: float,
+    out: Array,
+) -> bool:
+    """:meth:`CombinedWeights._joint_limit` on arrays, written into ``out`` (10,): the same
+    operations in the same order (so the same bits); False where that method returns None
+    (``out`` is then not complete). Compiled as :data:`JOINT_LIMIT` (numba), and called by the
+    QP twins' compiled step (:mod:`rhubm_qp.ik.fast_step`)."""
+    cap = JOINT_LIMIT_WEIGHT_CAP
+    for i in range(q.shape[0]):
+        qi, lo, hi, s2 = q[i], lower[i], upper[i], span2[i]
+        gap = (hi - qi) * (qi - lo)
+        if gap > _SAFE_GAP:  # inside: |dH/dq| of eq. 6.14
+            inside = True
+            magnitude = abs(s2 * (2.0 * qi - hi - lo) / (4.0 * gap * gap))
+        elif gap > 0.0 or not -_MAX_ANGLE <= qi <= _MAX_ANGLE:
+            return False
+        else:  # at or beyond a limit: "infinite" (C3)
+            inside = False
+            magnitude = math.inf
+        w = k * magnitude
+        w = w if w < cap else cap  # C1, eq. 6.15, and the cap
+        if has_prev:
+            pi = q_prev[i]
+            gap = (hi - pi) * (pi - lo)
+            if gap > _SAFE_GAP:
+                before = abs(s2 * (2.0 * pi - hi - lo) / (4.0 * gap * gap))
+            elif gap > 0.0 or not -_MAX_ANGLE <= pi <= _MAX_ANGLE:
+                return False
+            else:
+                before = math.inf
+            if inside:
+                if magnitude < before:  # moving away: C2 (as _joint_limit)
+                    w = 0.0
+            elif max(max(lo - qi, qi - hi), 0.0) < max(max(lo - pi, pi - hi), 0.0):
+                w = 0.0  # beyond the limit but less far than before: C4
+        out[i] = w
+    return True
+
+
+#: :func:`joint_limit_into` compiled (numba, the ``fast`` extra), or None.
+JOINT_LIMIT = njit(joint_limit_into)
 
 
 class CombinedWeights:
@@ -95,7 +146,7 @@ class CombinedWeights:
         self._subject: Subject | None = None
         self._link = _read_only(np.ones(NUM_JOINTS))
         self._ranges: JointRanges | None = None
-        self._lower = self._upper = np.zeros(NUM_JOINTS)
+        self._lower = self._upper = self._span2 = np.zeros(NUM_JOINTS)
         self._limits: list[tuple[float, float, float]] = []  # (lower, upper, span^2) per joint
         self._fit = False  # every range within +-4 pi
         self._zeros = _read_only(np.zeros(NUM_JOINTS))
@@ -126,10 +177,29 @@ class CombinedWeights:
             return self._checked(q, q_prev, criterion, context)
         if self.model.ranges is not self._ranges:
             self._set_limits(self.model.ranges)
-        x = q.tolist()
-        x_prev = None if q_prev is None else q_prev.tolist()
-        joint_limit = self._joint_limit(x, x_prev) if self.k != 0.0 and self._fit else None
+        joint_limit: Array | None = None
+        if self.k != 0.0 and self._fit:
+            if JOINT_LIMIT is not None:  # compiled (numba): the same operations, the same bits
+                joint_limit = np.empty(NUM_JOINTS)
+                has_prev = q_prev is not None
+                if not JOINT_LIMIT(
+                    q,
+                    q_prev if has_prev else q,
+                    has_prev,
+                    self._lower,
+                    self._upper,
+                    self._span2,
+                    self.k,
+                    joint_limit,
+                ):
+                    joint_limit = None
+            else:
+                joint_limit = self._joint_limit(
+                    q.tolist(), None if q_prev is None else q_prev.tolist()
+                )
         if joint_limit is None:  # k = 0, a joint just inside a limit, or maybe not radians
+            x = q.tolist()
+            x_prev = None if q_prev is None else q_prev.tolist()
             if not (_radians(x) and (x_prev is None or _radians(x_prev))):
                 return self._checked(q, q_prev, criterion, context)  # raises as before
             joint_limit = self._zeros if self.k == 0.0 else self._joint_limit_at_limit(q, q_prev)
@@ -177,7 +247,8 @@ class CombinedWeights:
     def _set_limits(self, ranges: JointRanges) -> None:
         lower, upper = ranges.lower.copy(), ranges.upper.copy()
         self._lower, self._upper = lower, upper
-        span2 = ((upper - lower) ** 2).tolist()
+        self._span2 = (upper - lower) ** 2
+        span2 = self._span2.tolist()
         self._limits = list(zip(lower.tolist(), upper.tolist(), span2, strict=True))
         self._fit = bool(np.all((-_MAX_ANGLE <= lower) & (upper <= _MAX_ANGLE)))
         self._ranges = ranges
