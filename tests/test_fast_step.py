@@ -137,3 +137,55 @@ def test_mujoco_jacobian_and_pickling(model, rng):
         expected = general.step(model, q, error6, state).dq
         for method in (fast, copy):
             np.testing.assert_array_equal(method.step(model, q, error6, state).dq, expected)
+
+
+def test_daqp_c_call_equals_daqp_solve_bit_for_bit(rng):
+    """The kernels call DAQP's C function on their arrays (``daqp_solve_into``): the same
+    exit flag and solution as ``daqp.solve`` on copies of the same arrays, bit for bit, for
+    random problems of both shapes (with and without the two inequality rows), feasible and
+    not."""
+    import daqp
+
+    from rhubm_qp.ik import fast_step
+
+    assert fast_step._c_solver(), "the locked DAQP (0.11) is called from the kernels"
+    views = fast_step._Views(True)
+    flags = set()
+    for k in range(200):
+        rows = 2 if k % 2 else 0
+        root = rng.normal(size=(10, 10))
+        views.H[:] = root @ root.T + rng.uniform(0.1, 10.0) * np.eye(10)
+        views.f[:] = rng.normal(size=10)
+        A = views.A8 if rows else views.A6
+        bu, bl, sense = (
+            (views.bu8, views.bl8, views.sense8)
+            if rows
+            else (
+                views.bu6,
+                views.bl6,
+                views.sense6,
+            )
+        )
+        A[:] = rng.normal(size=A.shape)
+        width = rng.uniform(0.001, 0.2)
+        bu[:10], bl[:10] = width, -width
+        bu[10 : 10 + rows], bl[10 : 10 + rows] = rng.normal(size=rows) * 0.05, -1e30
+        b = rng.normal(size=6) * (0.01 if k % 3 else 1.0)  # some infeasible
+        bu[10 + rows :], bl[10 + rows :] = b, b
+        expected, _, flag, _ = daqp.solve(
+            views.H.copy(),
+            views.f.copy(),
+            A.copy(),
+            bu.copy(),
+            bl.copy(),
+            sense.copy(),
+            primal_tol=1e-10,
+            dual_tol=1e-12,
+        )
+        x = np.full(10, np.nan)
+        got = fast_step._DAQP_SOLVE(views.work, views.control, x, 10, rows)
+        assert got == flag
+        flags.add(flag > 0)
+        if flag > 0:
+            np.testing.assert_array_equal(x, expected)
+    assert flags == {True, False}  # both outcomes met

@@ -29,6 +29,20 @@ inequality rows, equality rows), so DAQP is handed the same problem as by the ge
 returns the same step (``tests/test_fast_step.py`` checks every step of the sample tracks
 against the general path, and both against MuJoCo and finite differences).
 
+**DAQP from the kernel.** ``daqp.solve`` spends most of its ~8 us in its Python wrapper
+(argument parsing, memoryviews, the result arrays and dict); its C function
+``daqp_quadprog`` takes ~2-3 us on these problems. The kernel calls that C function itself
+(:func:`daqp_solve_into`: a numba external function, the symbol of the ``daqp`` extension
+module, resolved in every process, so the compiled code stays cacheable) with the structs
+``daqp.solve`` builds: the settings from DAQP's own ``daqp_default_settings`` with the two
+tolerances of :data:`~rhubm_qp.ik.solve.SOLVER_TOLERANCES` (the other fields are ``daqp.solve``'s
+defaults), the problem and result structs of DAQP 0.11. **Decision: guarded twice**: only for
+the DAQP releases in :data:`_DAQP_RELEASES` (the lock's), and only after a check problem
+solved both ways gave the same exit flag and the same solution bit for bit (once per process,
+:func:`_c_solver`); otherwise the kernel assembles and ``daqp.solve`` is called from Python
+on its arrays. So a DAQP upgrade can cost speed, never a wrong step: add the release to
+:data:`_DAQP_RELEASES` after ``tests/test_fast_step.py`` passes with it.
+
 **Everything else takes the general path**: any other task or limit (yours, a subclass of the
 package's, a criterion task, velocity bounds per step, ...), another solver, soft equalities,
 no numba; and, per step, anything out of the ordinary: weights that need the checked code (a
@@ -80,7 +94,12 @@ _BU, _BL = _A6 + 60, _A6 + 60 + 18  # upper and lower bounds (box, inequalities,
 _LB, _UB = _BL + 18, _BL + 28  # the box, kept for the clip after the solve
 _JL = _UB + 10  # the joint-limit weights
 _W = _JL + 10  # the joint weights
-_WORK = _W + 10
+_LAM = _W + 10  # DAQP's multipliers (18)
+_SETTINGS = _LAM + 18  # DAQP's settings (64 slots: the struct is smaller)
+_WORK = _SETTINGS + 64
+# The int64 control array of DAQP's C call: the problem struct, the result struct, the senses.
+_PROBLEM, _RESULT, _SENSE32 = 0, 32, 96  # int64, int64, int32 offsets
+_CONTROL = 64
 
 
 # --------------------------------------------------------------------------- kernels
@@ -319,6 +338,200 @@ _PRIOR_QP = njit(prior_qp)
 _FINISH = njit(finish)
 
 
+# ------------------------------------------------------------- DAQP's C entry point
+def _daqp_c_functions() -> tuple[Any, Any] | None:
+    """DAQP's ``daqp_quadprog`` and ``daqp_default_settings`` as numba external functions (the
+    symbols of the ``daqp`` extension module, resolved in each process), or None: no numba,
+    another DAQP release than the one whose structs :func:`daqp_solve_into` lays out
+    (:data:`_DAQP_RELEASES`), or the library not loadable."""
+    if not ENABLED:
+        return None
+    try:
+        from importlib.metadata import version
+
+        if version("daqp") not in _DAQP_RELEASES:
+            return None
+        import llvmlite.binding as binding
+        from numba import types
+
+        binding.load_library_permanently(daqp.__file__)
+        signature = types.void(types.intp, types.intp, types.intp)
+        quadprog = types.ExternalFunction("daqp_quadprog", signature)
+        defaults = types.ExternalFunction("daqp_default_settings", types.void(types.intp))
+    except Exception:  # any failure: the Python call of daqp.solve
+        return None
+    return quadprog, defaults
+
+
+#: The DAQP releases whose C structs :func:`daqp_solve_into` writes (checked against
+#: ``daqp.solve`` on a known problem at first use, :func:`_c_solver_agrees`).
+_DAQP_RELEASES = frozenset({"0.11.0"})
+_C = _daqp_c_functions()
+
+
+def daqp_solve_into(work: Array, control: Any, x: Array, box: int, rows: int) -> int:
+    """``daqp.solve`` of the problem in ``work`` (``box`` simple bounds, ``rows`` inequality
+    rows, 6 equality rows; the layout of :func:`weights_qp` / :func:`prior_qp`) through DAQP's
+    C function ``daqp_quadprog``, the call ``daqp.solve`` makes, on the same arrays and
+    settings (``daqp_default_settings``, then the tolerances of
+    :data:`~rhubm_qp.ik.solve.SOLVER_TOLERANCES`): the solution into ``x``; the exit flag.
+
+    The structs (``DAQPProblem``: ``n, m, ms`` as ints, then the pointers ``H, f, A, bupper,
+    blower, sense, break_points``, then ``nh, problem_type``; ``DAQPResult``: the pointers
+    ``x, lam``, two doubles, then the exit flag) are those of DAQP 0.11.
+    """
+    senses = control.view(np.int32)
+    m = box + rows + 6
+    for i in range(m):
+        senses[_SENSE32 + i] = 5 if i >= box + rows else 0
+    base = work.ctypes.data
+    problem = _PROBLEM
+    senses[0] = 10  # n
+    senses[1] = m
+    senses[2] = box  # ms: the simple bounds
+    control[problem + 2] = base + 8 * _H
+    control[problem + 3] = base + 8 * _F
+    control[problem + 4] = base + 8 * (_A8 if rows else _A6)
+    control[problem + 5] = base + 8 * _BU
+    control[problem + 6] = base + 8 * _BL
+    control[problem + 7] = control.ctypes.data + 4 * _SENSE32
+    control[problem + 8] = 0  # no break points (nh = 0, problem_type 0: a QP)
+    senses[2 * (problem + 9)] = 0
+    senses[2 * (problem + 9) + 1] = 0
+    result = _RESULT
+    control[result] = x.ctypes.data
+    control[result + 1] = base + 8 * _LAM
+    for k in range(2, 8):
+        control[result + k] = 0
+    _C_QUADPROG(
+        control.ctypes.data + 8 * result, control.ctypes.data + 8 * problem, base + 8 * _SETTINGS
+    )
+    return senses[2 * (result + 4)]
+
+
+def weights_step(
+    q: Array,
+    q_prev: Array,
+    has_prev: bool,
+    jac: Array,
+    error6: Array,
+    gradient: Array,
+    consts: Array,
+    mode: int,
+    box: bool,
+    work: Array,
+    control: Any,
+    x: Array,
+) -> int:
+    """:func:`weights_qp`, DAQP's C call and the clip in one pass: 0 when ``x`` holds the
+    step, else what the general path must do (weights_qp's codes, 3: DAQP not optimal or the
+    step not finite)."""
+    status = _WEIGHTS_QP(q, q_prev, has_prev, jac, error6, gradient, consts, mode, box, work)
+    if status:
+        return status
+    if _DAQP_SOLVE(work, control, x, 10 if box else 0, 0) <= 0:
+        return 3
+    return 0 if _FINISH(x, work, box) else 3
+
+
+def prior_step(
+    q: Array,
+    jac: Array,
+    frames: Array,
+    error6: Array,
+    posture_target: Array,
+    elbow_target: Array,
+    frame_start: Array,
+    start_frames: Array,
+    predicted_q: Array,
+    predicted_elbow: Array,
+    consts: Array,
+    flags: Array,
+    work: Array,
+    control: Any,
+    x: Array,
+) -> int:
+    """:func:`prior_qp`, DAQP's C call and the clip in one pass: 0 when ``x`` holds the step,
+    3 when the general path must take it."""
+    rows = _PRIOR_QP(
+        q,
+        jac,
+        frames,
+        error6,
+        posture_target,
+        elbow_target,
+        frame_start,
+        start_frames,
+        predicted_q,
+        predicted_elbow,
+        consts,
+        flags,
+        work,
+    )
+    box = flags[1] != 0 or flags[3] != 0
+    if _DAQP_SOLVE(work, control, x, 10 if box else 0, rows) <= 0:
+        return 3
+    return 0 if _FINISH(x, work, box) else 3
+
+
+_C_STATE: list[bool | None] = [None]  # the self-check's verdict (None: not yet run)
+
+
+def _c_solver() -> bool:
+    """True when the kernels call DAQP's C function: available, and equal to ``daqp.solve``
+    bit for bit on a check problem (run once per process, :func:`_c_solver_agrees`)."""
+    verdict = _C_STATE[0]
+    if verdict is None:
+        verdict = _C_STATE[0] = _C is not None and _c_solver_agrees()
+    return verdict
+
+
+def _c_solver_agrees() -> bool:
+    """Solve one QP of the kernels' shape (a box, two inequality rows, six equalities, some
+    of each active) by :func:`daqp_solve_into` and by ``daqp.solve``: the same exit flag and
+    the same solution bit for bit, or the C call is not used (a DAQP whose structs differ)."""
+    views = _Views(True)
+    w = views.work
+    rng = np.random.default_rng(29)
+    root = rng.normal(size=(10, 10))
+    views.H[:] = root @ root.T + 10.0 * np.eye(10)
+    views.f[:] = rng.normal(size=10)
+    views.A8[:] = rng.normal(size=(8, 10))
+    views.bu8[:10], views.bl8[:10] = 0.05, -0.05
+    views.bu8[10:12], views.bl8[10:12] = -0.01, -1e30
+    views.bu8[12:], views.bl8[12:] = 0.02, 0.02
+    expected, _, flag, _ = daqp.solve(
+        views.H.copy(),
+        views.f.copy(),
+        views.A8.copy(),
+        views.bu8.copy(),
+        views.bl8.copy(),
+        views.sense8.copy(),
+        primal_tol=_PRIMAL_TOL,
+        dual_tol=_DUAL_TOL,
+    )
+    x = np.full(_N, np.nan)
+    try:
+        got = _DAQP_SOLVE(w, views.control, x, 10, 2)
+    except Exception:
+        return False
+    return bool(got == flag and flag > 0 and np.array_equal(x, expected))
+
+
+def _default_settings(work: Array) -> None:
+    _C_DEFAULTS(work.ctypes.data + 8 * _SETTINGS)
+
+
+if _C is not None:
+    _C_QUADPROG, _C_DEFAULTS = _C
+    _DAQP_SOLVE = njit(daqp_solve_into)
+    _WEIGHTS_STEP = njit(weights_step)
+    _PRIOR_STEP = njit(prior_step)
+    _DEFAULT_SETTINGS = njit(_default_settings)
+else:
+    _WEIGHTS_STEP = _PRIOR_STEP = _DEFAULT_SETTINGS = None
+
+
 # --------------------------------------------------------------------------- the plan
 class _Views:
     """DAQP's arrays as views of one work buffer, for each problem shape the kernels write."""
@@ -340,6 +553,10 @@ class _Views:
         self.sense8[nb + 2 :] = 5
         self.jl = w[_JL : _JL + 10]
         self.w = w[_W : _W + 10]
+        self.control = np.zeros(_CONTROL, dtype=np.int64)
+        if _DEFAULT_SETTINGS is not None:  # DAQP's settings for its C call: daqp.solve's
+            _DEFAULT_SETTINGS(w)
+            w[_SETTINGS], w[_SETTINGS + 1] = _PRIMAL_TOL, _DUAL_TOL
 
 
 class FastStep:
@@ -372,6 +589,8 @@ class FastStep:
         self.damping = float(method.damping)
         self._box = self.position is not None or self.velocity is not None
         self._views = _Views(self._box)
+        self._c = _c_solver()  # DAQP called from the kernels (else daqp.solve from here)
+        self._weights_kind = kind == "weights"
         self._consts = np.zeros(74)
         self._flags = np.zeros(6, dtype=np.int64)
         self._targets = np.zeros(10), np.zeros(3)
@@ -459,13 +678,14 @@ class FastStep:
                 self._prior_constants(model)
         kinematics = method.kinematics(model, q, state)
         error = np.asarray(error6, dtype=float)
-        if self.kind == "weights":
-            return self._weights_step(model, kinematics, error, state)
+        if self._weights_kind:
+            return self._weights_step(model, q, kinematics, error, state)
         return self._prior_step(model, kinematics, error, state)
 
     def _weights_step(
-        self, model: Any, kinematics: Any, error: Array, state: StepState
+        self, model: Any, q: Array, kinematics: Any, error: Array, state: StepState
     ) -> StepResult | None:
+        """The weights kind's step (``q``: the posture ``kinematics`` holds, bit for bit)."""
         views = self._views
         weights: Any
         if self._cwm:
@@ -473,9 +693,30 @@ class FastStep:
                 return None
             weight = self.weight
             assert weight is not None
-            gradient = self._gradient(weight, model, kinematics, state)
+            if weight.criterion is None and state.criterion is None:
+                gradient = _ZEROS
+            else:
+                gradient = self._gradient(weight, model, kinematics, state)
             q_prev = state.q_prev
             has_prev = q_prev is not None
+            if self._c:  # assembly, DAQP's C call and the clip in one kernel
+                x = np.empty(_N)
+                if _WEIGHTS_STEP(
+                    q,
+                    q_prev if has_prev else q,
+                    has_prev,
+                    kinematics.jacobian,
+                    error,
+                    gradient,
+                    self._consts,
+                    1,
+                    self._box,
+                    views.work,
+                    views.control,
+                    x,
+                ):
+                    return None
+                return _result(x, _components(views.jl.copy(), gradient, self._combined))
             if _WEIGHTS_QP(
                 kinematics.q,
                 q_prev if has_prev else kinematics.q,
@@ -490,6 +731,24 @@ class FastStep:
             ):
                 return None
             weights = _components(views.jl.copy(), gradient, self._combined)
+        elif self._c:
+            x = np.empty(_N)
+            if _WEIGHTS_STEP(
+                q,
+                q,
+                False,
+                kinematics.jacobian,
+                error,
+                _ZEROS,
+                self._consts,
+                0,
+                self._box,
+                views.work,
+                views.control,
+                x,
+            ):
+                return None
+            return _result(x, self._static)
         else:
             weights = self._static
             _WEIGHTS_QP(
@@ -551,6 +810,27 @@ class FastStep:
             flags[5] = -1
             start_q = q_now if start is None else np.asarray(start, dtype=float)
             start_frames = frames
+        if self._c:  # assembly, DAQP's C call and the clip in one kernel
+            x = np.empty(_N)
+            if _PRIOR_STEP(
+                q_now,
+                kinematics.jacobian,
+                frames,
+                error,
+                posture_target,
+                elbow_target,
+                start_q,
+                start_frames,
+                predicted_q,
+                predicted_elbow,
+                self._consts,
+                flags,
+                views.work,
+                views.control,
+                x,
+            ):
+                return None
+            return _result(x, None)
         rows = _PRIOR_QP(
             q_now,
             kinematics.jacobian,
