@@ -243,3 +243,23 @@ def test_the_numpy_fallback_tracks_the_same(tmp_path):
     for name in ("ln", "wln_cwm", "qp_cwm", "qp_human"):
         a, b = np.array(runs["numpy"][name]), np.array(runs["compiled"][name])
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-11, err_msg=name)
+
+
+@needs_numba
+def test_a_kernel_calling_another_modules_kernel_is_cached_under_that_modules_source():
+    """numba's cache checks only the function's own file: ``njit(..., depends=)`` puts the
+    hash of the modules it calls into the cache entry's name (an edit there: a new entry), and
+    leaves the function given untouched."""
+    from rhubm_qp._plumbing.jit import njit
+    from rhubm_qp.ik import fast_step
+
+    def twice(x):
+        return 2.0 * x
+
+    plain = njit(twice)
+    linked = njit(twice, ("rhubm_qp.criteria.weights.single",))
+    assert twice.__qualname__.endswith("twice")
+    assert plain.py_func.__qualname__ == twice.__qualname__
+    assert linked.py_func.__qualname__.startswith(twice.__qualname__ + "_")
+    assert linked(3.0) == plain(3.0) == 6.0
+    assert fast_step._WEIGHTS_QP.py_func.__qualname__.startswith("weights_qp_")

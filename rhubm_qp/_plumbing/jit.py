@@ -34,13 +34,43 @@ else:
 ENABLED: bool = _numba is not None
 
 
-def njit(function: Callable[..., Any]) -> Any:
+def njit(function: Callable[..., Any], depends: tuple[str, ...] = ()) -> Any:
     """``function`` compiled in nopython mode (cached on disk where possible, numpy's error
     model: a division by zero gives inf or NaN as in numpy, never an exception), or None
     without numba. The plain Python function stays reachable as ``.py_func`` (the tests run
-    both)."""
+    both).
+
+    ``depends``: the modules (dotted names) whose compiled functions ``function`` calls.
+    numba's cache checks only the source file of the function itself, so a kernel that calls
+    another module's kernel would keep running that kernel's old code from the cache after an
+    edit there; the hash of those modules' sources goes into the cache entry's name instead
+    (a new entry whenever they change).
+    """
     if _numba is None:
         return None
+    if depends:
+        import hashlib
+        import importlib.util
+
+        digest = hashlib.sha256()
+        for name in depends:
+            spec = importlib.util.find_spec(name)
+            if spec is not None and spec.origin is not None:
+                with open(spec.origin, "rb") as handle:
+                    digest.update(handle.read())
+        import functools
+        import types
+
+        original = function
+        function = types.FunctionType(
+            original.__code__,
+            original.__globals__,
+            original.__name__,
+            original.__defaults__,
+            original.__closure__,
+        )
+        functools.update_wrapper(function, original)
+        function.__qualname__ = f"{original.__qualname__}_{digest.hexdigest()[:12]}"
     options = {"nogil": True, "error_model": "numpy"}
     try:
         return _numba.njit(cache=True, **options)(function)

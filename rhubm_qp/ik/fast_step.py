@@ -333,7 +333,9 @@ def finish(x: Array, work: Array, box: bool) -> bool:
     return True
 
 
-_WEIGHTS_QP = njit(weights_qp)
+#: the module whose kernel (JOINT_LIMIT) the weights kernels call (the cache's dependency)
+_DEPENDS = ("rhubm_qp.criteria.weights.single",)
+_WEIGHTS_QP = njit(weights_qp, _DEPENDS)
 _PRIOR_QP = njit(prior_qp)
 _FINISH = njit(finish)
 
@@ -525,7 +527,7 @@ def _default_settings(work: Array) -> None:
 if _C is not None:
     _C_QUADPROG, _C_DEFAULTS = _C
     _DAQP_SOLVE = njit(daqp_solve_into)
-    _WEIGHTS_STEP = njit(weights_step)
+    _WEIGHTS_STEP = njit(weights_step, _DEPENDS)
     _PRIOR_STEP = njit(prior_step)
     _DEFAULT_SETTINGS = njit(_default_settings)
 else:
