@@ -149,7 +149,7 @@ def test_daqp_c_call_equals_daqp_solve_bit_for_bit(rng):
     from rhubm_qp.ik import fast_step
 
     assert fast_step._c_solver(), "the locked DAQP (0.11) is called from the kernels"
-    views = fast_step._Views(True)
+    views = fast_step._Views(True, c=True)
     flags = set()
     for k in range(200):
         rows = 2 if k % 2 else 0

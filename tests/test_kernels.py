@@ -142,7 +142,7 @@ def test_joint_limit_kernel_equals_the_plain_float_code_bit_for_bit(model, rng):
     weights._set_limits(model.ranges)
     qs = _postures(model, rng, 30)
     for q, q_prev in zip(qs, np.roll(qs, 1, axis=0), strict=True):
-        for prev in (None, q_prev, q + 1e-3):
+        for prev in (None, q_prev, q + 1e-3, q.copy()):  # q.copy(): a joint that stays put
             expected = weights._joint_limit(q.tolist(), None if prev is None else prev.tolist())
             out = np.empty(10)
             ok = JOINT_LIMIT(

@@ -368,7 +368,6 @@ def _daqp_c_functions() -> tuple[Any, Any] | None:
 #: The DAQP releases whose C structs :func:`daqp_solve_into` writes (checked against
 #: ``daqp.solve`` on a known problem at first use, :func:`_c_solver_agrees`).
 _DAQP_RELEASES = frozenset({"0.11.0"})
-_C = _daqp_c_functions()
 
 
 def daqp_solve_into(work: Array, control: Any, x: Array, box: int, rows: int) -> int:
@@ -484,7 +483,16 @@ def _c_solver() -> bool:
     bit for bit on a check problem (run once per process, :func:`_c_solver_agrees`)."""
     verdict = _C_STATE[0]
     if verdict is None:
-        verdict = _C_STATE[0] = _C is not None and _c_solver_agrees()
+        functions = _daqp_c_functions()  # imports numba: at the first QP method, not before
+        verdict = False
+        if functions is not None and _DAQP_SOLVE is not None:
+            global _C_QUADPROG, _C_DEFAULTS
+            _C_QUADPROG, _C_DEFAULTS = functions
+            try:
+                verdict = _c_solver_agrees()
+            except Exception:  # a compile or link failure: daqp.solve from Python
+                verdict = False
+        _C_STATE[0] = verdict
     return verdict
 
 
@@ -492,7 +500,7 @@ def _c_solver_agrees() -> bool:
     """Solve one QP of the kernels' shape (a box, two inequality rows, six equalities, some
     of each active) by :func:`daqp_solve_into` and by ``daqp.solve``: the same exit flag and
     the same solution bit for bit, or the C call is not used (a DAQP whose structs differ)."""
-    views = _Views(True)
+    views = _Views(True, c=True)
     w = views.work
     rng = np.random.default_rng(29)
     root = rng.normal(size=(10, 10))
@@ -524,21 +532,21 @@ def _default_settings(work: Array) -> None:
     _C_DEFAULTS(work.ctypes.data + 8 * _SETTINGS)
 
 
-if _C is not None:
-    _C_QUADPROG, _C_DEFAULTS = _C
-    _DAQP_SOLVE = njit(daqp_solve_into)
-    _WEIGHTS_STEP = njit(weights_step, _DEPENDS)
-    _PRIOR_STEP = njit(prior_step)
-    _DEFAULT_SETTINGS = njit(_default_settings)
-else:
-    _WEIGHTS_STEP = _PRIOR_STEP = _DEFAULT_SETTINGS = None
+#: DAQP's C functions as numba external functions (set by :func:`_c_solver`).
+_C_QUADPROG: Any = None
+_C_DEFAULTS: Any = None
+_DAQP_SOLVE = njit(daqp_solve_into)
+_WEIGHTS_STEP = njit(weights_step, _DEPENDS)
+_PRIOR_STEP = njit(prior_step)
+_DEFAULT_SETTINGS = njit(_default_settings)
 
 
 # --------------------------------------------------------------------------- the plan
 class _Views:
-    """DAQP's arrays as views of one work buffer, for each problem shape the kernels write."""
+    """DAQP's arrays as views of one work buffer, for each problem shape the kernels write
+    (``c``: with DAQP's settings for its C call)."""
 
-    def __init__(self, box: bool) -> None:
+    def __init__(self, box: bool, c: bool = False) -> None:
         self.work = np.zeros(_WORK)
         w = self.work
         self.H = w[_H : _H + 100].reshape(10, 10)
@@ -556,7 +564,7 @@ class _Views:
         self.jl = w[_JL : _JL + 10]
         self.w = w[_W : _W + 10]
         self.control = np.zeros(_CONTROL, dtype=np.int64)
-        if _DEFAULT_SETTINGS is not None:  # DAQP's settings for its C call: daqp.solve's
+        if c and _DEFAULT_SETTINGS is not None:  # DAQP's settings for its C call
             _DEFAULT_SETTINGS(w)
             w[_SETTINGS], w[_SETTINGS + 1] = _PRIMAL_TOL, _DUAL_TOL
 
@@ -590,8 +598,11 @@ class FastStep:
                 self.velocity = limit
         self.damping = float(method.damping)
         self._box = self.position is not None or self.velocity is not None
-        self._views = _Views(self._box)
         self._c = _c_solver()  # DAQP called from the kernels (else daqp.solve from here)
+        self._views = _Views(self._box, self._c)
+        # the compiled steps themselves (no Kernel indirection per call)
+        self._weights_c: Any = _WEIGHTS_STEP.dispatcher if self._c and _WEIGHTS_STEP else None
+        self._prior_c: Any = _PRIOR_STEP.dispatcher if self._c and _PRIOR_STEP else None
         self._weights_kind = kind == "weights"
         self._consts = np.zeros(74)
         self._flags = np.zeros(6, dtype=np.int64)
@@ -703,7 +714,7 @@ class FastStep:
             has_prev = q_prev is not None
             if self._c:  # assembly, DAQP's C call and the clip in one kernel
                 x = np.empty(_N)
-                if _WEIGHTS_STEP(
+                if self._weights_c(
                     q,
                     q_prev if has_prev else q,
                     has_prev,
@@ -735,7 +746,7 @@ class FastStep:
             weights = _components(views.jl.copy(), gradient, self._combined)
         elif self._c:
             x = np.empty(_N)
-            if _WEIGHTS_STEP(
+            if self._weights_c(
                 q,
                 q,
                 False,
@@ -814,7 +825,7 @@ class FastStep:
             start_frames = frames
         if self._c:  # assembly, DAQP's C call and the clip in one kernel
             x = np.empty(_N)
-            if _PRIOR_STEP(
+            if self._prior_c(
                 q_now,
                 kinematics.jacobian,
                 frames,

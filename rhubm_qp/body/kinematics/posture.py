@@ -95,6 +95,8 @@ class PostureKinematics:
         self._hessians: dict[str, ChainHessian] = {}
         self._stale = False  # frames and hand pose not computed for the posture held
         self._q: Array | None = None  # the posture held, as a read-only array (on first read)
+        # the compiled chain (numba imported here, at the first record, not at import)
+        self._chain: Any = None if CHAIN is None else CHAIN.dispatcher
 
     def __call__(self, q: Array) -> tuple[Array, Array]:
         """Hand pose (4, 4) and Jacobian (6, 10) at ``q`` (float (10,) [rad]), new arrays.
@@ -103,10 +105,11 @@ class PostureKinematics:
         (:func:`rhubm_qp.body.kinematics.kernels.chain`, the same numbers to rounding), else
         the numpy code below."""
         self._key = q.tobytes()
-        if CHAIN is not None:
+        chain = self._chain
+        if chain is not None:
             hand = np.empty((4, 4))
             jac = np.empty((6, NUM_JOINTS))
-            CHAIN(
+            chain(
                 q,
                 self._sign,
                 self._offset,
