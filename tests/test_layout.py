@@ -245,10 +245,11 @@ def test_no_private_name_crosses_a_package():
 
 
 def test_import_stays_light():
-    """``import rhubm_qp`` loads no mink, MuJoCo, qpsolvers, scipy or matplotlib."""
+    """``import rhubm_qp`` loads no mink, MuJoCo, qpsolvers, scipy, matplotlib or numba (the
+    kernels import it at their first call)."""
     code = (
         "import sys, rhubm_qp; "
-        "print(sorted(m for m in ('mink', 'mujoco', 'qpsolvers', 'scipy', 'matplotlib', "
+        "print(sorted(m for m in ('mink', 'mujoco', 'qpsolvers', 'scipy', 'matplotlib', 'numba', "
         "'rhubm_qp.tasks', 'rhubm_qp.ik.qp') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
