@@ -74,6 +74,7 @@ class FramePrior:
         self._offset: tuple[Array, Array] | None = None  # (q residual, scaled elbow residual)
         self._offset_for: tuple[int, Any] | None = None  # (id(model), the trajectory's targets)
         self._last_frame = -1
+        self._carried: tuple[Any, Any, tuple[Array, Array]] | None = None  # carried_batch's
 
     def start(self, kinematics: PostureKinematics, state: StepState | None) -> Array:
         """The posture [rad] (10,) the point started from (the current one outside a tracker)."""
@@ -151,6 +152,25 @@ class FramePrior:
         offset of the point."""
         q_star, _, shoulder, elbow = value
         arm = self._arm(model)
+        k = self.start_offset
+        dq, de = self._offset_now(model, state, q0, q_star, elbow_scaled, shoulder, elbow)
+        return (q_star + k * dq, shoulder + arm * (elbow_scaled + k * de), shoulder, elbow)
+
+    def _offset_now(
+        self,
+        model: Any,
+        state: StepState,
+        q0: Array,
+        q_star: Array,
+        elbow_scaled: Array,
+        shoulder: Array,
+        elbow: Array,
+    ) -> tuple[Array, Array]:
+        """The trajectory's start residual ``(wrap(q_0 - q*), (E_0 - S_0) / L - e*)``, formed
+        at the first point asked about (class docstring) and kept: ``q_star``,
+        ``elbow_scaled`` the point's prediction, ``shoulder``, ``elbow`` the centres at its start
+        posture ``q0``."""
+        arm = self._arm(model)
         frame, last = state.frame, self._last_frame
         self._last_frame = frame
         held = self._offset_for
@@ -166,9 +186,39 @@ class FramePrior:
                     q_ref, e_ref = self._predict(model, state.targets[frame - 1], state)
             self._offset = (wrap(q0 - q_ref), (elbow - shoulder) / arm - e_ref)
             self._offset_for = (id(model), state.targets)  # kept alive: the id stays its own
+        assert self._offset is not None
+        return self._offset
+
+    def carried_batch(
+        self, model: Any, state: StepState, q0: Array, shoulder: Array, elbow: Array
+    ) -> tuple[Array, Array] | None:
+        """The predictions for every target of the trajectory with the start offset carried
+        (``q* + k dq``, ``e* + k de``), for the point ``state.frame`` started at ``q0`` (the
+        shoulder and elbow centres there): what :meth:`at` gives point by point (the same
+        operations, so the same bits), for a step that forms its targets itself
+        (:mod:`rhubm_qp.ik.fast_step`). Computed again only when the offset is formed again.
+        None without the trajectory's predictions (:meth:`_batch`)."""
+        batch = self._batch(model, state)
+        if batch is None:
+            return None
+        frame = state.frame
+        offset = self._offset_now(
+            model, state, q0, batch[0][frame], batch[1][frame], shoulder, elbow
+        )
+        kept = self._carried
+        if kept is not None and kept[0] is offset and kept[1] is batch:
+            return kept[2]
         k = self.start_offset
-        dq, de = self._offset  # type: ignore[misc]
-        return (q_star + k * dq, shoulder + arm * (elbow_scaled + k * de), shoulder, elbow)
+        carried = (batch[0] + k * offset[0], batch[1] + k * offset[1])
+        self._carried = (offset, batch, carried)
+        return carried
+
+    def prepare(self, model: Any, state: StepState) -> None:
+        """The predictions for every target of the state's trajectory (``state.targets``),
+        computed now (a tracker calls it before the first point, :meth:`rhubm_qp.ik.QPMethod.
+        prepare_track`) rather than in the first point's step: the same arrays, kept for the
+        steps."""
+        self._batch(model, state)
 
     def _batch(self, model: Any, state: Any) -> tuple[Array, Array] | None:
         """The prior's predictions for every target of the state's trajectory, computed once
@@ -205,7 +255,7 @@ class FramePrior:
         state["_key"] = state["_value"] = state["_kinematics"] = state["_seen_start"] = None
         state["_seen"] = ()
         state["_batch_for"] = state["_batch_value"] = state["_batch_targets"] = None
-        state["_offset"] = state["_offset_for"] = None
+        state["_offset"] = state["_offset_for"] = state["_carried"] = None
         state["_last_frame"] = -1
         return state
 
