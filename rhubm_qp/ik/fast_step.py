@@ -62,7 +62,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rhubm_qp._plumbing.jit import ENABLED, njit
-from rhubm_qp.body.joints import LANDMARK_FRAME
 from rhubm_qp.criteria import Criterion, get_criterion
 from rhubm_qp.criteria.weights import WeightComponents
 from rhubm_qp.criteria.weights.single import JOINT_LIMIT
@@ -86,8 +85,6 @@ _INF = 1e30  # DAQP's open bound, as solve._DaqpWorkspace writes it
 _TOL = SOLVER_TOLERANCES["daqp"]
 _PRIMAL_TOL, _DUAL_TOL = float(_TOL["primal_tol"]), float(_TOL["dual_tol"])
 _NO_BREAKS = np.zeros(0, dtype=np.intc)
-
-_SHOULDER, _ELBOW = LANDMARK_FRAME["shoulder"], LANDMARK_FRAME["elbow"]
 
 # The flat work array's regions (offsets into one float64 buffer).
 _H, _F = 0, 100
@@ -819,13 +816,7 @@ class FastStep:
                 start_frames = self._start_kinematics.at(start_q).frames
             prior = self.posture.frame_prior if self.posture is not None else None
             if prior is not None and prior.start_offset > 0.0:  # FramePrior's start offset
-                carried = prior.carried_batch(
-                    model,
-                    state,
-                    start_q,
-                    start_frames[_SHOULDER, :3, 3].copy(),
-                    start_frames[_ELBOW, :3, 3].copy(),
-                )
+                carried = prior.carried_batch(model, state, start_q, start_frames)
                 if carried is None:
                     return None
                 predicted_q, predicted_elbow = carried

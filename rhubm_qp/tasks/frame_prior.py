@@ -190,24 +190,34 @@ class FramePrior:
         return self._offset
 
     def carried_batch(
-        self, model: Any, state: StepState, q0: Array, shoulder: Array, elbow: Array
+        self, model: Any, state: StepState, q0: Array, start_frames: Array
     ) -> tuple[Array, Array] | None:
         """The predictions for every target of the trajectory with the start offset carried
-        (``q* + k dq``, ``e* + k de``), for the point ``state.frame`` started at ``q0`` (the
-        shoulder and elbow centres there): what :meth:`at` gives point by point (the same
-        operations, so the same bits), for a step that forms its targets itself
-        (:mod:`rhubm_qp.ik.fast_step`). Computed again only when the offset is formed again.
-        None without the trajectory's predictions (:meth:`_batch`)."""
+        (``q* + k dq``, ``e* + k de``), for the point ``state.frame`` started at ``q0`` (its
+        DH frames ``start_frames``, (11, 4, 4)): what :meth:`at` gives point by point (the
+        same operations, so the same bits), for a step that forms its targets itself
+        (:mod:`rhubm_qp.ik.fast_step`). Computed again only when the offset is formed again
+        (a new trajectory, or a point before the last). None without the trajectory's
+        predictions (:meth:`_batch`)."""
+        kept, held, frame = self._carried, self._offset_for, state.frame
+        if (
+            kept is not None
+            and held is not None
+            and held[1] is state.targets
+            and held[0] == id(model)
+            and frame >= self._last_frame
+            and kept[0] is self._offset
+        ):  # this trajectory's, formed already: what _offset_now would keep
+            self._last_frame = frame
+            return kept[2]
         batch = self._batch(model, state)
         if batch is None:
             return None
-        frame = state.frame
+        shoulder = start_frames[_SHOULDER, :3, 3].copy()
+        elbow = start_frames[_ELBOW, :3, 3].copy()
         offset = self._offset_now(
             model, state, q0, batch[0][frame], batch[1][frame], shoulder, elbow
         )
-        kept = self._carried
-        if kept is not None and kept[0] is offset and kept[1] is batch:
-            return kept[2]
         k = self.start_offset
         carried = (batch[0] + k * offset[0], batch[1] + k * offset[1])
         self._carried = (offset, batch, carried)
