@@ -13,6 +13,12 @@ call, not at import, and numba itself is imported then (``import numba`` takes ~
 loads scipy: ``import rhubm_qp`` stays light). Where no cache folder is writable numba
 refuses ``cache=True``: the function is then compiled in memory in every process (still
 correct, only slower to start).
+
+**Trust (decision).** numba's cache files (``*.nbi``, ``*.nbc``) are pickles that numba loads
+at the first call. They are trusted as the ``.pyc`` files beside them are: whoever can write
+into the package's ``__pycache__`` (or the per-user cache folder) can change the code itself.
+A ``NUMBA_CACHE_DIR`` that other users can write is not safe in the same way, so do not share
+one between users; ``RHUBM_QP_NO_JIT=1`` runs without any cache.
 """
 
 from __future__ import annotations

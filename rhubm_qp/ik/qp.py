@@ -59,6 +59,8 @@ Array = NDArray[np.float64]
 __all__ = ["QPMethod"]
 
 _OK = Status.OK
+#: :attr:`QPMethod._fast` not resolved yet (at the method's first step).
+_PENDING: Any = object()
 
 
 class _ModelData:
@@ -191,7 +193,23 @@ class QPMethod:
         )
         self._linear = tuple(limit for limit in self.limits if hasattr(limit, "outside"))
         self._models: weakref.WeakKeyDictionary[Any, _ModelData] = weakref.WeakKeyDictionary()
-        self._fast = fast_step_for(self)
+        self._fast_step: Any = _PENDING
+
+    @property
+    def _fast(self) -> Any:
+        """The compiled step (:func:`~rhubm_qp.ik.fast_step.fast_step_for`: a ``FastStep`` or
+        None), resolved at the first step, not when the method is built. **Decision:** a
+        method built only to check its options (``check_methods`` in a command that hands
+        its trials to worker processes) loads neither numba nor the kernels nor DAQP's C
+        call: about 0.6 s of a ``--jobs 2`` evaluation before its first job went there."""
+        fast = self._fast_step
+        if fast is _PENDING:
+            fast = self._fast_step = fast_step_for(self)
+        return fast
+
+    @_fast.setter
+    def _fast(self, value: Any) -> None:
+        self._fast_step = value
 
     # ------------------------------------------------------------ kinematics
     def _data(self, model: UpperBodyModel) -> _ModelData:
@@ -284,7 +302,9 @@ class QPMethod:
         step); any other method, and any step the kernels leave, through :meth:`build` and
         :func:`~rhubm_qp.ik.solve_ik`."""
         q_arr = np.asarray(q, dtype=float)
-        fast = self._fast
+        fast = self._fast_step
+        if fast is _PENDING:
+            fast = self._fast
         if fast is not None:
             result = fast.step(self, model, q_arr, error6, state)
             if result is not None:
@@ -316,13 +336,13 @@ class QPMethod:
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_models"] = None  # rebuilt per model after unpickling (MuJoCo data is not picklable)
-        state["_fast"] = None  # its arrays are views of one buffer: rebuilt after unpickling
+        del state["_fast_step"]  # its arrays are views of one buffer: rebuilt after unpickling
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._models = weakref.WeakKeyDictionary()
-        self._fast = fast_step_for(self)
+        self._fast_step = _PENDING
 
     def __repr__(self) -> str:
         tasks = ", ".join(map(repr, self.tasks))
