@@ -103,6 +103,55 @@ def test_a_flagged_frame_keeps_its_angles_and_a_stray_file_is_no_trial(tmp_path,
     np.testing.assert_array_equal(trial.hand, original.hand)  # no bridge over a finite frame
 
 
+def test_workers_take_the_fit_rows_the_command_read(tmp_path, measured, monkeypatch):
+    """--jobs 2 on a measured folder: the command reads fit.csv once and hands each job its
+    trial's rows; the reports are those of --jobs 1 byte for byte, and a view given the rows
+    does not read the file (here one whose frame 4 was flagged since: the given rows win)."""
+    _, folder = measured
+    common = ["--methods", "ln,qp_cwm", "--quiet", "--figures", "none"]
+    outs = {}
+    for jobs in ("1", "2"):
+        outs[jobs] = tmp_path / f"j{jobs}"
+        assert (
+            main(["evaluate", str(folder), "--out", str(outs[jobs]), "--jobs", jobs, *common]) == 0
+        )
+    for name in ("rms.csv", "fit.csv", "frames.csv", "measures.csv"):
+        assert (outs["1"] / name).read_bytes() == (outs["2"] / name).read_bytes(), name
+
+    from rhubm_qp.evaluate import run
+
+    class Pool:
+        parallel = True
+
+    keys = [run.TrialKey("ADL003", "forward_reach", 1, "R"), run.TrialKey("ADL003", "x", 9, "R")]
+    records = run._fit_records(str(folder), keys, Pool())
+    given, absent = records[keys[0]], records[keys[1]]
+    assert given[0][0] == ("ADL003", "R", "forward_reach", 1) and absent[0][1] is None
+    assert run._fit_records(str(folder), keys, type("Here", (), {"parallel": False})()) == {}
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for path in folder.iterdir():
+        copy.joinpath(path.name).write_bytes(path.read_bytes())
+    rows = (copy / "fit.csv").read_text().splitlines()
+    at = rows[0].split(",").index("flagged")
+    cells = rows[5].split(",")
+    cells[at] = "1"
+    rows[5] = ",".join(cells)
+    (copy / "fit.csv").write_text("\n".join(rows) + "\n")
+    view = MotFolder(copy)
+    view.give_frame_records(given)
+
+    def unread(path):
+        raise AssertionError(f"{path} read although its rows were given")
+
+    original = MotFolder(folder).load("ADL003", "forward_reach", 1, side="R")
+    monkeypatch.setattr("rhubm_qp.datasets.mot_folder.read_fit", unread)
+    trial = view.load("ADL003", "forward_reach", 1, side="R")
+    np.testing.assert_array_equal(trial.flags, original.flags)
+    assert not trial.flags[4]
+    np.testing.assert_array_equal(trial.fit.elbow_error, original.fit.elbow_error)
+
+
 def trials_file(folder):
     return _read(folder / "trials.csv")[0]["file"]
 

@@ -183,6 +183,7 @@ class MotFolder:
         index = self.folder / "trials.csv"
         self._index = read_trials(index) if index.is_file() else None
         self._fit: dict[Any, FrameRecord] | None = None
+        self._given: dict[Any, FrameRecord | None] = {}
 
     @property
     def subjects(self) -> dict[str, Subject]:
@@ -239,7 +240,24 @@ class MotFolder:
             and (side is None or f.side == side)
         ]
 
+    def frame_records(self, idents: Iterable[tuple[str, str, str, int]]) -> tuple[Any, ...]:
+        """The ``fit.csv`` rows of the trials ``(participant, side, task, number)``: a
+        :class:`~rhubm_qp.datasets.measured.FrameRecord` each, None for a trial the file does
+        not list (or no file). The whole file is read once per view."""
+        return tuple(self._frame_record(*ident) for ident in idents)
+
+    def give_frame_records(self, records: Iterable[tuple[Any, FrameRecord | None]]) -> None:
+        """Take trials' ``fit.csv`` rows read by another process (:meth:`frame_records` there,
+        ``(ident, record)`` pairs), so that :meth:`load` of those trials does not read the whole
+        file here (0.4 s for the shipped 69,000 rows, in every worker of an evaluation: the
+        command's process reads it once and hands each job its trial's rows)."""
+        for ident, record in records:
+            self._given[(ident[0], ident[1], ident[2], int(ident[3]))] = record
+
     def _frame_record(self, participant: str, side: str, task: str, number: int) -> Any:
+        ident = (participant, side, task, int(number))
+        if ident in self._given:
+            return self._given[ident]
         if self._fit is None:
             path = self.folder / "fit.csv"
             self._fit = read_fit(path) if path.is_file() else {}

@@ -42,6 +42,10 @@ class TrialJob:
         cache: A measured-trial cache folder (:mod:`rhubm_qp.datasets.trial_cache`), or None.
         others: With ``limits="subject"``: the reliable measured angles of the participant's
             other trials of that arm, by (task, number); None: read them here.
+        fit_records: A folder of ``.mot`` files: its trials' ``fit.csv`` rows, read once by
+            the process that made the jobs (``(participant, side, task, number)`` and the
+            :class:`~rhubm_qp.datasets.measured.FrameRecord` or None), so that a worker does
+            not read the whole file again; None: the worker reads it.
     """
 
     folder: str
@@ -53,6 +57,7 @@ class TrialJob:
     schedules: str | None = None
     cache: str | None = None
     others: tuple[tuple[tuple[str, int], Array], ...] | None = None
+    fit_records: tuple[tuple[tuple[str, str, str, int], Any], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -88,9 +93,48 @@ def run_job(job: TrialJob) -> list[TrialOutcome]:
     """Load and evaluate each trial of a job; any failure becomes that outcome's ``error``."""
     loaded: dict[tuple[str, int], Any] = {}
     observed: dict[tuple[str, int], Array] = {}
+    if job.fit_records is not None:
+        _give_fit_records(job)
     if job.limits == "subject":
         observed = dict(job.others) if job.others is not None else _observed_ranges(job, loaded)
     return [_run_one(job, key, observed, loaded) for key in job.keys]
+
+
+def _give_fit_records(job: TrialJob) -> None:
+    """Hand the job's ``fit.csv`` rows to this process's view of the folder (a folder that
+    cannot be opened here is reported by its trials)."""
+    from rhubm_qp.datasets import open_dataset
+
+    try:
+        dataset = open_dataset(job.folder)
+    except RhubmError:
+        return
+    give = getattr(dataset, "give_frame_records", None)
+    if give is not None:
+        give(job.fit_records)
+
+
+def _fit_records(
+    folder: str, keys: Sequence[TrialKey], workers: Any
+) -> dict[TrialKey, tuple[tuple[tuple[str, str, str, int], Any], ...]]:
+    """For jobs that run on workers, each trial's ``fit.csv`` rows of a folder of ``.mot``
+    files, read here once (:class:`TrialJob` ``fit_records``; every worker would read the
+    whole file: 0.4 s each for the shipped one, while this process waits for them); empty
+    for another layout, in this process, or a file that cannot be read (the trials report it)."""
+    if not workers.parallel:
+        return {}
+    from rhubm_qp.datasets import open_dataset
+
+    try:
+        dataset = open_dataset(folder)
+        records = getattr(dataset, "frame_records", None)
+        if records is None:
+            return {}
+        idents = [(k.participant, k.side, k.task, int(k.number)) for k in keys]
+        found = records(idents)
+    except RhubmError:
+        return {}
+    return {key: ((ident, record),) for key, ident, record in zip(keys, idents, found, strict=True)}
 
 
 def _observed_ranges(job: TrialJob, loaded: dict[tuple[str, int], Any]) -> dict[Any, Array]:
@@ -400,6 +444,7 @@ def run_trials(
             if store is None:  # every trial is read twice: keep them for this run only
                 store = stack.enter_context(tempfile.TemporaryDirectory(prefix="rhubm-trials-"))
             others = _others(folder, [key for key, _ in plan], store, workers)
+        fit_records = _fit_records(folder, [key for key, _ in plan], workers)
         job_list = [
             TrialJob(
                 folder,
@@ -411,6 +456,7 @@ def run_trials(
                 folder_of_schedules,
                 store,
                 others.get(key),
+                fit_records.get(key),
             )
             for key, specs in plan
         ]
