@@ -84,15 +84,21 @@ class Workers:
         """True when jobs run outside this process."""
         return self.scheduler is not None or self.jobs > 1
 
-    def warm(self, modules: Sequence[str] = ()) -> Workers:
+    def warm(self, modules: Sequence[str] = (), measured: bool = True) -> Workers:
         """Begin starting the worker processes now, with :data:`PRELOAD` and ``modules``
         (names) imported there, so that it overlaps what this process does before the first
         jobs (its own imports, the checks of the input): under ``forkserver`` the fork server
         starts importing them (the workers are forked from it at the first job); under
-        ``spawn`` the workers start and import them. Nothing on dask or with ``jobs=1``."""
+        ``spawn`` the workers start and import them. Nothing on dask or with ``jobs=1``.
+
+        ``measured``: False when the jobs read no measured-trial cache (a folder of ``.mot``
+        files): the fork server then does not pin the measurement code's fingerprint
+        (:data:`_PIN`, about 0.17 s before its first worker). A server started so serves this
+        process's later pools too; a worker of it that does read the cache computes the
+        fingerprint itself, of the source files as they are then."""
         if self.scheduler is not None or self.jobs == 1 or self._pool is not None:
             return self
-        context = _start_context(modules)  # a fork server starts, and imports meanwhile
+        context = _start_context(modules, pin=measured)  # a fork server starts, and imports
         if context.get_start_method() == "forkserver":
             return self
         pool = self._processes()
@@ -213,7 +219,7 @@ PRELOAD = (
 _PIN = "rhubm_qp.datasets.ue_adl.preload"
 
 
-def _start_context(modules: Sequence[str] = ()) -> Any:
+def _start_context(modules: Sequence[str] = (), pin: bool = True) -> Any:
     """How the worker processes start (:data:`START_METHOD_ENV`), the fork server started.
 
     Never a plain fork of this process: MuJoCo, BLAS and the caller's own threads (a notebook's,
@@ -250,7 +256,8 @@ def _start_context(modules: Sequence[str] = ()) -> Any:
     context = mp.get_context(method)
     if method == "forkserver":
         # the first call starts the fork server; later ones leave its imports as they are
-        context.set_forkserver_preload(list(dict.fromkeys([*PRELOAD, *modules, _PIN])))
+        pinned = [_PIN] if pin else []
+        context.set_forkserver_preload(list(dict.fromkeys([*PRELOAD, *modules, *pinned])))
         _start_fork_server()
     return context
 

@@ -140,9 +140,15 @@ def measurement_modules(folder: Path, cache: bool | str) -> tuple[str, ...]:
     checked here without importing the data sets (this runs before the workers start)."""
     from rhubm_qp.datasets.trial_cache import resolve_cache
 
+    return MEASUREMENT_MODULES if not angle_folder(folder) and resolve_cache(cache) is None else ()
+
+
+def angle_folder(folder: Path) -> bool:
+    """True for a folder of ``.mot`` (or ``.sto``) files with ``subjects.csv``: its trials are
+    read as angles, never measured (the rule of :func:`rhubm_qp.datasets.open_dataset`, checked
+    without importing the data sets)."""
     has_angles = any(folder.glob("*.mot")) or any(folder.glob("*.sto"))
-    mot_folder = (folder / "subjects.csv").is_file() and has_angles
-    return MEASUREMENT_MODULES if not mot_folder and resolve_cache(cache) is None else ()
+    return (folder / "subjects.csv").is_file() and has_angles
 
 
 def cache_from_args(args: argparse.Namespace) -> bool | str:

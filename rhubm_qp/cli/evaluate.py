@@ -16,6 +16,7 @@ from rhubm_qp.cli.common import (
     add_personalise_option,
     add_report_folder_options,
     add_trial_options,
+    angle_folder,
     cache_from_args,
     measurement_modules,
 )
@@ -55,7 +56,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     # one start of the workers for the evaluation and the report, begun now: their imports
     # overlap this process's checks of the input
     with Workers(args.jobs, args.scheduler) as workers:
-        workers.warm(measurement_modules(folder, cache_from_args(args)))
+        cache = cache_from_args(args)
+        workers.warm(measurement_modules(folder, cache), measured=not angle_folder(folder))
         from rhubm_qp.evaluate.priors import with_prior
         from rhubm_qp.evaluate.protocols import with_protocols
 
