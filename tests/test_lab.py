@@ -237,6 +237,11 @@ def test_a_converted_trial_measures_the_same_angles_bit_for_bit(lab):
     assert np.array_equal(ours.q, theirs.q, equal_nan=True)
     assert np.array_equal(ours.flags, theirs.flags)
     assert ours.subject == theirs.subject
+    # where the height and mass came from: the lab's table, not ADLinfo
+    sources, theirs_sources = ours.metadata["subject_sources"], theirs.metadata["subject_sources"]
+    assert sources["height"] == sources["mass"] == "participants.csv"
+    assert theirs_sources["height"] == theirs_sources["mass"] == "ADLinfo"
+    assert sources["upper_arm"] == theirs_sources["upper_arm"] == "static"
 
 
 # ---------------------------------------------------------------------- renaming, mixed formats

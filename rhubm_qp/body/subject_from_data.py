@@ -53,8 +53,8 @@ class SubjectFromData:
 
     Attributes:
         subject: The subject.
-        sources: Field -> ``"static"``, ``"ADLinfo"``, ``"stature ratio"`` or a default's
-            description.
+        sources: Field -> ``"static"``, the table the height and mass came from (``"ADLinfo"``,
+            ``"participants.csv"``: ``source``), ``"stature ratio"`` or a default's description.
         tape: Tape lengths [m] (``upper_arm``, ``forearm``) when given.
         tape_minus_static: Their differences to the landmark lengths [m].
         warnings: Human-readable notes (large tape differences, defaults used).
@@ -82,6 +82,7 @@ def subject_from_static(
     tape_upper_arm: Any = None,
     tape_forearm: Any = None,
     name: str = "",
+    source: str = "ADLinfo",
 ) -> SubjectFromData:
     """Build a subject from landmark lengths, with optional stature, mass and tapes.
 
@@ -92,6 +93,8 @@ def subject_from_static(
         mass: Body mass [kg] or None/empty.
         tape_upper_arm, tape_forearm: Tape lengths [m] or None/empty.
         name: Participant id.
+        source: Where ``height`` and ``mass`` were read (the ``sources`` entry of a given one):
+            ``"ADLinfo"`` (a UE ADL row, the default), ``"participants.csv"`` (a lab folder).
 
     Raises:
         InvalidSubjectError: The lengths are inconsistent (see :class:`Subject`).
@@ -109,14 +112,14 @@ def subject_from_static(
         sources["height"] = "default: (upper_arm + forearm) / (0.186 + 0.146)"
         warnings.append(f"height missing: {h:.3f} m from the arm length (Drillis-Contini ratios)")
     else:
-        sources["height"] = "ADLinfo"
+        sources["height"] = source
     m = _number(mass)
     if m is None:
         m = DEFAULT_BMI * h**2
         sources["mass"] = "default: 24.5 kg/m^2 x height^2 (Table 3.2 mean BMI)"
         warnings.append(f"mass missing: {m:.1f} kg from the Table 3.2 mean BMI")
     else:
-        sources["mass"] = "ADLinfo"
+        sources["mass"] = source
         bmi = m / h**2
         if not PLAUSIBLE_BMI[0] <= bmi <= PLAUSIBLE_BMI[1]:
             warnings.append(

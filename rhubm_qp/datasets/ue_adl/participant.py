@@ -150,6 +150,7 @@ def build_setup(
         tape_upper_arm=_tape(row, "upper_arm", "UA", side),
         tape_forearm=_tape(row, "forearm", "LA", side),
         name=participant,
+        source="ADLinfo" if row_source == "ADLinfo.xlsx" else row_source,
     )
     if not row:
         notes.append(
