@@ -177,7 +177,8 @@ def _verdict(text: str, challenger: str, baseline: str) -> re.Match[str]:
     pattern = (
         rf"- Does {re.escape(challenger)} beat {re.escape(baseline)}\? \*\*(yes|no|tie)\*\*: "
         r"mean RMS per joint ([\d.]+) vs ([\d.]+) deg"
-        r"(?:; lower on (\d+)/10 joints and on (\d+)/(\d+) trials\.)?"
+        r"(?:; lower on (\d+)/10 joints(?: \((\d+) equal within 0\.005 deg\))? and on "
+        r"(\d+)/(\d+) trials(?: \((\d+) equal within 0\.005 deg\))?\.)?"
     )
     found = re.search(pattern, text)
     assert found is not None, f"no verdict for {challenger} vs {baseline}"
@@ -202,18 +203,24 @@ def test_summary_verdicts_are_the_closed_form_answers(report, challenger, baseli
     assert float(found.group(2)) == pytest.approx(a, abs=digits)
     assert float(found.group(3)) == pytest.approx(b, abs=digits)
     if verdict != "tie":
-        joints = int(np.sum(ours.mean(axis=0) < theirs.mean(axis=0)))
-        wins = int(np.sum(ours.mean(axis=1) < theirs.mean(axis=1)))
-        assert (int(found.group(4)), int(found.group(5)), int(found.group(6))) == (
-            joints,
-            wins,
+        # lower by more than 0.005 deg; equal within it is said apart (none: no bracket)
+        per_joint = ours.mean(axis=0) - theirs.mean(axis=0)
+        per_trial = ours.mean(axis=1) - theirs.mean(axis=1)
+        counts = [
+            int(np.sum(per_joint <= -0.005)),
+            int(np.sum(np.abs(per_joint) < 0.005)),
+            int(np.sum(per_trial <= -0.005)),
             len(keys),
-        )
-    # and the numbers behind them: wln_cwm lower on 8 joints and on 2 of 3 trials; wln on 1, 0
+            int(np.sum(np.abs(per_trial) < 0.005)),
+        ]
+        said = [int(g) if g is not None else 0 for g in found.group(4, 5, 6, 7, 8)]
+        assert said == counts
+    # and the numbers behind them: wln_cwm lower on 8 joints and on 2 of 3 trials; wln lower
+    # on 1 joint, equal on the 3 whose offsets are ln's (known_answers.OFFSETS), on no trial
     if challenger == "wln_cwm":
-        assert found.group(4, 5, 6) == ("8", "2", "3")
+        assert found.group(4, 5, 6, 7, 8) == ("8", None, "2", "3", None)
     if challenger == "wln":
-        assert found.group(4, 5, 6) == ("1", "0", "3")
+        assert found.group(4, 5, 6, 7, 8) == ("1", "3", "0", "3", None)
 
 
 def test_summary_counts_the_tracking_flags(report):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -93,10 +93,14 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         mean_c, _, n, _ = table[challenger]
         mean_b = table[baseline].mean
         a, b = float(np.nanmean(mean_c)), float(np.nanmean(mean_b))
-        joints = int(np.sum(mean_c < mean_b))
+        # a joint or trial counts as lower only by more than TIE_DEG: a QP twin equal to its
+        # closed form there would otherwise be "lower" or not by the last bits
+        joints, joints_equal = _lower_and_equal(np.asarray(mean_c) - np.asarray(mean_b))
         per_trial_c = _trial_means(evaluation, task, challenger)
         per_trial_b = _trial_means(evaluation, task, baseline)
-        wins = sum(per_trial_c[k] < per_trial_b[k] for k in per_trial_c if k in per_trial_b)
+        wins, trials_equal = _lower_and_equal(
+            np.array([per_trial_c[k] - per_trial_b[k] for k in per_trial_c if k in per_trial_b])
+        )
         from rhubm_qp.evaluate.report.measures_summary import training_mark
 
         mark = training_mark(evaluation, challenger, task) or training_mark(
@@ -112,9 +116,21 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         verdict = "**yes**" if a < b else "**no**"
         lines.append(
             f"- Does {challenger} beat {baseline}? {verdict}: mean RMS per joint {a:.2f} vs "
-            f"{b:.2f} deg; lower on {joints}/10 joints and on {wins}/{plural(n, 'trial')}{mark}."
+            f"{b:.2f} deg; lower on {joints}/10 joints{_equal(joints_equal)} and on "
+            f"{wins}/{plural(n, 'trial')}{_equal(trials_equal)}{mark}."
         )
     return lines
+
+
+def _lower_and_equal(diff: Any) -> tuple[int, int]:
+    """How many differences (challenger minus baseline, deg) are lower by more than
+    :data:`TIE_DEG`, and how many are equal within it (NaN: neither)."""
+    diff = np.asarray(diff, dtype=float)
+    return int(np.sum(diff <= -TIE_DEG)), int(np.sum(np.abs(diff) < TIE_DEG))
+
+
+def _equal(count: int) -> str:
+    return f" ({count} equal within {TIE_DEG} deg)" if count else ""
 
 
 def schedules_used(evaluation: Evaluation, task: str) -> str:
