@@ -180,6 +180,27 @@ def unit_direction(
     return direction * (1.0 / norm), True
 
 
+def direction_row(
+    context: CriterionContext | None, part: Part, criterion: str
+) -> tuple[Array, int]:
+    """The context's direction of one posture as a (3,) or (6,) row and the index of the
+    part's first component in it (3 for the angular half of a 6-vector, else 0): what
+    :func:`unit_direction` normalises, for the compiled gradients, which normalise it
+    themselves (:func:`rhubm_qp.criteria._kinematics.unit_into`).
+
+    Raises:
+        CriterionError: As :func:`unit_direction`.
+    """
+    if context is None or context.direction is None:
+        raise _no_direction(criterion, part)
+    direction = context.direction
+    if direction.ndim == 2:
+        if direction.shape[0] != 1:
+            raise _row_count(criterion, direction.shape[0], 1)
+        direction = direction[0]
+    return direction, 3 if part == "angular" and direction.shape[0] == 6 else 0
+
+
 def _no_direction(criterion: str, part: Part) -> CriterionError:
     return CriterionError(
         f"{criterion} needs the direction of the hand's {part} motion: pass "

@@ -21,7 +21,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.criteria._kinematics import (
+    MANIPULABILITY_GRADIENT,
+    compiled_jacobian,
     contract_hessian,
     det3,
     gram,
@@ -83,6 +86,11 @@ class Manipulability(Criterion):
         kinematics: PostureKinematics,
         context: CriterionContext | None = None,
     ) -> Array:
+        jacobian = compiled_jacobian(kinematics)
+        if jacobian is not None:  # one compiled pass, the same operations
+            out = np.empty(NUM_JOINTS)
+            MANIPULABILITY_GRADIENT.dispatcher(jacobian, self.part == "linear", out)
+            return out
         block = jacobian_block(kinematics, self.part)
         adjugate, det, regular = gram_adjugate_single(block @ block.T)
         if not regular:

@@ -31,14 +31,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.criteria._directional import DirectionalCriterion
 from rhubm_qp.criteria._kinematics import (
+    MECHANICAL_ADVANTAGE_GRADIENT,
+    NO_TORQUE_RTOL,
+    compiled_jacobian,
     contract_hessian,
     hand_axes_columns,
     jacobian_block,
 )
 from rhubm_qp.criteria.context import (
     CriterionContext,
+    direction_row,
     joint_weights,
     unit_direction,
     unit_directions,
@@ -49,9 +54,6 @@ if TYPE_CHECKING:
     from rhubm_qp.body.model import UpperBodyModel
 
 Array = NDArray[np.float64]
-
-#: ``tau^T W tau`` below this fraction of ``sum_i W_i |J_i|^2`` counts as "no torque needed".
-NO_TORQUE_RTOL = 1e-24
 
 
 class MechanicalAdvantage(DirectionalCriterion):
@@ -109,6 +111,15 @@ class MechanicalAdvantage(DirectionalCriterion):
         kinematics: PostureKinematics,
         context: CriterionContext | None = None,
     ) -> Array:
+        jacobian = compiled_jacobian(kinematics)
+        if jacobian is not None:  # one compiled pass, the same operations
+            direction, offset = direction_row(context, self.part, self.name)
+            weights = joint_weights(model, context)
+            out = np.empty(NUM_JOINTS)
+            MECHANICAL_ADVANTAGE_GRADIENT.dispatcher(
+                jacobian, self.part == "linear", direction, offset, weights, out
+            )
+            return out
         value, weighted_tau, unit, block = self._terms_single(model, kinematics, context)
         if value == 0.0:
             return np.zeros(block.shape[1])

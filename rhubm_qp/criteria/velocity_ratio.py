@@ -25,8 +25,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.criteria._directional import DirectionalCriterion
 from rhubm_qp.criteria._kinematics import (
+    VELOCITY_RATIO_GRADIENT,
+    compiled_jacobian,
     contract_hessian,
     gram,
     gram_adjugate_single,
@@ -36,6 +39,7 @@ from rhubm_qp.criteria._kinematics import (
 )
 from rhubm_qp.criteria.context import (
     CriterionContext,
+    direction_row,
     joint_weights,
     unit_direction,
     unit_directions,
@@ -103,6 +107,15 @@ class VelocityRatio(DirectionalCriterion):
         kinematics: PostureKinematics,
         context: CriterionContext | None = None,
     ) -> Array:
+        jacobian = compiled_jacobian(kinematics)
+        if jacobian is not None:  # one compiled pass, the same operations
+            direction, offset = direction_row(context, self.part, self.name)
+            weights = joint_weights(model, context)
+            out = np.empty(NUM_JOINTS)
+            VELOCITY_RATIO_GRADIENT.dispatcher(
+                jacobian, self.part == "linear", direction, offset, weights, out
+            )
+            return out
         value, y, inverse_weights, block = self._terms_single(model, kinematics, context)
         if value == 0.0:
             return np.zeros(block.shape[1])
