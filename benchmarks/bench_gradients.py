@@ -20,6 +20,14 @@ joint-limit and criterion-gradient weights (eq. 6.20) and the damped WLN solve (
 
 Goals: analytic >= 8x faster than numeric; the two steps ``dq`` equal to 1e-6 rad.
 
+**The single-posture gradients** (``criterion.gradient_at``, what both ``wln_cwm`` and
+``qp_cwm`` call once per step): the compiled kernel (:mod:`rhubm_qp.criteria._kinematics`, with
+numba) against the numpy code it replaces (``criterion._numpy_gradient_at``, the path without
+numba), each at ``--postures`` fresh postures (the record recomputed before every pass, outside
+the timer, so the numpy path builds its Hessian once per posture, as in tracking), best of 5
+passes, in this process; with the largest difference between the two (relative to the largest
+gradient component).
+
 For reference (no goal): the public, checked :func:`rhubm_qp.criteria.weights.combined_weights`
 alone, analytic vs ``numeric=True``, whose central differences stack the 20 perturbed postures into
 one (20, 10) batch through the batched model (vectorised differences: much cheaper than 20 single
@@ -38,7 +46,7 @@ import numpy as np
 
 import rhubm_qp
 from rhubm_qp.body.kinematics import PostureKinematics
-from rhubm_qp.criteria import AVR, LM, Criterion, CriterionContext
+from rhubm_qp.criteria import AM, AMA, AVR, LM, LMA, LVR, Criterion, CriterionContext
 from rhubm_qp.criteria.weights import combined_weights
 from rhubm_qp.ik import WLNCWM, StepState
 
@@ -53,6 +61,27 @@ def seconds_per_call(function: Callable[[], Any], repeat: int) -> float:
             function()
         runs.append((time.perf_counter() - start) / repeat)
     return statistics.median(runs)
+
+
+def seconds_per_gradient(
+    gradient: Callable[..., Any],
+    model: rhubm_qp.UpperBodyModel,
+    records: list[PostureKinematics],
+    qs: np.ndarray,
+    contexts: list[CriterionContext],
+    passes: int = 5,
+) -> float:
+    """Best of ``passes`` over all postures, per call; every record recomputed before each
+    pass (no Hessian kept from the pass before)."""
+    best = float("inf")
+    for _ in range(passes + 1):  # the first pass warms up (and compiles)
+        for kinematics, q in zip(records, qs, strict=True):
+            kinematics(q)
+        start = time.perf_counter()
+        for kinematics, context in zip(records, contexts, strict=True):
+            gradient(model, kinematics, context)
+        best = min(best, time.perf_counter() - start)
+    return best / len(records)
 
 
 class Steps:
@@ -126,6 +155,24 @@ def main() -> None:
         print(
             f"{criterion.name:<10}{t_a * 1e6:>10.1f}us{t_n * 1e6:>10.1f}us{t_n / t_a:>7.1f}x"
             f"{np.abs(dq_a - dq_n).max():>14.2e} rad  (max |dq| {np.abs(dq_a).max():.2e})"
+        )
+
+    print(f"\ngradient_at, {args.postures} fresh postures, best of 5 passes")
+    print(f"{'criterion':<10}{'compiled':>12}{'numpy':>12}{'ratio':>8}{'max rel. diff':>16}")
+    records = [model.single_kinematics() for _ in qs[:m]]
+    contexts = [CriterionContext.unchecked(d, 0.0) for d in dx[:m]]
+    for criterion in (LM, AM, LVR, AVR, LMA, AMA):
+        t_c = seconds_per_gradient(criterion.gradient_at, model, records, qs[:m], contexts)
+        t_p = seconds_per_gradient(criterion._numpy_gradient_at, model, records, qs[:m], contexts)
+        worst = 0.0
+        for kinematics, q, context in zip(records, qs[:m], contexts, strict=True):
+            kinematics(q)
+            fast = criterion.gradient_at(model, kinematics, context)
+            reference = criterion._numpy_gradient_at(model, kinematics, context)
+            worst = max(worst, float(np.abs(fast - reference).max() / np.abs(reference).max()))
+        print(
+            f"{criterion.name:<10}{t_c * 1e6:>10.2f}us{t_p * 1e6:>10.2f}us{t_p / t_c:>7.1f}x"
+            f"{worst:>16.1e}"
         )
 
     print("\nreference: combined_weights alone (checked input; numeric = one stacked batch)")

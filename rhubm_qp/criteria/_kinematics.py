@@ -22,10 +22,25 @@ n x n Hessian, by the triple-product identity ``a . (b x c) = b . (c x a)``::
 
 **One posture** (the criteria's ``value_at`` / ``gradient_at`` on a
 :class:`~rhubm_qp.body.kinematics.PostureKinematics`): there numpy's per-call cost, not the
-arithmetic, sets the time, and the full Hessian in the layout of
+arithmetic, sets the time. With numba (the ``fast`` extra, :mod:`rhubm_qp._plumbing.jit`) the
+gradients of LM/AM, LVR/AVR and LMA/AMA are one compiled call each
+(:func:`manipulability_gradient`, :func:`velocity_ratio_gradient`,
+:func:`mechanical_advantage_gradient`) on the posture's hand Jacobian as the record holds it
+(the axes are its angular rows): the block's Gram matrix and adjugate, ``y``, the ``K`` of the
+criterion and the O(n) contraction above (:func:`contract_into`), no Hessian formed; about
+1.5-3 us a call instead of 17-40 us (``benchmarks/bench_gradients.py``). **Decision: the numpy
+code stays** as each criterion's ``_numpy_gradient_at``, the path without numba
+(``RHUBM_QP_NO_JIT=1``) or for a Jacobian that is not a float64 (6, 10) array
+(:func:`compiled_jacobian`): there the full Hessian in the layout of
 :func:`rhubm_qp.body.kinematics.chain_hessian` (four numpy calls, cached per posture) makes every
-contraction two matrix-vector products (:meth:`rhubm_qp.body.kinematics.ChainHessian.contract`).
-The Gram matrices of one posture are inverted by cofactors (:func:`gram_adjugate_single`).
+contraction two matrix-vector products (:meth:`rhubm_qp.body.kinematics.ChainHessian.contract`),
+and the Gram matrices are inverted by cofactors (:func:`gram_adjugate_single`). The two paths
+do the same steps with the same scalar formulas (the cofactors, the singular and zero-direction
+tests, the scale factors); they differ in the order of the sums: numpy's matrix products go
+through BLAS (its own order, maybe fused multiply-adds) and its contraction sums the Hessian
+table, the kernel sums in joint order and contracts by the triple product. So the gradients
+agree to rounding (about 1e-14 of their largest component; ``tests/test_gradient_kernels.py``),
+not bit for bit; the compiled kernels equal their own Python source bit for bit.
 
 Layout: ``columns[n, i, :]`` is column i of the 3 x 10 block, ``hessian[n, j, i, :]`` is
 ``d columns[n, i, :] / d q_j``.
@@ -194,7 +209,7 @@ def adjugate_into(matrix: Array, adjugate: Array) -> float:
     c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g
     det = a * c00 + b * c01 + c * c02
     scale = (a + e + i) / 3.0
-    if not det > SINGULAR_RTOL * scale**3:
+    if not det > SINGULAR_RTOL * scale**3.0:  # pow(), as gram_adjugate_single's scale**3
         return math.nan
     adjugate[0, 0], adjugate[0, 1], adjugate[0, 2] = c00, c * h - b * i, b * f - c * e
     adjugate[1, 0], adjugate[1, 1], adjugate[1, 2] = c01, a * i - c * g, c * d - a * f
@@ -287,7 +302,7 @@ def velocity_ratio_gradient(
             out[j] = 0.0
         return
     value = 1.0 / denominator
-    scale = 2.0 * value**2
+    scale = 2.0 * value**2.0  # pow(), as Python's value**2
     k = np.empty((3, 10))
     for i in range(10):
         v = (y[0] * jac[r, i] + y[1] * jac[r + 1, i] + y[2] * jac[r + 2, i]) * inverse_weights[i]
@@ -324,7 +339,7 @@ def mechanical_advantage_gradient(
             out[j] = 0.0
         return
     value = 1.0 / math.sqrt(squared)
-    factor = -(value**3)
+    factor = -(value**3.0)  # pow(), as Python's value**3 (numba: products for an int power)
     k = np.empty((3, 10))
     for a in range(3):
         ua = unit[a] * factor

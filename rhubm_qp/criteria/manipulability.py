@@ -86,11 +86,23 @@ class Manipulability(Criterion):
         kinematics: PostureKinematics,
         context: CriterionContext | None = None,
     ) -> Array:
+        """The gradient at the posture ``kinematics`` holds: one compiled pass
+        (:mod:`rhubm_qp.criteria._kinematics`, the numba kernels) where numba is there, else
+        :meth:`_numpy_gradient_at` (the same operations; sums may differ in the last bits)."""
         jacobian = compiled_jacobian(kinematics)
-        if jacobian is not None:  # one compiled pass, the same operations
+        if jacobian is not None:
             out = np.empty(NUM_JOINTS)
             MANIPULABILITY_GRADIENT.dispatcher(jacobian, self.part == "linear", out)
             return out
+        return self._numpy_gradient_at(model, kinematics, context)
+
+    def _numpy_gradient_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
+    ) -> Array:
+        """:meth:`gradient_at` in numpy (without numba; the tests compare the two)."""
         block = jacobian_block(kinematics, self.part)
         adjugate, det, regular = gram_adjugate_single(block @ block.T)
         if not regular:

@@ -111,8 +111,11 @@ class MechanicalAdvantage(DirectionalCriterion):
         kinematics: PostureKinematics,
         context: CriterionContext | None = None,
     ) -> Array:
+        """The gradient at the posture ``kinematics`` holds: one compiled pass
+        (:mod:`rhubm_qp.criteria._kinematics`, the numba kernels) where numba is there, else
+        :meth:`_numpy_gradient_at` (the same operations; sums may differ in the last bits)."""
         jacobian = compiled_jacobian(kinematics)
-        if jacobian is not None:  # one compiled pass, the same operations
+        if jacobian is not None:
             direction, offset = direction_row(context, self.part, self.name)
             weights = joint_weights(model, context)
             out = np.empty(NUM_JOINTS)
@@ -120,6 +123,15 @@ class MechanicalAdvantage(DirectionalCriterion):
                 jacobian, self.part == "linear", direction, offset, weights, out
             )
             return out
+        return self._numpy_gradient_at(model, kinematics, context)
+
+    def _numpy_gradient_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
+    ) -> Array:
+        """:meth:`gradient_at` in numpy (without numba; the tests compare the two)."""
         value, weighted_tau, unit, block = self._terms_single(model, kinematics, context)
         if value == 0.0:
             return np.zeros(block.shape[1])
