@@ -105,21 +105,24 @@ def test_compiled_gradient_equals_the_numpy_gradient(real, model, rng, criterion
 
 @needs_numba
 def test_a_jacobian_the_kernels_cannot_take_gets_the_numpy_code(model, rng):
-    """A caller's ``adopt`` may hand over any array: not float64 (6, 10), the numpy path."""
+    """A caller's ``adopt`` may hand over any array: a float64 (6, 10) one of any layout goes
+    to the kernels, anything else to the numpy code (float32 here: equal to its rounding)."""
     q = random_q(model, rng, 1)[0]
     jacobian = model.jacobian(q)
     context = CriterionContext(direction=rng.normal(size=6))
     reference = model.single_kinematics().adopt(q, jacobian)
-    for other in (jacobian.astype(np.float32), np.asfortranarray(jacobian)[:, :], list(jacobian)):
-        kinematics = model.single_kinematics().adopt(q, other)
-        if isinstance(other, list):
-            assert kernels.compiled_jacobian(kinematics) is None
-            continue
-        for criterion in CRITERIA:
-            got = criterion.gradient_at(model, kinematics, context)
-            expected = criterion.gradient_at(model, reference, context)
-            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-6 * np.abs(expected).max())
+    fortran = model.single_kinematics().adopt(q, np.asfortranarray(jacobian))
+    single = model.single_kinematics().adopt(q, jacobian.astype(np.float32))
+    assert kernels.compiled_jacobian(fortran) is fortran.jacobian
+    assert kernels.compiled_jacobian(single) is None
     assert kernels.compiled_jacobian(model.single_kinematics().adopt(q, jacobian.T)) is None
+    for criterion in CRITERIA:
+        expected = criterion.gradient_at(model, reference, context)
+        scale = np.abs(expected).max()
+        got = criterion.gradient_at(model, fortran, context)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=5e-14 * scale)
+        got = criterion.gradient_at(model, single, context)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5 * scale)
 
 
 # ---------------------------------------------------------------- against finite differences
