@@ -21,7 +21,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.criteria._kinematics import (
+    MANIPULABILITY_GRADIENT,
+    compiled_jacobian,
     contract_hessian,
     det3,
     gram,
@@ -83,6 +86,23 @@ class Manipulability(Criterion):
         kinematics: PostureKinematics,
         context: CriterionContext | None = None,
     ) -> Array:
+        """The gradient at the posture ``kinematics`` holds: one compiled pass
+        (:mod:`rhubm_qp.criteria._kinematics`, the numba kernels) where numba is there, else
+        :meth:`_numpy_gradient_at` (the same operations; sums may differ in the last bits)."""
+        jacobian = compiled_jacobian(kinematics)
+        if jacobian is not None:
+            out = np.empty(NUM_JOINTS)
+            MANIPULABILITY_GRADIENT.dispatcher(jacobian, self.part == "linear", out)
+            return out
+        return self._numpy_gradient_at(model, kinematics, context)
+
+    def _numpy_gradient_at(
+        self,
+        model: UpperBodyModel,
+        kinematics: PostureKinematics,
+        context: CriterionContext | None = None,
+    ) -> Array:
+        """:meth:`gradient_at` in numpy (without numba; the tests compare the two)."""
         block = jacobian_block(kinematics, self.part)
         adjugate, det, regular = gram_adjugate_single(block @ block.T)
         if not regular:
