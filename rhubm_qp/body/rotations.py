@@ -25,7 +25,7 @@ Every function accepts one matrix (3, 3) / (4, 4) or a stack (N, 3, 3) / (N, 4, 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -224,8 +224,18 @@ def pose_error_single(
     rounding: numpy's 3 x 3 product may fuse a multiply and an add).
     """
     if _POSE_ERROR is not None:
-        return _POSE_ERROR(transform_current, transform_target, out)
+        return _pose_error_compiled(transform_current, transform_target, out)
     return _pose_error_numpy(transform_current, transform_target, out)
+
+
+def _pose_error_compiled(*args: Any) -> tuple[float, float]:
+    """The first call compiles (or loads) :data:`_POSE_ERROR` and puts its numba dispatcher
+    in this name's place: the tracker's later calls (one per iteration) go to it directly,
+    without the lazy kernel's two Python calls (~0.5 us of ~1 us)."""
+    global _pose_error_compiled
+    assert _POSE_ERROR is not None
+    _pose_error_compiled = _POSE_ERROR.dispatcher
+    return _pose_error_compiled(*args)
 
 
 def _pose_error_numpy(
