@@ -17,6 +17,7 @@ from rhubm_qp.body.validation import damping_option, joint_weights, nonnegative
 from rhubm_qp.criteria.step_state import StepState
 from rhubm_qp.criteria.weights import CombinedWeights, WeightComponents
 from rhubm_qp.exceptions import TrackingError
+from rhubm_qp.ik.fast_closed_form import fast_least_norm
 from rhubm_qp.ik.least_norm import (
     VARIABLE_DAMPING,
     DampingSpec,
@@ -64,10 +65,17 @@ class LN:
 
     def __init__(self, damping: DampingSpec = VARIABLE_DAMPING) -> None:
         self.damping = damping_option(damping)
+        self._fast = fast_least_norm()
 
     def step(self, model: UpperBodyModel, q: Array, error6: Array, state: StepState) -> StepResult:
-        """One LN step removing ``error6`` [m; rad] to first order."""
+        """One LN step removing ``error6`` [m; rad] to first order (compiled with numba:
+        :mod:`rhubm_qp.ik.fast_closed_form`, the same step)."""
         jacobian = jacobian_at(model, q, state)
+        fast = self._fast
+        if fast is not None:
+            result = fast.step(jacobian, error6, self.damping)
+            if result is not None:
+                return result
         return _result(solve_unchecked(jacobian, error6, None, self.damping), None)
 
     def __repr__(self) -> str:
@@ -99,6 +107,7 @@ class WLN:
         self._model: Any = None
         self._inv_w = np.ones(10)
         self._components: WeightComponents | None = None
+        self._fast = fast_least_norm()
 
     def _prepare(self, model: Any) -> None:
         w = self._fixed if self._fixed is not None else np.asarray(model.link_weights, float)
@@ -112,6 +121,11 @@ class WLN:
         if model is not self._model:
             self._prepare(model)
         jacobian = jacobian_at(model, q, state)
+        fast = self._fast
+        if fast is not None:
+            result = fast.step(jacobian, error6, self.damping, self._inv_w, self._components)
+            if result is not None:
+                return result
         solution = solve_unchecked(jacobian, error6, self._inv_w, self.damping)
         return _result(solution, self._components)
 
@@ -161,6 +175,7 @@ class WLNCWM:
         self.damping = damping_option(damping)
         self.numeric = bool(numeric)
         self._weights: CombinedWeights | None = None  # bound to the model of the last step
+        self._fast = fast_least_norm()
 
     def step(self, model: UpperBodyModel, q: Array, error6: Array, state: StepState) -> StepResult:
         """One WLN step with the combined weights at ``q`` (``state.kinematics`` reused)."""
@@ -168,6 +183,11 @@ class WLNCWM:
         if weights is None or weights.model is not model:
             weights = CombinedWeights(model, self.A, self.B, self.k, numeric=self.numeric)
             self._weights = weights
+        fast = self._fast
+        if fast is not None:  # the same step compiled (rhubm_qp.ik.fast_closed_form)
+            result = fast.combined_step(weights, q, error6, state, self.damping)
+            if result is not None:
+                return result
         components = weights(q, state.q_prev, state.criterion, state.context, state.kinematics)
         # total >= the link weights > 0, so no division by zero (an inf weight gives 0: frozen)
         inv_w = 1.0 / components.total

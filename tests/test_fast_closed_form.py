@@ -1,0 +1,252 @@
+"""The closed-form methods' compiled step (:mod:`rhubm_qp.ik.fast_closed_form`) against their
+general path (:func:`~rhubm_qp.ik.least_norm.solve_unchecked` and
+:class:`~rhubm_qp.criteria.weights.CombinedWeights`, numpy): every step of real tracks, damped
+steps at a real singular posture, and the cases it hands to the general path (which raises as
+before)."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+from rhubm_testing import random_q
+
+from rhubm_qp._plumbing.jit import ENABLED
+from rhubm_qp.criteria import LM
+from rhubm_qp.criteria.weights import CombinedWeights
+from rhubm_qp.datasets import open_dataset
+from rhubm_qp.datasets.sample import sample_folder
+from rhubm_qp.exceptions import RhubmError, TrackingError
+from rhubm_qp.ik import LN, WLN, WLNCWM, StepState, get_method, track
+from rhubm_qp.ik.least_norm import DAMPING_MAX, DAMPING_THRESHOLD, Damping
+
+pytestmark = pytest.mark.skipif(
+    not ENABLED, reason="numba is not installed (pip install rhubm-qp[fast]): no fast step"
+)
+
+
+@pytest.fixture(scope="module")
+def trials():
+    dataset = open_dataset(sample_folder())
+    return [dataset.load("ADL003", task, 1) for task in ("forward_reach", "drink")]
+
+
+def _general(method):
+    """A twin of ``method`` on its general path (numpy)."""
+    twin = pickle.loads(pickle.dumps(method))
+    twin._fast = None
+    return twin
+
+
+def _fast(method, model, q, error6, state):
+    """The compiled step alone (None: it hands the step to the general path)."""
+    fast = method._fast
+    if isinstance(method, WLNCWM):
+        weights = method._weights
+        if weights is None or weights.model is not model:  # as WLNCWM.step binds them
+            weights = CombinedWeights(model, method.A, method.B, method.k, numeric=method.numeric)
+            method._weights = weights
+        return fast.combined_step(weights, q, error6, state, method.damping)
+    jac = state.jacobian if state.jacobian is not None else model.jacobian(q)
+    if isinstance(method, WLN):
+        if method._model is not model:
+            method._prepare(model)
+        return fast.step(jac, error6, method.damping, method._inv_w, method._components)
+    return fast.step(jac, error6, method.damping)
+
+
+class Twin:
+    """Takes every step with the method's compiled step and, on the same input, with a twin
+    on the general path; keeps both results."""
+
+    def __init__(self, method) -> None:
+        self.method = method
+        self.general = _general(method)
+        self.pairs: list[tuple] = []
+
+    def __getattr__(self, name):
+        return getattr(self.method, name)
+
+    def step(self, model, q, error6, state):
+        fast = _fast(self.method, model, q, error6, state)
+        assert fast is not None, "an ordinary step of a real track: the compiled path takes it"
+        self.pairs.append((fast, self.general.step(model, q, error6, state)))
+        return fast
+
+
+def assert_same_step(fast, general) -> None:
+    """dq to 1e-12 (bit for bit with the locked BLAS), the flags, s_min and the weights."""
+    np.testing.assert_allclose(fast.dq, general.dq, rtol=0, atol=1e-12)
+    assert (fast.status, fast.damped) == (general.status, general.damped)
+    assert fast.min_singular_value == pytest.approx(general.min_singular_value, rel=1e-12)
+    assert type(fast.min_singular_value) is float
+    if general.weights is None:
+        assert fast.weights is None
+    else:  # the weights bit for bit (the same operations)
+        for part in ("link", "joint_limit", "gradient"):
+            np.testing.assert_array_equal(
+                getattr(fast.weights, part), getattr(general.weights, part)
+            )
+        assert (fast.weights.A, fast.weights.B) == (general.weights.A, general.weights.B)
+        np.testing.assert_array_equal(fast.weights.total, general.weights.total)
+
+
+@pytest.mark.parametrize(
+    ("name", "options", "schedule"),
+    [
+        ("ln", {}, False),
+        ("ln", {"damping": None}, False),
+        ("ln", {"damping": 0.02}, False),  # constant damping: every step damped
+        ("wln", {}, False),
+        ("wln_cwm", {}, False),
+        ("wln_cwm", {}, True),  # the phases' criteria: the gradient weights
+        ("wln_cwm", {"A": 2.0, "B": 0.5, "k": 1.5}, True),
+    ],
+)
+def test_every_step_equals_the_general_path(trials, name, options, schedule):
+    method = get_method(name, **options)
+    assert method._fast is not None
+    twin = Twin(method)
+    for trial in trials:
+        track(
+            trial.model,
+            trial.hand,
+            trial.q[0],
+            method=twin,
+            time=trial.time,
+            task=trial.task,
+            schedule=trial.task if schedule else None,
+        )
+    assert len(twin.pairs) > 500
+    for fast, general in twin.pairs:
+        assert_same_step(fast, general)
+    if options.get("damping"):
+        assert all(fast.damped for fast, _ in twin.pairs)
+    if schedule:  # the criteria's gradient weights were on
+        assert any(np.any(fast.weights.gradient > 0.0) for fast, _ in twin.pairs)
+    # the compiled step is what the method takes: the same steps through method.step
+    again = get_method(name, **options)
+    for trial in trials[:1]:
+        a = track(trial.model, trial.hand, trial.q[0], method=again, time=trial.time)
+        b = track(trial.model, trial.hand, trial.q[0], method=_general(again), time=trial.time)
+        np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
+
+
+def test_damped_steps_at_a_singular_posture(model, rng):
+    """The arm alone (torso frozen by infinite weights) at and near the anatomical posture,
+    where joints 4, 6 and 8 share the arm's long axis: s_min of J W^-1/2 below eps, the
+    variable damping on (lambda^2 as Damping computes it), the same steps as numpy."""
+    frozen = np.r_[np.full(3, np.inf), np.ones(7)]
+    method = WLN(weights=frozen)
+    general = _general(method)
+    damped = 0
+    for scale in (0.0, 1e-3, 1e-2, 0.1, 0.3, 0.5, 1.0):
+        for _ in range(20):
+            q = rng.normal(size=10) * scale
+            state = StepState(jacobian=model.jacobian(q))
+            error6 = rng.normal(size=6) * 1e-2
+            fast = _fast(method, model, q, error6, state)
+            assert fast is not None
+            expected = general.step(model, q, error6, state)
+            assert_same_step(fast, expected)
+            if fast.damped:
+                damped += 1
+                assert fast.min_singular_value < DAMPING_THRESHOLD
+                ratio = fast.min_singular_value / DAMPING_THRESHOLD
+                lam2 = (1.0 - ratio**2) * DAMPING_MAX**2
+                jw = state.jacobian * np.r_[np.zeros(3), np.ones(7)]
+                direct = jw.T @ np.linalg.solve(jw @ state.jacobian.T + lam2 * np.eye(6), error6)
+                np.testing.assert_allclose(fast.dq, direct, rtol=1e-6, atol=1e-12)
+    assert 60 < damped < 130  # damped near the singularity (of 140), not away from it
+    # a Damping of other numbers, and a subclass (which may compute anything): general path
+    wide = WLN(weights=frozen, damping=Damping(threshold=0.05, lambda_max=0.1))
+    q = np.zeros(10)
+    state = StepState(jacobian=model.jacobian(q))
+    error6 = np.r_[0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+    assert_same_step(
+        _fast(wide, model, q, error6, state), _general(wide).step(model, q, error6, state)
+    )
+
+    class Mine(Damping):
+        pass
+
+    assert _fast(WLN(weights=frozen, damping=Mine()), model, q, error6, state) is None
+
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # numpy's path, on NaN
+def test_singular_and_non_finite_steps_raise_as_before(model):
+    """What numpy's path raises (a singular Jacobian without damping, NaN in the Jacobian or the
+    error): the compiled step hands it over and the method raises the same message."""
+    q = np.zeros(10)
+    frozen = np.r_[np.full(3, np.inf), np.ones(7)]
+    error6 = np.r_[0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+    bad_jacobian = model.jacobian(q)
+    bad_jacobian[2, 4] = np.nan
+    cases = [
+        (WLN(weights=frozen, damping=None), StepState(jacobian=model.jacobian(q)), error6),
+        (LN(), StepState(jacobian=bad_jacobian), error6),
+        (WLNCWM(), StepState(q_prev=q, jacobian=bad_jacobian), error6),
+        (LN(), StepState(jacobian=model.jacobian(q)), np.full(6, np.nan)),
+        (WLN(), StepState(jacobian=model.jacobian(q)), np.r_[np.inf, np.zeros(5)]),
+    ]
+    for method, state, error in cases:
+        assert _fast(method, model, q, error, state) is None
+        with pytest.raises(TrackingError) as expected:
+            _general(method).step(model, q, error, state)
+        with pytest.raises(TrackingError) as raised:
+            method.step(model, q, error, state)
+        assert str(raised.value) == str(expected.value)
+
+
+def test_out_of_the_ordinary_input_takes_the_general_path(model, rng):
+    """Input the kernel does not take (a list, float32, a Fortran-order Jacobian, degrees, the
+    numeric gradient, k = 0): the general path, the same result or error."""
+    q = random_q(model, rng, 1)[0]
+    error6 = rng.normal(size=6) * 1e-2
+    jac = model.jacobian(q)
+    for method in (LN(), WLN(), WLNCWM()):
+        general = _general(method)
+        for state, err in (
+            (StepState(q_prev=q, jacobian=np.asfortranarray(jac)), error6),
+            (StepState(q_prev=q, jacobian=jac.astype(np.float32)), error6),
+            (StepState(q_prev=q, jacobian=jac), error6.tolist()),
+        ):
+            assert _fast(method, model, q, err, state) is None
+            np.testing.assert_array_equal(
+                method.step(model, q, err, state).dq, general.step(model, q, err, state).dq
+            )
+    state = StepState(q_prev=q, criterion=LM, jacobian=jac)
+    for method in (WLNCWM(numeric=True), WLNCWM(k=0.0)):
+        assert _fast(method, model, q, error6, state) is None
+        assert_same_step(
+            method.step(model, q, error6, state), _general(method).step(model, q, error6, state)
+        )
+    degrees = np.rad2deg(q)  # beyond 4 pi: the checked weights, which raise
+    state = StepState(q_prev=degrees, jacobian=jac)
+    method = WLNCWM()
+    assert _fast(method, model, degrees, error6, state) is None
+    with pytest.raises(RhubmError) as expected:
+        _general(method).step(model, degrees, error6, state)
+    with pytest.raises(type(expected.value)) as raised:
+        method.step(model, degrees, error6, state)
+    assert str(raised.value) == str(expected.value)
+
+
+def test_outside_a_tracker_and_after_pickling(model, rng):
+    """No Jacobian or kinematics in the state (the model's own, and the weights' kinematics
+    for the gradient), at a joint limit (the capped joint-limit weight), and a worker's copy
+    (pickled: its own dispatcher)."""
+    for name in ("ln", "wln", "wln_cwm"):
+        method = get_method(name)
+        copy = pickle.loads(pickle.dumps(method))
+        assert copy._fast is not None and copy._fast._consts is not method._fast._consts
+        general = _general(method)
+        for q in random_q(model, rng, 5):
+            q[6] = model.upper[6]  # at a limit: C3, the cap
+            state = StepState(q_prev=q - 1e-3, criterion=LM)
+            error6 = rng.normal(size=6) * np.r_[2e-3, 2e-3, 2e-3, 1e-2, 1e-2, 1e-2]
+            expected = general.step(model, q, error6, state)
+            for m in (method, copy):
+                assert _fast(m, model, q, error6, state) is not None
+                assert_same_step(m.step(model, q, error6, state), expected)
