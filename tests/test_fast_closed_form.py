@@ -6,7 +6,11 @@ before)."""
 
 from __future__ import annotations
 
+import json
+import os
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -21,7 +25,7 @@ from rhubm_qp.exceptions import RhubmError, TrackingError
 from rhubm_qp.ik import LN, WLN, WLNCWM, StepState, get_method, track
 from rhubm_qp.ik.least_norm import DAMPING_MAX, DAMPING_THRESHOLD, Damping
 
-pytestmark = pytest.mark.skipif(
+needs_numba = pytest.mark.skipif(
     not ENABLED, reason="numba is not installed (pip install rhubm-qp[fast]): no fast step"
 )
 
@@ -92,6 +96,7 @@ def assert_same_step(fast, general) -> None:
         np.testing.assert_array_equal(fast.weights.total, general.weights.total)
 
 
+@needs_numba
 @pytest.mark.parametrize(
     ("name", "options", "schedule"),
     [
@@ -133,6 +138,7 @@ def test_every_step_equals_the_general_path(trials, name, options, schedule):
         np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
 
 
+@needs_numba
 def test_damped_steps_at_a_singular_posture(model, rng):
     """The arm alone (torso frozen by infinite weights) at and near the anatomical posture,
     where joints 4, 6 and 8 share the arm's long axis: s_min of J W^-1/2 below eps, the
@@ -174,6 +180,7 @@ def test_damped_steps_at_a_singular_posture(model, rng):
     assert _fast(WLN(weights=frozen, damping=Mine()), model, q, error6, state) is None
 
 
+@needs_numba
 @pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # numpy's path, on NaN
 def test_singular_and_non_finite_steps_raise_as_before(model):
     """What numpy's path raises (a singular Jacobian without damping, NaN in the Jacobian or the
@@ -199,6 +206,7 @@ def test_singular_and_non_finite_steps_raise_as_before(model):
         assert str(raised.value) == str(expected.value)
 
 
+@needs_numba
 def test_out_of_the_ordinary_input_takes_the_general_path(model, rng):
     """Input the kernel does not take (a list, float32, a Fortran-order Jacobian, degrees, the
     numeric gradient, k = 0): the general path, the same result or error."""
@@ -233,6 +241,7 @@ def test_out_of_the_ordinary_input_takes_the_general_path(model, rng):
     assert str(raised.value) == str(expected.value)
 
 
+@needs_numba
 def test_outside_a_tracker_and_after_pickling(model, rng):
     """No Jacobian or kinematics in the state (the model's own, and the weights' kinematics
     for the gradient), at a joint limit (the capped joint-limit weight), and a worker's copy
@@ -250,3 +259,29 @@ def test_outside_a_tracker_and_after_pickling(model, rng):
             for m in (method, copy):
                 assert _fast(m, model, q, error6, state) is not None
                 assert_same_step(m.step(model, q, error6, state), expected)
+
+
+def test_without_numba_the_methods_take_the_numpy_step():
+    """``RHUBM_QP_NO_JIT=1`` (or no numba): no compiled step; the methods' steps are
+    ``solve_unchecked``'s (a fresh process: the switch is read at import)."""
+    script = (
+        "import json, numpy as np\n"
+        "import rhubm_qp\n"
+        "from rhubm_qp.ik import LN, WLN, WLNCWM, StepState\n"
+        "from rhubm_qp.ik.least_norm import VARIABLE_DAMPING, solve_unchecked\n"
+        "model = rhubm_qp.UpperBodyModel(rhubm_qp.Subject(height=1.75, mass=70.0))\n"
+        "q = 0.5 * (model.lower + model.upper)\n"
+        "dx = np.array([0.01, -0.02, 0.005, 0.01, 0.0, -0.01])\n"
+        "methods = (LN(), WLN(), WLNCWM())\n"
+        "steps = [m.step(model, q, dx, StepState(q_prev=q)) for m in methods]\n"
+        "j = model.jacobian(q)\n"
+        "expected = solve_unchecked(j, dx, None, VARIABLE_DAMPING).dq\n"
+        "print(json.dumps({'fast': [m._fast is not None for m in methods],\n"
+        "                  'ln': bool(np.array_equal(steps[0].dq, expected))}))\n"
+    )
+    env = {**os.environ, "RHUBM_QP_NO_JIT": "1"}
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, check=True
+    )
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert out == {"fast": [False, False, False], "ln": True}

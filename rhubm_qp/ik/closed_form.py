@@ -4,6 +4,14 @@ sections 6.1.1-6.1.2).
 The math (the damped, weighted least-norm step and its damping) is in
 :mod:`rhubm_qp.ik.least_norm`; these classes implement :class:`~rhubm_qp.ik.StepMethod` on it:
 the Jacobian from the tracker's state, the weights per step, the step's status.
+
+With numba (the ``fast`` extra) each method's step is one compiled kernel,
+:mod:`rhubm_qp.ik.fast_closed_form` (the joint-limit weights, ``W^-1``, the eigen-decomposition,
+the damping and the step; the same operations, the same numbers); anything out of the ordinary,
+and every step without numba, takes the numpy code here
+(:func:`~rhubm_qp.ik.least_norm.solve_unchecked`,
+:class:`~rhubm_qp.criteria.weights.CombinedWeights`), which stays the reference and raises as
+documented.
 """
 
 from __future__ import annotations
