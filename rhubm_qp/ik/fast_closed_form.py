@@ -2,7 +2,8 @@
 
 A step of :class:`~rhubm_qp.ik.LN`, :class:`~rhubm_qp.ik.WLN` or :class:`~rhubm_qp.ik.WLNCWM`
 is, on its general path, :func:`~rhubm_qp.ik.least_norm.solve_unchecked` (about ten numpy
-calls around ``numpy.linalg.eigh``, 1-1.5 us of Python each, ~25 us a step) and, for WLNCWM,
+calls around ``numpy.linalg.eigh``, 1-1.5 us of Python each: ~36 us a step on the sample's
+tracks, ~12 us compiled, ``benchmarks/bench_closed_form.py``) and, for WLNCWM,
 :class:`~rhubm_qp.criteria.weights.CombinedWeights` (the joint-limit weights, the total, the
 :class:`~rhubm_qp.criteria.weights.WeightComponents`). With numba (the ``fast`` extra,
 :mod:`rhubm_qp._plumbing.jit`) the step is one kernel, :func:`least_norm_into`: the
@@ -27,8 +28,9 @@ for bit on the 64 right-arm trials of ``ue_adl`` (``ln`` and ``wln_cwm``, 39 500
 the 6 x 6 matrix**: a cyclic Jacobi solver in the kernel was at best ~2 us faster a step (of
 ~7-9 us), but its eigenvalues differ from LAPACK's in the last bits: ``dq`` by up to 2.6e-15
 rad on random Jacobians, the 64 trials' tracked angles by up to 1.9e-13 rad and their
-``rms_deg`` by up to 8e-13 deg. The LAPACK call keeps the numbers; the step's remaining cost is
-the criterion's gradient (WLNCWM) and the call itself. Without ``np.ascontiguousarray`` on the
+``rms_deg`` by up to 8e-13 deg. The LAPACK call keeps the numbers; it is most of the kernel's
+~7 us (numba's eigh asks LAPACK for the workspace size, then solves), the rest of a step the
+Python around the call. Without ``np.ascontiguousarray`` on the
 eigenvectors (numba holds them in Fortran order) the products take other BLAS kernels and
 ``dq`` differs in the last bits in more than nine of ten random steps.
 
