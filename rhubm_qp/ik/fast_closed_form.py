@@ -28,9 +28,9 @@ for bit on the 64 right-arm trials of ``ue_adl`` (``ln`` and ``wln_cwm``, 39 500
 the 6 x 6 matrix**: a cyclic Jacobi solver in the kernel was at best ~2 us faster a step (of
 ~7-9 us), but its eigenvalues differ from LAPACK's in the last bits: ``dq`` by up to 2.6e-15
 rad on random Jacobians, the 64 trials' tracked angles by up to 1.9e-13 rad and their
-``rms_deg`` by up to 8e-13 deg. The LAPACK call keeps the numbers; it is most of the kernel's
-~7 us (numba's eigh asks LAPACK for the workspace size, then solves), the rest of a step the
-Python around the call. Without ``np.ascontiguousarray`` on the
+``rms_deg`` by up to 8e-13 deg. The LAPACK call keeps the numbers; its solve is most of the kernel's
+~7 us (a direct ``dsyevd`` call with a kept workspace, without numba's workspace query, took
+6.5 us against 6.6 us for numba's eigh), the rest of a step the Python around the call. Without ``np.ascontiguousarray`` on the
 eigenvectors (numba holds them in Fortran order) the products take other BLAS kernels and
 ``dq`` differs in the last bits in more than nine of ten random steps.
 
