@@ -285,3 +285,57 @@ def test_without_numba_the_methods_take_the_numpy_step():
     )
     out = json.loads(done.stdout.strip().splitlines()[-1])
     assert out == {"fast": [False, False, False], "ln": True}
+
+
+@needs_numba
+def test_the_kernel_equals_its_python_source_and_says_what_it_cannot_take(model, rng):
+    """``least_norm_into`` compiled against its plain Python (``py_func``) on the three modes,
+    damped or not, bit for bit; and its codes for the general path: 1 the checked joint-limit
+    weights (a joint inside a range starting at 0 by less than 1e-100 rad), 2 not finite, 3
+    singular without damping."""
+    from rhubm_qp.ik import fast_closed_form as fcf
+
+    kernel = fcf._LEAST_NORM
+    fast = fcf.FastLeastNorm()
+    weights = CombinedWeights(model)
+    weights._set_limits(model.ranges)
+    c = fast._consts
+    c[0:10], c[10:20], c[20:30] = weights._lower, weights._upper, weights._span2
+    c[fcf._K], c[fcf._A], c[fcf._B] = 1.5, 2.0, 0.5
+    fast._set_damping(Damping())
+    link = np.asarray(model.link_weights, dtype=float).copy()
+    for k, q in enumerate(random_q(model, rng, 30)):
+        jac = model.jacobian(q) * (0.02 if k % 3 == 0 else 1.0)  # a third damped
+        error6 = rng.normal(size=6) * 1e-2
+        gradient = np.abs(rng.normal(size=10))
+        mode = k % 3
+        weights_in = link if mode == 2 else 1.0 / link
+        runs = []
+        for function in (kernel, kernel.py_func):
+            jl, dq, out = np.zeros(10), np.zeros(10), np.zeros(2)
+            code = function(
+                q, q - 1e-3, True, jac, error6, weights_in, gradient, c, mode, jl, dq, out
+            )
+            runs.append((code, jl, dq, out))
+        (code_c, jl_c, dq_c, out_c), (code_p, jl_p, dq_p, out_p) = runs
+        assert code_c == code_p == 0
+        for a, b in ((jl_c, jl_p), (dq_c, dq_p), (out_c, out_p)):
+            np.testing.assert_array_equal(a, b)
+        assert (out_c[1] > 0.0) == (k % 3 == 0)
+    q = random_q(model, rng, 1)[0]
+    jac, error6 = model.jacobian(q), np.full(6, 1e-3)
+    spare = (np.zeros(10), np.zeros(10), np.zeros(2))
+    near = np.full(10, 0.5)
+    near[3] = 1e-120
+    ranges = c.copy()
+    ranges[0:10], ranges[10:20], ranges[20:30] = 0.0, 1.0, 1.0
+    assert kernel(near, near, False, jac, error6, link, np.zeros(10), ranges, 2, *spare) == 1
+    bad = jac.copy()
+    bad[0, 0] = np.inf
+    assert kernel(q, q, False, bad, error6, link, np.zeros(10), c, 0, *spare) == 2
+    assert kernel(q, q, False, jac, np.full(6, np.nan), link, np.zeros(10), c, 0, *spare) == 2
+    fast._set_damping(None)
+    singular = jac.copy()
+    singular[5] = singular[4]
+    assert kernel(q, q, False, singular, error6, link, np.zeros(10), c, 0, *spare) == 3
+    assert kernel(q, q, False, jac, error6, link, np.zeros(10), c, 0, *spare) == 0

@@ -19,20 +19,21 @@ LAPACK ``dsyevd`` on the lower triangle, as numpy's), then the three products of
 ``y = V ((dx V) / (s^2 + lambda^2))`` and ``dq = (J W^-1)^T y`` on the eigenvectors in C
 order, as numpy holds them (BLAS ``dgemv``), and the damping in plain floats as
 :meth:`~rhubm_qp.ik.least_norm.Damping.lambda_squared` computes it. numba calls the BLAS and
-LAPACK of scipy's OpenBLAS, numpy its own; with the locked wheels (numpy 2.4, scipy 1.17)
-they gave the general path's ``dq`` and ``s_min`` bit for bit on 6000 random Jacobians
-(unweighted and weighted), on every step of the sample's tracks (``tests/test_fast_closed_form.py``
-holds the two paths together to 1e-12, and bit for bit on the weights) and the same tracks bit
-for bit on the 64 right-arm trials of ``ue_adl`` (``ln`` and ``wln_cwm``, 39 500 steps;
+LAPACK of scipy's OpenBLAS, numpy its own; with the locked wheels (numpy 2.4, scipy 1.17) they
+gave the general path's ``dq`` and ``s_min`` bit for bit on 6000 random Jacobians (unweighted
+and weighted), on every step of the sample's tracks (``tests/test_fast_closed_form.py`` holds
+the two paths together to 1e-12, and bit for bit on the weights) and the same tracks bit for bit
+on the 64 right-arm trials of ``ue_adl`` (``ln`` and ``wln_cwm``, 39 500 steps;
 ``benchmarks/bench_closed_form.py --folder``). **Decision: numba's eigh, not a Jacobi sweep of
 the 6 x 6 matrix**: a cyclic Jacobi solver in the kernel was at best ~2 us faster a step (of
-~7-9 us), but its eigenvalues differ from LAPACK's in the last bits: ``dq`` by up to 2.6e-15
-rad on random Jacobians, the 64 trials' tracked angles by up to 1.9e-13 rad and their
-``rms_deg`` by up to 8e-13 deg. The LAPACK call keeps the numbers; its solve is most of the kernel's
-~7 us (a direct ``dsyevd`` call with a kept workspace, without numba's workspace query, took
-6.5 us against 6.6 us for numba's eigh), the rest of a step the Python around the call. Without ``np.ascontiguousarray`` on the
-eigenvectors (numba holds them in Fortran order) the products take other BLAS kernels and
-``dq`` differs in the last bits in more than nine of ten random steps.
+~7-9 us), but its eigenvalues differ from LAPACK's in the last bits: ``dq`` by up to 2.6e-15 rad
+on random Jacobians, the 64 trials' tracked angles by up to 1.9e-13 rad and their ``rms_deg`` by
+up to 8e-13 deg. The LAPACK call keeps the numbers; its solve is most of the kernel's ~7 us (a
+direct ``dsyevd`` call with a kept workspace, without numba's workspace query, took 6.5 us
+against 6.6 us for numba's eigh), the rest of a step the Python around the call. Without
+``np.ascontiguousarray`` on the eigenvectors (numba holds them in Fortran order) the products
+take other BLAS kernels and ``dq`` differs in the last bits in more than nine of ten random
+steps.
 
 **Everything else takes the general path**: no numba, a damping other than None, a constant
 or a :class:`~rhubm_qp.ik.least_norm.Damping` itself (a subclass may compute anything), the
