@@ -213,6 +213,7 @@ PRELOAD = (
     "rhubm_qp.ik",
     "rhubm_qp.tasks",
     "rhubm_qp.limits",
+    "rhubm_qp.ik.preload",  # numba and the first kernels loaded (it has no imports to add)
 )
 #: Imported by the fork server after everything else: it pins the fingerprint of the
 #: measurement's code that keys the measured-trial cache to the code the workers run.
