@@ -23,6 +23,6 @@ checked before any work).
 
 from __future__ import annotations
 
-from rhubm_qp.cli.main import build_parser, main
+from rhubm_qp.cli.main import build_parser, console, main
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "console", "main"]

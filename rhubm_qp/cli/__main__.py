@@ -1,5 +1,5 @@
 """``python -m rhubm_qp.cli``: the ``rhubm-qp`` command."""
 
-from rhubm_qp.cli.main import main
+from rhubm_qp.cli.main import console
 
-raise SystemExit(main())
+raise SystemExit(console())

@@ -88,6 +88,31 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def console() -> int:
+    """The ``rhubm-qp`` console script (and ``python -m rhubm_qp.cli``): :func:`main`, then
+    this process ends without tearing its modules down.
+
+    **Decision.** After a command the interpreter's own shutdown (freeing numba's compiled
+    code, MuJoCo, SciPy and some 2,000 modules one by one) took 0.3-0.45 s, up to a tenth of
+    a short evaluation. Here the exit handlers run as at a normal exit (``atexit``: the
+    worker processes' and the fork server's ends, temporary folders, logging), standard
+    output and error are flushed, and the process ends with the command's status
+    (``os._exit``). Every file the commands write is closed by then (they write in ``with``
+    blocks); an exception that escapes :func:`main` (a bug) takes the normal exit, traceback
+    and all. :func:`main` itself returns normally (tests and notebooks call it)."""
+    import atexit
+    import os
+
+    code = main()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed, or a broken pipe: nothing more to show
+            pass
+    os._exit(code)
+
+
 def _run(args: Any) -> int:
     import os
 
