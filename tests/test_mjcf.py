@@ -65,3 +65,33 @@ def test_geoms_add_no_mass_and_the_cameras_keep_y_up(model):
         # the camera looks along its -z at the person (towards the shoulder's side)
         to_body = model.landmarks(np.zeros(10))["shoulder"] - data.cam_xpos[c]
         assert -xmat[:, 2] @ to_body > 0.8 * np.linalg.norm(to_body)
+
+
+def test_the_quaternions_are_scipys_bit_for_bit_without_importing_it():
+    """The MJCF's body quaternions: SciPy's Rotation.from_matrix(...).as_quat() to the bit,
+    on random rotations, the four branches' edge cases and a near-orthogonal matrix (SciPy's
+    own path); a report's process writing the MJCF does not import scipy.spatial for it."""
+    import subprocess
+    import sys
+
+    from scipy.spatial.transform import Rotation
+
+    from rhubm_qp.body.mjcf import _quat
+
+    rng = np.random.default_rng(7)
+    edges = [np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])]
+    skewed = Rotation.random(random_state=rng).as_matrix() * (1 + 1e-9)  # SciPy orthogonalises
+    for rot in [*Rotation.random(2000, random_state=rng).as_matrix(), *edges, skewed]:
+        x, y, z, w = Rotation.from_matrix(rot).as_quat()
+        assert np.array_equal(_quat(rot), np.array([w, x, y, z])), rot
+    with pytest.raises(ValueError, match="determinant"):
+        _quat(-np.eye(3))
+    script = (
+        "import sys\n"
+        "from rhubm_qp.body.model import UpperBodyModel\n"
+        "from rhubm_qp.body.subject import Subject\n"
+        "text = UpperBodyModel(Subject(height=1.7, mass=70.0)).mjcf()\n"
+        "print('scipy.spatial' in sys.modules, len(text) > 1000)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.stdout.split() == ["False", "True"], done.stderr
