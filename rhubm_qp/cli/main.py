@@ -89,8 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def console() -> int:
-    """The ``rhubm-qp`` console script (and ``python -m rhubm_qp.cli``): :func:`main`, then
-    this process ends without tearing its modules down.
+    """The ``rhubm-qp`` console script: :func:`main`, then this process ends without tearing
+    its modules down (``python -m rhubm_qp.cli`` exits normally, for the profilers).
 
     **Decision.** After a command the interpreter's own shutdown (freeing numba's compiled
     code, MuJoCo, SciPy and some 2,000 modules one by one) took 0.3-0.45 s, up to a tenth of
