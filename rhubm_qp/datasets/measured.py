@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -317,21 +317,29 @@ def read_fit(path: Path) -> dict[TrialId, FrameRecord]:
             raise DataFormatError(path, f"missing column(s) {missing}", 1)
         index = {name: header.index(name) for name in FIT_COLUMNS}
         width = max(index.values()) + 1
-        rows: list[list[str]] = []
-        numbers_of_lines: list[int] = []  # each row's line in the file (csv.DictReader's)
-        for row in reader:
-            if not row:  # a blank line, skipped as csv.DictReader skips it
-                continue
-            if len(row) < width:
-                text = f"{len(row)} cells, expected {len(header)} (the header's)"
-                raise DataFormatError(path, text, reader.line_num)
-            rows.append(row)
-            numbers_of_lines.append(reader.line_num)
+        rows: list[list[str]] = list(reader)
+        numbers_of_lines: Sequence[int] = range(2, len(rows) + 2)  # each row's line
+        # one line a record (no blank line, no cell over lines) and no short row: row i is on
+        # line i + 2; otherwise read again, line by line, for the blank lines and the numbers
+        if not (reader.line_num == len(rows) + 1 and (not rows or min(map(len, rows)) >= width)):
+            handle.seek(0)
+            reader = csv.reader(handle)
+            next(reader, [])
+            rows, lines = [], []
+            for row in reader:
+                if not row:  # a blank line, skipped as csv.DictReader skips it
+                    continue
+                if len(row) < width:
+                    text = f"{len(row)} cells, expected {len(header)} (the header's)"
+                    raise DataFormatError(path, text, reader.line_num)
+                rows.append(row)
+                lines.append(reader.line_num)
+            numbers_of_lines = lines
 
     def column(name: str) -> list[str]:
         j = index[name]
         cells = [row[j] for row in rows]
-        if any(cell[:1] == "'" for cell in cells):
+        if "\n'" in "\n" + "\n".join(cells):  # a cell starts with ' (a few false alarms: fine)
             cells = [_unescape(cell) for cell in cells]
         return cells
 
