@@ -672,14 +672,17 @@ def test_crossval_answers_whether_qp_human_beats_the_others(tmp_path, report):
         )
         for label, offset in offsets.items()
     }
-    expected = {"wln_cwm": ("no", 1), "lookup": ("yes", 2), "wln_human": ("tie", 0)}
-    for other, (verdict, lower) in expected.items():
+    # lower: by more than the 0.005-deg tie; equal within it said apart (wln_human: both people)
+    expected = {"wln_cwm": ("no", 1, 0), "lookup": ("yes", 2, 0), "wln_human": ("tie", 0, 2)}
+    for other, (verdict, lower, equal) in expected.items():
         a, b = arm["qp_human"].mean(), arm[other].mean()
         assert verdict == ("tie" if abs(a - b) < 0.005 else "yes" if a < b else "no")
-        assert int(np.sum(arm["qp_human"] < arm[other])) == lower
+        diff = arm["qp_human"] - arm[other]
+        assert (int(np.sum(diff <= -0.005)), int(np.sum(np.abs(diff) < 0.005))) == (lower, equal)
+        ties = f" ({equal} equal within 0.005 deg)" if equal else ""
         assert (
             f"- Does qp_human beat {other} on reach? **{verdict}**: {a:.2f} vs {b:.2f} deg, "
-            f"lower on {lower}/2 held-out participants."
+            f"lower on {lower}/2{ties} held-out participants."
         ) in text
 
 

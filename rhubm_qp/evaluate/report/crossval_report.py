@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rhubm_qp.evaluate.report.summary import TIE_DEG, lower_and_equal
 from rhubm_qp.evaluate.report.writers import (
     MEASURE_COLUMNS,
     RMS_COLUMNS,
@@ -132,7 +133,7 @@ def task_comparison(result: CrossValidation, task: str, side: str | None = None)
     ]
     for lab in labels:
         diff = arm[lab] - arm[base]
-        better = int(np.sum(diff < 0.0))
+        better = lower_and_equal(diff)[0]
         posture = _posture(result, task, lab, side)
         cells = [
             f"`{lab}`",
@@ -214,9 +215,16 @@ def _human_answer(labels: list[str], arm: dict[str, np.ndarray], where: str) -> 
         verdict = "tie" if abs(a - b) < 0.005 else ("yes" if a < b else "no")
         lines.append(
             f"- Does qp_human beat {other} on {where}? **{verdict}**: {a:.2f} vs {b:.2f} deg, "
-            f"lower on {int(np.sum(diff < 0))}/{diff.size} held-out participants."
+            f"lower on {_lower_on(diff)} held-out participants."
         )
     return [*lines, ""]
+
+
+def _lower_on(diff: np.ndarray) -> str:
+    """ "k/N", lower by more than the summary's tie (0.005 deg), and how many are equal within
+    it (two methods that agree on a person are not "lower" or not by the last bits)."""
+    lower, equal = lower_and_equal(diff)
+    return f"{lower}/{diff.size}" + (f" ({equal} equal within {TIE_DEG} deg)" if equal else "")
 
 
 def _personal_answer(labels: list[str], arm: dict[str, np.ndarray], where: str) -> list[str]:
@@ -235,7 +243,7 @@ def _personal_answer(labels: list[str], arm: dict[str, np.ndarray], where: str) 
         lines.append(
             f"- Does personalising help {lab} on {where}? **{verdict}**: {a:.2f} -> {b:.2f} deg "
             f"({b - a:+.2f}; median over participants {np.median(diff):+.2f}), lower on "
-            f"{int(np.sum(diff < 0))}/{diff.size} held-out participants, the prior adapted on "
+            f"{_lower_on(diff)} held-out participants, the prior adapted on "
             "their other tasks only."
         )
     return [*lines, ""] if lines else []

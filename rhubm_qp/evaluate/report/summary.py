@@ -95,10 +95,10 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         a, b = float(np.nanmean(mean_c)), float(np.nanmean(mean_b))
         # a joint or trial counts as lower only by more than TIE_DEG: a QP twin equal to its
         # closed form there would otherwise be "lower" or not by the last bits
-        joints, joints_equal = _lower_and_equal(np.asarray(mean_c) - np.asarray(mean_b))
+        joints, joints_equal = lower_and_equal(np.asarray(mean_c) - np.asarray(mean_b))
         per_trial_c = _trial_means(evaluation, task, challenger)
         per_trial_b = _trial_means(evaluation, task, baseline)
-        wins, trials_equal = _lower_and_equal(
+        wins, trials_equal = lower_and_equal(
             np.array([per_trial_c[k] - per_trial_b[k] for k in per_trial_c if k in per_trial_b])
         )
         from rhubm_qp.evaluate.report.measures_summary import training_mark
@@ -122,7 +122,7 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
     return lines
 
 
-def _lower_and_equal(diff: Any) -> tuple[int, int]:
+def lower_and_equal(diff: Any) -> tuple[int, int]:
     """How many differences (challenger minus baseline, deg) are lower by more than
     :data:`TIE_DEG`, and how many are equal within it (NaN: neither)."""
     diff = np.asarray(diff, dtype=float)
