@@ -255,3 +255,27 @@ def test_the_workers_import_the_package_this_process_runs(tmp_path):
     elsewhere = str(other / "rhubm_qp" / "__init__.py")
     with pytest.raises(RhubmError, match=r"the workers run rhubm_qp from .* this process from"):
         _call((list(sys.path), dict(os.environ), None, elsewhere), payload)
+
+
+def test_the_fork_servers_kernel_preload_never_ends_the_server(monkeypatch):
+    """rhubm_qp.ik.preload runs in the fork server, whose preload survives only ImportError: a
+    kernel that fails to load or compile there must not raise out of the import (the workers
+    meet it, and fall back or report it, at their first step)."""
+    import importlib
+
+    import rhubm_qp.ik.preload as preload
+    from rhubm_qp._plumbing import jit
+
+    calls = []
+
+    def broken(*args):
+        calls.append(args)
+        raise RuntimeError("no kernel today")
+
+    monkeypatch.setattr("rhubm_qp.body.rotations.pose_error_single", broken)
+    monkeypatch.setattr(jit, "ENABLED", True)
+    monkeypatch.setattr(preload, "ENABLED", True)
+    importlib.reload(preload)  # the module's own import runs load_kernels: it must not raise
+    assert calls, "load_kernels did not reach the kernels"
+    with pytest.raises(RuntimeError, match="no kernel today"):
+        preload.load_kernels()  # the function itself says what failed

@@ -32,4 +32,7 @@ def load_kernels() -> None:
     _c_solver()  # DAQP's C call and the self-check of the QP kernels
 
 
-load_kernels()
+try:
+    load_kernels()
+except Exception:  # a failure here must not end the fork server: a worker meets it at its step
+    pass
