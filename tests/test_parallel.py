@@ -279,3 +279,22 @@ def test_the_fork_servers_kernel_preload_never_ends_the_server(monkeypatch):
     assert calls, "load_kernels did not reach the kernels"
     with pytest.raises(RuntimeError, match="no kernel today"):
         preload.load_kernels()  # the function itself says what failed
+
+
+def test_the_fork_servers_fingerprint_pin_never_ends_the_server(monkeypatch):
+    """The fork server's other preload, the measurement code's fingerprint
+    (rhubm_qp.datasets.ue_adl.preload): a source that cannot be read there must not raise out
+    of the import either (a worker needing the fingerprint computes it, and reports it)."""
+    import importlib
+
+    import rhubm_qp.datasets.ue_adl.preload as pin
+
+    calls = []
+
+    def unreadable():
+        calls.append(1)
+        raise OSError("a source file cannot be read")
+
+    monkeypatch.setattr("rhubm_qp.datasets.ue_adl.keys.pin_code_fingerprint", unreadable)
+    importlib.reload(pin)  # must not raise
+    assert calls

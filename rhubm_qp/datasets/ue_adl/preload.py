@@ -9,4 +9,7 @@ from __future__ import annotations
 
 from .keys import pin_code_fingerprint
 
-pin_code_fingerprint()
+try:
+    pin_code_fingerprint()
+except Exception:  # never the fork server's end (its preload survives ImportError only): a
+    pass  # worker that needs the fingerprint computes it, and reports what fails, itself
