@@ -31,19 +31,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.criteria._directional import DirectionalCriterion
 from rhubm_qp.criteria._kinematics import (
     MECHANICAL_ADVANTAGE_GRADIENT,
     NO_TORQUE_RTOL,
-    compiled_jacobian,
     contract_hessian,
     hand_axes_columns,
     jacobian_block,
 )
 from rhubm_qp.criteria.context import (
     CriterionContext,
-    direction_row,
     joint_weights,
     unit_direction,
     unit_directions,
@@ -65,6 +62,8 @@ class MechanicalAdvantage(DirectionalCriterion):
 
     Needs ``context.direction``; ``context.weights`` (default: the model's link weights) is Wtau.
     """
+
+    _gradient_kernel = MECHANICAL_ADVANTAGE_GRADIENT
 
     def _terms(
         self, model: UpperBodyModel, q: Array, context: CriterionContext | None, columns: Array
@@ -104,26 +103,6 @@ class MechanicalAdvantage(DirectionalCriterion):
         scale = float((block * block).sum(axis=0) @ weights)
         ok = moving and squared > NO_TORQUE_RTOL * scale
         return (1.0 / math.sqrt(squared) if ok else 0.0), weighted_tau, unit, block
-
-    def gradient_at(
-        self,
-        model: UpperBodyModel,
-        kinematics: PostureKinematics,
-        context: CriterionContext | None = None,
-    ) -> Array:
-        """The gradient at the posture ``kinematics`` holds: one compiled pass
-        (:mod:`rhubm_qp.criteria._kinematics`, the numba kernels) where numba is there, else
-        :meth:`_numpy_gradient_at` (the same operations; sums may differ in the last bits)."""
-        jacobian = compiled_jacobian(kinematics)
-        if jacobian is not None:
-            direction, offset = direction_row(context, self.part, self.name)
-            weights = joint_weights(model, context)
-            out = np.empty(NUM_JOINTS)
-            MECHANICAL_ADVANTAGE_GRADIENT.dispatcher(
-                jacobian, self.part == "linear", direction, offset, weights, out
-            )
-            return out
-        return self._numpy_gradient_at(model, kinematics, context)
 
     def _numpy_gradient_at(
         self,

@@ -25,11 +25,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from rhubm_qp.body.joints import NUM_JOINTS
 from rhubm_qp.criteria._directional import DirectionalCriterion
 from rhubm_qp.criteria._kinematics import (
     VELOCITY_RATIO_GRADIENT,
-    compiled_jacobian,
     contract_hessian,
     gram,
     gram_adjugate_single,
@@ -39,7 +37,6 @@ from rhubm_qp.criteria._kinematics import (
 )
 from rhubm_qp.criteria.context import (
     CriterionContext,
-    direction_row,
     joint_weights,
     unit_direction,
     unit_directions,
@@ -62,6 +59,8 @@ class VelocityRatio(DirectionalCriterion):
 
     Needs ``context.direction``; ``context.weights`` (default: the model's link weights) is W.
     """
+
+    _gradient_kernel = VELOCITY_RATIO_GRADIENT
 
     def _terms(
         self, model: UpperBodyModel, q: Array, context: CriterionContext | None, columns: Array
@@ -100,26 +99,6 @@ class VelocityRatio(DirectionalCriterion):
         denominator = float(unit @ y)
         ok = moving and regular and denominator > 0.0
         return (1.0 / denominator if ok else 0.0), y, inverse_weights, block
-
-    def gradient_at(
-        self,
-        model: UpperBodyModel,
-        kinematics: PostureKinematics,
-        context: CriterionContext | None = None,
-    ) -> Array:
-        """The gradient at the posture ``kinematics`` holds: one compiled pass
-        (:mod:`rhubm_qp.criteria._kinematics`, the numba kernels) where numba is there, else
-        :meth:`_numpy_gradient_at` (the same operations; sums may differ in the last bits)."""
-        jacobian = compiled_jacobian(kinematics)
-        if jacobian is not None:
-            direction, offset = direction_row(context, self.part, self.name)
-            weights = joint_weights(model, context)
-            out = np.empty(NUM_JOINTS)
-            VELOCITY_RATIO_GRADIENT.dispatcher(
-                jacobian, self.part == "linear", direction, offset, weights, out
-            )
-            return out
-        return self._numpy_gradient_at(model, kinematics, context)
 
     def _numpy_gradient_at(
         self,
