@@ -257,27 +257,8 @@ class FastLeastNorm:
             return None
         dq = np.empty(_N)
         out = np.empty(2)
-        kernel = self._dispatcher
-        if kernel is None:
-            kernel = self._dispatcher = _LEAST_NORM.dispatcher
-        try:
-            code = kernel(
-                _UNUSED,
-                _UNUSED,
-                False,
-                jac,
-                error6,
-                weights,
-                _UNUSED,
-                self._consts,
-                mode,
-                _UNUSED,
-                dq,
-                out,
-            )
-        except np.linalg.LinAlgError:  # eigh did not converge: the general path raises
-            return None
-        if code:
+        args = (_UNUSED, _UNUSED, False, jac, error6, weights, _UNUSED, self._consts, mode)
+        if not self._solved(*args, _UNUSED, dq, out):
             return None
         return _result(dq, components, out)
 
@@ -334,30 +315,25 @@ class FastLeastNorm:
         jl = np.empty(_N)
         dq = np.empty(_N)
         out = np.empty(2)
+        previous = q_prev if has_prev else q
+        used = _UNUSED if criterion is None else gradient
+        args = (q, previous, has_prev, jac, error6, self._link, used, self._consts, COMBINED)
+        if not self._solved(*args, jl, dq, out):
+            return None
+        components = WeightComponents.unchecked(link, jl, gradient, weights.A, weights.B)
+        return _result(dq, components, out)
+
+    def _solved(self, *args: Any) -> bool:
+        """The kernel :func:`least_norm_into` on ``args``: True when the step is in its ``dq``,
+        False when the general path must take it (a code, or eigh did not converge: the
+        general path then raises)."""
         kernel = self._dispatcher
         if kernel is None:
             kernel = self._dispatcher = _LEAST_NORM.dispatcher
         try:
-            code = kernel(
-                q,
-                q_prev if has_prev else q,
-                has_prev,
-                jac,
-                error6,
-                self._link,
-                _UNUSED if criterion is None else gradient,
-                self._consts,
-                COMBINED,
-                jl,
-                dq,
-                out,
-            )
+            return not kernel(*args)
         except np.linalg.LinAlgError:
-            return None
-        if code:
-            return None
-        components = WeightComponents.unchecked(link, jl, gradient, weights.A, weights.B)
-        return _result(dq, components, out)
+            return False
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
