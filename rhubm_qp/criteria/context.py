@@ -164,15 +164,8 @@ def unit_direction(
     Raises:
         CriterionError: As :func:`unit_directions` with ``n = 1``.
     """
-    if context is None or context.direction is None:
-        raise _no_direction(criterion, part)
-    direction = context.direction
-    if direction.ndim == 2:
-        if direction.shape[0] != 1:
-            raise _row_count(criterion, direction.shape[0], 1)
-        direction = direction[0]
-    if direction.shape[0] == 6:
-        direction = direction[:3] if part == "linear" else direction[3:]
+    row, offset = direction_row(context, part, criterion)
+    direction = row[offset : offset + 3] if row.shape[0] == 6 else row
     x, y, z = direction.tolist()
     norm = math.sqrt(x * x + y * y + z * z)
     if not norm > ZERO_DIRECTION:
