@@ -302,9 +302,7 @@ class QPMethod:
         step); any other method, and any step the kernels leave, through :meth:`build` and
         :func:`~rhubm_qp.ik.solve_ik`."""
         q_arr = np.asarray(q, dtype=float)
-        fast = self._fast_step
-        if fast is _PENDING:
-            fast = self._fast
+        fast = self._fast
         if fast is not None:
             result = fast.step(self, model, q_arr, error6, state)
             if result is not None:
