@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rhubm_qp.evaluate.report.summary import TIE_DEG, lower_and_equal
+from rhubm_qp.evaluate.report.summary import equal_note, lower_and_equal
 from rhubm_qp.evaluate.report.writers import (
     MEASURE_COLUMNS,
     RMS_COLUMNS,
@@ -224,7 +224,7 @@ def _lower_on(diff: np.ndarray) -> str:
     """ "k/N", lower by more than the summary's tie (0.005 deg), and how many are equal within
     it (two methods that agree on a person are not "lower" or not by the last bits)."""
     lower, equal = lower_and_equal(diff)
-    return f"{lower}/{diff.size}" + (f" ({equal} equal within {TIE_DEG} deg)" if equal else "")
+    return f"{lower}/{diff.size}{equal_note(equal)}"
 
 
 def _personal_answer(labels: list[str], arm: dict[str, np.ndarray], where: str) -> list[str]:

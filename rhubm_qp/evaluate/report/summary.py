@@ -116,8 +116,8 @@ def answers(evaluation: Evaluation, task: str) -> list[str]:
         verdict = "**yes**" if a < b else "**no**"
         lines.append(
             f"- Does {challenger} beat {baseline}? {verdict}: mean RMS per joint {a:.2f} vs "
-            f"{b:.2f} deg; lower on {joints}/10 joints{_equal(joints_equal)} and on "
-            f"{wins}/{plural(n, 'trial')}{_equal(trials_equal)}{mark}."
+            f"{b:.2f} deg; lower on {joints}/10 joints{equal_note(joints_equal)} and on "
+            f"{wins}/{plural(n, 'trial')}{equal_note(trials_equal)}{mark}."
         )
     return lines
 
@@ -129,7 +129,8 @@ def lower_and_equal(diff: Any) -> tuple[int, int]:
     return int(np.sum(diff <= -TIE_DEG)), int(np.sum(np.abs(diff) < TIE_DEG))
 
 
-def _equal(count: int) -> str:
+def equal_note(count: int) -> str:
+    """ " (k equal within 0.005 deg)" after a "lower on" count; "" when none are."""
     return f" ({count} equal within {TIE_DEG} deg)" if count else ""
 
 
